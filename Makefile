@@ -1,0 +1,43 @@
+# fuzzydrive: `make demo` and `make test` set up what they need (.venv, pip, apt when root).
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+FD     := $(VENV)/bin/fuzzydrive
+
+# Generated files and the commands that regenerate them (CI checks they are current).
+GAIN_FIS   := rules/paper_gains.fis
+GAIN_TABLE := firmware/generated/gain_table.h
+MOTOR_FIS   := rules/paper_motor.fis
+MOTOR_TABLE := firmware/generated/motor_table.h
+
+.PHONY: setup demo test lint typecheck generated check-generated bench clean
+
+setup:
+	@PYTHON=$(PYTHON) VENV=$(VENV) tools/bootstrap.sh
+
+demo: setup
+	$(PY) -m fuzzydrive demo --out out/demo
+
+test: setup check-generated lint typecheck
+	$(PY) -m pytest -q
+
+lint: setup
+	$(VENV)/bin/ruff check host sim tests bench
+	$(VENV)/bin/ruff format --check host sim tests bench
+
+typecheck: setup
+	$(VENV)/bin/mypy -p fuzzydrive
+
+generated: setup
+	$(FD) compile $(GAIN_FIS) -o $(GAIN_TABLE)
+	$(FD) compile $(MOTOR_FIS) -o $(MOTOR_TABLE)
+
+check-generated: setup
+	$(FD) compile $(GAIN_FIS) -o $(GAIN_TABLE) --check
+	$(FD) compile $(MOTOR_FIS) -o $(MOTOR_TABLE) --check
+
+bench: setup
+	$(PY) bench/bench_compile.py
+
+clean:
+	rm -rf $(VENV) build out .pytest_cache .mypy_cache .ruff_cache

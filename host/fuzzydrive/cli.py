@@ -1,0 +1,39 @@
+"""The `fuzzydrive` command line: one parser, a subcommand per tool."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from fuzzydrive import __version__
+
+
+class CliError(Exception):
+    """An error the user can act on: printed to stderr without a traceback, exit code 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="fuzzydrive",
+        description="Hybrid Fuzzy-PID controller for differential-drive robots: fuzzy engine, "
+        "rule compiler, firmware tools and simulator.",
+    )
+    parser.add_argument("--version", action="version", version=f"fuzzydrive {__version__}")
+    parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        result: int = args.func(args)
+    except CliError as exc:
+        print(f"fuzzydrive: error: {exc}", file=sys.stderr)
+        return 2
+    return result
+
+
+def entry() -> None:
+    sys.exit(main())
