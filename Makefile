@@ -28,13 +28,17 @@ lint: setup
 typecheck: setup
 	$(VENV)/bin/mypy -p fuzzydrive
 
+# The same flags as the regenerate command in each header's banner.
+GAIN_FLAGS  := --grid 17 --format int16
+MOTOR_FLAGS := --grid 33 --format int16
+
 generated: setup
-	$(FD) compile $(GAIN_FIS) -o $(GAIN_TABLE)
-	$(FD) compile $(MOTOR_FIS) -o $(MOTOR_TABLE)
+	$(FD) compile $(GAIN_FIS) $(GAIN_FLAGS) -o $(GAIN_TABLE)
+	$(FD) compile $(MOTOR_FIS) $(MOTOR_FLAGS) -o $(MOTOR_TABLE)
 
 check-generated: setup
-	$(FD) compile $(GAIN_FIS) -o $(GAIN_TABLE) --check
-	$(FD) compile $(MOTOR_FIS) -o $(MOTOR_TABLE) --check
+	$(FD) compile $(GAIN_FIS) $(GAIN_FLAGS) -o $(GAIN_TABLE) --check -q
+	$(FD) compile $(MOTOR_FIS) $(MOTOR_FLAGS) -o $(MOTOR_TABLE) --check -q
 
 bench: setup
 	$(PY) bench/bench_compile.py

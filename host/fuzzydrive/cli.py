@@ -20,7 +20,14 @@ def build_parser() -> argparse.ArgumentParser:
         "rule compiler, firmware tools and simulator.",
     )
     parser.add_argument("--version", action="version", version=f"fuzzydrive {__version__}")
-    parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    from fuzzydrive.compiler.cli import add_parser as add_compile
+    from fuzzydrive.demo import add_parser as add_demo
+    from fuzzydrive.fuzzy.cli import add_parser as add_fis
+
+    add_fis(sub)
+    add_compile(sub)
+    add_demo(sub)
     return parser
 
 

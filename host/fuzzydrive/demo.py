@@ -1,0 +1,80 @@
+"""`fuzzydrive demo`: the paper's rule bases through the engine and the rule compiler.
+
+Until the simulator lands this is the project's showcase: Table 5 (Experiment 1) reproduced,
+Table 1 compiled into the firmware's lookup table with its error figures, and plots.
+"""
+
+from __future__ import annotations
+
+import argparse
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from fuzzydrive.compiler import compile_table, measure_error
+from fuzzydrive.fuzzy import Engine, read_fis
+
+PAPER_TABLE5 = ((100.0, 2.73), (200.0, 2.47), (350.0, 0.817))
+"""The paper's Table 5: RPM input and the printed voltage output."""
+
+
+def find_rules_dir() -> Path:
+    """The repository's rules/ folder (the demo runs from a checkout)."""
+    here = Path(resources.files("fuzzydrive").joinpath("")).resolve()  # type: ignore[arg-type]
+    for d in [Path.cwd(), *here.parents]:
+        if (d / "rules" / "paper_gains.fis").is_file():
+            return d / "rules"
+    from fuzzydrive.cli import CliError
+
+    raise CliError("cannot find rules/paper_gains.fis: run the demo from the repository")
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from fuzzydrive.fuzzy.plot import plot_fis
+
+    rules = find_rules_dir()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    motor = read_fis(rules / "paper_motor.fis")
+    engine = Engine(motor)
+    print("Experiment 1, motor-speed FLC (Table 3), 101-point centroid, inputs clipped to range")
+    print(f"  {'RPM':>6} {'fuzzydrive [V]':>15} {'paper [V]':>10}")
+    for rpm, paper in PAPER_TABLE5:
+        print(f"  {rpm:>6g} {engine([rpm])[0]:>15.4f} {paper:>10g}")
+    print(
+        "  (the paper's 2.47 at 200 RPM is the bisector of the finely sampled set: "
+        "docs/rule-bases.md)"
+    )
+
+    gains = read_fis(rules / "paper_gains.fis")
+    print("\nExperiment 2 gain scheduler (Table 1): 49 rules, outputs dKp dKi dKd")
+    print(f"  {'grid':>5} {'format':>6} {'bytes':>6}   max / rms error per output")
+    for n in (9, 17, 33):
+        for fmt in ("int16", "int8"):
+            table = compile_table(gains, n, fmt)
+            rep = measure_error(table)
+            errs = "  ".join(f"{r.name} {r.max_error:.3f}/{r.rms_error:.4f}" for r in rep)
+            print(f"  {n:>5} {fmt:>6} {table.nbytes:>6}   {errs}")
+    g = Engine(gains)
+    print("\n  sample scheduled factors (e, de) -> dKp dKi dKd")
+    for e, de in ((0.0, 0.0), (-1.0, -1.0), (1.0, 1.0), (0.5, -0.2), (-0.5, 0.3)):
+        vals = " ".join(f"{v:.4f}" for v in g([e, de]))
+        print(f"  ({e:+.1f}, {de:+.1f}) -> {vals}")
+
+    plot_fis(gains, out / "paper_gains.png")
+    plot_fis(motor, out / "paper_motor.png")
+    print(f"\nwrote {out / 'paper_gains.png'} and {out / 'paper_motor.png'}")
+    return 0
+
+
+def add_parser(subparsers: Any) -> None:
+    """Register `demo`."""
+    p = subparsers.add_parser(
+        "demo",
+        help="run the showcase (what `make demo` runs)",
+        description="Run the paper's rule bases through the engine and the rule compiler, "
+        "print the figures and write plots. Example: fuzzydrive demo --out out/demo",
+    )
+    p.add_argument("--out", default="out/demo", help="folder for the figures (default out/demo)")
+    p.set_defaults(func=_cmd_demo)

@@ -1,0 +1,66 @@
+"""Figures of a rule base: membership functions of every variable and each output's surface."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fuzzydrive.fuzzy.engine import DEFAULT_POINTS, Engine
+from fuzzydrive.fuzzy.membership import evaluate_mf
+from fuzzydrive.fuzzy.model import FIS
+
+
+def plot_fis(fis: FIS, out: str | Path, points: int = DEFAULT_POINTS, resolution: int = 61) -> None:
+    """Draw the membership functions and each output's control surface into a PNG file.
+
+    Two-input systems get a surface per output; one-input systems a curve per output; with more
+    inputs the surface is taken over the first two with the others at mid-range.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    engine = Engine(fis, points=points)
+    mf_vars = [*fis.inputs] + ([] if fis.is_sugeno else [*fis.outputs])
+    ncols = max(len(mf_vars), len(fis.outputs))
+    fig = plt.figure(figsize=(4.2 * ncols, 7.6))
+    for c, var in enumerate(mf_vars):
+        ax = fig.add_subplot(2, ncols, c + 1)
+        x = np.linspace(var.range[0], var.range[1], 401)
+        for mf in var.mfs:
+            ax.plot(x, evaluate_mf(mf.kind, mf.params, x), label=mf.name)
+        role = "input" if c < len(fis.inputs) else "output"
+        ax.set_title(f"{role} {var.name}")
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_ylabel("membership")
+        ax.legend(fontsize=7, loc="center right")
+    mids = [(v.range[0] + v.range[1]) / 2 for v in fis.inputs]
+    for o, var in enumerate(fis.outputs):
+        if len(fis.inputs) == 1:
+            ax = fig.add_subplot(2, ncols, ncols + o + 1)
+            x = np.linspace(fis.inputs[0].range[0], fis.inputs[0].range[1], 401)
+            ax.plot(x, engine.batch(x.reshape(-1, 1))[:, o])
+            ax.set_xlabel(fis.inputs[0].name)
+            ax.set_ylabel(var.name)
+            ax.set_title(f"{var.name}({fis.inputs[0].name})")
+            ax.grid(True, alpha=0.3)
+            continue
+        ax3 = fig.add_subplot(2, ncols, ncols + o + 1, projection="3d")
+        a = np.linspace(*fis.inputs[0].range, resolution)
+        b = np.linspace(*fis.inputs[1].range, resolution)
+        aa, bb = np.meshgrid(a, b, indexing="ij")
+        pts = np.tile(np.array(mids), (aa.size, 1))
+        pts[:, 0] = aa.ravel()
+        pts[:, 1] = bb.ravel()
+        zz = engine.batch(pts)[:, o].reshape(aa.shape)
+        ax3.plot_surface(aa, bb, zz, cmap="viridis", linewidth=0, antialiased=True)
+        ax3.set_xlabel(fis.inputs[0].name)
+        ax3.set_ylabel(fis.inputs[1].name)
+        ax3.set_zlabel(var.name)
+        ax3.set_title(f"surface {var.name}")
+    fig.suptitle(f"{fis.name}: {fis.type}, {fis.defuzz_method}")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
