@@ -163,7 +163,7 @@ class Engine:
             if mf.kind == "constant":
                 z = np.full(x.shape[0], mf.params[0])
             else:
-                z = x @ np.asarray(mf.params[:-1]) + mf.params[-1]
+                z = (x * np.asarray(mf.params[:-1])).sum(axis=1) + mf.params[-1]
             num += w[:, r] * z
             den += w[:, r]
         mid = self._plans[o].midpoint
@@ -229,7 +229,8 @@ def defuzzify(grid: FloatArray, agg: FloatArray, method: str, midpoint: float) -
     empty = area <= 0.0
     safe_area = np.where(empty, 1.0, area)
     if method == "centroid":
-        out = (agg @ grid) / safe_area
+        # Row-wise sums (not a BLAS matmul) so a row's result does not depend on the batch size.
+        out = (agg * grid).sum(axis=1) / safe_area
     elif method == "bisector":
         # MATLAB: the first sample at which the running sum reaches half the area.
         k = np.argmax(total >= (area / 2.0)[:, None], axis=1)
@@ -238,7 +239,7 @@ def defuzzify(grid: FloatArray, agg: FloatArray, method: str, midpoint: float) -
         peak = agg.max(axis=1, keepdims=True)
         at_peak = agg == peak
         if method == "mom":
-            out = (at_peak @ grid) / at_peak.sum(axis=1)
+            out = np.where(at_peak, grid, 0.0).sum(axis=1) / at_peak.sum(axis=1)
         else:
             # MATLAB's som/lom pick the maximiser with the smallest/largest |x|.
             mag = np.where(at_peak, np.abs(grid)[None, :], np.nan)

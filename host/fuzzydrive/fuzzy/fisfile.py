@@ -187,7 +187,7 @@ class _Reader:
 def parse_fis(text: str, source: str = "<string>") -> FIS:
     """Parse the text of a MATLAB .fis file. Raises FisFormatError naming the line."""
     rd = _Reader(source)
-    sections = _split_sections(text, source)
+    sections = _split_sections(text.removeprefix("\ufeff"), source)
     by_name: dict[str, _Section] = {}
     for sec in sections:
         if sec.name in by_name:
@@ -199,6 +199,13 @@ def parse_fis(text: str, source: str = "<string>") -> FIS:
     ftype = rd.string(system, "Type").lower()
     nin, nin_line = rd.integer(system, "NumInputs")
     nout, nout_line = rd.integer(system, "NumOutputs")
+    for sec in sections:
+        m = re.fullmatch(r"(Input|Output)(\d+)", sec.name)
+        limit = nin if sec.name.startswith("Input") else nout
+        if m and not 1 <= int(m.group(2)) <= limit:
+            raise rd.fail(sec.line, f"[{sec.name}] is beyond Num{m.group(1)}s={limit}")
+        if not m and sec.name not in ("System", "Rules"):
+            raise rd.fail(sec.line, f"unknown section [{sec.name}]")
     inputs = []
     for i in range(1, nin + 1):
         isec = by_name.get(f"Input{i}")
@@ -211,13 +218,6 @@ def parse_fis(text: str, source: str = "<string>") -> FIS:
         if osec is None:
             raise rd.fail(nout_line, f"NumOutputs={nout} but there is no [Output{i}] section")
         outputs.append(rd.variable(osec, "output"))
-    for sec in sections:
-        m = re.fullmatch(r"(Input|Output)(\d+)", sec.name)
-        limit = nin if sec.name.startswith("Input") else nout
-        if m and not 1 <= int(m.group(2)) <= limit:
-            raise rd.fail(sec.line, f"[{sec.name}] is beyond Num{m.group(1)}s={limit}")
-        if not m and sec.name not in ("System", "Rules"):
-            raise rd.fail(sec.line, f"unknown section [{sec.name}]")
     rules_sec = by_name.get("Rules")
     rules = []
     if rules_sec is not None:
@@ -227,6 +227,14 @@ def parse_fis(text: str, source: str = "<string>") -> FIS:
         if nrules != len(rules):
             raise rd.fail(nr_line, f"NumRules={nrules} but [Rules] has {len(rules)} rules")
     mamdani = ftype == "mamdani"
+    name = rd.string(system, "Name", "fis")
+    methods = (
+        rd.string(system, "AndMethod", "min" if mamdani else "prod"),
+        rd.string(system, "OrMethod", "max" if mamdani else "probor"),
+        rd.string(system, "ImpMethod", "min" if mamdani else "prod"),
+        rd.string(system, "AggMethod", "max" if mamdani else "sum"),
+        rd.string(system, "DefuzzMethod", "centroid" if mamdani else "wtaver"),
+    )
     method_keys = {
         "and_method": "AndMethod",
         "or_method": "OrMethod",
@@ -237,17 +245,17 @@ def parse_fis(text: str, source: str = "<string>") -> FIS:
     version = system.entries["Version"].value if "Version" in system.entries else "2.0"
     try:
         return FIS(
-            name=rd.string(system, "Name", "fis"),
+            name=name,
             type=ftype,
             inputs=tuple(inputs),
             outputs=tuple(outputs),
             rules=tuple(rules),
             version=version,
-            and_method=rd.string(system, "AndMethod", "min" if mamdani else "prod"),
-            or_method=rd.string(system, "OrMethod", "max" if mamdani else "probor"),
-            imp_method=rd.string(system, "ImpMethod", "min" if mamdani else "prod"),
-            agg_method=rd.string(system, "AggMethod", "max" if mamdani else "sum"),
-            defuzz_method=rd.string(system, "DefuzzMethod", "centroid" if mamdani else "wtaver"),
+            and_method=methods[0],
+            or_method=methods[1],
+            imp_method=methods[2],
+            agg_method=methods[3],
+            defuzz_method=methods[4],
         )
     except FisError as exc:
         # Point at the line that holds the offending definition where we can tell.

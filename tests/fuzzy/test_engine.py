@@ -1,0 +1,189 @@
+"""The engine against MATLAB's documented numbers and an independent implementation."""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fuzzydrive.fuzzy import FIS, Engine, MembershipFunction, Rule, Variable, evalfis, read_fis
+
+from .randfis import KINDS, random_fis, random_inputs
+from .reference import reference_eval, sk_mf
+
+MAMDANI = list(
+    itertools.product(
+        ("min", "prod"), ("max", "probor"), ("min", "prod"), ("max", "sum", "probor"),
+        ("centroid", "bisector", "mom", "som", "lom"),
+    )
+)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("x", "expected"), [((2, 1), 7.0169), ((4, 5), 14.4585), ((7, 8), 20.3414)]
+)
+def test_matlab_tipper(data_dir: Path, x: tuple[float, float], expected: float) -> None:
+    # MATLAB's documented evalfis results for tipper.fis (default 101 points).
+    fis = read_fis(data_dir / "tipper.fis")
+    assert evalfis(fis, x)[0] == pytest.approx(expected, abs=5e-5)
+
+
+def test_paper_table5(rules_dir: Path) -> None:
+    motor = read_fis(rules_dir / "paper_motor.fis")
+    eng = Engine(motor)
+    assert eng([100])[0] == pytest.approx(2.7276, abs=5e-5)
+    assert eng([200])[0] == pytest.approx(2.4474, abs=5e-5)
+    # 350 RPM is outside [0, 300]: clipped to 300, only 'High' fires -> 'Down' alone.
+    assert eng([350])[0] == pytest.approx(0.8167, abs=5e-5)
+    # Without clipping (MATLAB's raw behaviour) no rule fires: the output is mid-range.
+    assert Engine(motor, clip=False)([350])[0] == pytest.approx(2.5)
+
+
+def test_paper_table5_247_is_the_fine_bisector(rules_dir: Path) -> None:
+    # The paper prints 2.47 at 200 RPM. Neither the 101-point centroid (2.4474) nor the exact
+    # centroid (2.4524) rounds to it; the bisector of the finely sampled set does.
+    motor = read_fis(rules_dir / "paper_motor.fis")
+    exact_centroid = Engine(motor, points=100001)([200])[0]
+    assert round(exact_centroid, 2) == 2.45
+    bisector = Engine(replace(motor, defuzz_method="bisector"), points=100001)([200])[0]
+    assert round(bisector, 2) == 2.47
+    # ... while 2.73 and 0.817 are the 101-point centroid values.
+    assert round(Engine(motor)([100])[0], 2) == 2.73
+    assert round(Engine(motor)([350])[0], 3) == 0.817
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_membership_functions_match_skfuzzy(kind: str) -> None:
+    from fuzzydrive.fuzzy import evaluate_mf
+
+    from .randfis import random_mf
+
+    rng = np.random.default_rng(abs(hash(kind)) % 2**32)
+    for _ in range(50):
+        mf = random_mf(rng, -3.0, 5.0, kind, "t")
+        x = np.concatenate([rng.uniform(-6, 8, 300), np.array(mf.params)])
+        np.testing.assert_allclose(evaluate_mf(kind, mf.params, x), sk_mf(mf, x), atol=1e-12)
+
+
+@pytest.mark.parametrize(("and_m", "or_m", "imp", "agg", "defuzz"), MAMDANI)
+def test_mamdani_matches_reference(and_m: str, or_m: str, imp: str, agg: str, defuzz: str) -> None:
+    rng = np.random.default_rng(MAMDANI.index((and_m, or_m, imp, agg, defuzz)))
+    for _ in range(3):
+        fis = random_fis(
+            rng, and_method=and_m, or_method=or_m, imp_method=imp, agg_method=agg,
+            defuzz_method=defuzz,
+        )  # fmt: skip
+        xs = random_inputs(rng, fis, 12)
+        got = Engine(fis).batch(xs)
+        for row, out in zip(xs, got, strict=True):
+            ref = reference_eval(fis, list(row))
+            for o, var in enumerate(fis.outputs):
+                span = var.range[1] - var.range[0]
+                assert abs(out[o] - ref[o]) <= 1e-9 * span, (fis, row, o)
+
+
+@pytest.mark.parametrize(("and_m", "or_m", "defuzz"), list(
+    itertools.product(("min", "prod"), ("max", "probor"), ("wtaver", "wtsum"))))  # fmt: skip
+def test_sugeno_matches_reference(and_m: str, or_m: str, defuzz: str) -> None:
+    rng = np.random.default_rng(len(and_m) * 7 + len(or_m) * 3 + len(defuzz))
+    for _ in range(6):
+        fis = random_fis(rng, sugeno=True, and_method=and_m, or_method=or_m, defuzz_method=defuzz)
+        xs = random_inputs(rng, fis, 15)
+        got = Engine(fis).batch(xs)
+        for row, out in zip(xs, got, strict=True):
+            ref = reference_eval(fis, list(row))
+            for o, var in enumerate(fis.outputs):
+                span = var.range[1] - var.range[0]
+                assert abs(out[o] - ref[o]) <= 1e-9 * span
+
+
+def test_custom_points_match_reference() -> None:
+    rng = np.random.default_rng(5)
+    fis = random_fis(rng, defuzz_method="centroid")
+    xs = random_inputs(rng, fis, 5)
+    for pts in (11, 257):
+        got = Engine(fis, points=pts).batch(xs)
+        for row, out in zip(xs, got, strict=True):
+            assert out == pytest.approx(reference_eval(fis, list(row), pts), abs=1e-9)
+
+
+def _one_input(defuzz: str = "centroid", **kw: object) -> FIS:
+    inp = Variable("x", (0.0, 10.0), (
+        MembershipFunction("low", "trimf", (0, 0, 5)),
+        MembershipFunction("high", "trimf", (5, 10, 10)),
+    ))  # fmt: skip
+    out = Variable("y", (0.0, 4.0), (
+        MembershipFunction("a", "trimf", (0, 1, 2)),
+        MembershipFunction("b", "trimf", (2, 3, 4)),
+    ))  # fmt: skip
+    rules = kw.pop("rules", (Rule((1,), (1,)), Rule((2,), (2,))))
+    return FIS("t", "mamdani", (inp,), (out,), rules, defuzz_method=defuzz)  # type: ignore[arg-type]
+
+
+def test_no_rule_fires_gives_mid_range() -> None:
+    # Only 'low' has a rule; at x = 7 it does not fire: MATLAB returns mean(range) = 2.
+    fis = _one_input(rules=(Rule((1,), (1,)),))
+    for method in ("centroid", "bisector", "mom", "som", "lom"):
+        assert Engine(replace(fis, defuzz_method=method))([7.0])[0] == 2.0
+
+
+def test_not_weight_and_dont_care() -> None:
+    fis = _one_input()
+    # NOT low at x = 2.5 has membership 1 - 0.5 = 0.5; the rule fires with weight 0.4 -> 0.2.
+    negated = replace(fis, rules=(Rule((-1,), (2,), 0.4),))
+    w = Engine(negated).firing_strengths(np.array([[2.5]]))
+    assert w[0, 0] == pytest.approx(0.2)
+    # A don't-care consequent means the rule says nothing about that output.
+    two = replace(
+        fis,
+        outputs=(fis.outputs[0], replace(fis.outputs[0], name="z")),
+        rules=(Rule((1,), (1, 0)), Rule((2,), (2, 2))),
+    )
+    y, z = Engine(two)([0.0])
+    assert y == pytest.approx(1.0)  # only 'a' fires for y
+    assert z == pytest.approx(2.0)  # nothing fires for z: mid-range
+
+
+def test_dont_care_input_is_connective_identity() -> None:
+    a = Variable("a", (0.0, 1.0), (MembershipFunction("t", "trimf", (0, 1, 1)),))
+    b = Variable("b", (0.0, 1.0), (MembershipFunction("t", "trimf", (0, 1, 1)),))
+    out = Variable("y", (0.0, 1.0), (MembershipFunction("c", "constant", (1.0,)),))
+    fis_and = FIS(
+        "s", "sugeno", (a, b), (out,), (Rule((1, 0), (1,), 1.0, 1),), defuzz_method="wtaver"
+    )
+    fis_or = replace(fis_and, rules=(Rule((1, 0), (1,), 1.0, 2),))
+    x = np.array([[0.3, 0.9]])
+    assert Engine(fis_and).firing_strengths(x)[0, 0] == pytest.approx(0.3)
+    assert Engine(fis_or).firing_strengths(x)[0, 0] == pytest.approx(0.3)
+
+
+def test_batch_equals_single_and_rejects_bad_shapes(rules_dir: Path) -> None:
+    fis = read_fis(rules_dir / "paper_gains.fis")
+    eng = Engine(fis)
+    xs = np.random.default_rng(1).uniform(-1.2, 1.2, (40, 2))
+    batch = eng.batch(xs)
+    for row, out in zip(xs, batch, strict=True):
+        np.testing.assert_array_equal(eng(row), out)
+    with pytest.raises(ValueError, match="shape"):
+        eng.batch(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="finite"):
+        eng([np.nan, 0.0])
+    with pytest.raises(ValueError, match="points"):
+        Engine(fis, points=1)
+
+
+def test_paper_gains_zero_error_is_medium(rules_dir: Path) -> None:
+    # e = de = 0: only Z x Z fires -> M for all three gains (centroid of each M set).
+    fis = read_fis(rules_dir / "paper_gains.fis")
+    out = Engine(fis)([0.0, 0.0])
+    for o, var in enumerate(fis.outputs):
+        m = var.mfs[2]
+        assert m.name == "M"
+        grid = np.linspace(*var.range, 101)
+        from fuzzydrive.fuzzy import evaluate_mf
+
+        mu = evaluate_mf("trimf", m.params, grid)
+        assert out[o] == pytest.approx(float(mu @ grid / mu.sum()))
