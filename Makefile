@@ -9,6 +9,8 @@ GAIN_FIS   := rules/paper_gains.fis
 GAIN_TABLE := firmware/generated/gain_table.h
 MOTOR_FIS   := rules/paper_motor.fis
 MOTOR_TABLE := firmware/generated/motor_table.h
+PROTO_HEADER := firmware/generated/protocol.h
+PROTO_DOC    := docs/protocol.md
 
 .PHONY: setup demo test lint typecheck generated check-generated bench clean
 
@@ -35,10 +37,14 @@ MOTOR_FLAGS := --grid 33 --format int16
 generated: setup
 	$(FD) compile $(GAIN_FIS) $(GAIN_FLAGS) -o $(GAIN_TABLE)
 	$(FD) compile $(MOTOR_FIS) $(MOTOR_FLAGS) -o $(MOTOR_TABLE)
+	$(FD) protocol header -o $(PROTO_HEADER)
+	$(FD) protocol docs $(PROTO_DOC)
 
 check-generated: setup
 	$(FD) compile $(GAIN_FIS) $(GAIN_FLAGS) -o $(GAIN_TABLE) --check -q
 	$(FD) compile $(MOTOR_FIS) $(MOTOR_FLAGS) -o $(MOTOR_TABLE) --check -q
+	$(FD) protocol header -o $(PROTO_HEADER) --check
+	$(FD) protocol docs $(PROTO_DOC) --check
 
 bench: setup
 	$(PY) bench/bench_compile.py

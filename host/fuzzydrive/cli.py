@@ -24,9 +24,11 @@ def build_parser() -> argparse.ArgumentParser:
     from fuzzydrive.compiler.cli import add_parser as add_compile
     from fuzzydrive.demo import add_parser as add_demo
     from fuzzydrive.fuzzy.cli import add_parser as add_fis
+    from fuzzydrive.protocol.cli import add_parser as add_protocol
 
     add_fis(sub)
     add_compile(sub)
+    add_protocol(sub)
     add_demo(sub)
     return parser
 
