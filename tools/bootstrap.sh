@@ -35,8 +35,11 @@ if [ ! -x "$VENV/bin/python" ]; then
     "$PYTHON" -m venv "$VENV"
 fi
 stamp="$VENV/.fuzzydrive-installed"
-# Reinstall when the project metadata or the native sources changed since the last install.
-if [ ! -f "$stamp" ] || [ -n "$(find pyproject.toml tools/apt-packages.txt -newer "$stamp" 2>/dev/null)" ]; then
+# Reinstall (which also rebuilds the host-built C++ core) when the project metadata or any
+# source compiled into the native library changed since the last install.
+changed=$(find pyproject.toml setup.py tools/apt-packages.txt firmware/core firmware/host \
+    firmware/generated firmware/hal/host -newer "$stamp" -type f 2>/dev/null | head -n 1 || true)
+if [ ! -f "$stamp" ] || [ -n "$changed" ]; then
     echo "bootstrap: installing fuzzydrive (editable) and test tools into $VENV"
     "$VENV/bin/python" -m pip install -q --upgrade pip
     "$VENV/bin/python" -m pip install -q -e '.[test]'

@@ -1,0 +1,548 @@
+// app.cpp: see app.h.
+#include "app.h"
+
+#include "fixed.h"
+#include "gain_scheduler.h"
+#include "trig.h"
+
+namespace fd {
+
+namespace {
+
+using params::ParamId;
+
+int32_t P(const App* a, ParamId id) { return params_get(&a->params, id); }
+
+// duty/255 or gain per duty/255 -> Q15 duty units
+int32_t duty255_to_q15(int32_t v) { return fx_clamp((v * 32768 + 127) / 255, -32767, 32767); }
+// milli (duty/255 per mm/s) -> duty_q15 per mm/s in Q8: v / 1000 * 32768 / 255 * 256
+int32_t milli_duty_to_q8(int32_t v) { return fx_muldiv(v, 8388608, 255000); }
+int32_t milli_to_q12(int32_t v) { return (v * 4096 + 500) / 1000; }
+
+int16_t sat16(int32_t v) { return fx_sat16(v); }
+int16_t q10_to_mm16(int32_t v) { return sat16((v + 512) >> 10); }
+int32_t q10_to_mm(int32_t v) { return (v + 512) >> 10; }
+int16_t b32_to_mrad(int32_t b) { return (int16_t)((trig_b32_to_rad_q15(b) * 1000 + 16384) >> 15); }
+uint16_t q12_to_milli(int32_t k) { return (uint16_t)fx_clamp((k * 1000 + 2048) >> 12, 0, 65535); }
+uint16_t q13_to_milli(int32_t f) { return (uint16_t)fx_clamp((f * 1000 + 4096) >> 13, 0, 65535); }
+uint8_t sat8(uint16_t v) { return v > 255U ? 255U : (uint8_t)v; }
+
+void send_ack(App* a, const LinkFrame* f) {
+    proto::Ack m;
+    m.msg_id = f->msg_id;
+    m.seq = f->seq;
+    a->link.send_msg(m);
+}
+
+void send_nack(App* a, const LinkFrame* f, proto::NackCode code) {
+    proto::Nack m;
+    m.msg_id = f->msg_id;
+    m.seq = f->seq;
+    m.code = (uint8_t)code;
+    a->last_nack = m.code;
+    a->link.send_msg(m);
+}
+
+void send_hello(App* a) {
+    proto::Hello m;
+    m.fw_major = kFwMajor;
+    m.fw_minor = kFwMinor;
+    m.fw_patch = kFwPatch;
+    m.protocol_version = proto::kProtocolVersion;
+    m.schema_hash = proto::kSchemaHash32;
+    m.gain_table_hash = gain_scheduler_table_hash();
+    m.loop_rate_hz = kLoopRateHz;
+    m.reset_cause = a->reset_cause;
+    m.flags = a->hello_flags;
+    m.build_flags = a->build_flags;
+    a->link.send_msg(m);
+}
+
+void send_status(App* a) {
+    const LinkCounters& c = a->link.counters();
+    proto::Status m;
+    m.uptime_ms = a->ticks * (1000U / kLoopRateHz);
+    m.rx_frames = c.rx_frames;
+    m.crc_errors = c.crc_errors;
+    m.framing_errors = c.framing_errors;
+    m.rx_overruns = c.overruns;
+    m.dropped_tx = c.dropped_tx;
+    m.tick_overruns = a->tick_overruns;
+    m.tx_free = a->link.tx_free();
+    m.tx_capacity = a->link.tx_capacity();
+    m.exec_max_us = a->exec_max_us;
+    m.state = a->safety.state;
+    m.param_source = a->params.source;
+    m.last_nack = a->last_nack;
+    m.reset_cause = a->reset_cause;
+    a->link.send_msg(m);
+}
+
+void send_param_value(App* a, uint8_t id) {
+    const int16_t idx = params_index(id);
+    const params::ParamInfo info = params_info((uint8_t)idx);
+    proto::ParamValue m;
+    m.id = id;
+    m.value = a->params.values[idx];
+    m.min_value = info.min;
+    m.max_value = info.max;
+    m.default_value = info.def;
+    a->link.send_msg(m);
+}
+
+// Everything stops: targets, trajectory, integrators.
+void stop_motion(App* a, uint8_t traj_state) {
+    if (a->traj.kind != kTrajNone) {
+        a->traj_state = traj_state;
+    }
+    traj_reset(&a->traj);
+    a->traj_end_tick = 0;
+    controller_reset(&a->ctrl);
+}
+
+void send_telemetry(App* a) {
+    proto::Telemetry m;
+    const ControllerState& c = a->ctrl;
+    m.t_ms = a->ticks * (1000U / kLoopRateHz);
+    m.controller = a->ctrl_cfg.mode;
+    m.inner = a->ctrl_cfg.wheel.inner_mode;
+    m.state = a->safety.state;
+    m.traj_kind = a->traj.kind;
+    m.traj_state = a->traj_state;
+    m.flags = a->tlm_flags;
+    m.x_mm = q10_to_mm(a->odo.x_mm_q10);
+    m.y_mm = q10_to_mm(a->odo.y_mm_q10);
+    m.theta_mrad = b32_to_mrad((int32_t)a->odo.theta_b32);
+    m.ref_x_mm = q10_to_mm(a->ref.x_mm_q10);
+    m.ref_y_mm = q10_to_mm(a->ref.y_mm_q10);
+    m.ref_theta_mrad = b32_to_mrad((int32_t)a->ref.theta_b32);
+    m.e_x_mm = q10_to_mm16(c.err.ex_mm_q10);
+    m.e_y_mm = q10_to_mm16(c.err.ey_mm_q10);
+    m.e_theta_mrad = b32_to_mrad(c.err.eth_b32);
+    m.e_comp_mm = (uint16_t)fx_clamp(q10_to_mm(c.err.e_comp_mm_q10), 0, 65535);
+    m.v_meas_l_mm_s = q10_to_mm16(a->odo.v_l_mm_s_q10);
+    m.v_meas_r_mm_s = q10_to_mm16(a->odo.v_r_mm_s_q10);
+    m.v_cmd_l_mm_s = q10_to_mm16(c.vl_target_mm_s_q10);
+    m.v_cmd_r_mm_s = q10_to_mm16(c.vr_target_mm_s_q10);
+    m.pwm_l = a->pwm_l;
+    m.pwm_r = a->pwm_r;
+    m.kp_milli = q12_to_milli(c.k.kp);
+    m.ki_milli = q12_to_milli(c.k.ki);
+    m.kd_milli = q12_to_milli(c.k.kd);
+    m.dkp_milli = q13_to_milli(c.gf.kp_q13);
+    m.dki_milli = q13_to_milli(c.gf.ki_q13);
+    m.dkd_milli = q13_to_milli(c.gf.kd_q13);
+    m.exec_us = a->exec_us;
+    m.exec_max_us = a->exec_max_us;
+    const LinkCounters& lc = a->link.counters();
+    m.crc_errors = sat8(lc.crc_errors);
+    m.overruns = sat8(a->tick_overruns);
+    m.dropped_tx = sat8(lc.dropped_tx);
+    a->link.send_msg(m);
+}
+
+uint8_t start_trajectory(App* a, const proto::StartTrajectory& m, proto::NackCode* code) {
+    const int32_t x0 = a->odo.x_mm_q10;
+    const int32_t y0 = a->odo.y_mm_q10;
+    const uint32_t th0 = a->odo.theta_b32;
+    *code = proto::NackCode::kOutOfRange;
+    if (m.speed_mm_s < -2000 || m.speed_mm_s > 2000 || m.direction < -1 || m.direction > 1) {
+        return 0;
+    }
+    switch (m.kind) {
+        case kTrajLine:
+            traj_start_line(&a->traj, x0, y0, th0, m.speed_mm_s, m.length_mm, kLoopRateHz);
+            break;
+        case kTrajCircle:
+            if (!traj_start_circle(&a->traj, x0, y0, th0, m.radius_mm, m.speed_mm_s,
+                                   (int8_t)(m.direction < 0 ? -1 : 1), m.laps, kLoopRateHz)) {
+                return 0;
+            }
+            break;
+        case kTrajEight:
+            if (!traj_start_eight(&a->traj, x0, y0, th0, m.radius_mm, m.speed_mm_s, m.laps,
+                                  kLoopRateHz)) {
+                return 0;
+            }
+            break;
+        case kTrajTwist:
+            traj_start_twist(&a->traj);
+            break;
+        default:
+            *code = proto::NackCode::kBadEnum;
+            return 0;
+    }
+    controller_clear_integrators(&a->ctrl);
+    a->traj_end_tick =
+        m.duration_ms ? a->ticks + (m.duration_ms * kLoopRateHz + 999U) / 1000U : 0;
+    a->traj_state = (uint8_t)proto::TrajectoryState::kRunning;
+    return 1;
+}
+
+void dispatch(App* a, const LinkFrame* f) {
+    using proto::MsgId;
+    using proto::NackCode;
+    const uint8_t expected = proto::payload_size(f->msg_id);
+    const MsgId id = (MsgId)f->msg_id;
+    const bool known_cmd = expected != proto::kUnknownSize && f->msg_id >= 0x02 && f->msg_id < 0x40;
+    if (!known_cmd) {
+        send_nack(a, f, NackCode::kUnknownMessage);
+        return;
+    }
+    if (f->len != expected) {
+        send_nack(a, f, NackCode::kBadLength);
+        return;
+    }
+    switch (id) {
+        case MsgId::kHelloRequest:
+            send_hello(a);
+            return;
+        case MsgId::kStatusRequest:
+            send_status(a);
+            return;
+        case MsgId::kArm:
+            if (!safety_arm(&a->safety)) {
+                send_nack(a, f, NackCode::kBadState);
+                return;
+            }
+            break;
+        case MsgId::kDisarm:
+            if (!safety_disarm(&a->safety)) {
+                send_nack(a, f, NackCode::kBadState);
+                return;
+            }
+            stop_motion(a, (uint8_t)proto::TrajectoryState::kAborted);
+            break;
+        case MsgId::kEstop:
+            safety_estop(&a->safety);
+            stop_motion(a, (uint8_t)proto::TrajectoryState::kAborted);
+            break;
+        case MsgId::kClearFault:
+            if (!safety_clear_fault(&a->safety)) {
+                send_nack(a, f, NackCode::kBadState);
+                return;
+            }
+            a->odo.fault = 0;
+            break;
+        case MsgId::kSetMode: {
+            proto::SetMode m = proto::SetMode();
+            if (!proto::decode(f->payload, f->len, &m)) {
+                send_nack(a, f, NackCode::kBadLength);
+                return;
+            }
+            if (m.controller > kCtrlHybrid || m.inner > kInnerFlc) {
+                send_nack(a, f, NackCode::kBadEnum);
+                return;
+            }
+            params_set(&a->params, (uint8_t)ParamId::kControllerMode, m.controller);
+            params_set(&a->params, (uint8_t)ParamId::kInnerMode, m.inner);
+            app_apply_params(a);
+            break;
+        }
+        case MsgId::kStartTrajectory: {
+            proto::StartTrajectory m = proto::StartTrajectory();
+            if (!proto::decode(f->payload, f->len, &m)) {
+                send_nack(a, f, NackCode::kBadLength);
+                return;
+            }
+            if (!safety_motors_enabled(&a->safety)) {
+                send_nack(a, f, NackCode::kNotArmed);
+                return;
+            }
+            NackCode code;
+            if (!start_trajectory(a, m, &code)) {
+                send_nack(a, f, code);
+                return;
+            }
+            break;
+        }
+        case MsgId::kStopTrajectory:
+            if (a->traj.kind != kTrajNone) {
+                a->traj_state = (uint8_t)proto::TrajectoryState::kAborted;
+            }
+            traj_stop(&a->traj);  // reference holds; the rate limits brake the robot
+            a->traj_end_tick = 0;
+            break;
+        case MsgId::kTwist: {
+            proto::Twist m = proto::Twist();
+            if (!proto::decode(f->payload, f->len, &m)) {
+                send_nack(a, f, NackCode::kBadLength);
+                return;
+            }
+            if (!safety_motors_enabled(&a->safety)) {
+                send_nack(a, f, NackCode::kNotArmed);
+                return;
+            }
+            if (m.v_mm_s < -2000 || m.v_mm_s > 2000 || m.omega_mrad_s < -20000 ||
+                m.omega_mrad_s > 20000) {
+                send_nack(a, f, NackCode::kOutOfRange);
+                return;
+            }
+            if (a->traj.kind != kTrajTwist) {
+                traj_start_twist(&a->traj);
+                controller_clear_integrators(&a->ctrl);
+            }
+            traj_twist_command(&a->traj, m.v_mm_s, m.omega_mrad_s);
+            a->traj_state = (uint8_t)proto::TrajectoryState::kRunning;
+            break;
+        }
+        case MsgId::kParamGet: {
+            proto::ParamGet m = proto::ParamGet();
+            if (!proto::decode(f->payload, f->len, &m)) {
+                send_nack(a, f, NackCode::kBadLength);
+                return;
+            }
+            if (params_index(m.id) < 0) {
+                send_nack(a, f, NackCode::kBadParamId);
+                return;
+            }
+            send_param_value(a, m.id);
+            return;  // answered by PARAM_VALUE
+        }
+        case MsgId::kParamSet: {
+            proto::ParamSet m = proto::ParamSet();
+            if (!proto::decode(f->payload, f->len, &m)) {
+                send_nack(a, f, NackCode::kBadLength);
+                return;
+            }
+            const int32_t old = params_get(&a->params, m.id);
+            const uint8_t old_source = a->params.source;
+            const uint8_t r = params_set(&a->params, m.id, m.value);
+            if (r == kParamBadId) {
+                send_nack(a, f, NackCode::kBadParamId);
+                return;
+            }
+            if (r == kParamOutOfRange) {
+                send_nack(a, f, NackCode::kOutOfRange);
+                return;
+            }
+            if (!app_apply_params(a)) {
+                // in range but unusable together with the others (geometry): refuse, restore
+                params_set(&a->params, m.id, old);
+                a->params.source = old_source;
+                app_apply_params(a);
+                send_nack(a, f, NackCode::kOutOfRange);
+                return;
+            }
+            send_ack(a, f);
+            send_param_value(a, m.id);
+            return;
+        }
+        case MsgId::kParamSave:
+            if (safety_motors_enabled(&a->safety)) {
+                send_nack(a, f, NackCode::kBusy);
+                return;
+            }
+            if (!params_save(&a->params)) {
+                send_nack(a, f, NackCode::kEepromError);
+                return;
+            }
+            break;
+        case MsgId::kParamLoad:
+            if (safety_motors_enabled(&a->safety)) {
+                send_nack(a, f, NackCode::kBusy);
+                return;
+            }
+            if (!params_load(&a->params)) {
+                send_nack(a, f, NackCode::kEepromError);
+                return;
+            }
+            if (!app_apply_params(a)) {
+                params_defaults(&a->params);
+                app_apply_params(a);
+                send_nack(a, f, NackCode::kEepromError);
+                return;
+            }
+            break;
+        case MsgId::kParamReset:
+            if (safety_motors_enabled(&a->safety)) {
+                send_nack(a, f, NackCode::kBusy);
+                return;
+            }
+            params_defaults(&a->params);
+            app_apply_params(a);
+            break;
+        default:
+            send_nack(a, f, NackCode::kUnknownMessage);
+            return;
+    }
+    send_ack(a, f);
+}
+
+App g_app;
+
+}  // namespace
+
+uint8_t app_apply_params(App* a) {
+    const int32_t diam = P(a, ParamId::kWheelDiameter);
+    const int32_t base = P(a, ParamId::kWheelbase);
+    const int32_t cl = P(a, ParamId::kWheelCorrLeft) - 1000000;
+    const int32_t cr = P(a, ParamId::kWheelCorrRight) - 1000000;
+    if (!odometry_config(&a->odo_cfg, diam, (uint16_t)P(a, ParamId::kEncoderCpr), base, cl, cr,
+                         P(a, ParamId::kWheelbaseCorr) - 1000000, kLoopRateHz)) {
+        return 0;  // unusable geometry (e.g. so few counts per turn that a tick overflows)
+    }
+    ControllerConfig* c = &a->ctrl_cfg;
+    controller_config_outer(
+        c, milli_to_q12(P(a, ParamId::kKpBase)), milli_to_q12(P(a, ParamId::kKiBase)),
+        milli_to_q12(P(a, ParamId::kKdBase)), milli_to_q12(P(a, ParamId::kKxAlong)),
+        P(a, ParamId::kEMax), P(a, ParamId::kEdotMax), P(a, ParamId::kIMax),
+        P(a, ParamId::kOmegaMax), P(a, ParamId::kOmegaRateMax), P(a, ParamId::kVMax),
+        P(a, ParamId::kAccelMax), (uint32_t)P(a, ParamId::kDFilterN), a->odo_cfg.wheelbase_mm_q10,
+        P(a, ParamId::kAlphaE), (uint8_t)P(a, ParamId::kControllerMode), kLoopRateHz);
+    const int32_t duty_max = duty255_to_q15(P(a, ParamId::kPwmLimit));
+    const int32_t flc_gain_q8 = (P(a, ParamId::kMotorFlcGain) * 256 + 500) / 1000;
+    const uint8_t inner = (uint8_t)P(a, ParamId::kInnerMode);
+    const int32_t db = duty255_to_q15(P(a, ParamId::kFfDeadband));
+    const int32_t kv = milli_duty_to_q8(P(a, ParamId::kFfBemfGain));
+    const int32_t kp = milli_duty_to_q8(P(a, ParamId::kWheelKp));
+    const int32_t ki = milli_duty_to_q8(P(a, ParamId::kWheelKi));
+    const int32_t mv = P(a, ParamId::kSupplyVoltage);
+    // wheel PI integral limit: the whole duty range (the output clamp bounds the sum)
+    wheel_config(&c->wheel, db, kv, kp, ki, duty_max, duty_max, inner, flc_gain_q8, mv,
+                 kLoopRateHz);
+    c->rpm_q4_per_mm_s_q16_l =
+        wheel_rpm_factor(fx_muldiv(diam, 1000000 + cl, 1000000));
+    c->rpm_q4_per_mm_s_q16_r =
+        wheel_rpm_factor(fx_muldiv(diam, 1000000 + cr, 1000000));
+    traj_config_twist(&a->traj, (uint16_t)P(a, ParamId::kTwistTimeout), P(a, ParamId::kAccelMax),
+                      P(a, ParamId::kOmegaRateMax) > 0 ? P(a, ParamId::kOmegaRateMax) : 1000000,
+                      kLoopRateHz);
+    a->host_timeout_ticks =
+        (uint16_t)(((uint32_t)P(a, ParamId::kHostTimeout) * kLoopRateHz + 999U) / 1000U);
+    return 1;
+}
+
+void app_init(App* a, const AppInit* init) {
+    a->link.reset();
+    safety_init(&a->safety);
+    a->traj.tw_timeout_ticks = 0;
+    a->traj.tw_dv_max = 1;
+    a->traj.tw_dw_max = 1;
+    traj_reset(&a->traj);
+    odometry_reset(&a->odo);
+    controller_reset(&a->ctrl);
+    a->ref = traj_step(&a->traj);
+    a->traj.ticks = 0;
+    a->ticks = 0;
+    a->traj_end_tick = 0;
+    a->exec_us = 0;
+    a->exec_max_us = 0;
+    a->tick_overruns = 0;
+    a->pwm_l = 0;
+    a->pwm_r = 0;
+    a->traj_state = (uint8_t)proto::TrajectoryState::kIdle;
+    a->tlm_flags = 0;
+    a->tlm_count = 0;
+    a->last_nack = 0;
+    a->reset_cause = init ? init->reset_cause : 0;
+    a->build_flags = init ? init->build_flags : 0;
+    a->hello_flags = (init && init->simulator) ? (uint8_t)proto::HelloFlags::kSimulator : 0;
+    if (!params_load(&a->params) || !app_apply_params(a)) {
+        params_defaults(&a->params);
+        a->hello_flags |= (uint8_t)proto::HelloFlags::kParamsDefaults;
+        app_apply_params(a);
+    }
+    send_hello(a);
+}
+
+void app_feed(App* a, const uint8_t* data, uint16_t len) {
+    for (uint16_t i = 0; i < len; ++i) {
+        LinkFrame f;
+        if (a->link.feed(data[i], &f)) {
+            safety_host_frame(&a->safety);
+            dispatch(a, &f);
+        }
+    }
+}
+
+void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
+              int16_t* pwm_r) {
+    a->exec_us = prev_exec_us;
+    if (prev_exec_us > a->exec_max_us) {
+        a->exec_max_us = prev_exec_us;
+    }
+    const uint8_t overrun = prev_exec_us > kLoopPeriodUs;
+    if (overrun && a->tick_overruns < 0xFFFFU) {
+        ++a->tick_overruns;
+    }
+
+    odometry_update(&a->odo, &a->odo_cfg, enc_l, enc_r);
+    if (a->odo.fault && a->safety.state != kSafetyFault) {
+        safety_fault(&a->safety, kFaultEncoder);
+    }
+    const uint8_t was_armed = safety_motors_enabled(&a->safety);
+    safety_step(&a->safety, a->host_timeout_ticks, overrun);
+    if (was_armed && !safety_motors_enabled(&a->safety)) {
+        stop_motion(a, (uint8_t)proto::TrajectoryState::kAborted);
+    }
+
+    if (a->traj_end_tick != 0 && a->ticks >= a->traj_end_tick) {
+        traj_stop(&a->traj);
+        a->traj_end_tick = 0;
+        a->traj_state = (uint8_t)proto::TrajectoryState::kDone;
+    }
+    a->ref = traj_step(&a->traj);
+    uint8_t flags = 0;
+    if (a->traj.timed_out) {
+        controller_clear_integrators(&a->ctrl);
+        a->traj_state = (uint8_t)proto::TrajectoryState::kTimeout;
+    }
+    if (a->traj.kind == kTrajTwist && a->traj_state == (uint8_t)proto::TrajectoryState::kTimeout) {
+        flags |= proto::TelemetryFlags::kTwistTimeout;
+    }
+    if (a->traj.done && a->traj_state == (uint8_t)proto::TrajectoryState::kRunning) {
+        a->traj_state = (uint8_t)proto::TrajectoryState::kDone;
+    }
+
+    int16_t dl = 0;
+    int16_t dr = 0;
+    if (safety_motors_enabled(&a->safety)) {
+        const int32_t w_prev = a->ctrl.omega_cmd_rad_s_q15;
+        controller_step(&a->ctrl, &a->ctrl_cfg, &a->ref, &a->odo, &dl, &dr);
+        const ControllerConfig& c = a->ctrl_cfg;
+        if (dl >= c.wheel.duty_max_q15 || dl <= -c.wheel.duty_max_q15) {
+            flags |= proto::TelemetryFlags::kPwmSatLeft;
+        }
+        if (dr >= c.wheel.duty_max_q15 || dr <= -c.wheel.duty_max_q15) {
+            flags |= proto::TelemetryFlags::kPwmSatRight;
+        }
+        if (fx_abs(pid_integral(&a->ctrl.outer)) >= c.outer.i_max && c.outer.i_max > 0) {
+            flags |= proto::TelemetryFlags::kIntegratorClamped;
+        }
+        const int32_t w = a->ctrl.omega_cmd_rad_s_q15;
+        if (fx_abs(w) >= c.omega_max_q15 || fx_abs(w - w_prev) >= c.domega_max_q15) {
+            flags |= proto::TelemetryFlags::kOmegaLimited;
+        }
+        if (fx_abs(a->ctrl.v_cmd_mm_s_q10) >= c.v_max_mm_s_q10) {
+            flags |= proto::TelemetryFlags::kVLimited;
+        }
+    } else {
+        controller_reset(&a->ctrl);
+    }
+    a->pwm_l = (int16_t)(((int32_t)dl * 255 + 16384) >> 15);
+    a->pwm_r = (int16_t)(((int32_t)dr * 255 + 16384) >> 15);
+    a->tlm_flags = flags;
+    *pwm_l = a->pwm_l;
+    *pwm_r = a->pwm_r;
+
+    const uint8_t div = (uint8_t)P(a, ParamId::kTelemetryDivider);
+    if (div != 0 && ++a->tlm_count >= div) {
+        a->tlm_count = 0;
+        send_telemetry(a);
+    }
+    ++a->ticks;
+}
+
+uint16_t app_take_tx(App* a, uint8_t* buf, uint16_t cap) { return a->link.tx_pop(buf, cap); }
+
+void fd_app_init(const AppInit* init) { app_init(&g_app, init); }
+void fd_app_feed(const uint8_t* data, uint16_t len) { app_feed(&g_app, data, len); }
+void fd_app_step(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
+                 int16_t* pwm_r) {
+    app_step(&g_app, enc_l, enc_r, prev_exec_us, pwm_l, pwm_r);
+}
+uint16_t fd_app_take_tx(uint8_t* buf, uint16_t cap) { return app_take_tx(&g_app, buf, cap); }
+App* fd_app_instance() { return &g_app; }
+
+}  // namespace fd

@@ -1,0 +1,84 @@
+// app.h: the entry points the HALs call — init, feed received bytes, one 50 Hz step (encoder
+// counts in, motor commands out), take bytes to transmit. Owns the link, parameters, safety,
+// odometry, trajectory and controller, and dispatches decoded commands (ACK/NACK for each).
+// Time is the tick count (never a clock): t_ms = ticks * 20.
+#pragma once
+#include <stdint.h>
+
+#include "fd_pgm.h"  // before protocol.h (via link.h / params.h)
+#include "controller.h"
+#include "link.h"
+#include "odometry.h"
+#include "params.h"
+#include "safety.h"
+#include "trajectory.h"
+
+namespace fd {
+
+constexpr uint16_t kLoopRateHz = 50;
+constexpr uint16_t kLoopPeriodUs = 20000;
+// TX ring: one TELEMETRY (75 B on the wire) plus replies (ACK 8 B, PARAM_VALUE 23 B); the HAL
+// drains it into its UART ring every loop pass. Override with -DFD_APP_TX_CAPACITY=n.
+#ifndef FD_APP_TX_CAPACITY
+#define FD_APP_TX_CAPACITY 128
+#endif
+constexpr uint16_t kAppTxCapacity = FD_APP_TX_CAPACITY;
+constexpr uint8_t kFwMajor = 0;
+constexpr uint8_t kFwMinor = 1;
+constexpr uint8_t kFwPatch = 0;
+
+struct AppInit {
+    uint8_t reset_cause;  // proto::ResetCause
+    uint8_t build_flags;  // proto::BuildFlags bits
+    uint8_t simulator;    // sets HelloFlags::kSimulator
+};
+
+struct App {
+    LinkBuffers<kAppTxCapacity> link;
+    ParamStore params;
+    OdometryConfig odo_cfg;
+    OdometryState odo;
+    TrajState traj;
+    ControllerConfig ctrl_cfg;
+    ControllerState ctrl;
+    Safety safety;
+    TrajRef ref;
+    uint32_t ticks;
+    uint32_t traj_end_tick;  // 0 = no duration limit
+    uint16_t host_timeout_ticks;
+    uint16_t exec_us;
+    uint16_t exec_max_us;
+    uint16_t tick_overruns;
+    int16_t pwm_l;  // last motor commands, duty/255
+    int16_t pwm_r;
+    uint8_t traj_state;  // proto::TrajectoryState
+    uint8_t tlm_flags;
+    uint8_t tlm_count;
+    uint8_t last_nack;
+    uint8_t hello_flags;
+    uint8_t reset_cause;
+    uint8_t build_flags;
+};
+
+void app_init(App* a, const AppInit* init);
+void app_feed(App* a, const uint8_t* data, uint16_t len);
+// One control tick. enc_*: cumulative encoder counts; prev_exec_us: measured duration of the
+// previous step (0 when unknown). Returns the motor commands in duty/255 (+-255).
+void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
+              int16_t* pwm_r);
+uint16_t app_take_tx(App* a, uint8_t* buf, uint16_t cap);
+
+// Re-derive every module configuration from the parameter store (after set/load/reset).
+// Returns 0 (nothing applied) when the geometry is unusable although each value is in range.
+uint8_t app_apply_params(App* a);
+
+// The same entry points on one static instance, for the HALs.
+void fd_app_init(const AppInit* init);
+void fd_app_feed(const uint8_t* data, uint16_t len);
+void fd_app_step(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
+                 int16_t* pwm_r);
+uint16_t fd_app_take_tx(uint8_t* buf, uint16_t cap);
+// The static instance itself (HAL diagnostics, on-target benchmarks).
+App* fd_app_instance();
+
+}  // namespace fd

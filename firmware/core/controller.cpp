@@ -1,0 +1,187 @@
+// controller.cpp: see controller.h.
+#include "controller.h"
+
+#include "fixed.h"
+#include "trig.h"
+
+namespace fd {
+
+namespace {
+
+// K_base (Q12, <= 2^15) times a factor (Q13, <= 2^15): the product fits 31 bits.
+int32_t scale_q13(int32_t k_q12, int16_t f_q13) { return (k_q12 * (int32_t)f_q13 + 4096) >> 13; }
+
+int32_t rate_limit(int32_t prev, int32_t next, int32_t step) {
+    if (next > prev + step) {
+        return prev + step;
+    }
+    if (next < prev - step) {
+        return prev - step;
+    }
+    return next;
+}
+
+}  // namespace
+
+void controller_config_outer(ControllerConfig* c, int32_t kp_base_q12, int32_t ki_base_q12,
+                             int32_t kd_base_q12, int32_t kx_q12, int32_t e_max_mm,
+                             int32_t de_max_mm_s, int32_t i_max_mrad_s, int32_t omega_max_mrad_s,
+                             int32_t omega_rate_mrad_s2, int32_t v_max_mm_s, int32_t accel_mm_s2,
+                             uint32_t deriv_n_milli, int32_t wheelbase_mm_q10,
+                             int32_t alpha_mm_per_rad, uint8_t mode, uint16_t rate_hz) {
+    if (rate_hz == 0) {
+        rate_hz = 50;
+    }
+    // Gains: the base gain times a factor of at most 4 must stay within the PID clamp (2^16).
+    // Base gains up to 8.0 (parameter range); the scheduled product is clamped by the PID to
+    // its k_max (16.0), the worst case of an 8.0 base with a factor 2.
+    c->kp_base_q12 = fx_clamp(kp_base_q12, 0, 32767);
+    c->ki_base_q12 = fx_clamp(ki_base_q12, 0, 32767);
+    c->kd_base_q12 = fx_clamp(kd_base_q12, 0, 32767);
+    c->kx_q12 = fx_clamp(kx_q12, 0, 65535);
+    c->e_max_mm_q10 = fx_clamp(e_max_mm, 1, 100000) * 1024;
+    c->e_norm_k = fx_norm_k(c->e_max_mm_q10);
+    c->de_max_mm_s_q10 = fx_clamp(de_max_mm_s, 1, 100000) * 1024;
+    c->de_norm_k = fx_norm_k(c->de_max_mm_s_q10);
+    c->omega_max_q15 = traj_mrad_s_to_q15(fx_clamp(omega_max_mrad_s, 0, 8000));
+    if (omega_rate_mrad_s2 <= 0) {
+        c->domega_max_q15 = INT32_C(1) << 30;  // 0 = no rate limit
+    } else {
+        const int32_t dw = traj_mrad_s_to_q15(fx_clamp(omega_rate_mrad_s2, 0, 1000000)) / rate_hz;
+        c->domega_max_q15 = dw < 1 ? 1 : dw;
+    }
+    c->v_max_mm_s_q10 = fx_clamp(v_max_mm_s, 0, 4000) * 1024;
+    const int32_t dv = (fx_clamp(accel_mm_s2, 0, 100000) * 1024) / rate_hz;
+    c->dv_max_mm_s_q10 = dv < 1 ? 1 : dv;
+    c->half_base_mm_q4 = fx_clamp(wheelbase_mm_q10 >> 7, 1, 8191);
+    c->alpha_mm_per_rad = alpha_mm_per_rad;
+    c->mode = mode <= (uint8_t)kCtrlHybrid ? mode : (uint8_t)kCtrlPid;
+    pid_config(&c->outer, traj_mrad_s_to_q15(fx_clamp(i_max_mrad_s, 0, 10000)), c->omega_max_q15,
+               deriv_n_milli, rate_hz, 12, 32768);
+}
+
+void controller_reset(ControllerState* s) {
+    pid_reset(&s->outer);
+    wheel_reset(&s->wl);
+    wheel_reset(&s->wr);
+    s->err.ex_mm_q10 = 0;
+    s->err.ey_mm_q10 = 0;
+    s->err.eth_b32 = 0;
+    s->err.eth_rad_q15 = 0;
+    s->err.e_comp_mm_q10 = 0;
+    s->gf.kp_q13 = 8192;
+    s->gf.ki_q13 = 8192;
+    s->gf.kd_q13 = 8192;
+    s->k.kp = 0;
+    s->k.ki = 0;
+    s->k.kd = 0;
+    s->e_q15 = 0;
+    s->de_q15 = 0;
+    s->omega_fb_q15 = 0;
+    s->v_cmd_mm_s_q10 = 0;
+    s->omega_cmd_rad_s_q15 = 0;
+    s->vl_target_mm_s_q10 = 0;
+    s->vr_target_mm_s_q10 = 0;
+    s->mode_active = 0xFF;  // none yet: the first step takes the configured mode without transfer
+}
+
+void controller_clear_integrators(ControllerState* s) {
+    pid_clear_integral(&s->outer);
+    wheel_clear_integral(&s->wl);
+    wheel_clear_integral(&s->wr);
+}
+
+PidGains controller_gains(const ControllerConfig* c, uint8_t mode, int32_t e_q15, int32_t de_q15,
+                          GainFactors* gf_out) {
+    PidGains k;
+    GainFactors gf;
+    if (mode == kCtrlPid) {
+        gf.kp_q13 = 8192;
+        gf.ki_q13 = 8192;
+        gf.kd_q13 = 8192;
+    } else {
+        gf = gain_scheduler_eval(e_q15, de_q15);
+    }
+    k.kp = scale_q13(c->kp_base_q12, gf.kp_q13);
+    k.ki = mode == kCtrlFlc ? 0 : scale_q13(c->ki_base_q12, gf.ki_q13);
+    k.kd = scale_q13(c->kd_base_q12, gf.kd_q13);
+    if (gf_out) {
+        *gf_out = gf;
+    }
+    return k;
+}
+
+void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRef* ref,
+                     const OdometryState* odo, int16_t* duty_l_q15, int16_t* duty_r_q15) {
+    int32_t v = ref->v_mm_s_q10;
+    int32_t w = ref->omega_rad_s_q15;
+    if (ref->has_pose) {
+        s->err = tracking_errors(odo->x_mm_q10, odo->y_mm_q10, odo->theta_b32, ref->x_mm_q10,
+                                 ref->y_mm_q10, ref->theta_b32, c->alpha_mm_per_rad);
+        // de_y = v_r sin(e_theta) - omega e_x  (kinematic, not differenced odometry)
+        const int32_t vr_sin = fx_mul_q15(ref->v_mm_s_q10, trig_sin_q15((uint32_t)s->err.eth_b32));
+        const int32_t ex_mm = fx_clamp(s->err.ex_mm_q10 >> 10, -2000, 2000);
+        const int32_t om = fx_clamp(odo->omega_rad_s_q15, -(INT32_C(1) << 18), INT32_C(1) << 18);
+        const int32_t om_ex = (om * ex_mm) >> 5;  // rad/s Q15 * mm -> mm/s Q10
+        s->e_q15 = fx_norm_q15(s->err.ey_mm_q10, c->e_max_mm_q10, c->e_norm_k);
+        s->de_q15 = fx_norm_q15(vr_sin - om_ex, c->de_max_mm_s_q10, c->de_norm_k);
+
+        const uint8_t mode = c->mode;
+        s->k = controller_gains(c, mode, s->e_q15, s->de_q15, &s->gf);
+        if (mode != s->mode_active) {
+            // Bumpless mode change: keep the outer correction continuous (flc has no integral).
+            if (s->mode_active != 0xFF && mode != kCtrlFlc) {
+                pid_preload(&s->outer, &c->outer, &s->k, s->e_q15, s->omega_fb_q15);
+            } else if (mode == kCtrlFlc) {
+                pid_clear_integral(&s->outer);
+            }
+            s->mode_active = mode;
+        }
+        s->omega_fb_q15 = pid_step(&s->outer, &c->outer, &s->k, s->e_q15, s->de_q15, 1);
+        w += s->omega_fb_q15;
+        // v = v_r cos(e_theta) + k_x e_x, with e_x in mm Q4 (|.| <= 2^14) times k_x Q12
+        const int32_t ex_q4 = fx_clamp(s->err.ex_mm_q10 >> 6, -16000, 16000);
+        v = fx_mul_q15(ref->v_mm_s_q10, trig_cos_q15((uint32_t)s->err.eth_b32)) +
+            ((ex_q4 * c->kx_q12 + 32) >> 6);
+    } else {
+        // Velocity reference only (idle or streamed twist): no pose loop, no integral.
+        pid_reset(&s->outer);
+        s->omega_fb_q15 = 0;
+        s->e_q15 = 0;
+        s->de_q15 = 0;
+        s->err.ex_mm_q10 = 0;
+        s->err.ey_mm_q10 = 0;
+        s->err.eth_b32 = 0;
+        s->err.eth_rad_q15 = 0;
+        s->err.e_comp_mm_q10 = 0;
+        s->mode_active = c->mode;
+    }
+    v = fx_clamp(v, -c->v_max_mm_s_q10, c->v_max_mm_s_q10);
+    v = rate_limit(s->v_cmd_mm_s_q10, v, c->dv_max_mm_s_q10);
+    w = fx_clamp(w, -c->omega_max_q15, c->omega_max_q15);
+    w = rate_limit(s->omega_cmd_rad_s_q15, w, c->domega_max_q15);
+    s->v_cmd_mm_s_q10 = v;
+    s->omega_cmd_rad_s_q15 = w;
+
+    // omega [rad/s Q15] * b/2 [mm Q4] = mm/s Q19 -> Q10
+    const int32_t dw = (w * c->half_base_mm_q4 + 256) >> 9;
+    s->vl_target_mm_s_q10 = v - dw;
+    s->vr_target_mm_s_q10 = v + dw;
+    if (!ref->has_pose && v == 0 && w == 0) {
+        // Stopped without a pose reference (idle, twist ramped out): motors off, no integral left
+        // to keep them humming.
+        wheel_clear_integral(&s->wl);
+        wheel_clear_integral(&s->wr);
+        s->wl.duty_q15 = 0;
+        s->wr.duty_q15 = 0;
+        *duty_l_q15 = 0;
+        *duty_r_q15 = 0;
+        return;
+    }
+    *duty_l_q15 = (int16_t)wheel_step(&s->wl, &c->wheel, c->rpm_q4_per_mm_s_q16_l,
+                                      s->vl_target_mm_s_q10, odo->v_l_mm_s_q10);
+    *duty_r_q15 = (int16_t)wheel_step(&s->wr, &c->wheel, c->rpm_q4_per_mm_s_q16_r,
+                                      s->vr_target_mm_s_q10, odo->v_r_mm_s_q10);
+}
+
+}  // namespace fd

@@ -1,0 +1,89 @@
+// controller.h: the cascade of the architecture brief §2.
+//
+// Outer loop (50 Hz, odometry pose vs reference), normalised inputs
+//   e = sat(e_y / e_max),  e' = sat(de_y / de_max),  de_y = v_r sin(e_theta) - omega e_x
+// gains per mode (K_base = (K_p, K_i, K_d), FIS = the generated gain table, factors ~ [0.5, 2]):
+//   pid:    K = K_base                                   (fixed gains)
+//   hybrid: K = K_base (.) FIS(e, e')                     (multiplicative scheduling)
+//   flc:    K_p = K_p,base FIS_p(e, e'), K_d = K_d,base FIS_d(e, e'), K_i = 0 — a fuzzy PD: the
+//           static nonlinear surface u(e, e') = K_p(e,e') e + K_d(e,e') e' implied by the same
+//           rule base, without integral action and without gain memory.
+//   omega = omega_r + K_p e + I + K_d e'   (I <- sat(I + K_i e T, +-I_max); PID in pid.h)
+//   v     = v_r cos(e_theta) + k_x e_x
+// limited: |v| <= v_max, |dv/dt| <= a_max, |omega| <= omega_max, |d omega/dt| <= omega_rate_max.
+// Inner loop per wheel: v_{L,R} = v -+ omega b/2 -> wheel_control (feed-forward + PI or FLC).
+#pragma once
+#include <stdint.h>
+
+#include "gain_scheduler.h"
+#include "odometry.h"
+#include "pid.h"
+#include "tracking.h"
+#include "trajectory.h"
+#include "wheel_control.h"
+
+namespace fd {
+
+enum CtrlMode : uint8_t { kCtrlPid = 0, kCtrlFlc = 1, kCtrlHybrid = 2 };
+
+struct ControllerConfig {
+    int32_t kp_base_q12;  // rad/s per unit e
+    int32_t ki_base_q12;  // rad/s per unit e per s
+    int32_t kd_base_q12;  // rad/s per unit e'
+    int32_t kx_q12;       // 1/s
+    int32_t e_max_mm_q10;
+    int32_t e_norm_k;
+    int32_t de_max_mm_s_q10;
+    int32_t de_norm_k;
+    PidConfig outer;            // output omega in rad/s Q15, gains Q12, inputs Q15
+    int32_t omega_max_q15;      // rad/s Q15
+    int32_t domega_max_q15;     // per tick
+    int32_t v_max_mm_s_q10;
+    int32_t dv_max_mm_s_q10;    // per tick
+    int32_t half_base_mm_q4;    // b/2 for the wheel split
+    int32_t alpha_mm_per_rad;   // composite error weight
+    uint8_t mode;               // CtrlMode
+    WheelConfig wheel;              // shared by both wheels
+    int32_t rpm_q4_per_mm_s_q16_l;  // per-wheel diameter (motor FLC input conversion)
+    int32_t rpm_q4_per_mm_s_q16_r;
+};
+
+struct ControllerState {
+    PidState outer;
+    WheelState wl;
+    WheelState wr;
+    TrackErr err;
+    GainFactors gf;
+    PidGains k;  // gains in use, Q12
+    int32_t e_q15;
+    int32_t de_q15;
+    int32_t omega_fb_q15;         // outer-loop correction
+    int32_t v_cmd_mm_s_q10;       // after limits
+    int32_t omega_cmd_rad_s_q15;  // after limits
+    int32_t vl_target_mm_s_q10;
+    int32_t vr_target_mm_s_q10;
+    uint8_t mode_active;
+};
+
+// Outer-loop limits: omega_max [mrad/s], omega_rate [mrad/s^2], v_max [mm/s], accel [mm/s^2],
+// i_max [mrad/s], derivative filter N [1/1000 1/s]; omega_rate 0 = no rate limit.
+void controller_config_outer(ControllerConfig* c, int32_t kp_base_q12, int32_t ki_base_q12,
+                             int32_t kd_base_q12, int32_t kx_q12, int32_t e_max_mm,
+                             int32_t de_max_mm_s, int32_t i_max_mrad_s, int32_t omega_max_mrad_s,
+                             int32_t omega_rate_mrad_s2, int32_t v_max_mm_s, int32_t accel_mm_s2,
+                             uint32_t deriv_n_milli, int32_t wheelbase_mm_q10,
+                             int32_t alpha_mm_per_rad, uint8_t mode, uint16_t rate_hz);
+
+void controller_reset(ControllerState* s);
+// Zero all integrators (outer I, wheel PI / FLC accumulators), e.g. on a command timeout.
+void controller_clear_integrators(ControllerState* s);
+
+// One tick: reference and odometry in, motor duties (Q15) out.
+void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRef* ref,
+                     const OdometryState* odo, int16_t* duty_l_q15, int16_t* duty_r_q15);
+
+// The gains a mode would use for normalised inputs (e, e'), Q12 (for tests and telemetry).
+PidGains controller_gains(const ControllerConfig* c, uint8_t mode, int32_t e_q15, int32_t de_q15,
+                          GainFactors* gf_out);
+
+}  // namespace fd

@@ -1,0 +1,72 @@
+// gain_scheduler.cpp: bilinear lookup over firmware/generated/gain_table.h (the only includer).
+#include "gain_scheduler.h"
+
+#include "gain_table.h"
+#include "interp.h"
+
+namespace fd {
+
+namespace gt = gain_table;
+
+static_assert(gt::kNumInputs == 2, "gain table must have two inputs (e, de)");
+static_assert(gt::kNumOutputs == 3, "gain table must have three outputs (dKp, dKi, dKd)");
+static_assert(gt::kGrid0 >= 2 && gt::kGrid1 >= 2, "at least two nodes per axis");
+static_assert(gt::kPosFracBits == 15, "lookup positions are Q15");
+static_assert(gt::kIn0MinQ16 == -65536 && gt::kIn0MaxQ16 == 65536,
+              "input 0 must be normalised to [-1, 1] (the core maps e/e_max onto it)");
+static_assert(gt::kIn1MinQ16 == -65536 && gt::kIn1MaxQ16 == 65536,
+              "input 1 must be normalised to [-1, 1] (the core maps de/de_max onto it)");
+
+namespace {
+
+// Stored value -> Q13 factor (shift left or right by the difference of fractional bits).
+int16_t to_q13(int32_t stored, int8_t frac_bits) {
+    int32_t v = stored;
+    if (frac_bits > 13) {
+        const uint8_t s = (uint8_t)(frac_bits - 13);
+        v = (v + (INT32_C(1) << (s - 1U))) >> s;
+    } else if (frac_bits < 13) {
+        v = v * (INT32_C(1) << (uint8_t)(13 - frac_bits));
+    }
+    if (v < 0) {
+        v = 0;  // a gain factor is never negative
+    } else if (v > 32767) {
+        v = 32767;
+    }
+    return (int16_t)v;
+}
+
+}  // namespace
+
+int32_t gain_scheduler_lookup(uint8_t output, int32_t u0, int32_t u1) {
+    if (output >= gt::kNumOutputs) {
+        return 0;
+    }
+    return interp_bilinear(&gt::kTable[output][0], gt::kGrid0, gt::kGrid1, u0, u1);
+}
+
+GainFactors gain_scheduler_eval(int32_t e_q15, int32_t de_q15) {
+    const int32_t u0 = interp_pos_from_signed_q15(e_q15);
+    const int32_t u1 = interp_pos_from_signed_q15(de_q15);
+    GainFactors g;
+    g.kp_q13 = to_q13(gain_scheduler_lookup(gt::kOut_dKp, u0, u1), gt::kOutFracBits[gt::kOut_dKp]);
+    g.ki_q13 = to_q13(gain_scheduler_lookup(gt::kOut_dKi, u0, u1), gt::kOutFracBits[gt::kOut_dKi]);
+    g.kd_q13 = to_q13(gain_scheduler_lookup(gt::kOut_dKd, u0, u1), gt::kOutFracBits[gt::kOut_dKd]);
+    return g;
+}
+
+int32_t gain_scheduler_entry(uint8_t output, uint8_t i0, uint8_t i1) {
+    if (output >= gt::kNumOutputs || i0 >= gt::kGrid0 || i1 >= gt::kGrid1) {
+        return 0;
+    }
+    return interp_read(&gt::kTable[output][(uint16_t)(i0 * (uint16_t)gt::kGrid1 + i1)]);
+}
+
+uint8_t gain_scheduler_grid(uint8_t axis) { return axis == 0 ? gt::kGrid0 : gt::kGrid1; }
+uint8_t gain_scheduler_num_outputs() { return gt::kNumOutputs; }
+int8_t gain_scheduler_out_frac_bits(uint8_t output) {
+    return output < gt::kNumOutputs ? gt::kOutFracBits[output] : 0;
+}
+uint32_t gain_scheduler_table_hash() { return gt::kTableHash32; }
+
+}  // namespace fd

@@ -1,0 +1,78 @@
+// interp.h: the exact bilinear / linear lookup over generated PROGMEM tables (shared by the gain
+// scheduler and the motor FLC). Bit-identical to fuzzydrive.compiler.fixedpoint.lookup.
+#pragma once
+#include <stdint.h>
+
+#include "fd_pgm.h"
+
+namespace fd {
+
+// One axis: the lower node index and the Q15 weight of the upper node (f in [0, 32768]).
+struct InterpAxis {
+    uint8_t cell;
+    uint16_t f;
+};
+
+// u: position in Q15, clipped to [0, 32768] first; n: nodes along the axis (n >= 2).
+static inline InterpAxis interp_axis(int32_t u, uint8_t n) {
+    if (u < 0) {
+        u = 0;
+    } else if (u > 32768) {
+        u = 32768;
+    }
+    const uint32_t p = (uint32_t)u * (uint32_t)(n - 1U);
+    InterpAxis ax;
+    uint32_t cell = p >> 15;
+    uint32_t f = p & 0x7FFFUL;
+    if (cell >= (uint32_t)(n - 1U)) {
+        cell = n - 2U;
+        f = 32768UL;
+    }
+    ax.cell = (uint8_t)cell;
+    ax.f = (uint16_t)f;
+    return ax;
+}
+
+// (a * (32768 - f) + b * f + 16384) >> 15 with a, b table values (int16 range) and f in [0, 32768].
+// Each product is at most 2^15 * 2^15 = 2^30 and their sum stays below 2^31.
+static inline int32_t interp_lerp(int32_t a, int32_t b, uint16_t f) {
+    return (a * (int32_t)(32768L - (int32_t)f) + b * (int32_t)f + 16384L) >> 15;
+}
+
+static inline int32_t interp_read(const int16_t* p) { return fd_pgm_read_i16(p); }
+static inline int32_t interp_read(const int8_t* p) { return fd_pgm_read_i8(p); }
+
+// Bilinear lookup in a row-major table t[i0 * n1 + i1] of n0 x n1 nodes (value_t int16 or int8).
+template <typename T>
+int32_t interp_bilinear(const T* t, uint8_t n0, uint8_t n1, int32_t u0, int32_t u1) {
+    const InterpAxis a0 = interp_axis(u0, n0);
+    const InterpAxis a1 = interp_axis(u1, n1);
+    const uint16_t base = (uint16_t)(a0.cell * (uint16_t)n1 + a1.cell);
+    const int32_t a = interp_read(t + base);
+    const int32_t b = interp_read(t + base + n1);
+    const int32_t c = interp_read(t + base + 1U);
+    const int32_t d = interp_read(t + base + n1 + 1U);
+    const int32_t v0 = interp_lerp(a, b, a0.f);
+    const int32_t v1 = interp_lerp(c, d, a0.f);
+    return interp_lerp(v0, v1, a1.f);
+}
+
+// 1-D lookup in t[0..n0-1].
+template <typename T>
+int32_t interp_linear(const T* t, uint8_t n0, int32_t u0) {
+    const InterpAxis a0 = interp_axis(u0, n0);
+    return interp_lerp(interp_read(t + a0.cell), interp_read(t + a0.cell + 1U), a0.f);
+}
+
+// A signed Q15 signal s in [-32768, 32768] (-1..+1) to a lookup position over an input range of
+// [-1, 1]: u = (s + 32768 + 1) >> 1, i.e. round-half-up of (s + 1) / 2 * 32768.
+static inline int32_t interp_pos_from_signed_q15(int32_t s) {
+    if (s < -32768) {
+        s = -32768;
+    } else if (s > 32768) {
+        s = 32768;
+    }
+    return (s + 32769L) >> 1;
+}
+
+}  // namespace fd

@@ -1,0 +1,116 @@
+// odometry.cpp: see odometry.h. Configuration uses 64-bit arithmetic (rare); the tick does not.
+#include "odometry.h"
+
+#include "fixed.h"
+#include "trig.h"
+
+namespace fd {
+
+namespace {
+
+int32_t apply_ppm(int32_t v, int32_t ppm) { return fx_muldiv(v, 1000000 + ppm, 1000000); }
+
+int32_t clamp_delta(int32_t now, int32_t prev, uint8_t* fault) {
+    const int32_t d = (int32_t)((uint32_t)now - (uint32_t)prev);
+    if (d > kOdometryMaxCountsPerTick || d < -kOdometryMaxCountsPerTick) {
+        *fault = 1;
+        return fx_clamp(d, -kOdometryMaxCountsPerTick, kOdometryMaxCountsPerTick);
+    }
+    return d;
+}
+
+}  // namespace
+
+uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t counts_per_rev,
+                        int32_t wheelbase_um, int32_t corr_l_ppm, int32_t corr_r_ppm,
+                        int32_t corr_b_ppm, uint16_t rate_hz) {
+    if (wheel_diam_um < 1000 || counts_per_rev < 1 || wheelbase_um < 10000 || rate_hz < 1) {
+        return 0;
+    }
+    if (corr_l_ppm < -500000 || corr_r_ppm < -500000 || corr_b_ppm < -500000) {
+        return 0;
+    }
+    const int32_t dl_um = apply_ppm(wheel_diam_um, corr_l_ppm);
+    const int32_t dr_um = apply_ppm(wheel_diam_um, corr_r_ppm);
+    const int32_t b_um = apply_ppm(wheelbase_um, corr_b_ppm);
+    // travel per count = pi D / cpr [mm] in Q20: D_um * (pi * 2^20) / (1000 cpr); pi*2^20 = 3294199
+    const int64_t den = 1000 * (int64_t)counts_per_rev;
+    const int64_t ml = fx_muldiv64(dl_um, 3294199, den);
+    const int64_t mr = fx_muldiv64(dr_um, 3294199, den);
+    // heading per count = (pi D / cpr) / b [rad] = D * 2^31 / (cpr * b) [binary angle]
+    const int64_t hden = (int64_t)counts_per_rev * b_um;
+    const int64_t al = fx_muldiv64(dl_um, INT64_C(1) << 31, hden);
+    const int64_t ar = fx_muldiv64(dr_um, INT64_C(1) << 31, hden);
+    // Keep the per-tick products (<= 64 counts) inside 31 bits.
+    const int32_t lim = INT32_C(0x7FFFFFFF) / (kOdometryMaxCountsPerTick * 2);
+    if (ml > lim || mr > lim || al > lim || ar > lim || ml < 1 || mr < 1) {
+        return 0;
+    }
+    c->mm_q20_per_count_l = (int32_t)ml;
+    c->mm_q20_per_count_r = (int32_t)mr;
+    c->b32_per_count_l = (int32_t)al;
+    c->b32_per_count_r = (int32_t)ar;
+    c->wheelbase_mm_q10 = fx_muldiv(b_um, 1024, 1000);
+    c->rate_hz = rate_hz;
+    return 1;
+}
+
+void odometry_reset(OdometryState* s) {
+    s->x_mm_q10 = 0;
+    s->y_mm_q10 = 0;
+    s->theta_b32 = 0;
+    s->enc_prev_l = 0;
+    s->enc_prev_r = 0;
+    s->v_l_mm_s_q10 = 0;
+    s->v_r_mm_s_q10 = 0;
+    s->omega_rad_s_q15 = 0;
+    s->has_prev = 0;
+    s->fault = 0;
+}
+
+void odometry_set_pose(OdometryState* s, int32_t x_mm_q10, int32_t y_mm_q10, uint32_t theta_b32) {
+    s->x_mm_q10 = x_mm_q10;
+    s->y_mm_q10 = y_mm_q10;
+    s->theta_b32 = theta_b32;
+}
+
+void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, int32_t enc_r) {
+    if (!s->has_prev) {
+        s->enc_prev_l = enc_l;
+        s->enc_prev_r = enc_r;
+        s->has_prev = 1;
+        return;
+    }
+    const int32_t dl = clamp_delta(enc_l, s->enc_prev_l, &s->fault);
+    const int32_t dr = clamp_delta(enc_r, s->enc_prev_r, &s->fault);
+    s->enc_prev_l = enc_l;
+    s->enc_prev_r = enc_r;
+
+    const int32_t sl_q20 = dl * c->mm_q20_per_count_l;
+    const int32_t sr_q20 = dr * c->mm_q20_per_count_r;
+    const int32_t sl_q10 = (sl_q20 + 512) >> 10;
+    const int32_t sr_q10 = (sr_q20 + 512) >> 10;
+    const int32_t s_q10 = (sl_q20 + sr_q20 + 1024) >> 11;  // mean travel
+    const uint32_t dth = (uint32_t)(dr * c->b32_per_count_r) - (uint32_t)(dl * c->b32_per_count_l);
+    const int32_t half = (int32_t)dth >> 1;
+
+    // sinc(h) = sin(h)/h ~ 1 - h^2/6 + h^4/120 (error < 2e-4 at |h| = 1 rad, < 1e-9 at 0.05 rad)
+    const int32_t h = fx_clamp(trig_b32_to_rad_q15(half), -32768, 32768);
+    const int32_t h2 = (h * h) >> 15;
+    const int32_t h4 = (h2 * h2) >> 15;
+    const int32_t sinc = 32768 - ((h2 * 5461 + 16384) >> 15) + ((h4 * 273 + 16384) >> 15);
+
+    const uint32_t mid = s->theta_b32 + (uint32_t)half;
+    const int32_t cx = (trig_cos_q15(mid) * sinc + 16384) >> 15;
+    const int32_t cy = (trig_sin_q15(mid) * sinc + 16384) >> 15;
+    s->x_mm_q10 += fx_mul_q15(s_q10, cx);
+    s->y_mm_q10 += fx_mul_q15(s_q10, cy);
+    s->theta_b32 += dth;
+
+    const int32_t rate = (int32_t)c->rate_hz;
+    s->v_l_mm_s_q10 = sl_q10 * rate;
+    s->v_r_mm_s_q10 = sr_q10 * rate;
+    s->omega_rad_s_q15 = trig_b32_to_rad_q15((int32_t)dth) * rate;
+}
+
+}  // namespace fd

@@ -1,0 +1,54 @@
+// odometry.h: pose from encoder counts by exact arc integration (the paper's ICC equations 9-13).
+//
+// Per tick, with wheel travels s_L, s_R and wheelbase b: s = (s_L + s_R)/2, dtheta = (s_R - s_L)/b.
+// Rotating about the ICC (eq. 11) moves the robot along the chord of the arc:
+//   x += s * sinc(dtheta/2) * cos(theta + dtheta/2),  y += s * sinc(dtheta/2) * sin(theta + dtheta/2)
+// which is eq. 11 rewritten without R (exact for any R, including straight lines, R = inf).
+// Distances per count and heading per count are precomputed per wheel from the wheel diameter,
+// the encoder resolution, the wheelbase and the calibration factors (UMBmark-style, in ppm).
+#pragma once
+#include <stdint.h>
+
+namespace fd {
+
+// Count deltas beyond this per tick are treated as an encoder fault (350 RPM no-load is 42).
+constexpr int32_t kOdometryMaxCountsPerTick = 64;
+
+struct OdometryConfig {
+    int32_t mm_q20_per_count_l;  // wheel travel per count, mm Q20
+    int32_t mm_q20_per_count_r;
+    int32_t b32_per_count_l;  // heading change per count of one wheel, binary angle
+    int32_t b32_per_count_r;
+    int32_t wheelbase_mm_q10;  // effective wheelbase
+    uint16_t rate_hz;
+};
+
+struct OdometryState {
+    int32_t x_mm_q10;
+    int32_t y_mm_q10;
+    uint32_t theta_b32;
+    int32_t enc_prev_l;
+    int32_t enc_prev_r;
+    // last tick (measurements for the controllers)
+    int32_t v_l_mm_s_q10;  // wheel speeds
+    int32_t v_r_mm_s_q10;
+    int32_t omega_rad_s_q15;     // body rate
+    uint8_t has_prev;
+    uint8_t fault;  // a count delta exceeded kOdometryMaxCountsPerTick (sticky until reset)
+};
+
+// Geometry: wheel diameter [um], encoder counts per wheel revolution, wheelbase [um], and
+// correction factors in ppm (0 = nominal; e.g. +1000 = +0.1 %) for each wheel diameter and the
+// wheelbase. Returns 0 when the geometry is unusable (the config is left unchanged).
+uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t counts_per_rev,
+                        int32_t wheelbase_um, int32_t corr_l_ppm, int32_t corr_r_ppm,
+                        int32_t corr_b_ppm, uint16_t rate_hz);
+
+void odometry_reset(OdometryState* s);
+void odometry_set_pose(OdometryState* s, int32_t x_mm_q10, int32_t y_mm_q10, uint32_t theta_b32);
+
+// One tick from the cumulative encoder counts (any int32; wrap-around is handled). The first call
+// only latches the counts.
+void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, int32_t enc_r);
+
+}  // namespace fd

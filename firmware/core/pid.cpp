@@ -1,0 +1,97 @@
+// pid.cpp: see pid.h.
+#include "pid.h"
+
+#include "fixed.h"
+
+namespace fd {
+
+void pid_reset(PidState* s) {
+    s->i_q8 = 0;
+    s->d_filt = 0;
+    s->e_prev = 0;
+    s->has_prev = 0;
+}
+
+void pid_clear_integral(PidState* s) {
+    s->i_q8 = 0;
+    s->d_filt = 0;
+    s->has_prev = 0;
+}
+
+void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, uint16_t rate_hz,
+                uint8_t gain_shift, int32_t in_max) {
+    c->gain_shift = gain_shift > 20 ? 20 : gain_shift;
+    c->in_max = in_max < 1 ? 1 : in_max;
+    c->k_max = INT32_C(0x7FFFFFFF) / c->in_max;
+    if (rate_hz < 32) {
+        rate_hz = 32;  // keeps K_i * e * T inside 31 bits (dt_q16 <= 2048)
+    }
+    c->i_max = fx_clamp(i_max, 0, INT32_C(0x3FFFFF));  // i_max << 8 must fit 31 bits
+    c->out_max = out_max < 0 ? 0 : out_max;
+    c->rate_hz = rate_hz;
+    c->dt_q16 = (uint16_t)((65536UL + rate_hz / 2U) / rate_hz);
+    // a = N T / (1 + N T) = N / (N + rate), N in 1/1000 s^-1; N = 0 means no filter (a = 1).
+    if (n_milli == 0) {
+        c->d_alpha_q15 = 32767;
+    } else {
+        const uint32_t n = n_milli > 65535U ? 65535U : n_milli;
+        c->d_alpha_q15 = (int16_t)((n * 32768UL) / (n + 1000UL * rate_hz));
+    }
+}
+
+int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t de,
+                 uint8_t has_de) {
+    e = fx_clamp(e, -c->in_max, c->in_max);
+    const int32_t kp = fx_clamp(g->kp, -c->k_max, c->k_max);
+    const int32_t ki = fx_clamp(g->ki, -c->k_max, c->k_max);
+    const int32_t kd = fx_clamp(g->kd, -c->k_max, c->k_max);
+    const uint8_t sh = c->gain_shift;
+    const int32_t half = sh ? (INT32_C(1) << (uint8_t)(sh - 1U)) : 0;
+
+    if (!has_de) {
+        de = s->has_prev ? (e - s->e_prev) * (int32_t)c->rate_hz : 0;
+    }
+    de = fx_clamp(de, -c->in_max, c->in_max);
+    s->e_prev = e;
+    s->has_prev = 1;
+
+    const int32_t p = (kp * e + half) >> sh;
+    const int32_t d_raw = (kd * de + half) >> sh;
+    // d_filt += a (d_raw - d_filt); the step is clamped to 2^16 so that the product fits.
+    const int32_t dd = fx_clamp(d_raw - s->d_filt, -(INT32_C(1) << 16), INT32_C(1) << 16);
+    if (c->d_alpha_q15 >= 32767) {
+        s->d_filt = d_raw;  // unfiltered (N = 0)
+    } else {
+        s->d_filt += (dd * (int32_t)c->d_alpha_q15 + 16384) >> 15;
+    }
+    const int32_t d = s->d_filt;
+
+    // Integral increment: (K_i e) per second times T, kept with 8 extra fraction bits.
+    const int32_t lim = (INT32_C(1) << 20) - 1;
+    const int32_t rate = fx_clamp((ki * e) >> sh, -lim, lim);  // output units per second
+    const int32_t inc_q8 = (rate * (int32_t)c->dt_q16) >> 8;  // |.| <= 2^20 * 2^11 / 2^8
+    const int32_t i_lim_q8 = c->i_max * 256;
+    const int32_t i_now = s->i_q8 >> 8;
+    const int32_t u_unsat = p + i_now + d;
+    // Conditional integration: hold the integral while the output is saturated and the
+    // increment would push it further into saturation.
+    const uint8_t hold = (u_unsat > c->out_max && inc_q8 > 0) ||
+                         (u_unsat < -c->out_max && inc_q8 < 0);
+    if (!hold) {
+        s->i_q8 = fx_clamp(s->i_q8 + inc_q8, -i_lim_q8, i_lim_q8);
+    }
+    const int32_t i = s->i_q8 >> 8;
+    return fx_clamp(p + i + d, -c->out_max, c->out_max);
+}
+
+void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t u_target) {
+    e = fx_clamp(e, -c->in_max, c->in_max);
+    const int32_t kp = fx_clamp(g->kp, -c->k_max, c->k_max);
+    const uint8_t sh = c->gain_shift;
+    const int32_t half = sh ? (INT32_C(1) << (uint8_t)(sh - 1U)) : 0;
+    const int32_t p = (kp * e + half) >> sh;
+    const int32_t i = fx_clamp(u_target - p - s->d_filt, -c->i_max, c->i_max);
+    s->i_q8 = i * 256;
+}
+
+}  // namespace fd

@@ -1,0 +1,61 @@
+// pid.h: discrete PID with the paper's derivative filter N, anti-windup by clamping and
+// conditional integration, and bumpless gain changes (the integral accumulates K_i * e * T, so a
+// new K_i changes the slope, never the value). Gains are supplied on every step.
+//
+//   P = K_p e                       K_* in Q(gain_shift), e and de in the caller's units
+//   I <- sat(I + K_i e T, +-i_max)   (not integrated while the output saturates in e's direction)
+//   D_f <- D_f + a (K_d de - D_f),   a = N T / (1 + N T)   (first-order filter, N in 1/s)
+//   u = sat(P + I + D_f, +-out_max)
+// de is either supplied (e.g. a kinematic derivative) or the backward difference (e - e_prev) / T.
+// Range contract (enforced by clamping): |e|, |de| <= in_max and |K| <= k_max = (2^31 - 1) / in_max,
+// so K * e fits 31 bits; the integral rate K_i e / 2^shift is clamped to +-2^20.
+#pragma once
+#include <stdint.h>
+
+namespace fd {
+
+struct PidGains {  // in Q(PidConfig::gain_shift)
+    int32_t kp;
+    int32_t ki;
+    int32_t kd;
+};
+
+struct PidConfig {
+    int32_t i_max;        // integral limit, output units
+    int32_t out_max;      // output limit, output units
+    int16_t d_alpha_q15;  // derivative filter coefficient a (32767 = unfiltered)
+    uint16_t dt_q16;      // step period T in seconds, Q16 (1311 for 50 Hz)
+    uint16_t rate_hz;     // 1 / T, for the backward difference
+    uint8_t gain_shift;   // fraction bits of the gains (12: 4096 = 1.0)
+    int32_t in_max;       // input clamp
+    int32_t k_max;        // gain clamp
+};
+
+struct PidState {
+    int32_t i_q8;    // integral, output units Q8 (8 extra fraction bits against truncation)
+    int32_t d_filt;  // filtered derivative term, output units
+    int32_t e_prev;
+    uint8_t has_prev;
+};
+
+
+void pid_reset(PidState* s);
+// rate_hz >= 32 (clamped); in_max >= 1; N = n_milli / 1000 [1/s] (0: no filter).
+void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, uint16_t rate_hz,
+                uint8_t gain_shift, int32_t in_max);
+
+// One step. de: supplied derivative when has_de != 0, else the backward difference is used.
+int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t de,
+                 uint8_t has_de);
+
+// Bumpless transfer: set the integral so that the next output equals u_target with the new
+// gains and the same error (clamped to +-i_max). Used on controller mode changes.
+void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t u_target);
+
+// Clear the integral (and derivative memory) only, e.g. on a command timeout.
+void pid_clear_integral(PidState* s);
+
+// The integral term in output units.
+static inline int32_t pid_integral(const PidState* s) { return s->i_q8 >> 8; }
+
+}  // namespace fd

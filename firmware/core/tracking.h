@@ -1,0 +1,24 @@
+// tracking.h: robot-frame tracking errors and the paper's composite error.
+//   e_x = cos(theta) dx + sin(theta) dy      (along-track, + when the reference is ahead)
+//   e_y = -sin(theta) dx + cos(theta) dy     (cross-track, + when the path is to the left)
+//   e_theta = wrap(theta_r - theta)
+//   E = sqrt(e_x^2 + e_y^2) + alpha |e_theta|
+// with (dx, dy) = reference position - odometry position.
+#pragma once
+#include <stdint.h>
+
+namespace fd {
+
+struct TrackErr {
+    int32_t ex_mm_q10;
+    int32_t ey_mm_q10;
+    int32_t eth_b32;       // signed binary angle (+-2^31 = +-pi)
+    int32_t eth_rad_q15;
+    int32_t e_comp_mm_q10; // composite E
+};
+
+// alpha in mm per rad.
+TrackErr tracking_errors(int32_t x_mm_q10, int32_t y_mm_q10, uint32_t theta_b32, int32_t xr_mm_q10,
+                         int32_t yr_mm_q10, uint32_t thetar_b32, int32_t alpha_mm_per_rad);
+
+}  // namespace fd

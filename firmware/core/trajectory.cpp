@@ -1,0 +1,232 @@
+// trajectory.cpp: see trajectory.h. Starting a trajectory uses 64-bit divisions (rare); the
+// per-tick path is 32-bit.
+#include "trajectory.h"
+
+#include "fixed.h"
+#include "trig.h"
+
+namespace fd {
+
+namespace {
+
+constexpr int64_t kB32PerRad = 683565276LL;  // 2^32 / (2 pi)
+
+void set_origin(TrajState* t, int32_t x0, int32_t y0, uint32_t th0) {
+    t->x0_mm_q10 = x0;
+    t->y0_mm_q10 = y0;
+    t->theta0_b32 = th0;
+}
+
+// origin + rot(theta0) * (lx, ly)
+void place(const TrajState* t, int32_t lx, int32_t ly, TrajRef* r) {
+    const int32_t c = trig_cos_q15(t->theta0_b32);
+    const int32_t s = trig_sin_q15(t->theta0_b32);
+    r->x_mm_q10 = t->x0_mm_q10 + fx_mul_q15(lx, c) - fx_mul_q15(ly, s);
+    r->y_mm_q10 = t->y0_mm_q10 + fx_mul_q15(lx, s) + fx_mul_q15(ly, c);
+}
+
+int32_t toward(int32_t v, int32_t target, int32_t step) {
+    if (v < target) {
+        return (target - v > step) ? v + step : target;
+    }
+    return (v - target > step) ? v - step : target;
+}
+
+uint8_t start_round(TrajState* t, uint8_t kind, int32_t x0, int32_t y0, uint32_t th0,
+                    int32_t radius_mm, int32_t speed_mm_s, int8_t dir, uint16_t laps,
+                    uint16_t rate_hz) {
+    if (radius_mm <= 0 || radius_mm > 1000000 || speed_mm_s <= 0 || speed_mm_s > 100000 ||
+        rate_hz == 0) {
+        return 0;
+    }
+    traj_reset(t);
+    t->kind = kind;
+    t->dir = dir >= 0 ? 1 : -1;
+    set_origin(t, x0, y0, th0);
+    t->radius_mm_q10 = radius_mm * 1024;
+    t->v_mm_s_q10 = speed_mm_s * 1024;
+    t->omega_rad_s_q15 = fx_muldiv(speed_mm_s, 32768, radius_mm);
+    t->dphase_b32 = (uint32_t)fx_muldiv64(speed_mm_s, kB32PerRad, (int64_t)radius_mm * rate_hz);
+    t->laps = laps;
+    return 1;
+}
+
+}  // namespace
+
+int32_t traj_mrad_s_to_q15(int32_t mrad_s) {
+    // rad/s Q15 = mrad/s * 32768 / 1000 = mrad/s * 32.768: split to stay in 32 bits; rounded
+    // half away from zero (symmetric).
+    if (mrad_s < 0) {
+        return -traj_mrad_s_to_q15(-mrad_s);
+    }
+    return mrad_s * 32 + ((mrad_s * 768 + 500) / 1000);
+}
+
+void traj_reset(TrajState* t) {
+    const uint16_t timeout = t->tw_timeout_ticks;
+    const int32_t dv = t->tw_dv_max;
+    const int32_t dw = t->tw_dw_max;
+    uint8_t* p = (uint8_t*)t;
+    for (uint16_t i = 0; i < sizeof(TrajState); ++i) {
+        p[i] = 0;
+    }
+    t->kind = kTrajNone;
+    t->dir = 1;
+    t->tw_timeout_ticks = timeout;
+    t->tw_dv_max = dv;
+    t->tw_dw_max = dw;
+}
+
+void traj_config_twist(TrajState* t, uint16_t timeout_ms, int32_t accel_mm_s2,
+                       int32_t ang_accel_mrad_s2, uint16_t rate_hz) {
+    if (rate_hz == 0) {
+        rate_hz = 1;
+    }
+    t->tw_timeout_ticks = (uint16_t)(((uint32_t)timeout_ms * rate_hz + 999U) / 1000U);
+    t->tw_dv_max = fx_muldiv(accel_mm_s2, 1024, rate_hz);
+    t->tw_dw_max = fx_muldiv(traj_mrad_s_to_q15(ang_accel_mrad_s2), 1, rate_hz);
+    if (t->tw_dv_max < 1) {
+        t->tw_dv_max = 1;
+    }
+    if (t->tw_dw_max < 1) {
+        t->tw_dw_max = 1;
+    }
+}
+
+void traj_start_line(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
+                     int32_t speed_mm_s, int32_t length_mm, uint16_t rate_hz) {
+    traj_reset(t);
+    if (rate_hz == 0) {
+        rate_hz = 1;
+    }
+    t->kind = kTrajLine;
+    set_origin(t, x0_mm_q10, y0_mm_q10, theta0_b32);
+    speed_mm_s = fx_clamp(speed_mm_s, -100000, 100000);
+    t->v_mm_s_q10 = speed_mm_s * 1024;
+    // per tick: v * 1024 / rate = whole + frac / 65536 (frac of the Q10 unit)
+    const int32_t q = t->v_mm_s_q10 / (int32_t)rate_hz;
+    const int32_t rem = t->v_mm_s_q10 - q * (int32_t)rate_hz;  // sign of v
+    if (rem < 0) {
+        t->ds_mm_q10 = q - 1;
+        t->ds_frac_q16 = (uint16_t)(((uint32_t)(rem + (int32_t)rate_hz) << 16) / rate_hz);
+    } else {
+        t->ds_mm_q10 = q;
+        t->ds_frac_q16 = (uint16_t)(((uint32_t)rem << 16) / rate_hz);
+    }
+    t->length_mm_q10 = length_mm > 0 ? fx_clamp(length_mm, 0, 2000000) * 1024 : 0;
+}
+
+uint8_t traj_start_circle(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
+                          int32_t radius_mm, int32_t speed_mm_s, int8_t dir, uint16_t laps,
+                          uint16_t rate_hz) {
+    return start_round(t, kTrajCircle, x0_mm_q10, y0_mm_q10, theta0_b32, radius_mm, speed_mm_s,
+                       dir, laps, rate_hz);
+}
+
+uint8_t traj_start_eight(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
+                         int32_t radius_mm, int32_t speed_mm_s, uint16_t laps, uint16_t rate_hz) {
+    // the same set-up as a CCW circle (one copy of the code in flash), then the kind
+    if (!traj_start_circle(t, x0_mm_q10, y0_mm_q10, theta0_b32, radius_mm, speed_mm_s, 1, laps,
+                           rate_hz)) {
+        return 0;
+    }
+    t->kind = kTrajEight;
+    return 1;
+}
+
+void traj_start_twist(TrajState* t) {
+    traj_reset(t);
+    t->kind = kTrajTwist;
+}
+
+void traj_twist_command(TrajState* t, int32_t v_mm_s, int32_t omega_mrad_s) {
+    if (t->kind != kTrajTwist) {
+        traj_start_twist(t);
+    }
+    t->tw_v_target = fx_clamp(v_mm_s, -100000, 100000) * 1024;
+    t->tw_w_target = traj_mrad_s_to_q15(fx_clamp(omega_mrad_s, -60000, 60000));
+    t->tw_age_ticks = 0;
+}
+
+void traj_stop(TrajState* t) { traj_reset(t); }
+
+TrajRef traj_step(TrajState* t) {
+    TrajRef r;
+    r.x_mm_q10 = 0;
+    r.y_mm_q10 = 0;
+    r.theta_b32 = 0;
+    r.v_mm_s_q10 = 0;
+    r.omega_rad_s_q15 = 0;
+    r.has_pose = 0;
+    t->timed_out = 0;
+    switch (t->kind) {
+        case kTrajLine: {
+            place(t, t->s_mm_q10, 0, &r);
+            r.theta_b32 = t->theta0_b32;
+            r.has_pose = 1;
+            if (!t->done) {
+                r.v_mm_s_q10 = t->v_mm_s_q10;
+                const uint32_t f = (uint32_t)t->s_frac_q16 + t->ds_frac_q16;
+                t->s_frac_q16 = (uint16_t)f;
+                t->s_mm_q10 += t->ds_mm_q10 + (int32_t)(f >> 16);
+                if (t->length_mm_q10 > 0 && fx_abs(t->s_mm_q10) >= t->length_mm_q10) {
+                    t->s_mm_q10 = t->s_mm_q10 < 0 ? -t->length_mm_q10 : t->length_mm_q10;
+                    t->done = 1;
+                }
+            }
+            break;
+        }
+        case kTrajCircle:
+        case kTrajEight: {
+            const int32_t sn = trig_sin_q15(t->phase_b32);
+            const int32_t cs = trig_cos_q15(t->phase_b32);
+            const int32_t lx = fx_mul_q15(t->radius_mm_q10, sn);
+            const int32_t ly = fx_mul_q15(t->radius_mm_q10, 32768 - cs);
+            place(t, lx, t->dir > 0 ? ly : -ly, &r);
+            r.theta_b32 = t->dir > 0 ? t->theta0_b32 + t->phase_b32 : t->theta0_b32 - t->phase_b32;
+            r.has_pose = 1;
+            if (!t->done) {
+                r.v_mm_s_q10 = t->v_mm_s_q10;
+                r.omega_rad_s_q15 = t->dir > 0 ? t->omega_rad_s_q15 : -t->omega_rad_s_q15;
+                const uint32_t next = t->phase_b32 + t->dphase_b32;
+                if (next < t->phase_b32) {  // completed a lap (phase wrapped)
+                    if (t->kind == kTrajEight) {
+                        t->dir = (int8_t)-t->dir;
+                        if (t->dir > 0 && t->laps != 0 && ++t->laps_done >= t->laps) {
+                            t->done = 1;
+                        }
+                    } else if (t->laps != 0 && ++t->laps_done >= t->laps) {
+                        t->done = 1;
+                    }
+                    if (t->done) {
+                        t->phase_b32 = 0;
+                        break;
+                    }
+                }
+                t->phase_b32 = next;
+            }
+            break;
+        }
+        case kTrajTwist: {
+            if (t->tw_age_ticks < 0xFFFFU) {
+                ++t->tw_age_ticks;
+            }
+            if (t->tw_timeout_ticks != 0 && t->tw_age_ticks == t->tw_timeout_ticks) {
+                t->tw_v_target = 0;
+                t->tw_w_target = 0;
+                t->timed_out = 1;
+            }
+            t->tw_v = toward(t->tw_v, t->tw_v_target, t->tw_dv_max);
+            t->tw_w = toward(t->tw_w, t->tw_w_target, t->tw_dw_max);
+            r.v_mm_s_q10 = t->tw_v;
+            r.omega_rad_s_q15 = t->tw_w;
+            break;
+        }
+        default:
+            break;
+    }
+    ++t->ticks;
+    return r;
+}
+
+}  // namespace fd

@@ -1,0 +1,85 @@
+// trajectory.h: on-board reference trajectories generated from time (tick count) in fixed point:
+// straight line, circle (radius, speed, direction), figure eight (two tangent circles, CCW then
+// CW), and a host-streamed twist (v, omega) with a command timeout that ramps to zero.
+//
+// Paths are laid out in the odometry frame from an origin pose (x0, y0, theta0); at t = 0 the
+// reference is at the origin, heading theta0. Circle/eight, with phase phi(t) = (v / R) t:
+//   local = (R sin phi, dir R (1 - cos phi)), heading = theta0 + dir phi, omega_r = dir v / R
+// The phase is a binary angle advanced by an exact integer per tick, so it never drifts.
+#pragma once
+#include <stdint.h>
+
+namespace fd {
+
+enum TrajKind : uint8_t {
+    kTrajNone = 0,    // no motion, reference = hold (v = omega = 0, no pose reference)
+    kTrajLine = 1,
+    kTrajCircle = 2,
+    kTrajEight = 3,
+    kTrajTwist = 4,   // host-streamed (v, omega); no pose reference
+};
+
+struct TrajRef {
+    int32_t x_mm_q10;
+    int32_t y_mm_q10;
+    uint32_t theta_b32;
+    int32_t v_mm_s_q10;
+    int32_t omega_rad_s_q15;
+    uint8_t has_pose;  // 0: velocity reference only (none / twist)
+};
+
+struct TrajState {
+    uint8_t kind;
+    int8_t dir;        // +1 CCW (left), -1 CW
+    uint8_t done;      // line reached its length / circle its laps
+    uint8_t timed_out; // twist: set on the tick the timeout fired (the controller clears state)
+    int32_t x0_mm_q10, y0_mm_q10;
+    uint32_t theta0_b32;
+    int32_t radius_mm_q10;
+    int32_t v_mm_s_q10;
+    int32_t omega_rad_s_q15;
+    uint32_t phase_b32;
+    uint32_t dphase_b32;    // per tick
+    int32_t s_mm_q10;       // line: travelled reference distance
+    int32_t ds_mm_q10;      // line: per tick, whole part
+    uint16_t ds_frac_q16;   // line: per tick, fraction (of 1/1024 mm) in Q16
+    uint16_t s_frac_q16;
+    int32_t length_mm_q10;  // line: 0 = endless
+    uint16_t laps;          // circle / eight: 0 = endless
+    uint16_t laps_done;
+    uint32_t ticks;
+    // twist
+    int32_t tw_v_target, tw_w_target;  // mm/s Q10, rad/s Q15
+    int32_t tw_v, tw_w;                // ramped values
+    uint16_t tw_age_ticks;             // ticks since the last twist command
+    uint16_t tw_timeout_ticks;
+    int32_t tw_dv_max;  // ramp limits per tick (mm/s Q10, rad/s Q15)
+    int32_t tw_dw_max;
+};
+
+void traj_reset(TrajState* t);  // kind = none
+// Ramp limits and timeout for the twist mode. accel in mm/s^2, ang_accel in mrad/s^2.
+void traj_config_twist(TrajState* t, uint16_t timeout_ms, int32_t accel_mm_s2,
+                       int32_t ang_accel_mrad_s2, uint16_t rate_hz);
+
+void traj_start_line(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
+                     int32_t speed_mm_s, int32_t length_mm, uint16_t rate_hz);
+// dir: +1 CCW, -1 CW. Returns 0 on invalid arguments (radius <= 0 or speed <= 0).
+uint8_t traj_start_circle(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
+                          int32_t radius_mm, int32_t speed_mm_s, int8_t dir, uint16_t laps,
+                          uint16_t rate_hz);
+uint8_t traj_start_eight(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
+                         int32_t radius_mm, int32_t speed_mm_s, uint16_t laps, uint16_t rate_hz);
+void traj_start_twist(TrajState* t);
+// A streamed twist command: v [mm/s], omega [mrad/s]; restarts the timeout.
+void traj_twist_command(TrajState* t, int32_t v_mm_s, int32_t omega_mrad_s);
+void traj_stop(TrajState* t);
+
+// The reference for the current tick, then advance time by one tick.
+TrajRef traj_step(TrajState* t);
+
+// mm/s <-> Q10, mrad/s -> rad/s Q15 helpers.
+static inline int32_t traj_mm_to_q10(int32_t mm) { return mm * 1024; }
+int32_t traj_mrad_s_to_q15(int32_t mrad_s);
+
+}  // namespace fd

@@ -1,0 +1,150 @@
+// trig.cpp: integer sin/cos (quarter-wave table + linear interpolation), atan2 (CORDIC), sqrt.
+#include "trig.h"
+
+#include "fd_pgm.h"
+
+namespace fd {
+
+namespace {
+
+// kSinQ15[i] = round(32768 * sin(i * (pi/2) / 128)), i = 0..128 (python3: see docs/control-law.md).
+const uint16_t kSinQ15[129] FD_PROGMEM = {
+    0, 402, 804, 1206, 1608, 2009, 2411, 2811, 3212, 3612, 4011, 4410,
+    4808, 5205, 5602, 5998, 6393, 6787, 7180, 7571, 7962, 8351, 8740, 9127,
+    9512, 9896, 10279, 10660, 11039, 11417, 11793, 12167, 12540, 12910, 13279, 13646,
+    14010, 14373, 14733, 15091, 15447, 15800, 16151, 16500, 16846, 17190, 17531, 17869,
+    18205, 18538, 18868, 19195, 19520, 19841, 20160, 20475, 20788, 21097, 21403, 21706,
+    22006, 22302, 22595, 22884, 23170, 23453, 23732, 24008, 24279, 24548, 24812, 25073,
+    25330, 25583, 25833, 26078, 26320, 26557, 26791, 27020, 27246, 27467, 27684, 27897,
+    28106, 28311, 28511, 28707, 28899, 29086, 29269, 29448, 29622, 29792, 29957, 30118,
+    30274, 30425, 30572, 30715, 30853, 30986, 31114, 31238, 31357, 31471, 31581, 31686,
+    31786, 31881, 31972, 32058, 32138, 32214, 32286, 32352, 32413, 32470, 32522, 32568,
+    32610, 32647, 32679, 32706, 32729, 32746, 32758, 32766, 32768,
+};
+
+// kAtanB32[i] = round(atan(2^-i) / (2 pi) * 2^32): CORDIC micro-rotation angles in binary angle.
+const uint32_t kAtanB32[24] FD_PROGMEM = {
+    536870912UL, 316933406UL, 167458907UL, 85004756UL, 42667331UL, 21354465UL,
+    10679838UL, 5340245UL, 2670163UL, 1335087UL, 667544UL, 333772UL,
+    166886UL, 83443UL, 41722UL, 20861UL, 10430UL, 5215UL,
+    2608UL, 1304UL, 652UL, 326UL, 163UL, 81UL,
+};
+
+}  // namespace
+
+int32_t trig_sin_q15(uint32_t angle_b32) {
+    const uint8_t quadrant = (uint8_t)(angle_b32 >> 30);
+    uint32_t r = angle_b32 & 0x3FFFFFFFUL;
+    if (quadrant & 1U) {
+        r = 0x40000000UL - r;  // mirror: sin(pi/2 + x) = sin(pi/2 - x)
+    }
+    const uint8_t idx = (uint8_t)(r >> 23);  // 0..128
+    int32_t v;
+    if (idx >= 128U) {
+        v = 32768;
+    } else {
+        const int32_t t0 = (int32_t)fd_pgm_read_u16(&kSinQ15[idx]);
+        const int32_t t1 = (int32_t)fd_pgm_read_u16(&kSinQ15[idx + 1U]);
+        const int32_t frac = (int32_t)((r >> 8) & 0x7FFFUL);  // Q15 position inside the segment
+        v = t0 + (((t1 - t0) * frac + 16384) >> 15);
+    }
+    return (quadrant & 2U) ? -v : v;
+}
+
+int32_t trig_cos_q15(uint32_t angle_b32) { return trig_sin_q15(angle_b32 + 0x40000000UL); }
+
+uint32_t trig_atan2_b32(int32_t y, int32_t x) {
+    if (x == 0 && y == 0) {
+        return 0;
+    }
+    // Pre-rotate into the right half plane (|angle| <= 90 deg) and scale so that the CORDIC
+    // growth (x 1.647) cannot overflow: inputs are shifted down to at most 2^29 in magnitude.
+    uint32_t angle = 0;
+    if (x < 0) {
+        // rotate by 180 deg: (x, y) -> (-x, -y); INT32_MIN cannot be negated, so halve first then
+        // (the loss of one bit is irrelevant at that magnitude).
+        if (x == INT32_MIN || y == INT32_MIN) {
+            x >>= 1;
+            y >>= 1;
+        }
+        x = -x;
+        y = -y;
+        angle = 0x80000000UL;
+    }
+    if (y == 0) {
+        return angle;  // exact on the axis (CORDIC would leave a residue of a few units)
+    }
+    const int32_t hi = INT32_C(1) << 29;
+    const int32_t lo = INT32_C(1) << 28;
+    while (x > hi || y > hi || y < -hi) {
+        x >>= 1;
+        y >>= 1;
+    }
+    // Scale small vectors up for resolution.
+    while (x < lo && y < lo && y > -lo) {
+        x *= 2;  // not <<: left-shifting a negative value is undefined in C++14
+        y *= 2;
+    }
+    for (uint8_t i = 0; i < 24U; ++i) {
+        const int32_t xs = x >> i;
+        const int32_t ys = y >> i;
+        const uint32_t a = fd_pgm_read_u32(&kAtanB32[i]);
+        if (y > 0) {
+            x += ys;
+            y -= xs;
+            angle += a;
+        } else {
+            x -= ys;
+            y += xs;
+            angle -= a;
+        }
+    }
+    return angle;
+}
+
+uint16_t trig_sqrt_u32(uint32_t v) {
+    uint32_t res = 0;
+    uint32_t bit = 1UL << 30;
+    while (bit > v) {
+        bit >>= 2;
+    }
+    while (bit != 0) {
+        if (v >= res + bit) {
+            v -= res + bit;
+            res = (res >> 1) + bit;
+        } else {
+            res >>= 1;
+        }
+        bit >>= 2;
+    }
+    return (uint16_t)res;  // floor(sqrt(v)) <= 65535
+}
+
+uint32_t trig_hypot(int32_t a, int32_t b) {
+    uint32_t ua = (uint32_t)(a < 0 ? -a : a);
+    uint32_t ub = (uint32_t)(b < 0 ? -b : b);
+    uint8_t shift = 0;
+    // Keep a^2 + b^2 inside 32 bits: both at most 46340 (2 * 46340^2 < 2^32); round when shifting.
+    while (ua > 46340UL || ub > 46340UL) {
+        ua = (ua + 1U) >> 1;
+        ub = (ub + 1U) >> 1;
+        ++shift;
+    }
+    return (uint32_t)trig_sqrt_u32(ua * ua + ub * ub) << shift;
+}
+
+int32_t trig_b32_to_rad_q15(int32_t angle_b32) {
+    // rad = b32 * 2 pi / 2^32; in Q15: b32 * pi / 2^16 = (b32 >> 12) * (pi * 2^11) >> 15 ... done
+    // in two steps to keep 32-bit products: (b32 >> 12) has |.| <= 2^19, pi*2^11 = 6434 (13 bits).
+    return (int32_t)(((angle_b32 >> 12) * 6434L + 16384L) >> 15);
+}
+
+uint32_t trig_rad_q15_to_b32(int32_t rad_q15) {
+    // b32 = rad_q15 * 2^17 / (2 pi) = rad_q15 * 20860.757. The integer part is multiplied modulo
+    // 2^32 (an angle wraps anyway), the fraction 0.757 ~ 194/256 is added separately.
+    const uint32_t whole = (uint32_t)rad_q15 * 20860UL;
+    const int32_t frac = (rad_q15 * INT32_C(194)) >> 8;  // |rad_q15| < 2^23 keeps this in range
+    return whole + (uint32_t)frac;
+}
+
+}  // namespace fd

@@ -1,0 +1,34 @@
+// trig.h: integer trigonometry on binary angles (2^32 = one turn), sqrt, hypot.
+//
+// Accuracy (checked by tests/core/test_fixed_trig.py):
+//   trig_sin_q15 / trig_cos_q15: |error| <= 2 LSB of Q15 (6.1e-5) over the whole circle.
+//   trig_atan2_b32: |error| < 2e-6 rad for vectors longer than 2^8 (24 CORDIC iterations).
+//   trig_sqrt_u32: exact floor(sqrt(v)); trig_hypot: floor-exact while both components are
+//   <= 46340, beyond that they are shifted down together with rounding (relative error < 2^-13).
+#pragma once
+#include <stdint.h>
+
+namespace fd {
+
+// Binary angle: uint32_t where 2^32 is one turn, so wrap-around is free and exact.
+constexpr uint32_t kB32HalfTurn = 0x80000000UL;
+constexpr uint32_t kB32QuarterTurn = 0x40000000UL;
+
+// sin/cos in Q15; the result is in [-32768, 32768] (32768 = exactly 1.0, hence int32_t).
+int32_t trig_sin_q15(uint32_t angle_b32);
+int32_t trig_cos_q15(uint32_t angle_b32);
+
+// atan2(y, x) as a binary angle; atan2(0, 0) = 0. Any int32 inputs.
+uint32_t trig_atan2_b32(int32_t y, int32_t x);
+
+// floor(sqrt(v)).
+uint16_t trig_sqrt_u32(uint32_t v);
+
+// sqrt(a^2 + b^2) for any int32 inputs (see accuracy above).
+uint32_t trig_hypot(int32_t a, int32_t b);
+
+// A signed binary angle (int32, +-2^31 = +-pi) in radians Q15 (pi = 102944), and back (mod 2 pi).
+int32_t trig_b32_to_rad_q15(int32_t angle_b32);
+uint32_t trig_rad_q15_to_b32(int32_t rad_q15);
+
+}  // namespace fd

@@ -1,0 +1,91 @@
+// wheel_control.cpp: see wheel_control.h.
+#include "wheel_control.h"
+
+#include "fixed.h"
+#include "motor_flc.h"
+
+namespace fd {
+
+namespace {
+constexpr int32_t kMaxWheelMmS = 4096;  // speed clamp, mm/s
+constexpr int32_t kMaxWheelErrMmS = 1024;  // |error| clamp for the PI (k_max = 2^21)
+}
+
+void wheel_config(WheelConfig* c, int32_t deadband_q15, int32_t kv_q8, int32_t kp_q8,
+                  int32_t ki_q8, int32_t i_max_q15, int32_t duty_max_q15, uint8_t inner_mode,
+                  int32_t flc_gain_q8, int32_t supply_mv, uint16_t rate_hz) {
+    c->duty_max_q15 = fx_clamp(duty_max_q15, 0, 32767);
+    c->deadband_q15 = fx_clamp(deadband_q15, 0, c->duty_max_q15);
+    c->kv_q8 = fx_clamp(kv_q8, 0, INT32_C(1) << 16);
+    pid_config(&c->pi, fx_clamp(i_max_q15, 0, 32767), c->duty_max_q15, 0, rate_hz, 8, kMaxWheelErrMmS);
+    c->g.kp = kp_q8;
+    c->g.ki = ki_q8;
+    c->g.kd = 0;
+    c->inner_mode = inner_mode == kInnerFlc ? kInnerFlc : kInnerPi;
+    c->flc_gain_q8 = fx_clamp(flc_gain_q8, 0, 4096);
+    if (supply_mv < 1000) {
+        supply_mv = 1000;
+    }
+    // duty_q15 per volt Q12, in Q8: 32768 / V_supply / 4096 * 256 = 2048000 / supply_mv
+    c->flc_k_q8 = (int32_t)(INT32_C(2048000) / supply_mv);
+}
+
+int32_t wheel_rpm_factor(int32_t wheel_diam_um) {
+    if (wheel_diam_um < 1000) {
+        wheel_diam_um = 1000;
+    }
+    // rpm = v [mm/s] * 60 / (pi D [mm]); Q4 and Q16: v * 60 * 16 * 2^16 * 1000 / (pi D_um)
+    constexpr int32_t kNum = (int32_t)(INT64_C(60) * 16 * 65536 * 1000 * 1000000 / 3141593 / 1000);
+    return fx_muldiv(kNum, 1000, wheel_diam_um);
+}
+
+void wheel_reset(WheelState* s) {
+    pid_reset(&s->pi);
+    s->flc_acc_q15 = 0;
+    s->ff_q15 = 0;
+    s->duty_q15 = 0;
+}
+
+void wheel_clear_integral(WheelState* s) {
+    pid_clear_integral(&s->pi);
+    s->flc_acc_q15 = 0;
+}
+
+int32_t wheel_feedforward_q15(const WheelConfig* c, int32_t target_mm_s_q10) {
+    const int32_t v_mm_s = fx_clamp((target_mm_s_q10 + 512) >> 10, -kMaxWheelMmS, kMaxWheelMmS);
+    if (v_mm_s == 0) {
+        return 0;
+    }
+    const int32_t back_emf = (v_mm_s * c->kv_q8 + 128) >> 8;
+    const int32_t ff = back_emf + (v_mm_s > 0 ? c->deadband_q15 : -c->deadband_q15);
+    return fx_clamp(ff, -c->duty_max_q15, c->duty_max_q15);
+}
+
+int32_t wheel_step(WheelState* s, const WheelConfig* c, int32_t rpm_factor_q16,
+                   int32_t target_mm_s_q10, int32_t measured_mm_s_q10) {
+    const int32_t ff = wheel_feedforward_q15(c, target_mm_s_q10);
+    s->ff_q15 = ff;
+    int32_t fb;
+    if (c->inner_mode == kInnerFlc) {
+        // x = 175 RPM + (measured - target) [RPM Q4]
+        const int32_t t_mm = fx_clamp((target_mm_s_q10 + 512) >> 10, -kMaxWheelMmS, kMaxWheelMmS);
+        const int32_t m_mm = fx_clamp((measured_mm_s_q10 + 512) >> 10, -kMaxWheelMmS, kMaxWheelMmS);
+        // k ~ 2^17.8 for an 85 mm wheel, clamped to 2^18: |m - t| <= 2^13 times k/4 fits 31 bits
+        const int32_t k = fx_clamp(rpm_factor_q16, 0, INT32_C(1) << 18);
+        const int32_t err_rpm_q4 = (int32_t)(((m_mm - t_mm) * (k >> 2) + (1 << 13)) >> 14);
+        const int32_t dv_q12 = motor_flc_volts_q12(kMotorFlcCenterRpmQ4 + err_rpm_q4) -
+                               kMotorFlcNeutralVoltsQ12;
+        // duty step = gain * dV * (32768 / V_supply): (dv * gain) >> 8 (<= 2^18), * k_q8 >> 8
+        const int32_t step = ((((dv_q12 * c->flc_gain_q8) >> 8) * c->flc_k_q8) + 128) >> 8;
+        s->flc_acc_q15 = fx_clamp(s->flc_acc_q15 + step, -c->duty_max_q15, c->duty_max_q15);
+        fb = s->flc_acc_q15;
+    } else {
+        const int32_t e_mm_s = (target_mm_s_q10 - measured_mm_s_q10 + 512) >> 10;
+        fb = pid_step(&s->pi, &c->pi, &c->g, e_mm_s, 0, 1);
+    }
+    const int32_t duty = fx_clamp(ff + fb, -c->duty_max_q15, c->duty_max_q15);
+    s->duty_q15 = duty;
+    return duty;
+}
+
+}  // namespace fd

@@ -1,0 +1,308 @@
+"""Pythonic wrappers over the native core: a whole ``Core`` and its modules for unit tests.
+
+Units follow the C++ (see docs/control-law.md): positions mm Q10, angles binary (2^32 = a turn),
+rates rad/s Q15, speeds mm/s Q10, motor commands duty/255.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+from typing import Final
+
+from fuzzydrive.native import load
+
+Q10: Final = 1024.0
+B32_PER_RAD: Final = 2.0**32 / (2.0 * math.pi)
+
+# fd::TrajKind
+TRAJ_NONE: Final = 0
+TRAJ_LINE: Final = 1
+TRAJ_CIRCLE: Final = 2
+TRAJ_EIGHT: Final = 3
+TRAJ_TWIST: Final = 4
+
+
+def rad_to_b32(rad: float) -> int:
+    """Radians to a binary angle (uint32, 2^32 = one turn)."""
+    return round(rad * B32_PER_RAD) % (1 << 32)
+
+
+def b32_to_rad(b32: int) -> float:
+    """A binary angle (any int, taken modulo 2^32) to radians in [-pi, pi)."""
+    v = b32 % (1 << 32)
+    if v >= 1 << 31:
+        v -= 1 << 32
+    return v / B32_PER_RAD
+
+
+def _buf(size: int) -> ctypes.Array[ctypes.c_uint64]:
+    # 8-byte aligned storage for a C++ object of `size` bytes.
+    return (ctypes.c_uint64 * ((size + 7) // 8))()
+
+
+class Core:
+    """One control-core instance (the firmware's ``fd::App``) in a Python-owned buffer."""
+
+    def __init__(self, reset_cause: int = 0, simulator: bool = True) -> None:
+        self._lib = load()
+        if self._lib.fd_core_alignof() > 8:
+            raise RuntimeError("fd::App needs more than 8-byte alignment")
+        self._mem = _buf(self._lib.fd_core_sizeof())
+        self._ptr = self._lib.fd_core_init(self._mem, reset_cause, 1 if simulator else 0)
+        names = self._lib.fd_core_state_names().decode()
+        self._names = names.split(",")
+        self._state_buf = (ctypes.c_int32 * len(self._names))()
+        self._pl = ctypes.c_int16()
+        self._pr = ctypes.c_int16()
+        self._tx = (ctypes.c_uint8 * 4096)()
+
+    # ---- the HAL entry points ----
+    def step(self, enc_left: int, enc_right: int, prev_exec_us: int = 0) -> tuple[int, int]:
+        """One 50 Hz tick from cumulative encoder counts; returns (pwm_left, pwm_right) [/255]."""
+        self._lib.fd_core_step(
+            self._ptr,
+            enc_left,
+            enc_right,
+            prev_exec_us,
+            ctypes.byref(self._pl),
+            ctypes.byref(self._pr),
+        )
+        return self._pl.value, self._pr.value
+
+    def feed(self, data: bytes) -> None:
+        """Bytes received from the host (any chunking)."""
+        for off in range(0, len(data), 0xFFFF):
+            chunk = data[off : off + 0xFFFF]
+            arr = (ctypes.c_uint8 * len(chunk)).from_buffer_copy(chunk)
+            self._lib.fd_core_feed(self._ptr, arr, len(chunk))
+
+    def take_tx(self) -> bytes:
+        """All bytes queued for transmission."""
+        out = bytearray()
+        while True:
+            n = self._lib.fd_core_take_tx(self._ptr, self._tx, len(self._tx))
+            if n == 0:
+                return bytes(out)
+            out += bytes(self._tx[:n])
+
+    # ---- state and direct controls ----
+    def state(self) -> dict[str, int]:
+        """Internal state by name (see fd_core_state_names in core_abi.cpp)."""
+        n = self._lib.fd_core_state(self._ptr, self._state_buf, len(self._names))
+        return dict(zip(self._names[:n], self._state_buf[:n], strict=True))
+
+    def pose(self) -> tuple[float, float, float]:
+        """Odometry pose (x [m], y [m], theta [rad])."""
+        s = self.state()
+        return s["x_mm_q10"] / Q10 / 1000, s["y_mm_q10"] / Q10 / 1000, b32_to_rad(s["theta_b32"])
+
+    def arm(self) -> bool:
+        return bool(self._lib.fd_core_arm(self._ptr))
+
+    def estop(self) -> None:
+        self._lib.fd_core_estop(self._ptr)
+
+    def set_pose(self, x_m: float, y_m: float, theta_rad: float) -> None:
+        self._lib.fd_core_set_pose(
+            self._ptr, round(x_m * 1000 * Q10), round(y_m * 1000 * Q10), rad_to_b32(theta_rad)
+        )
+
+    def start_trajectory(
+        self,
+        kind: int,
+        *,
+        speed_mm_s: int,
+        radius_mm: int = 0,
+        length_mm: int = 0,
+        direction: int = 1,
+        laps: int = 0,
+        origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    ) -> bool:
+        """Start a trajectory with its origin at ``origin`` (x [m], y [m], theta [rad])."""
+        x0, y0, th0 = origin
+        return bool(
+            self._lib.fd_core_start_traj(
+                self._ptr,
+                kind,
+                round(x0 * 1000 * Q10),
+                round(y0 * 1000 * Q10),
+                rad_to_b32(th0),
+                speed_mm_s,
+                radius_mm,
+                length_mm,
+                direction,
+                laps,
+            )
+        )
+
+    def twist(self, v_mm_s: int, omega_mrad_s: int) -> None:
+        self._lib.fd_core_twist(self._ptr, v_mm_s, omega_mrad_s)
+
+    def param_set(self, pid: int, value: int) -> int:
+        """0 ok, 1 unknown id, 2 out of range (nothing changed)."""
+        return int(self._lib.fd_core_param_set(self._ptr, pid, value))
+
+    def param_get(self, pid: int) -> int:
+        return int(self._lib.fd_core_param_get(self._ptr, pid))
+
+    def params_block(self) -> bytes:
+        """The EEPROM image of the current parameters."""
+        cap = self._lib.fd_params_block_max()
+        buf = (ctypes.c_uint8 * cap)()
+        n = self._lib.fd_core_params_serialize(self._ptr, buf, cap)
+        return bytes(buf[:n])
+
+    def params_load_block(self, block: bytes) -> bool:
+        """Load an EEPROM image; False (nothing changed) when it is invalid."""
+        arr = (ctypes.c_uint8 * max(1, len(block))).from_buffer_copy(block or b"\0")
+        return bool(self._lib.fd_core_params_deserialize(self._ptr, arr, len(block)))
+
+
+class Pid:
+    """fd::PidState + fd::PidConfig."""
+
+    def __init__(
+        self,
+        *,
+        i_max: int,
+        out_max: int,
+        n_milli: int = 0,
+        rate_hz: int = 50,
+        gain_shift: int = 12,
+        in_max: int = 32768,
+    ) -> None:
+        self._lib = load()
+        self._st = _buf(self._lib.fd_pid_sizeof_state())
+        self._cfg = _buf(self._lib.fd_pid_sizeof_config())
+        self._lib.fd_pid_config(self._cfg, i_max, out_max, n_milli, rate_hz, gain_shift, in_max)
+        self._lib.fd_pid_reset(self._st)
+
+    def step(self, kp: int, ki: int, kd: int, e: int, de: int | None = None) -> int:
+        has_de = de is not None
+        return int(
+            self._lib.fd_pid_step(
+                self._st, self._cfg, kp, ki, kd, e, de if de is not None else 0, int(has_de)
+            )
+        )
+
+    @property
+    def integral(self) -> int:
+        return int(self._lib.fd_pid_integral(self._st))
+
+
+class Odometry:
+    """fd::OdometryState + fd::OdometryConfig."""
+
+    def __init__(
+        self,
+        *,
+        wheel_diam_um: int = 85000,
+        counts_per_rev: int = 360,
+        wheelbase_um: int = 250000,
+        corr_left_ppm: int = 0,
+        corr_right_ppm: int = 0,
+        corr_base_ppm: int = 0,
+        rate_hz: int = 50,
+    ) -> None:
+        self._lib = load()
+        self._st = _buf(self._lib.fd_odo_sizeof_state())
+        self._cfg = _buf(self._lib.fd_odo_sizeof_config())
+        ok = self._lib.fd_odo_config(
+            self._cfg,
+            wheel_diam_um,
+            counts_per_rev,
+            wheelbase_um,
+            corr_left_ppm,
+            corr_right_ppm,
+            corr_base_ppm,
+            rate_hz,
+        )
+        if not ok:
+            raise ValueError("odometry geometry refused")
+        self._lib.fd_odo_reset(self._st)
+        self._out = (ctypes.c_int32 * 7)()
+
+    def update(self, enc_left: int, enc_right: int) -> None:
+        self._lib.fd_odo_update(self._st, self._cfg, enc_left, enc_right)
+
+    def read(self) -> dict[str, int]:
+        self._lib.fd_odo_read(self._st, self._out)
+        keys = ("x_mm_q10", "y_mm_q10", "theta_b32", "v_l", "v_r", "omega_q15", "fault")
+        return dict(zip(keys, self._out, strict=True))
+
+    def pose(self) -> tuple[float, float, float]:
+        """(x [m], y [m], theta [rad])."""
+        r = self.read()
+        return r["x_mm_q10"] / Q10 / 1000, r["y_mm_q10"] / Q10 / 1000, b32_to_rad(r["theta_b32"])
+
+
+class Trajectory:
+    """fd::TrajState."""
+
+    KEYS: Final = ("x_mm_q10", "y_mm_q10", "theta_b32", "v_mm_s_q10", "omega_q15", "has_pose")
+
+    def __init__(
+        self, *, timeout_ms: int = 500, accel_mm_s2: int = 1000, ang_accel_mrad_s2: int = 20000
+    ) -> None:
+        self._lib = load()
+        self._st = _buf(self._lib.fd_traj_sizeof())
+        self._lib.fd_traj_init(self._st, timeout_ms, accel_mm_s2, ang_accel_mrad_s2)
+        self._out = (ctypes.c_int32 * 8)()
+
+    def start(
+        self,
+        kind: int,
+        *,
+        speed_mm_s: int,
+        radius_mm: int = 0,
+        length_mm: int = 0,
+        direction: int = 1,
+        laps: int = 0,
+        origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    ) -> bool:
+        x0, y0, th0 = origin
+        return bool(
+            self._lib.fd_traj_start(
+                self._st,
+                kind,
+                round(x0 * 1000 * Q10),
+                round(y0 * 1000 * Q10),
+                rad_to_b32(th0),
+                speed_mm_s,
+                radius_mm,
+                length_mm,
+                direction,
+                laps,
+            )
+        )
+
+    def twist(self, v_mm_s: int, omega_mrad_s: int) -> None:
+        self._lib.fd_traj_twist(self._st, v_mm_s, omega_mrad_s)
+
+    def step(self) -> dict[str, int]:
+        """The reference for this tick (then time advances by one tick)."""
+        self._lib.fd_traj_step(self._st, self._out)
+        d = dict(zip(self.KEYS, self._out[:6], strict=True))
+        d["done"] = self._out[6]
+        d["timed_out"] = self._out[7]
+        return d
+
+
+def tracking_errors(
+    pose: tuple[int, int, int], ref: tuple[int, int, int], alpha_mm_per_rad: int
+) -> dict[str, int]:
+    """fd::tracking_errors for poses (x_mm_q10, y_mm_q10, theta_b32)."""
+    out = (ctypes.c_int32 * 5)()
+    load().fd_tracking_errors(
+        pose[0],
+        pose[1],
+        pose[2] % (1 << 32),
+        ref[0],
+        ref[1],
+        ref[2] % (1 << 32),
+        alpha_mm_per_rad,
+        out,
+    )
+    keys = ("ex_mm_q10", "ey_mm_q10", "eth_b32", "eth_rad_q15", "e_comp_mm_q10")
+    return dict(zip(keys, out, strict=True))
