@@ -28,7 +28,7 @@ lint: setup
 	$(VENV)/bin/ruff format --check host sim tests bench
 
 typecheck: setup
-	$(VENV)/bin/mypy -p fuzzydrive
+	$(VENV)/bin/mypy -p fuzzydrive -p fuzzydrive_sim
 
 # The same flags as the regenerate command in each header's banner.
 GAIN_FLAGS  := --grid 17 --format int16
@@ -48,6 +48,8 @@ check-generated: setup
 
 bench: setup
 	$(PY) bench/bench_compile.py
+	$(PY) bench/bench_core_step.py
+	$(PY) bench/bench_sim.py
 
 clean:
 	rm -rf $(VENV) build out .pytest_cache .mypy_cache .ruff_cache

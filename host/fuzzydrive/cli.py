@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -25,10 +26,12 @@ def build_parser() -> argparse.ArgumentParser:
     from fuzzydrive.demo import add_parser as add_demo
     from fuzzydrive.fuzzy.cli import add_parser as add_fis
     from fuzzydrive.protocol.cli import add_parser as add_protocol
+    from fuzzydrive_sim.cli import add_parser as add_sim
 
     add_fis(sub)
     add_compile(sub)
     add_protocol(sub)
+    add_sim(sub)
     add_demo(sub)
     return parser
 
@@ -41,6 +44,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CliError as exc:
         print(f"fuzzydrive: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader went away (`fuzzydrive param list | head`): not an error of ours.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
+    except KeyboardInterrupt:
+        print("fuzzydrive: interrupted", file=sys.stderr)
+        return 130
     return result
 
 

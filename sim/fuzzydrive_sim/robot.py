@@ -1,0 +1,257 @@
+"""The simulated robot: the plant plus the firmware's own C++ core (``fuzzydrive.native``).
+
+One :meth:`SimRobot.tick` is one 50 Hz control period, in the order of the Uno firmware's loop:
+
+1. the bytes the host sent during the previous period are fed to the core (at most one
+   period's worth at the link's baud rate, the rest waits, as in a UART);
+2. the encoders are sampled (time ``t = ticks x 20 ms``) and handed to the core's step;
+3. the core's TX bytes of the tick are taken (at most ``baud/10/50`` bytes per tick when the
+   core allows a cap; its TX ring drops and counts what does not fit, as on the robot), followed
+   by a simulator-only SIM_GROUND_TRUTH frame with the true pose at the same instant;
+4. the motor commands are applied to the plant for the next 20 ms.
+
+The core boots disarmed and sends HELLO at construction (read it with :meth:`take_boot`, or it
+precedes the first tick's bytes). The controller is never re-implemented in Python.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+
+from fuzzydrive_sim.plant import PRESETS, Plant, RobotParams, apply_disturbance
+from fuzzydrive_sim.robotfile import RobotFileError, load_robot, parse_override, validate
+
+#: Protocol id of the simulator-only ground-truth message (messages.toml, 0xE0-0xFE range).
+GROUND_TRUTH_MESSAGE = "SIM_GROUND_TRUTH"
+
+
+class Controller(Protocol):
+    """What the simulator needs from a control core (``fuzzydrive.native.Core`` fits)."""
+
+    def step(self, enc_left: int, enc_right: int, prev_exec_us: int = 0) -> tuple[int, int]:
+        """One tick from cumulative encoder counts; returns PWM duties [duty/255]."""
+        ...
+
+    def feed(self, data: bytes) -> None:
+        """Bytes received from the host."""
+        ...
+
+    def take_tx(self) -> bytes:
+        """Bytes the core queued for transmission."""
+        ...
+
+
+def make_core() -> Controller:
+    """A fresh firmware core built for the host (flags: simulator)."""
+    from fuzzydrive.native import Core
+
+    core: Controller = Core(simulator=True)
+    return core
+
+
+def hello_request_frame() -> bytes:
+    """Wire bytes of a HELLO_REQUEST (frozen seed: valid for any schema)."""
+    from fuzzydrive.protocol import DEFAULT
+
+    return DEFAULT.encode_frame("HELLO_REQUEST", 0)
+
+
+class SimRobot:
+    """A simulated robot: plant + firmware core, advanced tick by tick.
+
+    Parameters
+    ----------
+    params : RobotParams, optional
+        The robot (default: the default robot file).
+    seed : int
+        Seed of the plant's random generator (numpy PCG64): same seed, same bytes.
+    disturbance : str, optional
+        Disturbance preset applied over ``params`` (``nominal``, ``slip``, ``odobias``, ``all``).
+    core_factory : callable, optional
+        Builds the controller (default: the firmware core, :func:`make_core`).
+
+    Attributes
+    ----------
+    plant : Plant
+        The physics (true pose, wheel speeds, encoder state).
+    core : Controller
+        The firmware core.
+    ticks : int
+        Control ticks run.
+    """
+
+    def __init__(
+        self,
+        params: RobotParams | None = None,
+        seed: int = 0,
+        disturbance: str | None = None,
+        core_factory: Callable[[], Controller] | None = None,
+    ) -> None:
+        base = params if params is not None else load_robot()
+        self.params = apply_disturbance(base, disturbance)
+        self.seed = seed
+        self.rng = np.random.Generator(np.random.PCG64(seed))
+        self.plant = Plant(self.params, self.rng)
+        self.core = (core_factory or make_core)()
+        sp = self.params.sim
+        self.period_ms = 1000 // sp.loop_hz
+        self.tick_budget = sp.baud // 10 // sp.loop_hz if sp.baud > 0 else 0
+        self._capped = self._core_takes_cap()
+        self._rx = bytearray()
+        self.ticks = 0
+        self.last_pwm = (0, 0)
+        self._gt_seq = 0
+        self._gt_encode: Callable[[int, int, int, int, int], bytes] | None = None
+        if sp.ground_truth:
+            self._gt_encode = _ground_truth_encoder()
+        self._boot = self._take_tx()
+
+    def _core_takes_cap(self) -> bool:
+        try:
+            sig = inspect.signature(self.core.take_tx)
+        except (TypeError, ValueError):
+            return False
+        return "max_bytes" in sig.parameters
+
+    def _take_tx(self) -> bytes:
+        if self._capped and self.tick_budget:
+            take: Callable[..., bytes] = self.core.take_tx
+            return take(max_bytes=self.tick_budget)
+        return self.core.take_tx()
+
+    @property
+    def t_s(self) -> float:
+        """Simulated time [s]."""
+        return self.ticks * self.period_ms / 1000.0
+
+    def take_boot(self) -> bytes:
+        """The bytes the core sent at boot (HELLO), once; empty afterwards."""
+        out, self._boot = self._boot, b""
+        return out
+
+    def receive(self, data: bytes) -> None:
+        """Bytes from the host; delivered to the core at the start of the next tick."""
+        self._rx += data
+
+    def request_hello(self) -> None:
+        """Ask the core for a HELLO as a host would (used on a new connection)."""
+        self._rx += hello_request_frame()
+
+    def tick(self) -> bytes:
+        """Run one control tick; return the bytes the robot sent during it."""
+        if self._rx:
+            if self.tick_budget and len(self._rx) > self.tick_budget:
+                chunk = bytes(self._rx[: self.tick_budget])
+                del self._rx[: self.tick_budget]
+            else:
+                chunk = bytes(self._rx)
+                self._rx.clear()
+            self.core.feed(chunk)
+        plant = self.plant
+        enc_l, enc_r = plant.encoder_counts()
+        t_ms = self.ticks * self.period_ms
+        pwm = self.core.step(enc_l, enc_r, 0)
+        out = self._take_tx()
+        if self._boot:
+            out = self._boot + out
+            self._boot = b""
+        if self._gt_encode is not None:
+            x, y, th = plant.pose()
+            out += self._gt_encode(
+                self._gt_seq,
+                t_ms & 0xFFFFFFFF,
+                _sat32(round(x * 1e6)),
+                _sat32(round(y * 1e6)),
+                max(-3141593, min(3141593, round(th * 1e6))),
+            )
+            self._gt_seq = (self._gt_seq + 1) & 0xFF
+        plant.advance(pwm[0], pwm[1])
+        self.last_pwm = pwm
+        self.ticks += 1
+        return out
+
+    def run(self, seconds: float) -> bytes:
+        """Run ticks for ``seconds`` of simulated time [s]; return all bytes sent."""
+        n = math.ceil(seconds * 1000.0 / self.period_ms - 1e-9)
+        return b"".join(self.tick() for _ in range(n))
+
+
+def build_robot(
+    robot: str | None = None,
+    disturbance: str | None = None,
+    seed: int = 0,
+    overrides: tuple[str, ...] | list[str] = (),
+    core_factory: Callable[[], Controller] | None = None,
+) -> SimRobot:
+    """A simulated robot from the user-facing options (CLI and ``sim://`` URL).
+
+    Parameters
+    ----------
+    robot : str, optional
+        Robot file path (default: ``sim/robots/default.toml``).
+    disturbance : str, optional
+        Disturbance preset (``nominal``, ``slip``, ``odobias``, ``all``); None = the file's.
+    seed : int
+        Random seed (>= 0).
+    overrides : sequence of str
+        ``section.key=value`` overrides applied after the preset, validated like the file.
+
+    Raises
+    ------
+    RobotFileError
+        Bad robot file, override, preset name or seed (the message names the culprit).
+    """
+    if seed < 0:
+        raise RobotFileError(f"seed = {seed}: must be >= 0")
+    if disturbance is not None and disturbance not in PRESETS:
+        raise RobotFileError(f"unknown disturbance {disturbance!r}; known: {', '.join(PRESETS)}")
+    params = apply_disturbance(load_robot(robot), disturbance)
+    if overrides:
+        data: dict[str, dict[str, object]] = {}
+        for text in overrides:
+            section, key, value = parse_override(text)
+            data.setdefault(section, {})[key] = value
+        params = validate(data, base=params)
+    return SimRobot(params, seed=seed, core_factory=core_factory)
+
+
+def _ground_truth_encoder() -> Callable[[int, int, int, int, int], bytes]:
+    """Fast encoder of SIM_GROUND_TRUTH frames through the codec's framing (COBS, CRC seed).
+
+    The payload is packed with ``struct`` when the definition's layout is the expected
+    ``u32 t_ms, i32 x_um, i32 y_um, i32 theta_urad`` (checked against the codec's own encoder
+    once); otherwise the codec's generic (slower) field encoder is used.
+    """
+    import struct
+
+    from fuzzydrive.protocol import DEFAULT
+
+    mdef = DEFAULT.message_def(GROUND_TRUTH_MESSAGE)
+    names = ("t_ms", "x_um", "y_um", "theta_urad")
+
+    def generic(seq: int, t_ms: int, x_um: int, y_um: int, th_urad: int) -> bytes:
+        vals = dict(zip(names, (t_ms, x_um, y_um, th_urad), strict=True))
+        return DEFAULT.encode_frame(GROUND_TRUTH_MESSAGE, seq, **vals)
+
+    pack = struct.Struct("<Iiii").pack
+    frame_raw = DEFAULT.frame_raw
+    msg_id = mdef.id
+
+    def fast(seq: int, t_ms: int, x_um: int, y_um: int, th_urad: int) -> bytes:
+        return frame_raw(msg_id, seq, pack(t_ms, x_um, y_um, th_urad))
+
+    sample = (7, 123456, -2345678, 987654, -3141593)
+    try:
+        same = fast(*sample) == generic(*sample)
+    except (struct.error, ValueError):
+        same = False
+    return fast if same else generic
+
+
+def _sat32(v: int) -> int:
+    return max(-(2**31), min(2**31 - 1, v))

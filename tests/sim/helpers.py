@@ -1,0 +1,124 @@
+"""Shared helpers of the simulator tests: protocol frames and a pty server subprocess."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from fuzzydrive.protocol import DEFAULT as CODEC  # re-exported for the tests
+from fuzzydrive.protocol import Message
+
+ROOT = Path(__file__).resolve().parents[2]
+__all__ = [
+    "CODEC",
+    "E",
+    "circle_commands",
+    "decode",
+    "frame",
+    "line_commands",
+    "named",
+    "pty_server",
+    "read_until",
+    "sim_env",
+]
+E = CODEC.enums
+
+
+def frame(name: str, seq: int = 0, **fields: int) -> bytes:
+    """Wire bytes of one command."""
+    return CODEC.encode_frame(name, seq, **fields)
+
+
+def circle_commands(radius_mm: int = 500, speed_mm_s: int = 200) -> bytes:
+    """ARM, SET_MODE hybrid, START_TRAJECTORY circle."""
+    return (
+        frame("ARM", 1)
+        + frame("SET_MODE", 2, controller=int(E["ControllerMode"]["HYBRID"]), inner=0)
+        + frame(
+            "START_TRAJECTORY",
+            3,
+            kind=int(E["TrajectoryKind"]["CIRCLE"]),
+            speed_mm_s=speed_mm_s,
+            radius_mm=radius_mm,
+            length_mm=0,
+            direction=1,
+            laps=0,
+            duration_ms=0,
+        )
+    )
+
+
+def line_commands(length_mm: int, speed_mm_s: int = 200) -> bytes:
+    """ARM, START_TRAJECTORY line."""
+    return frame("ARM", 1) + frame(
+        "START_TRAJECTORY",
+        2,
+        kind=int(E["TrajectoryKind"]["LINE"]),
+        speed_mm_s=speed_mm_s,
+        radius_mm=0,
+        length_mm=length_mm,
+        direction=1,
+        laps=0,
+        duration_ms=0,
+    )
+
+
+def decode(data: bytes) -> list[Message]:
+    """Every valid message in ``data``."""
+    return CODEC.decode_frames(data)
+
+
+def named(msgs: list[Message], name: str) -> list[Message]:
+    return [m for m in msgs if m.name == name]
+
+
+def sim_env() -> dict[str, str]:
+    env = dict(os.environ)
+    extra = [str(ROOT / "sim"), str(ROOT / "host")]
+    env["PYTHONPATH"] = os.pathsep.join([*extra, env.get("PYTHONPATH", "")])
+    return env
+
+
+@contextmanager
+def pty_server(*args: str) -> Iterator[tuple[subprocess.Popen[str], str]]:
+    """``python -m fuzzydrive_sim.cli ARGS`` in a subprocess; yields (process, port path)."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fuzzydrive_sim.cli", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=sim_env(),
+    )
+    try:
+        assert proc.stdout is not None
+        port = proc.stdout.readline().strip()
+        if not port:
+            err = proc.stderr.read() if proc.stderr else ""
+            raise AssertionError(f"server printed no port: {err}")
+        yield proc, port
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+def read_until(port: object, n_telemetry: int, timeout_s: float = 10.0) -> bytes:
+    """Read from a pyserial port until ``n_telemetry`` TELEMETRY frames were seen."""
+    dec = CODEC.decoder()
+    out = bytearray()
+    count = 0
+    deadline = time.monotonic() + timeout_s
+    while count < n_telemetry and time.monotonic() < deadline:
+        chunk = port.read(256)  # type: ignore[attr-defined]
+        out += chunk
+        count += sum(1 for m in dec.feed(chunk) if m.name == "TELEMETRY")
+    return bytes(out)

@@ -1,0 +1,172 @@
+"""The ports: pty server (subprocess) and sim:// URL give the same robot; reconnects; garbage."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+import serial
+
+from fuzzydrive_sim.protocol_sim import URL_PARAMS, parse_sim_url
+from fuzzydrive_sim.urls import register
+
+from .helpers import CODEC, circle_commands, decode, frame, named, pty_server, read_until
+
+register()
+
+N_TLM = 100
+
+
+def _first(data: bytes, n: int) -> list[bytes]:
+    """The first ``n`` TELEMETRY frames (wire bytes) and the HELLO before them."""
+    frames = [f + b"\x00" for f in data.split(b"\x00") if f]
+    out = []
+    for f in frames:
+        m = decode(f)
+        if m and m[0].name in ("HELLO", "TELEMETRY", "SIM_GROUND_TRUTH"):
+            out.append(f)
+        if sum(1 for g in out if decode(g)[0].name == "TELEMETRY") >= n:
+            break
+    return out
+
+
+def test_pty_and_url_serve_the_same_bytes() -> None:
+    with serial.serial_for_url("sim://?seed=11&speed=max&disturbance=all", timeout=1) as s:
+        url_data = read_until(s, N_TLM)
+    with (
+        pty_server("--seed", "11", "--speed", "max", "--disturbance", "all") as (_, port),
+        serial.Serial(port, 115200, timeout=1) as p,
+    ):
+        pty_data = read_until(p, N_TLM)
+    a, b = _first(url_data, N_TLM), _first(pty_data, N_TLM)
+    assert decode(a[0])[0].name == "HELLO"
+    assert len(a) >= 2 * N_TLM
+    assert a == b
+
+
+def test_url_commands_and_virtual_time() -> None:
+    with serial.serial_for_url("sim://?seed=1&speed=max", timeout=2.0) as s:
+        s.write(circle_commands())
+        data = s.read(100000)  # timeout in simulated seconds: 2 s of robot output
+        msgs = decode(data)
+        tlm = named(msgs, "TELEMETRY")
+        assert 99 <= len(tlm) <= 101
+        assert [m["msg_id"] for m in named(msgs, "ACK")] == [0x11, 0x15, 0x16]
+        assert tlm[-1]["state"] == CODEC.enums["SafetyState"]["ARMED"]
+        s.timeout = 0
+        assert s.in_waiting > 0  # runs a tick when nothing is waiting
+        s.reset_input_buffer()
+        assert len(s.read(10)) > 0
+
+
+def test_url_paced_follows_the_wall_clock() -> None:
+    with serial.serial_for_url("sim://?speed=1&truth=0", timeout=0.1) as s:
+        t0 = time.monotonic()
+        data = bytearray()
+        while time.monotonic() - t0 < 0.5:
+            data += s.read(4096)
+        n = len(named(decode(bytes(data)), "TELEMETRY"))
+        assert 15 <= n <= 30, n
+        assert not named(decode(bytes(data)), "SIM_GROUND_TRUTH")
+
+
+@pytest.mark.parametrize(
+    ("url", "message"),
+    [
+        ("sim://?sed=1", "unknown parameter 'sed'; valid: " + ", ".join(URL_PARAMS)),
+        ("sim://?seed=x", "seed='x' is not an integer"),
+        ("sim://?speed=fast", "speed 'fast'"),
+        ("sim://?disturbance=windy", "unknown disturbance 'windy'"),
+        ("sim://?set=motor.tau_s=0", "motor.tau_s = 0.0: must be in (0, 10] s"),
+        ("sim://?truth=yes", "truth='yes'"),
+        ("sim://host/x", "takes only ?parameters"),
+    ],
+)
+def test_bad_urls_are_refused(url: str, message: str) -> None:
+    with pytest.raises(ValueError) as exc:
+        serial.serial_for_url(url)
+    assert message in str(exc.value)
+
+
+def test_parse_url_defaults() -> None:
+    o = parse_sim_url("sim://")
+    assert o["seed"] == 0 and o["speed"] == 1.0 and o["truth"] is True
+
+
+def test_pty_reconnect_garbage_and_link(tmp_path: Path) -> None:
+    link = tmp_path / "robot"
+    with pty_server("--speed", "max", "--link", str(link)) as (proc, port):
+        assert os.path.realpath(link) == port
+        with serial.Serial(str(link), 115200, timeout=1) as p:
+            first = decode(read_until(p, 20))
+            assert first[0].name == "HELLO"
+            t_last = named(first, "TELEMETRY")[-1]["t_ms"]
+            p.write(bytes(range(1, 120)) + b"\x00" + b"\x03\x01\x00")  # garbage
+            p.write(frame("STATUS_REQUEST", 5))
+            data = decode(read_until(p, 400))
+            status = named(data, "STATUS")
+            assert status and status[0]["framing_errors"] + status[0]["rx_overruns"] >= 2
+        for _ in range(2):  # disconnect, reconnect: HELLO again, robot alive, time goes on
+            time.sleep(0.2)  # the server notices a departure on its next loop (milliseconds)
+            with serial.Serial(port, 115200, timeout=1) as p:
+                again = decode(read_until(p, 10))
+                assert again[0].name == "HELLO"
+                tlm = named(again, "TELEMETRY")
+                assert tlm[0]["t_ms"] > t_last
+                assert all(b["t_ms"] - a["t_ms"] == 20 for a, b in itertools.pairwise(tlm))
+                t_last = tlm[-1]["t_ms"]
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(10) == 0
+        assert not link.exists()
+
+
+def test_pty_max_does_not_run_ahead_of_an_idle_reader() -> None:
+    with pty_server("--speed", "max") as (proc, port):
+        with serial.Serial(port, 115200, timeout=1) as p:
+            read_until(p, 1)
+            time.sleep(1.0)  # unbounded, this would be ~15000 ticks
+            proc.send_signal(signal.SIGTERM)
+            assert proc.wait(10) == 0
+        assert proc.stderr is not None
+        summary = proc.stderr.read()
+        ticks = int(summary.split("stopped after ")[1].split()[0])
+        assert ticks < 600, summary
+
+
+def test_pty_paced_speed_one() -> None:
+    with (
+        pty_server("--speed", "1") as (_, port),
+        serial.Serial(port, 115200, timeout=0.1) as p,
+    ):
+        t0 = time.monotonic()
+        data = bytearray()
+        while time.monotonic() - t0 < 0.6:
+            data += p.read(4096)
+        msgs = decode(bytes(data))
+        assert msgs[0].name == "HELLO"
+        n = len(named(msgs, "TELEMETRY"))
+        assert 20 <= n <= 40, n
+
+
+def test_cli_refuses_bad_robot_file(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    from .helpers import sim_env
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[wheels]\nwheelbase = 0.25\n")
+    r = subprocess.run(
+        [sys.executable, "-m", "fuzzydrive_sim.cli", "--robot", str(bad)],
+        capture_output=True,
+        text=True,
+        env=sim_env(),
+        timeout=30,
+        check=False,
+    )
+    assert r.returncode == 2
+    assert "unknown key wheels.wheelbase" in r.stderr
