@@ -26,11 +26,13 @@ def build_parser() -> argparse.ArgumentParser:
     from fuzzydrive.demo import add_parser as add_demo
     from fuzzydrive.fuzzy.cli import add_parser as add_fis
     from fuzzydrive.protocol.cli import add_parser as add_protocol
+    from fuzzydrive.tools import add_all as add_tools
     from fuzzydrive_sim.cli import add_parser as add_sim
 
     add_fis(sub)
     add_compile(sub)
     add_protocol(sub)
+    add_tools(sub)
     add_sim(sub)
     add_demo(sub)
     return parser

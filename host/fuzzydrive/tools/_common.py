@@ -1,0 +1,73 @@
+"""Shared pieces of the host tools: the --port option, connecting, errors, JSON output."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+from collections.abc import Iterator
+from typing import Any
+
+from fuzzydrive.cli import CliError
+from fuzzydrive.client import Connection, LinkError, PortError
+
+PORT_HELP = (
+    "pyserial URL of the robot: a device (/dev/ttyACM0, COM3), the simulator's pty or --link "
+    "path from `fuzzydrive sim`, sim://?seed=3&speed=max (in-process simulator), socket://host:"
+    "port, loop://. Default: the first USB Arduino (Uno, CH340, FTDI, CP210x) found, named on "
+    "stderr"
+)
+
+
+def add_port(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--port", "-p", metavar="URL", default=None, help=PORT_HELP)
+    p.add_argument(
+        "--hello-timeout",
+        type=float,
+        default=5.0,
+        metavar="S",
+        help="give up when no HELLO arrives within S seconds (default 5; an Uno needs ~2 s to "
+        "boot after the port opens)",
+    )
+
+
+def add_json(p: argparse.ArgumentParser, what: str = "the result") -> None:
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help=f"print {what} as one JSON object on the last line of stdout",
+    )
+
+
+def formatter() -> type[argparse.RawDescriptionHelpFormatter]:
+    return argparse.RawDescriptionHelpFormatter
+
+
+@contextlib.contextmanager
+def connected(args: argparse.Namespace) -> Iterator[Connection]:
+    """A `Connection` for ``args.port``; every link error becomes a `CliError`."""
+    conn = Connection(args.port, hello_timeout=getattr(args, "hello_timeout", 5.0), log=sys.stderr)
+    try:
+        conn.open()
+        yield conn
+    except (LinkError, PortError) as exc:
+        raise CliError(str(exc)) from None
+    finally:
+        conn.close()
+
+
+def print_json(obj: Any) -> None:
+    print(json.dumps(obj, sort_keys=True, default=str))
+
+
+def enum_name(codec_enum: str, value: int) -> str:
+    from fuzzydrive.protocol import SCHEMA
+
+    return SCHEMA.enums[codec_enum].by_value().get(int(value), f"?{int(value)}")
+
+
+def bits_names(enum: str, value: int) -> list[str]:
+    from fuzzydrive.protocol import SCHEMA
+
+    return [v.name for v in SCHEMA.enums[enum].values if int(value) & v.value]

@@ -1,0 +1,262 @@
+"""`fuzzydrive run`: one trajectory, logged — set the mode, arm, run, stop, always disarm."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from fuzzydrive.cli import CliError
+from fuzzydrive.client import Connection, LinkError, PortError, PortLost
+from fuzzydrive.client.params import ParamError, read_param_file
+from fuzzydrive.protocol import DEFAULT
+from fuzzydrive.tools._common import add_json, add_port, enum_name, formatter, print_json
+from fuzzydrive.tools.log import record
+from fuzzydrive.tools.param import apply_values
+from fuzzydrive.tools.recorder import Recorder, print_summary
+
+EPILOG = """\
+examples:
+  fuzzydrive run --port 'sim://?seed=1&speed=max' --trajectory circle --radius 0.5 \\
+      --speed 0.2 --laps 1 --controller hybrid -o circle.csv
+  fuzzydrive run --port /dev/ttyACM0 --trajectory line --length 2 --controller pid \\
+      --params tuned.toml -o line.csv
+  fuzzydrive run --port /tmp/fdsim --trajectory eight --radius 0.4 --duration 30 \\
+      --controller flc --inner motor_flc -o eight.csv --json
+
+The robot starts the trajectory from its current pose. The log is the same CSV as `fuzzydrive
+log`. DISARM is sent on every exit: end of the trajectory, Ctrl-C, any error.
+"""
+
+END_STATES = {"done", "aborted", "timeout"}
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "run",
+        help="run a trajectory and log it (arms, starts, stops, disarms)",
+        description="Select the controller, optionally apply a parameter file, arm, run one "
+        "reference trajectory generated on the robot, log it to CSV, stop and disarm.",
+        epilog=EPILOG,
+        formatter_class=formatter(),
+    )
+    add_port(p)
+    p.add_argument(
+        "--trajectory",
+        "-t",
+        choices=["circle", "line", "eight"],
+        required=True,
+        help="reference: circle (--radius, --laps), line (--length), eight "
+        "(two circles of --radius)",
+    )
+    p.add_argument(
+        "--radius",
+        type=float,
+        default=0.5,
+        metavar="M",
+        help="circle/eight radius [m] (default 0.5: the paper's 1 m circle)",
+    )
+    p.add_argument(
+        "--length",
+        type=float,
+        default=2.0,
+        metavar="M",
+        help="line length [m] (default 2.0, the paper's)",
+    )
+    p.add_argument(
+        "--speed",
+        type=float,
+        default=0.2,
+        metavar="M/S",
+        help="path speed [m/s] (default 0.2; the paper uses 0.1-0.5)",
+    )
+    p.add_argument(
+        "--direction",
+        choices=["ccw", "cw"],
+        default="ccw",
+        help="circle/eight direction (default ccw: to the left)",
+    )
+    p.add_argument(
+        "--laps",
+        type=int,
+        default=1,
+        metavar="N",
+        help="circle/eight laps (default 1; 0 = until --duration)",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop after S seconds (robot time) even if the trajectory is not done",
+    )
+    p.add_argument(
+        "--controller",
+        "-c",
+        choices=["pid", "flc", "hybrid"],
+        default="hybrid",
+        help="outer-loop controller (default hybrid)",
+    )
+    p.add_argument(
+        "--inner",
+        choices=["pi", "motor_flc"],
+        default="pi",
+        help="inner wheel-speed loop (default pi)",
+    )
+    p.add_argument(
+        "--params",
+        type=Path,
+        default=None,
+        metavar="FILE.toml",
+        help="parameter file applied before arming (see `fuzzydrive param dump`)",
+    )
+    p.add_argument(
+        "--tail",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="keep logging S seconds after the trajectory ends (default 1)",
+    )
+    p.add_argument(
+        "-o", "--output", type=Path, required=True, metavar="FILE.csv", help="CSV log to write"
+    )
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress line")
+    add_json(p, "the run's summary")
+    p.set_defaults(func=main)
+
+
+def trajectory_fields(args: argparse.Namespace) -> dict[str, int]:
+    kind = DEFAULT.enums["TrajectoryKind"][args.trajectory.upper()]
+    if args.speed <= 0:
+        raise CliError("--speed must be > 0 [m/s]")
+    if args.trajectory != "line" and args.radius <= 0:
+        raise CliError("--radius must be > 0 [m]")
+    if args.laps < 0 or args.laps > 255:
+        raise CliError("--laps must be 0..255")
+    fields = {
+        "kind": int(kind),
+        "speed_mm_s": round(args.speed * 1000),
+        "radius_mm": round(args.radius * 1000) if args.trajectory != "line" else 0,
+        "length_mm": round(args.length * 1000) if args.trajectory == "line" else 0,
+        "direction": 1 if args.direction == "ccw" else -1,
+        "laps": args.laps if args.trajectory != "line" else 0,
+        "duration_ms": round(args.duration * 1000) if args.duration else 0,
+    }
+    if args.trajectory != "line" and args.laps == 0 and not args.duration:
+        raise CliError("--laps 0 (unlimited) needs --duration")
+    if args.trajectory == "line" and args.length <= 0 and not args.duration:
+        raise CliError("--length 0 (unlimited) needs --duration")
+    try:
+        DEFAULT.encode_payload("START_TRAJECTORY", **fields)
+    except ValueError as exc:
+        raise CliError(f"trajectory out of range: {exc}") from None
+    return fields
+
+
+def safe_disarm(conn: Connection, out: Any) -> bool:
+    """Send DISARM (reopening a lost port first); True when ACKed."""
+    for attempt in range(2):
+        try:
+            if conn.port is None:
+                conn.reopen(give_up_at=time.monotonic() + 3.0)
+            conn.command("DISARM", timeout=0.5, retries=3)
+            print("fuzzydrive: disarmed", file=out)
+            return True
+        except (LinkError, PortError, OSError) as exc:
+            if attempt == 1:
+                print(
+                    f"fuzzydrive: WARNING: could not disarm ({exc}): power the motors off", file=out
+                )
+    return False
+
+
+def main(args: argparse.Namespace) -> int:
+    err = sys.stderr
+    fields = trajectory_fields(args)
+    params: dict[str, int] = {}
+    if args.params is not None:
+        try:
+            params = read_param_file(args.params)
+        except ParamError as exc:
+            raise CliError(str(exc)) from None
+    conn = Connection(args.port, hello_timeout=args.hello_timeout, log=err)
+    rec: Recorder | None = None
+    summary: dict[str, Any] = {}
+    outcome = "not started"
+    try:
+        conn.open()
+        mode = DEFAULT.enums
+        conn.command(
+            "SET_MODE",
+            controller=int(mode["ControllerMode"][args.controller.upper()]),
+            inner=int(mode["InnerLoopMode"][args.inner.upper()]),
+        )
+        if params:
+            apply_values(conn, params)
+            print(f"fuzzydrive: {len(params)} parameters from {args.params}", file=err)
+        meta = {
+            "run": f"trajectory={args.trajectory} controller={args.controller} "
+            f"inner={args.inner} speed_m_s={args.speed} radius_m={args.radius} "
+            f"length_m={args.length} laps={args.laps} direction={args.direction} "
+            f"duration_s={args.duration}",
+            "params_file": str(args.params) if args.params else "none",
+        }
+        rec = Recorder(conn, args.output, meta=meta, progress=None if args.quiet else err)
+        rec.start()
+        conn.command("ARM")
+        print("fuzzydrive: armed", file=err)
+        conn.command("START_TRAJECTORY", **fields)
+        print(f"fuzzydrive: {args.trajectory} started ({args.controller}/{args.inner})", file=err)
+        outcome = "running"
+        seen_running = [False]
+        ended_at: list[float | None] = [None]
+
+        def stop(r: Recorder) -> bool:
+            nonlocal outcome
+            if r.segment > 0:  # the port was lost: an Uno reboots (disarmed) when reopened
+                outcome = "interrupted (port lost)"
+                return True
+            t = r.last
+            if t is None:
+                return False
+            ts = enum_name("TrajectoryState", t["traj_state"])
+            state = enum_name("SafetyState", t["state"])
+            if ts == "running":
+                seen_running[0] = True
+            if ended_at[0] is None and (
+                state in ("estop", "fault") or (seen_running[0] and ts in END_STATES)
+            ):
+                ended_at[0] = r.elapsed_s
+                outcome = ts if state not in ("estop", "fault") else state
+            return ended_at[0] is not None and r.elapsed_s >= ended_at[0] + args.tail
+
+        limit = None if args.duration is None else args.duration + args.tail
+        problem = record(conn, rec, limit, 5.0, stop)
+        if outcome == "running":
+            outcome = "duration reached" if problem is None else "interrupted"
+        if problem is not None:
+            raise CliError(problem)
+        if conn.port is not None:
+            try:
+                conn.command("STOP_TRAJECTORY")
+            except LinkError as exc:
+                print(f"fuzzydrive: STOP_TRAJECTORY: {exc}", file=err)
+    except KeyboardInterrupt:
+        outcome = "interrupted (Ctrl-C)"
+        print("\nfuzzydrive: interrupted", file=err)
+    except (LinkError, PortError, ParamError, PortLost) as exc:
+        raise CliError(str(exc)) from None
+    finally:
+        if conn.hello is not None:
+            safe_disarm(conn, err)
+        if rec is not None and rec.writer is not None:
+            summary = rec.finish()
+            print_summary(summary)
+        conn.close()
+    summary["outcome"] = outcome
+    print(f"fuzzydrive: run ended: {outcome}", file=err)
+    if args.json:
+        print_json(summary)
+    return 0 if outcome in ("done", "duration reached") else 1

@@ -1,0 +1,158 @@
+"""The link layer of the host tools: HELLO, schema check, commands, NACKs, port choice."""
+
+from __future__ import annotations
+
+import itertools
+import sys
+from pathlib import Path
+
+import pytest
+import serial.tools.list_ports
+
+from fuzzydrive.client import (
+    CommandRefused,
+    Connection,
+    NoHello,
+    PortError,
+    SchemaMismatch,
+    choose_port,
+    ensure_sim_scheme,
+    open_port,
+)
+from fuzzydrive.client import port as port_mod
+from fuzzydrive.protocol import DEFAULT, SCHEMA
+from tests.tools.craftedport import CraftedPort
+from tests.tools.simbot import SimBot
+
+
+def crafted_hello(protocol_version: int, schema_hash: int) -> bytes:
+    """A HELLO from a firmware built from another definition (frozen layout and seed)."""
+    return DEFAULT.encode_frame(
+        "HELLO",
+        0,
+        fw_major=9,
+        fw_minor=8,
+        fw_patch=7,
+        protocol_version=protocol_version,
+        schema_hash=schema_hash,
+        gain_table_hash=0x1234,
+        loop_rate_hz=50,
+        reset_cause=1,
+        flags=0,
+        build_flags=1,
+    )
+
+
+def test_hello_status_and_commands(bot: SimBot) -> None:
+    with Connection(str(bot.link)) as c:
+        assert c.hello is not None and c.hello["schema_hash"] == SCHEMA.hash32
+        st = c.status()
+        assert st.name == "STATUS" and int(st["state"]) == 0
+        kp = SCHEMA.param("kp_base")
+        assert c.param_get(kp.id)["value"] == kp.default
+        assert c.param_set(kp.id, 2500)["value"] == 2500
+        with pytest.raises(CommandRefused) as info:
+            c.param_set(kp.id, kp.max + 1)
+        assert info.value.code_name == "out_of_range"
+        assert "never clamped" in str(info.value)
+        with pytest.raises(CommandRefused) as info:
+            c.command(
+                "START_TRAJECTORY",
+                kind=2,
+                speed_mm_s=200,
+                radius_mm=500,
+                length_mm=0,
+                direction=1,
+                laps=1,
+                duration_ms=0,
+            )
+        assert info.value.code_name == "not_armed"
+        # nothing received while commands waited is lost: the telemetry sequence is complete
+        t = [int(m["t_ms"]) for m in c.poll() if m.name == "TELEMETRY"]
+        assert t and all(b - a == 20 for a, b in itertools.pairwise(t))
+        assert c.stats.lost_frames == 0
+
+
+@pytest.mark.parametrize(
+    ("version", "advice"),
+    [
+        (SCHEMA.protocol_version + 1, "update the host tools"),
+        (SCHEMA.protocol_version - 1, "rebuild and flash"),
+        (SCHEMA.protocol_version, "same commit"),
+    ],
+)
+def test_schema_mismatch_refused_on_a_real_pty(
+    tmp_path: Path, version: int, advice: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    hello = crafted_hello(version, SCHEMA.hash32 ^ 0x5A5A5A5A)
+    with CraftedPort(link=tmp_path / "old", reply=hello):  # answers anything with that HELLO
+        with pytest.raises(SchemaMismatch) as info:
+            Connection(str(tmp_path / "old"), hello_timeout=2).open()
+        assert advice in str(info.value)
+        from tests.tools.helpers import run_cli
+
+        assert run_cli(["info", "--port", str(tmp_path / "old")]) == 2
+        err = capsys.readouterr().err
+        assert "refusing" in err and advice in err and "Traceback" not in err
+
+
+def test_no_hello_is_a_clear_error() -> None:
+    # a real pty on which nothing ever answers
+    with CraftedPort(reply=None) as silent, pytest.raises(NoHello, match="no HELLO"):
+        Connection(silent.path, hello_timeout=0.4).open()
+
+
+def test_port_choice(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    class Info:
+        def __init__(self, device: str, vid: int | None, pid: int | None) -> None:
+            self.device, self.vid, self.pid, self.description = device, vid, pid, "USB"
+
+    monkeypatch.setattr(serial.tools.list_ports, "comports", lambda: [])
+    with pytest.raises(PortError, match="no Arduino found"):
+        choose_port(None)
+    monkeypatch.setattr(
+        serial.tools.list_ports,
+        "comports",
+        lambda: [
+            Info("/dev/ttyS0", None, None),
+            Info("/dev/ttyUSB3", 0x1A86, 0x7523),
+            Info("/dev/ttyACM0", 0x2341, 0x0043),
+        ],
+    )
+    assert choose_port(None, sys.stderr) == "/dev/ttyACM0"
+    err = capsys.readouterr().err
+    assert "/dev/ttyACM0" in err and "Uno" in err and "1 other" in err
+    assert choose_port("loop://") == "loop://"
+
+
+def test_sim_scheme_missing_is_explained(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "fuzzydrive_sim", None)
+    monkeypatch.setitem(sys.modules, "fuzzydrive_sim.urls", None)
+    monkeypatch.setitem(port_mod._sim_state, "registered", False)
+    with pytest.raises(PortError, match="simulator package fuzzydrive_sim"):
+        ensure_sim_scheme()
+    with pytest.raises(PortError, match="sim://"):
+        open_port("sim://?seed=1")
+
+
+def test_loop_url_opens() -> None:
+    p = open_port("loop://")
+    p.write(b"abc")
+    assert p.read(3) == b"abc"
+    p.close()
+
+
+def test_torn_first_frame_is_not_a_link_error() -> None:
+    import serial
+
+    hello = crafted_hello(SCHEMA.protocol_version, SCHEMA.hash32)
+    p = serial.serial_for_url("loop://", timeout=0.05)
+    p.write(hello[7:] + hello)  # connected mid-frame: the tail of one, then a whole frame
+    c = Connection("loop://", port=p, hello_timeout=1)
+    assert c.open()["fw_major"] == 9
+    assert c.summary()["crc_errors"] == 0 and c.summary()["framing_errors"] == 0
+    p.write(hello[:-3] + b"\x00")  # a damaged frame later is counted
+    c.poll(0.1)
+    s = c.summary()
+    assert s["crc_errors"] + s["framing_errors"] == 1
+    c.close()

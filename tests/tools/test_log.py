@@ -1,0 +1,163 @@
+"""`fuzzydrive log`: the CSV against the robot's own record, reconnects, a killed logger."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fuzzydrive.tools.logfile import read_log, robot_time_s, telemetry_columns
+from tests.tools.helpers import run_cli
+from tests.tools.simbot import SimBot
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def sent_by_t(bot: SimBot, name: str) -> dict[int, dict[str, int]]:
+    return {
+        int(m["t_ms"]): {k: int(v) for k, v in m.fields.items()} for m in bot.sent if m.name == name
+    }
+
+
+def test_log_matches_the_robots_record(
+    bot: SimBot, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run.csv"
+    assert (
+        run_cli(["log", "--port", str(bot.link), "-o", str(out), "--duration", "4", "--json", "-q"])
+        == 0
+    )
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    cols, meta = read_log(out)
+    assert meta.columns == [c.name for c in telemetry_columns()]
+    assert meta.units["x_mm"] == "mm" and meta.units["host_time_s"] == "s"
+    assert meta.units["gt_x_um"] == "um" and meta.header["ground_truth"] == "yes"
+    assert meta.end is not None and meta.end["rows"] == len(cols["t_ms"]) == summary["rows"]
+    assert summary["lost_frames"] == 0 and summary["crc_errors"] == 0
+    t = cols["t_ms"].astype(int)
+    assert len(t) >= 190 and np.all(np.diff(t) == 20)  # 4 s at 50 Hz, none missing
+    assert np.all(np.diff(cols["host_time_s"]) >= 0)
+    tel, gt = sent_by_t(bot, "TELEMETRY"), sent_by_t(bot, "SIM_GROUND_TRUTH")
+    for i in range(len(t)):
+        want = tel[int(t[i])]
+        assert {k: int(cols[k][i]) for k in want} == want
+        g = gt[int(t[i])]
+        assert int(cols["gt_x_um"][i]) == g["x_um"] and int(cols["gt_t_ms"][i]) == g["t_ms"]
+    # other readers: numpy with names, and the comment lines skipped
+    arr = np.genfromtxt(out, delimiter=",", names=True, comments="#")
+    assert arr.shape == t.shape and np.array_equal(arr["t_ms"], cols["t_ms"])
+
+
+def test_port_vanishes_mid_log_and_returns(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    link = tmp_path / "robot"
+    out = tmp_path / "gap.csv"
+    bot1 = SimBot(link=link, speed=5.0).start()
+    rc: list[int] = []
+    th = threading.Thread(
+        target=lambda: rc.append(
+            run_cli(
+                ["log", "--port", str(link), "-o", str(out), "--duration", "16", "--json", "-q"]
+            )
+        )
+    )
+    th.start()
+    time.sleep(1.2)
+    bot1.stop()  # the port vanishes (pty closed, link removed)
+    time.sleep(0.8)
+    snapshot = out.read_text()
+    bot2 = SimBot(link=link, speed=5.0).start()  # back on the same path, rebooted
+    th.join(30)
+    bot2.stop()
+    assert rc == [0]
+    text = out.read_text()
+    assert text.startswith(snapshot)  # nothing written before the outage is lost
+    cols, meta = read_log(out)
+    assert len(meta.gaps) == 1 and meta.gaps[0].end_s is not None
+    assert meta.gaps[0].end_s - meta.gaps[0].start_s >= 0.7
+    assert meta.end is not None and meta.end["reconnects"] == 1 and meta.end["port_lost"] == 1
+    seg = cols["segment"].astype(int)
+    assert set(seg) == {0, 1}
+    for s, bot in ((0, bot1), (1, bot2)):
+        t = cols["t_ms"][seg == s].astype(int)
+        assert len(t) > 20 and np.all(np.diff(t) == 20)
+        tel = sent_by_t(bot, "TELEMETRY")
+        assert all(int(cols["x_mm"][seg == s][i]) == tel[int(t[i])]["x_mm"] for i in range(len(t)))
+    # the time axis continues across the gap
+    rt = robot_time_s(cols)
+    assert np.all(np.diff(rt) > 0)
+    assert "reconnects 1" in capsys.readouterr().err
+
+
+def test_killed_logger_leaves_a_valid_file(bot: SimBot, tmp_path: Path) -> None:
+    out = tmp_path / "killed.csv"
+    code = (
+        "import sys; sys.argv=['x']; from tests.tools.helpers import run_cli; "
+        f"run_cli(['log', '--port', {str(bot.link)!r}, '-o', {str(out)!r}, '-q'])"
+    )
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, env=env)
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and (not out.exists() or out.read_text().count("\n") < 60):
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(10)
+    cols, meta = read_log(out)
+    assert meta.end is None  # it did not finish
+    assert len(cols["t_ms"]) >= 40 and np.all(np.diff(cols["t_ms"]) == 20)
+    arr = np.genfromtxt(out, delimiter=",", names=True, comments="#", invalid_raise=False)
+    assert len(arr) >= 40
+
+
+def test_log_without_robot_is_a_clear_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert (
+        run_cli(
+            [
+                "log",
+                "--port",
+                str(tmp_path / "nothing"),
+                "-o",
+                str(tmp_path / "x.csv"),
+                "--hello-timeout",
+                "0.3",
+            ]
+        )
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert "cannot open" in err and "Traceback" not in err
+
+
+def test_port_that_never_returns_is_recorded(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    link = tmp_path / "robot"
+    out = tmp_path / "lost.csv"
+    bot = SimBot(link=link, speed=5.0).start()
+    rc: list[int] = []
+    th = threading.Thread(
+        target=lambda: rc.append(
+            run_cli(["log", "--port", str(link), "-o", str(out), "--duration", "5", "-q"])
+        )
+    )
+    th.start()
+    time.sleep(0.4)
+    bot.stop()
+    th.join(30)
+    assert rc == [2]
+    assert "did not come back" in capsys.readouterr().err
+    cols, meta = read_log(out)
+    assert len(meta.gaps) == 1 and meta.gaps[0].end_s is None
+    assert meta.end is not None and meta.end["port_lost"] == 1 and meta.end["reconnects"] == 0
+    assert len(cols["t_ms"]) > 20

@@ -1,0 +1,148 @@
+"""`fuzzydrive run`: arm, trajectory, log, disarm — also on errors and Ctrl-C."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from fuzzydrive.protocol import Message
+from fuzzydrive.tools import recorder
+from fuzzydrive.tools.logfile import read_log
+from tests.tools.helpers import run_cli
+from tests.tools.simbot import SimBot
+
+
+def _bot(tmp_path: Path, sent: list[Message]) -> SimBot:
+    return SimBot(link=tmp_path / "robot", speed=8.0, on_frame=sent.append)
+
+
+def test_run_circle(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    sent: list[Message] = []
+    params = tmp_path / "p.toml"
+    params.write_text("kp_base = 2.2\nki_base = 0.4\n")
+    out = tmp_path / "circle.csv"
+    with _bot(tmp_path, sent) as bot:
+        rc = run_cli(
+            [
+                "run",
+                "--port",
+                str(bot.link),
+                "-t",
+                "circle",
+                "--radius",
+                "0.3",
+                "--speed",
+                "0.3",
+                "-c",
+                "pid",
+                "--params",
+                str(params),
+                "-o",
+                str(out),
+                "--tail",
+                "0.3",
+                "--json",
+                "-q",
+            ]
+        )
+        assert bot.core_state()["state"] == 0
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["outcome"] == "done"
+    order = [
+        m.name
+        for m in sent
+        if m.name
+        in ("SET_MODE", "PARAM_SET", "ARM", "START_TRAJECTORY", "STOP_TRAJECTORY", "DISARM")
+    ]
+    assert order[0] == "SET_MODE" and order[-1] == "DISARM"
+    assert order.index("ARM") < order.index("START_TRAJECTORY") < order.index("DISARM")
+    assert sum(1 for n in order if n == "PARAM_SET") == 2
+    cols, meta = read_log(out)
+    assert "controller=pid" in meta.header["run"]
+    running = cols["traj_state"] == 1
+    assert running.sum() > 100  # 2 pi 0.3 / 0.3 = 6.3 s at 50 Hz
+    assert np.all(cols["controller"][running] == 0)
+    assert np.all(cols["kp_milli"][running] > 0)
+
+
+@pytest.mark.parametrize("exc", [RuntimeError("log broke"), KeyboardInterrupt()])
+def test_run_disarms_on_error(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, exc: BaseException
+) -> None:
+    sent: list[Message] = []
+    calls = {"n": 0}
+    real = recorder.Recorder.handle
+
+    def failing(self: recorder.Recorder, r: Any) -> None:
+        calls["n"] += 1
+        if calls["n"] > 60:
+            raise exc
+        real(self, r)
+
+    monkeypatch.setattr(recorder.Recorder, "handle", failing)
+    with _bot(tmp_path, sent) as bot:
+        args = [
+            "run",
+            "--port",
+            str(bot.link),
+            "-t",
+            "line",
+            "--length",
+            "3",
+            "-o",
+            str(tmp_path / "x.csv"),
+            "-q",
+        ]
+        if isinstance(exc, KeyboardInterrupt):
+            assert run_cli(args) == 1
+        else:
+            with pytest.raises(RuntimeError, match="log broke"):
+                run_cli(args)
+        names = [m.name for m in sent]
+        assert "START_TRAJECTORY" in names
+        assert names.index("DISARM") > names.index("START_TRAJECTORY")
+        assert bot.core_state()["state"] == 0
+
+
+def test_run_refuses_bad_options(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert (
+        run_cli(
+            [
+                "run",
+                "--port",
+                "loop://",
+                "-t",
+                "circle",
+                "--speed",
+                "5",
+                "-o",
+                str(tmp_path / "x.csv"),
+            ]
+        )
+        == 2
+    )
+    assert "speed_mm_s" in capsys.readouterr().err
+    bad = tmp_path / "bad.toml"
+    bad.write_text("kp_base = 100\n")
+    assert (
+        run_cli(
+            [
+                "run",
+                "--port",
+                "loop://",
+                "-t",
+                "line",
+                "--params",
+                str(bad),
+                "-o",
+                str(tmp_path / "x.csv"),
+            ]
+        )
+        == 2
+    )
+    assert "out of range" in capsys.readouterr().err
