@@ -20,11 +20,11 @@ int32_t milli_duty_to_q8(int32_t v) { return fx_muldiv(v, 8388608, 255000); }
 int32_t milli_to_q12(int32_t v) { return (v * 4096 + 500) / 1000; }
 
 int16_t sat16(int32_t v) { return fx_sat16(v); }
-int16_t q10_to_mm16(int32_t v) { return sat16((v + 512) >> 10); }
-int32_t q10_to_mm(int32_t v) { return (v + 512) >> 10; }
-int16_t b32_to_mrad(int32_t b) { return (int16_t)((trig_b32_to_rad_q15(b) * 1000 + 16384) >> 15); }
-uint16_t q12_to_milli(int32_t k) { return (uint16_t)fx_clamp((k * 1000 + 2048) >> 12, 0, 65535); }
-uint16_t q13_to_milli(int32_t f) { return (uint16_t)fx_clamp((f * 1000 + 4096) >> 13, 0, 65535); }
+int32_t q10_to_mm(int32_t v) { return fx_asr(v + 512, 10); }
+int16_t q10_to_mm16(int32_t v) { return sat16(q10_to_mm(v)); }
+int16_t b32_to_mrad(int32_t b) { return (int16_t)fx_asr(trig_b32_to_rad_q15(b) * 1000 + 16384, 15); }
+uint16_t q12_to_milli(int32_t k) { return (uint16_t)fx_clamp(fx_asr(k * 1000 + 2048, 12), 0, 65535); }
+uint16_t q13_to_milli(int32_t f) { return (uint16_t)fx_clamp(fx_asr(f * 1000 + 4096, 13), 0, 65535); }
 uint8_t sat8(uint16_t v) { return v > 255U ? 255U : (uint8_t)v; }
 
 void send_ack(App* a, const LinkFrame* f) {
@@ -520,8 +520,8 @@ void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16
     } else {
         controller_reset(&a->ctrl);
     }
-    a->pwm_l = (int16_t)(((int32_t)dl * 255 + 16384) >> 15);
-    a->pwm_r = (int16_t)(((int32_t)dr * 255 + 16384) >> 15);
+    a->pwm_l = (int16_t)fx_asr(fx_mul16(dl, 255) + 16384, 15);
+    a->pwm_r = (int16_t)fx_asr(fx_mul16(dr, 255) + 16384, 15);
     a->tlm_flags = flags;
     *pwm_l = a->pwm_l;
     *pwm_r = a->pwm_r;

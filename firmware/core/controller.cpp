@@ -9,7 +9,9 @@ namespace fd {
 namespace {
 
 // K_base (Q12, <= 2^15) times a factor (Q13, <= 2^15): the product fits 31 bits.
-int32_t scale_q13(int32_t k_q12, int16_t f_q13) { return (k_q12 * (int32_t)f_q13 + 4096) >> 13; }
+int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
+    return fx_asr(k_q12 * (int32_t)f_q13 + 4096, 13);
+}
 
 int32_t rate_limit(int32_t prev, int32_t next, int32_t step) {
     if (next > prev + step) {
@@ -120,9 +122,9 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
                                  ref->y_mm_q10, ref->theta_b32, c->alpha_mm_per_rad);
         // de_y = v_r sin(e_theta) - omega e_x  (kinematic, not differenced odometry)
         const int32_t vr_sin = fx_mul_q15(ref->v_mm_s_q10, trig_sin_q15((uint32_t)s->err.eth_b32));
-        const int32_t ex_mm = fx_clamp(s->err.ex_mm_q10 >> 10, -2000, 2000);
+        const int32_t ex_mm = fx_clamp(fx_asr(s->err.ex_mm_q10, 10), -2000, 2000);
         const int32_t om = fx_clamp(odo->omega_rad_s_q15, -(INT32_C(1) << 18), INT32_C(1) << 18);
-        const int32_t om_ex = (om * ex_mm) >> 5;  // rad/s Q15 * mm -> mm/s Q10
+        const int32_t om_ex = fx_asr(om * ex_mm, 5);  // rad/s Q15 * mm -> mm/s Q10
         s->e_q15 = fx_norm_q15(s->err.ey_mm_q10, c->e_max_mm_q10, c->e_norm_k);
         s->de_q15 = fx_norm_q15(vr_sin - om_ex, c->de_max_mm_s_q10, c->de_norm_k);
 
@@ -140,9 +142,9 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         s->omega_fb_q15 = pid_step(&s->outer, &c->outer, &s->k, s->e_q15, s->de_q15, 1);
         w += s->omega_fb_q15;
         // v = v_r cos(e_theta) + k_x e_x, with e_x in mm Q4 (|.| <= 2^14) times k_x Q12
-        const int32_t ex_q4 = fx_clamp(s->err.ex_mm_q10 >> 6, -16000, 16000);
+        const int32_t ex_q4 = fx_clamp(fx_asr(s->err.ex_mm_q10, 6), -16000, 16000);
         v = fx_mul_q15(ref->v_mm_s_q10, trig_cos_q15((uint32_t)s->err.eth_b32)) +
-            ((ex_q4 * c->kx_q12 + 32) >> 6);
+            fx_asr(ex_q4 * c->kx_q12 + 32, 6);
     } else {
         // Velocity reference only (idle or streamed twist): no pose loop, no integral.
         pid_reset(&s->outer);
@@ -164,7 +166,7 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
     s->omega_cmd_rad_s_q15 = w;
 
     // omega [rad/s Q15] * b/2 [mm Q4] = mm/s Q19 -> Q10
-    const int32_t dw = (w * c->half_base_mm_q4 + 256) >> 9;
+    const int32_t dw = fx_asr(w * c->half_base_mm_q4 + 256, 9);
     s->vl_target_mm_s_q10 = v - dw;
     s->vr_target_mm_s_q10 = v + dw;
     if (!ref->has_pose && v == 0 && w == 0) {

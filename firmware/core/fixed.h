@@ -15,6 +15,141 @@ namespace fd {
 static_assert((-3 >> 1) == -2, "arithmetic right shift of negative integers required");
 static_assert(sizeof(int32_t) == 4 && sizeof(int16_t) == 2, "fixed-width integers");
 
+// ---- Cheap constant shifts on the AVR --------------------------------------------------------
+// avr-gcc compiles a 32-bit shift by a constant that is not a multiple of 8 as a loop of 1-bit
+// steps (7 cycles per bit: >> 15 is ~110 cycles). fx_asr / fx_lsr give the same result (floor
+// shift) from byte moves plus at most 4 single-bit steps; FD_OPAQUE stops gcc from folding the
+// steps back into one looping shift. On other targets (and in the host build) they are plain
+// shifts; tests/core builds the byte-move variant on the host too (FD_FORCE_BYTE_SHIFTS) and
+// checks it against the plain shift.
+#if defined(__AVR__) || defined(FD_FORCE_BYTE_SHIFTS)
+#define FD_BYTE_SHIFTS 1
+#define FD_OPAQUE(v) __asm__("" : "+r"(v))
+#else
+#define FD_BYTE_SHIFTS 0
+#define FD_OPAQUE(v) ((void)0)
+#endif
+
+// floor(x / 2^n), n a compile-time constant in [0, 31] (always inlined; the branches fold).
+__attribute__((always_inline)) static inline int32_t fx_asr(int32_t x, uint8_t n) {
+#if FD_BYTE_SHIFTS
+    const uint8_t r = n & 7U;
+    const uint8_t q = (uint8_t)(n & 24U);
+    if (r >= 5U && q < 24U) {
+        // shift right by the next multiple of 8, then left by 8 - r, filling in the top bits of
+        // the byte that went out: y = (x >> (q + 8)) * 2^(8-r) + (byte (q/8) of x) >> r
+        int32_t y = x >> (uint8_t)(q + 8U);
+        uint8_t lo = (uint8_t)((uint32_t)x >> q);
+        FD_OPAQUE(y);
+        uint32_t u = (uint32_t)y;
+        for (uint8_t i = r; i < 8U; ++i) {
+            u <<= 1;
+            FD_OPAQUE(u);
+        }
+        FD_OPAQUE(lo);
+        lo = (uint8_t)(lo >> r);
+        return (int32_t)(u | (uint32_t)lo);
+    }
+    int32_t y = x >> q;
+    for (uint8_t i = 0; i < r; ++i) {
+        FD_OPAQUE(y);
+        y >>= 1;
+    }
+    return y;
+#else
+    return x >> n;
+#endif
+}
+
+// Logical shift of an unsigned value, same technique.
+__attribute__((always_inline)) static inline uint32_t fx_lsr(uint32_t x, uint8_t n) {
+#if FD_BYTE_SHIFTS
+    const uint8_t r = n & 7U;
+    const uint8_t q = (uint8_t)(n & 24U);
+    if (r >= 5U && q < 24U) {
+        uint32_t u = x >> (uint8_t)(q + 8U);
+        uint8_t lo = (uint8_t)(x >> q);
+        FD_OPAQUE(u);
+        for (uint8_t i = r; i < 8U; ++i) {
+            u <<= 1;
+            FD_OPAQUE(u);
+        }
+        FD_OPAQUE(lo);
+        lo = (uint8_t)(lo >> r);
+        return u | (uint32_t)lo;
+    }
+    uint32_t y = x >> q;
+    for (uint8_t i = 0; i < r; ++i) {
+        FD_OPAQUE(y);
+        y >>= 1;
+    }
+    return y;
+#else
+    return x >> n;
+#endif
+}
+
+// 16 x 16 -> 32 products. avr-gcc 5.4 often widens these to a 32 x 32 __mulsi3 call (~60
+// cycles with the register shuffling); on the AVR they are the hardware-multiply sequences of
+// Atmel's AVR201 (~20 cycles). Elsewhere plain C; the results are identical by construction
+// (exact products, no overflow possible).
+__attribute__((always_inline)) static inline int32_t fx_mul16(int16_t a, int16_t b) {  // signed x signed
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+    int32_t r;
+    uint8_t z;
+    __asm__(
+        "clr  %[z]\n\t"
+        "muls %B[a], %B[b]\n\t"
+        "movw %C[r], r0\n\t"
+        "mul  %A[a], %A[b]\n\t"
+        "movw %A[r], r0\n\t"
+        "mulsu %B[a], %A[b]\n\t"
+        "sbc  %D[r], %[z]\n\t"
+        "add  %B[r], r0\n\t"
+        "adc  %C[r], r1\n\t"
+        "adc  %D[r], %[z]\n\t"
+        "mulsu %B[b], %A[a]\n\t"
+        "sbc  %D[r], %[z]\n\t"
+        "add  %B[r], r0\n\t"
+        "adc  %C[r], r1\n\t"
+        "adc  %D[r], %[z]\n\t"
+        "clr  __zero_reg__"
+        : [r] "=&r"(r), [z] "=&r"(z)
+        : [a] "a"(a), [b] "a"(b));
+    return r;
+#else
+    return (int32_t)a * (int32_t)b;
+#endif
+}
+
+__attribute__((always_inline)) static inline int32_t fx_mulsu16(int16_t a, uint16_t b) {  // signed x unsigned
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+    int32_t r;
+    uint8_t z;
+    __asm__(
+        "clr  %[z]\n\t"
+        "mulsu %B[a], %B[b]\n\t"
+        "movw %C[r], r0\n\t"
+        "mul  %A[a], %A[b]\n\t"
+        "movw %A[r], r0\n\t"
+        "mulsu %B[a], %A[b]\n\t"
+        "sbc  %D[r], %[z]\n\t"
+        "add  %B[r], r0\n\t"
+        "adc  %C[r], r1\n\t"
+        "adc  %D[r], %[z]\n\t"
+        "mul  %B[b], %A[a]\n\t"
+        "add  %B[r], r0\n\t"
+        "adc  %C[r], r1\n\t"
+        "adc  %D[r], %[z]\n\t"
+        "clr  __zero_reg__"
+        : [r] "=&r"(r), [z] "=&r"(z)
+        : [a] "a"(a), [b] "a"(b));
+    return r;
+#else
+    return (int32_t)a * (int32_t)b;
+#endif
+}
+
 // The helpers are out of line (fixed.cpp): on the AVR every inlined 32-bit clamp costs ~30 bytes
 // of flash, and the budget is flash, not cycles.
 
@@ -33,11 +168,15 @@ int32_t fx_norm_q15(int32_t x, int32_t max, int32_t k);
 // k for fx_norm_q15.
 int32_t fx_norm_k(int32_t max);
 
-// round(a * b / c) (half away from zero) with a 64-bit intermediate, for configuration-time
-// conversions only (never per tick); c != 0, |a * b| < 2^62. One copy of the 64-bit code.
-int64_t fx_muldiv64(int64_t a, int64_t b, int64_t c);
-static inline int32_t fx_muldiv(int32_t a, int32_t b, int32_t c) {
-    return (int32_t)fx_muldiv64(a, b, c);
-}
+// floor((n1 n2 + floor(d1 d2 / 2)) / (d1 d2)): round half up of n1 n2 / (d1 d2) with exact
+// 64-bit intermediates held in two 32-bit words (no int64_t, so no libgcc __muldi3/__divdi3 on
+// the AVR: one small shift-subtract loop). For configuration-time conversions only (never per
+// tick); d1 d2 != 0 and < 2^63. Returns the low 32 bits of the quotient; *ovf (if given) is set
+// to 1 when the quotient does not fit 31 bits, else 0.
+uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t* ovf);
+
+// round(a * b / c) (half away from zero) with a 64-bit intermediate, truncated to 32 bits;
+// c != 0. Configuration-time only.
+int32_t fx_muldiv(int32_t a, int32_t b, int32_t c);
 
 }  // namespace fd

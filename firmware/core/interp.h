@@ -4,6 +4,7 @@
 #include <stdint.h>
 
 #include "fd_pgm.h"
+#include "fixed.h"
 
 namespace fd {
 
@@ -14,15 +15,16 @@ struct InterpAxis {
 };
 
 // u: position in Q15, clipped to [0, 32768] first; n: nodes along the axis (n >= 2).
-static inline InterpAxis interp_axis(int32_t u, uint8_t n) {
+__attribute__((always_inline)) static inline InterpAxis interp_axis(int32_t u, uint8_t n) {
     if (u < 0) {
         u = 0;
     } else if (u > 32768) {
         u = 32768;
     }
-    const uint32_t p = (uint32_t)u * (uint32_t)(n - 1U);
+    // u <= 2^15 and n - 1 < 2^8: a 16 x 16 product; p >> 15 by byte moves (fixed.h)
+    const uint32_t p = (uint32_t)fx_mulsu16((int16_t)(n - 1U), (uint16_t)u);
     InterpAxis ax;
-    uint32_t cell = p >> 15;
+    uint32_t cell = fx_lsr(p, 15);
     uint32_t f = p & 0x7FFFUL;
     if (cell >= (uint32_t)(n - 1U)) {
         cell = n - 2U;
@@ -35,8 +37,12 @@ static inline InterpAxis interp_axis(int32_t u, uint8_t n) {
 
 // (a * (32768 - f) + b * f + 16384) >> 15 with a, b table values (int16 range) and f in [0, 32768].
 // Each product is at most 2^15 * 2^15 = 2^30 and their sum stays below 2^31.
-static inline int32_t interp_lerp(int32_t a, int32_t b, uint16_t f) {
-    return (a * (int32_t)(32768L - (int32_t)f) + b * (int32_t)f + 16384L) >> 15;
+// a and b are int16 (table values, and blends of them): each product is a signed x unsigned
+// 16 x 16 multiply.
+__attribute__((always_inline)) static inline int32_t interp_lerp(int32_t a, int32_t b, uint16_t f) {
+    const int32_t pa = fx_mulsu16((int16_t)a, (uint16_t)(32768U - f));
+    const int32_t pb = fx_mulsu16((int16_t)b, f);
+    return fx_asr(pa + pb + 16384L, 15);
 }
 
 static inline int32_t interp_read(const int16_t* p) { return fd_pgm_read_i16(p); }

@@ -11,20 +11,26 @@ void sat_inc(uint32_t* c) {
 
 }  // namespace
 
-uint16_t crc16_update(uint16_t crc, uint8_t byte) {
-  crc = static_cast<uint16_t>(crc ^ static_cast<uint16_t>(static_cast<uint16_t>(byte) << 8));
-  for (uint8_t i = 0; i < 8; ++i) {
-    if (crc & 0x8000u) {
-      crc = static_cast<uint16_t>(static_cast<uint16_t>(crc << 1) ^ 0x1021u);
-    } else {
-      crc = static_cast<uint16_t>(crc << 1);
-    }
-  }
-  return crc;
+// Byte-at-a-time form of the bitwise poly-0x1021 update (the well-known XMODEM identity):
+// with x = (crc >> 8) ^ byte, x ^= x >> 4, the eight shift/xor steps collapse to
+// crc' = (crc << 8) ^ (x << 12) ^ (x << 5) ^ x. Equal to the bitwise loop for every (crc, byte)
+// (tests/protocol checks it against binascii.crc_hqx); no table, ~25 cycles a byte on the AVR
+// instead of ~115.
+__attribute__((always_inline)) static inline uint16_t crc16_step(uint16_t crc, uint8_t byte) {
+  uint8_t x = static_cast<uint8_t>(static_cast<uint8_t>(crc >> 8) ^ byte);
+  x = static_cast<uint8_t>(x ^ static_cast<uint8_t>(x >> 4));
+  const uint8_t lo = static_cast<uint8_t>(crc);
+  // (x << 12) ^ (x << 5) ^ x, assembled per byte: high = lo ^ (x << 4) ^ (x >> 3),
+  // low = (x << 5) ^ x (8-bit operations only).
+  const uint8_t hi = static_cast<uint8_t>(lo ^ static_cast<uint8_t>(x << 4) ^ static_cast<uint8_t>(x >> 3));
+  const uint8_t lo2 = static_cast<uint8_t>(static_cast<uint8_t>(x << 5) ^ x);
+  return static_cast<uint16_t>(static_cast<uint16_t>(hi) << 8 | lo2);
 }
 
+uint16_t crc16_update(uint16_t crc, uint8_t byte) { return crc16_step(crc, byte); }
+
 uint16_t crc16(const uint8_t* data, size_t len, uint16_t crc) {
-  for (size_t i = 0; i < len; ++i) crc = crc16_update(crc, data[i]);
+  for (size_t i = 0; i < len; ++i) crc = crc16_step(crc, data[i]);
   return crc;
 }
 
@@ -139,7 +145,6 @@ bool Link::rx_end(LinkFrame* out) {
   return true;
 }
 
-void Link::tx_put(uint16_t pos, uint8_t b) { tx_buf_[pos] = b; }
 
 bool Link::send(uint8_t msg_id, const uint8_t* payload, uint8_t len) {
   const uint8_t seq = tx_seq_++;
@@ -153,54 +158,73 @@ bool Link::send(uint8_t msg_id, const uint8_t* payload, uint8_t len) {
     return false;
   }
   uint16_t crc = proto::crc_seed(msg_id, fingerprint_);
-  crc = crc16_update(crc, msg_id);
-  crc = crc16_update(crc, seq);
-  crc = crc16(payload, len, crc);
+  crc = crc16_step(crc, msg_id);
+  crc = crc16_step(crc, seq);
   // COBS encode (frame < 254 bytes: no 0xFF blocks) into the ring; the code byte of each block
-  // is written when the block ends. tx_head_ moves only once the frame is complete.
-  const uint8_t n = static_cast<uint8_t>(len + proto::kFrameOverhead);
+  // is written when the block ends. tx_head_ moves only once the frame is complete. The ring
+  // position wraps by a compare (no division); the payload loop also folds the CRC in.
+  uint8_t* const buf = tx_buf_;
+  const uint16_t cap = tx_cap_;
   uint16_t code_pos = tx_head_;
   uint16_t pos = tx_head_;
   uint8_t code = 1;
-  pos = static_cast<uint16_t>(pos + 1u == tx_cap_ ? 0u : pos + 1u);
-  for (uint8_t i = 0; i < n; ++i) {
-    uint8_t b;
-    if (i == 0) {
-      b = msg_id;
-    } else if (i == 1) {
-      b = seq;
-    } else if (i < n - 2) {
-      b = payload[i - 2];
-    } else if (i == n - 2) {
-      b = static_cast<uint8_t>(crc & 0xFFu);
-    } else {
-      b = static_cast<uint8_t>(crc >> 8);
-    }
+  if (++pos == cap) pos = 0;
+  const uint8_t head[2] = {msg_id, seq};
+  for (uint8_t i = 0; i < 2; ++i) {
+    const uint8_t b = head[i];
     if (b == 0) {
-      tx_put(code_pos, code);
+      buf[code_pos] = code;
       code_pos = pos;
       code = 1;
     } else {
-      tx_put(pos, b);
+      buf[pos] = b;
       ++code;
     }
-    pos = static_cast<uint16_t>(pos + 1u == tx_cap_ ? 0u : pos + 1u);
+    if (++pos == cap) pos = 0;
   }
-  tx_put(code_pos, code);
-  tx_put(pos, 0);
-  pos = static_cast<uint16_t>(pos + 1u == tx_cap_ ? 0u : pos + 1u);
+  for (uint8_t i = 0; i < len; ++i) {
+    const uint8_t b = payload[i];
+    crc = crc16_step(crc, b);
+    if (b == 0) {
+      buf[code_pos] = code;
+      code_pos = pos;
+      code = 1;
+    } else {
+      buf[pos] = b;
+      ++code;
+    }
+    if (++pos == cap) pos = 0;
+  }
+  const uint8_t tail[2] = {static_cast<uint8_t>(crc & 0xFFu), static_cast<uint8_t>(crc >> 8)};
+  for (uint8_t i = 0; i < 2; ++i) {
+    const uint8_t b = tail[i];
+    if (b == 0) {
+      buf[code_pos] = code;
+      code_pos = pos;
+      code = 1;
+    } else {
+      buf[pos] = b;
+      ++code;
+    }
+    if (++pos == cap) pos = 0;
+  }
+  buf[code_pos] = code;
+  buf[pos] = 0;
+  if (++pos == cap) pos = 0;
   tx_head_ = pos;
   tx_used_ = static_cast<uint16_t>(tx_used_ + need);
   return true;
 }
 
 uint16_t Link::tx_pop(uint8_t* buf, uint16_t cap) {
-  uint16_t n = 0;
-  while (n < cap && tx_used_ > 0) {
-    buf[n++] = tx_buf_[tx_tail_];
-    tx_tail_ = static_cast<uint16_t>(tx_tail_ + 1u == tx_cap_ ? 0u : tx_tail_ + 1u);
-    --tx_used_;
+  const uint16_t n = cap < tx_used_ ? cap : tx_used_;
+  uint16_t tail = tx_tail_;
+  for (uint16_t i = 0; i < n; ++i) {
+    buf[i] = tx_buf_[tail];
+    if (++tail == tx_cap_) tail = 0;
   }
+  tx_tail_ = tail;
+  tx_used_ = static_cast<uint16_t>(tx_used_ - n);
   return n;
 }
 

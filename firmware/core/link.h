@@ -101,7 +101,6 @@ class Link {
   void rx_restart();
   void rx_byte(uint8_t b);
   bool rx_end(LinkFrame* out);
-  void tx_put(uint16_t pos, uint8_t b);
 
   // RX state: COBS decode straight into rx_buf_.
   uint8_t rx_buf_[proto::kMaxFrame];

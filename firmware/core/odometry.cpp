@@ -1,4 +1,5 @@
-// odometry.cpp: see odometry.h. Configuration uses 64-bit arithmetic (rare); the tick does not.
+// odometry.cpp: see odometry.h. Configuration uses 64-bit intermediates (fx_umuldiv, rare); the
+// tick does not.
 #include "odometry.h"
 
 #include "fixed.h"
@@ -34,16 +35,21 @@ uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t count
     const int32_t dr_um = apply_ppm(wheel_diam_um, corr_r_ppm);
     const int32_t b_um = apply_ppm(wheelbase_um, corr_b_ppm);
     // travel per count = pi D / cpr [mm] in Q20: D_um * (pi * 2^20) / (1000 cpr); pi*2^20 = 3294199
-    const int64_t den = 1000 * (int64_t)counts_per_rev;
-    const int64_t ml = fx_muldiv64(dl_um, 3294199, den);
-    const int64_t mr = fx_muldiv64(dr_um, 3294199, den);
+    // (dl_um, dr_um, b_um > 0: diameters and wheelbase >= 1000 um, corrections >= -50 %)
+    uint8_t o1;
+    uint8_t o2;
+    uint8_t o3;
+    uint8_t o4;
+    const int32_t ml = (int32_t)fx_umuldiv((uint32_t)dl_um, 3294199U, 1000U, counts_per_rev, &o1);
+    const int32_t mr = (int32_t)fx_umuldiv((uint32_t)dr_um, 3294199U, 1000U, counts_per_rev, &o2);
     // heading per count = (pi D / cpr) / b [rad] = D * 2^31 / (cpr * b) [binary angle]
-    const int64_t hden = (int64_t)counts_per_rev * b_um;
-    const int64_t al = fx_muldiv64(dl_um, INT64_C(1) << 31, hden);
-    const int64_t ar = fx_muldiv64(dr_um, INT64_C(1) << 31, hden);
+    const int32_t al = (int32_t)fx_umuldiv((uint32_t)dl_um, 0x80000000UL, counts_per_rev,
+                                           (uint32_t)b_um, &o3);
+    const int32_t ar = (int32_t)fx_umuldiv((uint32_t)dr_um, 0x80000000UL, counts_per_rev,
+                                           (uint32_t)b_um, &o4);
     // Keep the per-tick products (<= 64 counts) inside 31 bits.
     const int32_t lim = INT32_C(0x7FFFFFFF) / (kOdometryMaxCountsPerTick * 2);
-    if (ml > lim || mr > lim || al > lim || ar > lim || ml < 1 || mr < 1) {
+    if ((o1 | o2 | o3 | o4) || ml > lim || mr > lim || al > lim || ar > lim || ml < 1 || mr < 1) {
         return 0;
     }
     c->mm_q20_per_count_l = (int32_t)ml;
@@ -88,21 +94,21 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
 
     const int32_t sl_q20 = dl * c->mm_q20_per_count_l;
     const int32_t sr_q20 = dr * c->mm_q20_per_count_r;
-    const int32_t sl_q10 = (sl_q20 + 512) >> 10;
-    const int32_t sr_q10 = (sr_q20 + 512) >> 10;
-    const int32_t s_q10 = (sl_q20 + sr_q20 + 1024) >> 11;  // mean travel
+    const int32_t sl_q10 = fx_asr(sl_q20 + 512, 10);
+    const int32_t sr_q10 = fx_asr(sr_q20 + 512, 10);
+    const int32_t s_q10 = fx_asr(sl_q20 + sr_q20 + 1024, 11);  // mean travel
     const uint32_t dth = (uint32_t)(dr * c->b32_per_count_r) - (uint32_t)(dl * c->b32_per_count_l);
     const int32_t half = (int32_t)dth >> 1;
 
     // sinc(h) = sin(h)/h ~ 1 - h^2/6 + h^4/120 (error < 2e-4 at |h| = 1 rad, < 1e-9 at 0.05 rad)
     const int32_t h = fx_clamp(trig_b32_to_rad_q15(half), -32768, 32768);
-    const int32_t h2 = (h * h) >> 15;
-    const int32_t h4 = (h2 * h2) >> 15;
-    const int32_t sinc = 32768 - ((h2 * 5461 + 16384) >> 15) + ((h4 * 273 + 16384) >> 15);
+    const int32_t h2 = fx_asr(h * h, 15);
+    const int32_t h4 = fx_asr(h2 * h2, 15);
+    const int32_t sinc = 32768 - fx_asr(h2 * 5461 + 16384, 15) + fx_asr(h4 * 273 + 16384, 15);
 
     const uint32_t mid = s->theta_b32 + (uint32_t)half;
-    const int32_t cx = (trig_cos_q15(mid) * sinc + 16384) >> 15;
-    const int32_t cy = (trig_sin_q15(mid) * sinc + 16384) >> 15;
+    const int32_t cx = fx_asr(trig_cos_q15(mid) * sinc + 16384, 15);
+    const int32_t cy = fx_asr(trig_sin_q15(mid) * sinc + 16384, 15);
     s->x_mm_q10 += fx_mul_q15(s_q10, cx);
     s->y_mm_q10 += fx_mul_q15(s_q10, cy);
     s->theta_b32 += dth;

@@ -5,6 +5,21 @@
 
 namespace fd {
 
+namespace {
+
+// x >> sh for the two shifts in use (12: outer loop, 8: wheel PI) without a looping shift.
+int32_t asr_gain(int32_t x, uint8_t sh) {
+    if (sh == 12U) {
+        return fx_asr(x, 12);
+    }
+    if (sh == 8U) {
+        return fx_asr(x, 8);
+    }
+    return x >> sh;
+}
+
+}  // namespace
+
 void pid_reset(PidState* s) {
     s->i_q8 = 0;
     s->d_filt = 0;
@@ -55,20 +70,20 @@ int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
     s->e_prev = e;
     s->has_prev = 1;
 
-    const int32_t p = (kp * e + half) >> sh;
-    const int32_t d_raw = (kd * de + half) >> sh;
+    const int32_t p = asr_gain(kp * e + half, sh);
+    const int32_t d_raw = asr_gain(kd * de + half, sh);
     // d_filt += a (d_raw - d_filt); the step is clamped to 2^16 so that the product fits.
     const int32_t dd = fx_clamp(d_raw - s->d_filt, -(INT32_C(1) << 16), INT32_C(1) << 16);
     if (c->d_alpha_q15 >= 32767) {
         s->d_filt = d_raw;  // unfiltered (N = 0)
     } else {
-        s->d_filt += (dd * (int32_t)c->d_alpha_q15 + 16384) >> 15;
+        s->d_filt += fx_asr(dd * (int32_t)c->d_alpha_q15 + 16384, 15);
     }
     const int32_t d = s->d_filt;
 
     // Integral increment: (K_i e) per second times T, kept with 8 extra fraction bits.
     const int32_t lim = (INT32_C(1) << 20) - 1;
-    const int32_t rate = fx_clamp((ki * e) >> sh, -lim, lim);  // output units per second
+    const int32_t rate = fx_clamp(asr_gain(ki * e, sh), -lim, lim);  // output units per second
     const int32_t inc_q8 = (rate * (int32_t)c->dt_q16) >> 8;  // |.| <= 2^20 * 2^11 / 2^8
     const int32_t i_lim_q8 = c->i_max * 256;
     const int32_t i_now = s->i_q8 >> 8;
@@ -89,7 +104,7 @@ void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
     const int32_t kp = fx_clamp(g->kp, -c->k_max, c->k_max);
     const uint8_t sh = c->gain_shift;
     const int32_t half = sh ? (INT32_C(1) << (uint8_t)(sh - 1U)) : 0;
-    const int32_t p = (kp * e + half) >> sh;
+    const int32_t p = asr_gain(kp * e + half, sh);
     const int32_t i = fx_clamp(u_target - p - s->d_filt, -c->i_max, c->i_max);
     s->i_q8 = i * 256;
 }

@@ -9,7 +9,7 @@ namespace fd {
 
 namespace {
 
-constexpr int64_t kB32PerRad = 683565276LL;  // 2^32 / (2 pi)
+constexpr uint32_t kB32PerRad = 683565276UL;  // 2^32 / (2 pi)
 
 void set_origin(TrajState* t, int32_t x0, int32_t y0, uint32_t th0) {
     t->x0_mm_q10 = x0;
@@ -46,7 +46,8 @@ uint8_t start_round(TrajState* t, uint8_t kind, int32_t x0, int32_t y0, uint32_t
     t->radius_mm_q10 = radius_mm * 1024;
     t->v_mm_s_q10 = speed_mm_s * 1024;
     t->omega_rad_s_q15 = fx_muldiv(speed_mm_s, 32768, radius_mm);
-    t->dphase_b32 = (uint32_t)fx_muldiv64(speed_mm_s, kB32PerRad, (int64_t)radius_mm * rate_hz);
+    // speed, radius > 0 (checked above); the quotient modulo 2^32 (a binary angle per tick)
+    t->dphase_b32 = fx_umuldiv((uint32_t)speed_mm_s, kB32PerRad, (uint32_t)radius_mm, rate_hz, nullptr);
     t->laps = laps;
     return 1;
 }

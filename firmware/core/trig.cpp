@@ -2,6 +2,7 @@
 #include "trig.h"
 
 #include "fd_pgm.h"
+#include "fixed.h"
 
 namespace fd {
 
@@ -33,20 +34,23 @@ const uint32_t kAtanB32[24] FD_PROGMEM = {
 }  // namespace
 
 int32_t trig_sin_q15(uint32_t angle_b32) {
-    const uint8_t quadrant = (uint8_t)(angle_b32 >> 30);
+    // Byte-wise extraction (no 32-bit shifts by 30/23, which loop on the AVR):
+    // quadrant = angle >> 30, idx = r >> 23 = (r >> 16) >> 7, frac = (r >> 8) & 0x7FFF.
+    const uint8_t quadrant = (uint8_t)((uint8_t)(angle_b32 >> 24) >> 6);
     uint32_t r = angle_b32 & 0x3FFFFFFFUL;
     if (quadrant & 1U) {
         r = 0x40000000UL - r;  // mirror: sin(pi/2 + x) = sin(pi/2 - x)
     }
-    const uint8_t idx = (uint8_t)(r >> 23);  // 0..128
+    const uint8_t idx = (uint8_t)((uint16_t)(r >> 16) >> 7);  // 0..128
     int32_t v;
     if (idx >= 128U) {
         v = 32768;
     } else {
-        const int32_t t0 = (int32_t)fd_pgm_read_u16(&kSinQ15[idx]);
-        const int32_t t1 = (int32_t)fd_pgm_read_u16(&kSinQ15[idx + 1U]);
-        const int32_t frac = (int32_t)((r >> 8) & 0x7FFFUL);  // Q15 position inside the segment
-        v = t0 + (((t1 - t0) * frac + 16384) >> 15);
+        const int16_t t0 = (int16_t)fd_pgm_read_u16(&kSinQ15[idx]);
+        const int16_t t1 = (int16_t)fd_pgm_read_u16(&kSinQ15[idx + 1U]);
+        // Q15 position inside the segment; t1 - t0 <= 402: a 16 x 16 product
+        const int16_t frac = (int16_t)((uint16_t)(r >> 8) & 0x7FFFU);
+        v = t0 + fx_asr(fx_mul16((int16_t)(t1 - t0), frac) + 16384, 15);
     }
     return (quadrant & 2U) ? -v : v;
 }
@@ -136,7 +140,10 @@ uint32_t trig_hypot(int32_t a, int32_t b) {
 int32_t trig_b32_to_rad_q15(int32_t angle_b32) {
     // rad = b32 * 2 pi / 2^32; in Q15: b32 * pi / 2^16 = (b32 >> 12) * (pi * 2^11) >> 15 ... done
     // in two steps to keep 32-bit products: (b32 >> 12) has |.| <= 2^19, pi*2^11 = 6434 (13 bits).
-    return (int32_t)(((angle_b32 >> 12) * 6434L + 16384L) >> 15);
+    // (b32 >> 12) * 6434 needs up to 34 bits: fx_mul_q15 gives the exact round((b32 >> 12) * 6434
+    // / 2^15) in 32-bit arithmetic. (The former "(b32 >> 12) * 6434L" was 64-bit on the host but
+    // overflowed 32-bit long on the AVR for |angle| > ~2 rad.)
+    return fx_mul_q15(fx_asr(angle_b32, 12), 6434);
 }
 
 uint32_t trig_rad_q15_to_b32(int32_t rad_q15) {
