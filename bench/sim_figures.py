@@ -37,6 +37,9 @@ def circle_commands() -> bytes:
             direction=1,
             laps=0,
             duration_ms=0,
+            offset_x_mm=0,
+            offset_y_mm=0,
+            offset_heading_mrad=0,
         )
     )
 

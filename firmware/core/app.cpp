@@ -142,13 +142,21 @@ void send_telemetry(App* a) {
 }
 
 uint8_t start_trajectory(App* a, const proto::StartTrajectory& m, proto::NackCode* code) {
-    const int32_t x0 = a->odo.x_mm_q10;
-    const int32_t y0 = a->odo.y_mm_q10;
-    const uint32_t th0 = a->odo.theta_b32;
     *code = proto::NackCode::kOutOfRange;
-    if (m.speed_mm_s < -2000 || m.speed_mm_s > 2000 || m.direction < -1 || m.direction > 1) {
+    if (m.speed_mm_s < -2000 || m.speed_mm_s > 2000 || m.direction < -1 || m.direction > 1 ||
+        m.offset_heading_mrad < -3142 || m.offset_heading_mrad > 3142) {
         return 0;
     }
+    // The path's origin: the current pose shifted by the offset, given in the robot frame.
+    const uint32_t th = a->odo.theta_b32;
+    const int32_t c = trig_cos_q15(th);
+    const int32_t s = trig_sin_q15(th);
+    const int32_t ox = (int32_t)m.offset_x_mm * 1024;  // mm Q10, |ox| < 2^25
+    const int32_t oy = (int32_t)m.offset_y_mm * 1024;
+    const int32_t x0 = a->odo.x_mm_q10 + fx_mul_q15(ox, c) - fx_mul_q15(oy, s);
+    const int32_t y0 = a->odo.y_mm_q10 + fx_mul_q15(ox, s) + fx_mul_q15(oy, c);
+    // mrad -> binary angle: 2^32 / (2000 pi) = 683565.3 per mrad; the product wraps mod 2^32.
+    const uint32_t th0 = th + (uint32_t)(int32_t)m.offset_heading_mrad * 683565u;
     switch (m.kind) {
         case kTrajLine:
             traj_start_line(&a->traj, x0, y0, th0, m.speed_mm_s, m.length_mm, kLoopRateHz);

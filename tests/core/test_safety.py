@@ -31,6 +31,9 @@ def test_boot_disarmed_with_hello() -> None:
             direction=1,
             laps=0,
             duration_ms=0,
+            offset_x_mm=0,
+            offset_y_mm=0,
+            offset_heading_mrad=0,
         )["code"]
         == 6
     )

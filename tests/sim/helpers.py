@@ -49,6 +49,9 @@ def circle_commands(radius_mm: int = 500, speed_mm_s: int = 200) -> bytes:
             direction=1,
             laps=0,
             duration_ms=0,
+            offset_x_mm=0,
+            offset_y_mm=0,
+            offset_heading_mrad=0,
         )
     )
 
@@ -65,6 +68,9 @@ def line_commands(length_mm: int, speed_mm_s: int = 200) -> bytes:
         direction=1,
         laps=0,
         duration_ms=0,
+        offset_x_mm=0,
+        offset_y_mm=0,
+        offset_heading_mrad=0,
     )
 
 

@@ -65,6 +65,9 @@ def test_hello_status_and_commands(bot: SimBot) -> None:
                 direction=1,
                 laps=1,
                 duration_ms=0,
+                offset_x_mm=0,
+                offset_y_mm=0,
+                offset_heading_mrad=0,
             )
         assert info.value.code_name == "not_armed"
         # nothing received while commands waited is lost: the telemetry sequence is complete

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -93,6 +94,28 @@ def add_parser(sub: Any) -> None:
         help="stop after S seconds (robot time) even if the trajectory is not done",
     )
     p.add_argument(
+        "--offset-x",
+        type=float,
+        default=0.0,
+        metavar="M",
+        help="the path starts M metres ahead of the robot (default 0)",
+    )
+    p.add_argument(
+        "--offset-y",
+        type=float,
+        default=0.0,
+        metavar="M",
+        help="the path starts M metres to the robot's left (default 0; -0.22 puts the robot "
+        "22 cm left of the path, the paper's initial error)",
+    )
+    p.add_argument(
+        "--offset-heading",
+        type=float,
+        default=0.0,
+        metavar="DEG",
+        help="the path's heading relative to the robot's, degrees (default 0)",
+    )
+    p.add_argument(
         "--controller",
         "-c",
         choices=["pid", "flc", "hybrid"],
@@ -143,6 +166,9 @@ def trajectory_fields(args: argparse.Namespace) -> dict[str, int]:
         "direction": 1 if args.direction == "ccw" else -1,
         "laps": args.laps if args.trajectory != "line" else 0,
         "duration_ms": round(args.duration * 1000) if args.duration else 0,
+        "offset_x_mm": round(args.offset_x * 1000),
+        "offset_y_mm": round(args.offset_y * 1000),
+        "offset_heading_mrad": round(math.radians(args.offset_heading) * 1000),
     }
     if args.trajectory != "line" and args.laps == 0 and not args.duration:
         raise CliError("--laps 0 (unlimited) needs --duration")
