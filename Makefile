@@ -20,7 +20,7 @@ setup:
 demo: setup
 	$(PY) -m fuzzydrive demo --out out/demo
 
-test: setup check-generated lint typecheck
+test: setup check-generated lint typecheck firmware-elf harness
 	$(PY) -m pytest -q
 
 lint: setup
@@ -50,6 +50,8 @@ bench: setup
 	$(PY) bench/bench_compile.py
 	$(PY) bench/bench_core_step.py
 	$(PY) bench/bench_sim.py
+
+include firmware/firmware.mk
 
 clean:
 	rm -rf $(VENV) build out .pytest_cache .mypy_cache .ruff_cache

@@ -28,12 +28,14 @@ def build_parser() -> argparse.ArgumentParser:
     from fuzzydrive.protocol.cli import add_parser as add_protocol
     from fuzzydrive.tools import add_all as add_tools
     from fuzzydrive_sim.cli import add_parser as add_sim
+    from fuzzydrive_sim.simavr_cli import add_parser as add_simavr
 
     add_fis(sub)
     add_compile(sub)
     add_protocol(sub)
     add_tools(sub)
     add_sim(sub)
+    add_simavr(sub)
     add_demo(sub)
     return parser
 

@@ -1,0 +1,126 @@
+"""Step timing of the real firmware in simavr: the hybrid controller tracking a circle.
+
+Arms the robot, starts a circle (r = 500 mm, v = 200 mm/s, counter-clockwise) and feeds both
+encoders from a first-order motor model driven by the firmware's own PWM (read from OCR0A/B and
+the direction pins every tick). The step is timed cycle-exactly from the D13 (PB5) pulse the
+firmware raises around it. Prints cycles and microseconds (mean, worst) and avr-size figures.
+
+Run: ``make bench-firmware``, or
+``python bench/bench_firmware.py --elf build/firmware/firmware.elf``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+from fuzzydrive.protocol import DEFAULT
+from fuzzydrive_sim.simavr import SimAVR
+
+F_CPU = 16_000_000
+TICK = F_CPU // 50
+WHEEL_MM = 85.0
+EDGES_PER_REV = 1440  # 360 PPR, x4
+V_MAX_MM_S = 350 / 60 * math.pi * WHEEL_MM  # 350 RPM at full duty
+TAU_S = 0.08  # motor time constant
+DEADBAND = 20  # duty/255 that does not move the wheel
+
+
+def duty(sim: SimAVR, ocr: str, com_bit: int, fwd_bit: int) -> float:
+    if not (sim.read("TCCR0A") >> com_bit) & 1:
+        return 0.0
+    d = sim.read(ocr)
+    return float(d if (sim.read("PORTB") >> fwd_bit) & 1 else -d)
+
+
+def wheel_target(d: float) -> float:
+    if abs(d) <= DEADBAND:
+        return 0.0
+    return math.copysign((abs(d) - DEADBAND) / (255 - DEADBAND) * V_MAX_MM_S, d)
+
+
+def avr_size(elf: Path) -> tuple[int, int]:
+    out = subprocess.run(["avr-size", str(elf)], capture_output=True, text=True, check=True)
+    text, data, bss = (int(x) for x in out.stdout.splitlines()[1].split()[:3])
+    return text + data, data + bss
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--elf", default="build/firmware/firmware.elf")
+    ap.add_argument("--ticks", type=int, default=1500)
+    args = ap.parse_args(argv)
+    elf = Path(args.elf)
+    sim = SimAVR(elf)
+    dec = DEFAULT.decoder()
+    seq = itertools.count()
+
+    def send(name: str, **f: int) -> None:
+        sim.uart_write(DEFAULT.encode_frame(name, next(seq) & 0xFF, **f))
+
+    sim.run(TICK * 5)
+    dec.feed(sim.uart_read())
+    send("ARM")
+    sim.run(TICK)
+    send(
+        "START_TRAJECTORY",
+        kind=int(DEFAULT.enums["TrajectoryKind"]["CIRCLE"]),
+        speed_mm_s=200,
+        radius_mm=500,
+        length_mm=0,
+        direction=1,
+        laps=0,
+        duration_ms=0,
+        offset_x_mm=0,
+        offset_y_mm=0,
+        offset_heading_mrad=0,
+    )
+    sim.quad_config(0, "D2", "D4")
+    sim.quad_config(1, "D3", "D7")
+    sim.run(TICK)
+    sim.watch_pin("B5")
+    sim.edges()
+    v = [0.0, 0.0]
+    alpha = 1 - math.exp(-0.02 / TAU_S)
+    tlm = []
+    for _ in range(args.ticks):
+        d = (duty(sim, "OCR0A", 7, 0), duty(sim, "OCR0B", 5, 2))
+        for i in (0, 1):
+            v[i] += alpha * (wheel_target(d[i]) - v[i])
+            sim.quad_rate(i, v[i] / (math.pi * WHEEL_MM) * EDGES_PER_REV)
+        sim.run(TICK)
+        tlm += [m for m in dec.feed(sim.uart_read()) if m.name == "TELEMETRY"]
+    edges = sim.edges()
+    widths = [b[0] - a[0] for a, b in itertools.pairwise(edges) if a[1] == 1 and b[1] == 0]
+    if len(widths) < 1000 and args.ticks >= 1000:
+        print(f"only {len(widths)} steps timed", file=sys.stderr)
+        return 1
+    mean = sum(widths) / len(widths)
+    worst = max(widths)
+    flash, ram = avr_size(elf)
+    last = tlm[-1] if tlm else None
+    print(f"firmware: {elf}")
+    print(f"steps timed: {len(widths)} (hybrid, circle r=500 mm v=200 mm/s, armed)")
+    print(
+        f"step time: mean {mean:.0f} cycles = {mean / 16:.1f} us; "
+        f"worst {worst} cycles = {worst / 16:.1f} us (target <= 250 us)"
+    )
+    if last is not None:
+        err = [math.hypot(m["e_x_mm"], m["e_y_mm"]) for m in tlm[len(tlm) // 2 :]]
+        print(
+            f"telemetry exec_us {last['exec_us']}, exec_max_us {last['exec_max_us']}; "
+            f"state {last['state'].name if hasattr(last['state'], 'name') else last['state']}; "
+            f"mean |e| (2nd half) {sum(err) / len(err):.1f} mm; frames {len(tlm)}"
+        )
+    print(f"flash {flash} B (budget 16384), static RAM {ram} B (budget 1024)")
+    load, load_max = 100 * mean / TICK, 100 * worst / TICK
+    print(f"CPU load of the step at 50 Hz: {load:.2f} % (worst {load_max:.2f} %)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

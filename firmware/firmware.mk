@@ -1,0 +1,89 @@
+# firmware.mk: the Uno firmware (avr-gcc, avr-libc only), the simavr harness and its benchmark.
+# Included from the top Makefile; every variable is FW_-prefixed. Targets:
+#   firmware          $(FW_BUILD)/firmware.elf and .hex; prints flash/RAM, fails over budget
+#   firmware-sources  the source set (one path a line; tests compare it with platformio.ini)
+#   harness           build/sim/libfd_simavr.so (ctypes library on libsimavr)
+#   bench-firmware    step timing of the hybrid controller in simavr (bench/bench_firmware.py)
+# Options: FW_DRIVER=L298N|TB6612|DRV8833, FW_DEFS="-DNAME=value ...", FW_BUILD=dir.
+
+FW_DRIVER ?= L298N
+FW_DEFS   ?=
+FW_BUILD  ?= build/firmware
+FW_CXX    ?= avr-g++
+FW_SIZE   ?= avr-size
+FW_OBJCOPY ?= avr-objcopy
+FW_FLASH_MAX ?= 16384
+FW_RAM_MAX   ?= 1024
+
+FW_SRCS := $(sort $(wildcard firmware/uno/*.cpp)) $(sort $(wildcard firmware/core/*.cpp))
+# Size over speed (flash is the Uno's tighter budget): -mcall-prologues saves/restores registers
+# through shared library routines; without the two -fno-inline-* flags LTO inlines every
+# single-caller function into main and the image grows by ~2.8 KB.
+FW_OPTFLAGS ?= -mcall-prologues -fno-inline-functions-called-once -fno-inline-small-functions \
+	-fno-tree-switch-conversion
+FW_INCS := -Ifirmware/core -Ifirmware/generated -Ifirmware/hal/avr -Ifirmware/uno
+FW_CXXFLAGS := -mmcu=atmega328p -DF_CPU=16000000L -Os -flto -ffunction-sections -fdata-sections \
+	-std=gnu++14 -fno-exceptions -fno-threadsafe-statics -Wall -Wextra -Werror $(FW_OPTFLAGS) \
+	-DFD_MOTOR_DRIVER=FD_DRIVER_$(FW_DRIVER) $(FW_DEFS) $(FW_INCS)
+# gcc 5.4's LTO pass reports -Wmaybe-uninitialized false positives across inlined calls
+# (an out-parameter filled only when the callee returns true); the per-file compiles keep it.
+FW_LDFLAGS := -Wl,--gc-sections -fuse-linker-plugin -Wno-maybe-uninitialized
+FW_OBJS := $(patsubst %.cpp,$(FW_BUILD)/obj/%.o,$(FW_SRCS))
+FW_ELF  := $(FW_BUILD)/firmware.elf
+FW_HEX  := $(FW_BUILD)/firmware.hex
+# Rebuild everything when the flags change (driver, FW_DEFS): the stamp is rewritten only then.
+FW_STAMP := $(FW_BUILD)/flags.txt
+FW_FLAGS_NOW := $(FW_CXX) $(FW_CXXFLAGS) $(FW_LDFLAGS)
+
+FW_SIM_BUILD  ?= build/sim
+FW_SIM_CC     ?= cc
+FW_SIM_LIB    := $(FW_SIM_BUILD)/libfd_simavr.so
+FW_SIM_SRCS   := $(sort $(wildcard sim/harness/*.c))
+FW_SIM_HDRS   := $(sort $(wildcard sim/harness/*.h))
+FW_SIM_CFLAGS := -O2 -std=gnu11 -fPIC -shared -Wall -Wextra -Werror \
+	-I/usr/include/simavr -I/usr/include/simavr/parts
+FW_SIM_LIBS   := -lsimavrparts -lsimavr -lutil -lpthread
+
+.PHONY: firmware firmware-elf firmware-sources harness bench-firmware FORCE
+
+# The ELF and HEX without the budget check (tests run the ELF even when it is over budget).
+firmware-elf: $(FW_HEX)
+
+firmware: firmware-elf
+	@$(FW_SIZE) $(FW_ELF) | awk -v fmax=$(FW_FLASH_MAX) -v rmax=$(FW_RAM_MAX) -v elf=$(FW_ELF) \
+	  'NR == 2 { flash = $$1 + $$2; ram = $$2 + $$3; \
+	    printf "%s: flash %d / %d B (%.1f %%), static RAM %d / %d B (%.1f %%)\n", \
+	      elf, flash, fmax, 100 * flash / fmax, ram, rmax, 100 * ram / rmax; \
+	    if (flash > fmax || ram > rmax) { print "firmware over budget" > "/dev/stderr"; exit 1 } }'
+
+firmware-sources:
+	@printf '%s\n' $(FW_SRCS)
+
+$(FW_STAMP): FORCE
+	@mkdir -p $(@D)
+	@if [ "$$(cat $@ 2>/dev/null)" != '$(FW_FLAGS_NOW)' ]; then echo '$(FW_FLAGS_NOW)' > $@; fi
+
+$(FW_BUILD)/obj/%.o: %.cpp $(FW_STAMP)
+	@mkdir -p $(@D)
+	$(FW_CXX) $(FW_CXXFLAGS) -MMD -MP -c $< -o $@
+
+$(FW_ELF): $(FW_OBJS)
+	$(FW_CXX) $(FW_CXXFLAGS) $(FW_LDFLAGS) $(FW_OBJS) -o $@
+
+$(FW_HEX): $(FW_ELF)
+	$(FW_OBJCOPY) -O ihex -R .eeprom $< $@
+
+-include $(FW_OBJS:.o=.d)
+
+harness: $(FW_SIM_LIB)
+
+$(FW_SIM_LIB): $(FW_SIM_SRCS) $(FW_SIM_HDRS)
+	@mkdir -p $(@D)
+	$(FW_SIM_CC) $(FW_SIM_CFLAGS) $(FW_SIM_SRCS) -o $@ $(FW_SIM_LIBS)
+
+FW_PY ?= $(if $(wildcard .venv/bin/python),.venv/bin/python,python3)
+
+bench-firmware: firmware harness
+	$(FW_PY) bench/bench_firmware.py --elf $(FW_ELF)
+
+FORCE:

@@ -1,0 +1,123 @@
+// main.cpp: the Uno firmware's main loop (no Arduino core: avr-libc only).
+//
+//   boot: save reset cause (.init3) -> pins, Timer0 PWM, encoders, UART, Timer1 tick -> core init
+//         (loads parameters from EEPROM, queues HELLO) -> watchdog on.
+//   loop: kick the watchdog; feed received bytes to the core; on a tick, run the step; move the
+//         core's queued frames into the UART ring; sleep (idle) until the next interrupt.
+//
+// The step (encoder read, fd::fd_app_step, motor outputs) is timed with Timer1 counts (0.5 us)
+// and D13 is high while it runs, so a logic analyser or the simavr harness can time it exactly.
+// The measured duration goes to the core with the next step (telemetry exec_us / exec_max_us).
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <avr/sleep.h>
+
+#include "app.h"
+#include "config.h"
+#include "encoder.h"
+#include "motor.h"
+#include "pins.h"
+#include "reset.h"
+#include "tick.h"
+#include "uart.h"
+
+namespace {
+
+uint16_t g_exec_us;  // duration of the previous step [us]
+
+void feed_rx(void) {
+    uint8_t buf[16];
+    for (;;) {
+        const uint8_t n = uart_read(buf, sizeof buf);
+        if (n == 0) {
+            return;
+        }
+        fd::fd_app_feed(buf, n);
+    }
+}
+
+void pump_tx(void) {
+    uint8_t buf[16];
+    for (;;) {
+        uint8_t room = uart_tx_free();
+        if (room == 0) {
+            return;
+        }
+        if (room > sizeof buf) {
+            room = sizeof buf;
+        }
+        const uint16_t n = fd::fd_app_take_tx(buf, room);
+        if (n == 0) {
+            return;
+        }
+        uart_write(buf, (uint8_t)n);
+    }
+}
+
+void step(uint8_t missed) {
+    const uint32_t t0 = tick_now_counts();
+    FD_TIMING_PORT |= _BV(FD_TIMING_BIT);
+    int32_t enc_l;
+    int32_t enc_r;
+    encoder_read(&enc_l, &enc_r);
+    int16_t pwm_l = 0;
+    int16_t pwm_r = 0;
+    // A missed tick means the previous step (or something in the loop) overran: report at
+    // least one period so the core counts the overrun.
+    uint16_t prev = g_exec_us;
+    if (missed && prev <= fd::kLoopPeriodUs) {
+        prev = fd::kLoopPeriodUs + 1;
+    }
+    fd::fd_app_step(enc_l, enc_r, prev, &pwm_l, &pwm_r);
+    motor_set(pwm_l, pwm_r);
+    pump_tx();
+    FD_TIMING_PORT &= (uint8_t)~_BV(FD_TIMING_BIT);
+    const uint32_t dt = tick_now_counts() - t0;  // wraps correctly in the 256-tick window
+    const uint32_t us = dt / 2;                  // 0.5 us per count
+    g_exec_us = us > 0xFFFFUL ? (uint16_t)0xFFFF : (uint16_t)us;
+}
+
+}  // namespace
+
+int main(void) {
+    FD_TIMING_PORT &= (uint8_t)~_BV(FD_TIMING_BIT);
+    FD_TIMING_DDR |= _BV(FD_TIMING_BIT);
+    motor_init();
+    encoder_init();
+    uart_init();
+    tick_init();
+    set_sleep_mode(SLEEP_MODE_IDLE);
+    sei();
+
+    // A frame delimiter first: a host that saw half a frame before this reset drops it now
+    // instead of merging it with HELLO (back-to-back delimiters are idle on the link).
+    const uint8_t delim = 0;
+    uart_write(&delim, 1);
+
+    fd::AppInit init;
+    init.reset_cause = reset_cause();
+    init.build_flags = motor_build_flags();
+    init.simulator = 0;
+    fd::fd_app_init(&init);  // parameters from EEPROM (or defaults), HELLO queued
+    watchdog_start();
+
+    for (;;) {
+        watchdog_kick();
+        feed_rx();
+        uint8_t missed;
+        if (tick_take(&missed)) {
+            step(missed);
+        }
+        pump_tx();
+        // Sleep until the next interrupt unless one already left work: check with interrupts
+        // off, then sei + sleep (the instruction after sei runs before any interrupt).
+        cli();
+        if (FD_SLEEP_IDLE && !tick_pending() && !uart_rx_pending()) {
+            sleep_enable();
+            sei();
+            sleep_cpu();
+            sleep_disable();
+        }
+        sei();
+    }
+}

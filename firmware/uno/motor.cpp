@@ -1,0 +1,103 @@
+// motor.cpp: Timer0 fast PWM (mode 3, TOP 0xFF) on OC0A (left) and OC0B (right), plus the
+// direction pins of the selected driver. A zero duty disconnects the compare output and drives
+// the pin low (fast PWM with OCR = 0 would still emit a one-count spike every period).
+//
+// L298N / TB6612FNG: PWM on EN/PWMx, direction on IN1/IN2 (10 forward, 01 reverse, 00 coast).
+// DRV8833 with one PWM per motor (Timer0 has only two channels, Timer1 is the tick and OC2B's
+// pin is INT1): IN2 is a direction level, IN1 the PWM. Forward: IN2 = 0, IN1 non-inverted
+// (drive/coast, fast decay). Reverse: IN2 = 1, IN1 inverted (IN1 low = drive reverse, high =
+// brake, slow decay), so OCR holds |duty| in both directions.
+#include "motor.h"
+
+#include <avr/io.h>
+
+#include "fd_pgm.h"  // before protocol.h
+#include "../generated/protocol.h"
+#include "config.h"
+#include "pins.h"
+
+namespace {
+
+#if FD_PWM_PRESCALER == 1
+constexpr uint8_t kCs0 = _BV(CS00);
+#elif FD_PWM_PRESCALER == 8
+constexpr uint8_t kCs0 = _BV(CS01);
+#else
+constexpr uint8_t kCs0 = _BV(CS01) | _BV(CS00);
+#endif
+
+inline uint8_t duty_of(int16_t v) {
+    const int16_t a = v < 0 ? (int16_t)-v : v;
+    return a > 255 ? (uint8_t)255 : (uint8_t)a;
+}
+
+// com1/com0: the channel's COM0x1/COM0x0 bit numbers; d1/d2: its direction pins.
+inline void channel_set(int16_t cmd, volatile uint8_t& ocr, uint8_t com1, uint8_t com0,
+                        uint8_t pwm_bit, uint8_t d1, uint8_t d2) {
+    const uint8_t duty = duty_of(cmd);
+    uint8_t tccr = (uint8_t)(TCCR0A & ~(_BV(com1) | _BV(com0)));
+    uint8_t dir = (uint8_t)(FD_DIR_PORT & ~(_BV(d1) | _BV(d2)));
+    if (duty != 0) {
+#if FD_MOTOR_DRIVER == FD_DRIVER_DRV8833
+        (void)d2;
+        if (cmd > 0) {
+            tccr |= _BV(com1);  // non-inverting
+        } else {
+            tccr |= (uint8_t)(_BV(com1) | _BV(com0));  // inverting
+            dir |= _BV(d1);
+        }
+#else
+        tccr |= _BV(com1);
+        dir |= cmd > 0 ? _BV(d1) : _BV(d2);
+#endif
+    }
+    ocr = duty;
+    FD_PWM_PORT &= (uint8_t)~_BV(pwm_bit);  // the level when disconnected
+    TCCR0A = tccr;
+    FD_DIR_PORT = dir;
+}
+
+}  // namespace
+
+void motor_init(void) {
+    FD_PWM_PORT &= (uint8_t)~(_BV(FD_PWM_L) | _BV(FD_PWM_R));
+    FD_PWM_DDR |= _BV(FD_PWM_L) | _BV(FD_PWM_R);
+    FD_DIR_PORT &=
+        (uint8_t)~(_BV(FD_DIR_L1) | _BV(FD_DIR_L2) | _BV(FD_DIR_R1) | _BV(FD_DIR_R2));
+#if FD_MOTOR_DRIVER == FD_DRIVER_DRV8833
+    FD_DIR_DDR |= _BV(FD_DIR_L1) | _BV(FD_DIR_R1);  // D9/D12 unused
+#else
+    FD_DIR_DDR |= _BV(FD_DIR_L1) | _BV(FD_DIR_L2) | _BV(FD_DIR_R1) | _BV(FD_DIR_R2);
+#endif
+    OCR0A = 0;
+    OCR0B = 0;
+    TCCR0A = _BV(WGM01) | _BV(WGM00);  // fast PWM, outputs disconnected
+    TCCR0B = kCs0;
+#if FD_MOTOR_DRIVER != FD_DRIVER_L298N
+    FD_EN_DDR |= _BV(FD_EN_BIT);
+    FD_EN_PORT |= _BV(FD_EN_BIT);  // STBY / nSLEEP high: driver enabled, outputs coast at 0 duty
+#endif
+}
+
+void motor_set(int16_t left, int16_t right) {
+    if (FD_MOTOR_INVERT_LEFT) {
+        left = (int16_t)-left;
+    }
+    if (FD_MOTOR_INVERT_RIGHT) {
+        right = (int16_t)-right;
+    }
+    channel_set(left, FD_PWM_L_OCR, FD_PWM_L_COM1, FD_PWM_L_COM0, FD_PWM_L, FD_DIR_L1,
+                FD_DIR_L2);
+    channel_set(right, FD_PWM_R_OCR, FD_PWM_R_COM1, FD_PWM_R_COM0, FD_PWM_R, FD_DIR_R1,
+                FD_DIR_R2);
+}
+
+uint8_t motor_build_flags(void) {
+#if FD_MOTOR_DRIVER == FD_DRIVER_L298N
+    return fd::proto::BuildFlags::kDriverL298n;
+#elif FD_MOTOR_DRIVER == FD_DRIVER_TB6612
+    return fd::proto::BuildFlags::kDriverTb6612;
+#else
+    return 0;  // the protocol has no DRV8833 bit (yet)
+#endif
+}

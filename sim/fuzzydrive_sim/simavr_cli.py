@@ -1,0 +1,141 @@
+"""``fuzzydrive simavr``: run the firmware ELF in simavr and serve its UART on a pseudo-terminal.
+
+Any host tool connects to the printed port as to a robot (``fuzzydrive monitor --port PTY``).
+The simulation runs in 1 ms slices paced to real time (``--speed``; 0 = as fast as possible);
+bytes move between the pty and the simulated UART after every slice.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import sys
+import termios
+import time
+import tty
+from pathlib import Path
+from typing import Any
+
+from fuzzydrive_sim.simavr import SimAVR, SimAVRError
+
+__all__ = ["PtyBridge", "add_parser", "run"]
+
+SLICE_MS = 1.0
+
+
+class PtyBridge:
+    """A pseudo-terminal wired to a :class:`SimAVR`'s UART.
+
+    Parameters
+    ----------
+    sim : SimAVR
+        The simulator; :meth:`step` advances it.
+    link : Path, optional
+        Also make this path a symlink to the pty (replaced if it is a symlink already).
+    """
+
+    def __init__(self, sim: SimAVR, link: Path | None = None) -> None:
+        self.sim = sim
+        self.master, self._slave = os.openpty()
+        tty.setraw(self._slave, termios.TCSANOW)
+        os.set_blocking(self.master, False)
+        self.path = os.ttyname(self._slave)
+        self.link = link
+        if link is not None:
+            if link.is_symlink():
+                link.unlink()
+            link.symlink_to(self.path)
+        self.dropped_bytes = 0  # output lost because nobody read the pty
+
+    def step(self, ms: float = SLICE_MS) -> None:
+        """Move host bytes in, run ``ms`` of simulated time, move firmware bytes out."""
+        with contextlib.suppress(BlockingIOError, OSError):
+            while data := os.read(self.master, 4096):
+                self.sim.uart_write(data)
+        self.sim.run_ms(ms)
+        out = self.sim.uart_read()
+        while out:
+            try:
+                n = os.write(self.master, out)
+            except (BlockingIOError, OSError):
+                self.dropped_bytes += len(out)
+                break
+            out = out[n:]
+
+    def close(self) -> None:
+        """Close the pty (and remove the symlink)."""
+        if self.link is not None and self.link.is_symlink():
+            self.link.unlink()
+        for fd in (self.master, self._slave):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+
+
+def run(
+    elf: Path,
+    link: Path | None = None,
+    speed: float = 1.0,
+    duration_s: float | None = None,
+    announce: bool = True,
+) -> int:
+    """Serve until Ctrl-C (or ``duration_s`` of simulated time). Returns the exit code."""
+    sim = SimAVR(elf)
+    bridge = PtyBridge(sim, link)
+    if announce:
+        print(bridge.path, flush=True)
+        if link is not None:
+            print(f"{link} -> {bridge.path}", file=sys.stderr, flush=True)
+    start = time.monotonic()
+    try:
+        while duration_s is None or sim.time_s < duration_s:
+            bridge.step()
+            if speed > 0:
+                ahead = sim.time_s / speed - (time.monotonic() - start)
+                if ahead > 0:
+                    time.sleep(ahead)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        bridge.close()
+        sim.close()
+    return 0
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    try:
+        return run(
+            Path(args.elf), Path(args.link) if args.link else None, args.speed, args.duration
+        )
+    except SimAVRError as exc:
+        print(f"fuzzydrive simavr: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def add_parser(subparsers: Any) -> None:
+    """Add the ``simavr`` subcommand (sets ``func`` to a function returning the exit code)."""
+    p = subparsers.add_parser(
+        "simavr",
+        help="run the firmware ELF in simavr and serve its UART on a pty",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--elf",
+        default="build/firmware/firmware.elf",
+        help="firmware ELF (default: %(default)s; `make firmware`)",
+    )
+    p.add_argument("--link", metavar="PATH", help="also create PATH as a symlink to the pty")
+    p.add_argument(
+        "--speed",
+        type=float,
+        default=1.0,
+        help="simulated seconds per wall second (0 = as fast as possible)",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="stop after S simulated seconds (default: until Ctrl-C)",
+    )
+    p.set_defaults(func=_cmd)

@@ -1,0 +1,95 @@
+/* fd_simavr.h: a small C API on libsimavr for driving the real firmware from Python (ctypes).
+ *
+ * One fd_sim per simulated ATmega328P. Everything is deterministic: time advances only in
+ * fd_sim_run, counted in CPU cycles (avr->cycle). UART input is queued host-side and handed to
+ * the simulated UART only while it signals XON; UART output is captured in a growable buffer.
+ * Pins are named by port letter ('B', 'C', 'D') and bit. Addresses are data-space addresses
+ * (I/O register + 0x20, as in avr-libc's <avr/iom328p.h> with __SFR_OFFSET 0x20).
+ */
+#ifndef FD_SIMAVR_H
+#define FD_SIMAVR_H
+
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct fd_sim fd_sim_t;
+
+/* CPU states (simavr's cpu_* values). */
+enum {
+    FD_SIM_LIMBO = 0,
+    FD_SIM_STOPPED = 1,
+    FD_SIM_RUNNING = 2,
+    FD_SIM_SLEEPING = 3,
+    FD_SIM_STEP = 4,
+    FD_SIM_STEP_DONE = 5,
+    FD_SIM_DONE = 6,
+    FD_SIM_CRASHED = 7,
+};
+
+#define FD_SIM_MAX_QUAD 2
+
+/* Load an ELF for atmega328p at freq_hz (0: 16 MHz). NULL on failure (see fd_sim_last_error). */
+fd_sim_t *fd_sim_create(const char *elf_path, uint32_t freq_hz);
+void fd_sim_destroy(fd_sim_t *s);
+const char *fd_sim_last_error(void);
+
+/* Run until at least `cycles` more cycles have elapsed or the CPU stops (done/crashed).
+ * Returns the CPU state. */
+int fd_sim_run(fd_sim_t *s, uint64_t cycles);
+uint64_t fd_sim_cycle(const fd_sim_t *s);
+uint32_t fd_sim_frequency(const fd_sim_t *s);
+int fd_sim_state(const fd_sim_t *s);
+/* Reset the MCU as the reset pin would: RAM and registers reset, EEPROM kept. */
+void fd_sim_reset(fd_sim_t *s);
+/* Number of watchdog or other resets seen since create (avr_reset calls). */
+uint32_t fd_sim_reset_count(const fd_sim_t *s);
+
+/* Program counter [byte address]. Setting it (e.g. to avr-libc's _exit: cli + endless loop)
+ * simulates a hung firmware, for watchdog tests. */
+uint32_t fd_sim_pc(const fd_sim_t *s);
+void fd_sim_set_pc(fd_sim_t *s, uint32_t byte_addr);
+
+/* UART0. write: queue bytes for the MCU (returns len). read: take captured output bytes. */
+uint32_t fd_sim_uart_write(fd_sim_t *s, const uint8_t *data, uint32_t len);
+uint32_t fd_sim_uart_input_pending(const fd_sim_t *s);
+uint32_t fd_sim_uart_output_available(const fd_sim_t *s);
+uint32_t fd_sim_uart_read(fd_sim_t *s, uint8_t *buf, uint32_t cap);
+/* Total bytes the firmware has transmitted since create. */
+uint64_t fd_sim_uart_tx_total(const fd_sim_t *s);
+
+/* Drive an input pin (external level 0/1). Returns 0 on success. */
+int fd_sim_pin_set(fd_sim_t *s, char port, uint8_t bit, int level);
+/* Last level on a pin (driven by the MCU or from outside); -1 for a bad pin. */
+int fd_sim_pin_get(fd_sim_t *s, char port, uint8_t bit);
+/* Data-space byte (registers, SRAM); writes go through simavr's I/O handlers. */
+uint8_t fd_sim_read_mem(const fd_sim_t *s, uint16_t addr);
+void fd_sim_write_mem(fd_sim_t *s, uint16_t addr, uint8_t value);
+
+/* Record level changes of one pin with their cycle. Only one pin is watched at a time;
+ * watching clears the record. */
+int fd_sim_watch_pin(fd_sim_t *s, char port, uint8_t bit);
+/* Pop up to cap recorded edges (cycles[i], levels[i]); returns how many. */
+uint32_t fd_sim_edges(fd_sim_t *s, uint64_t *cycles, uint8_t *levels, uint32_t cap);
+uint32_t fd_sim_edges_pending(const fd_sim_t *s);
+
+/* Quadrature generator `idx` (0..FD_SIM_MAX_QUAD-1) on pins A and B. rate: edges per second,
+ * positive = A leads B. Edges are spaced by freq/|rate| cycles with fractional carry, so the
+ * average rate is exact. */
+int fd_sim_quad_config(fd_sim_t *s, int idx, char port_a, uint8_t bit_a, char port_b,
+                       uint8_t bit_b);
+int fd_sim_quad_rate(fd_sim_t *s, int idx, double edges_per_s);
+int64_t fd_sim_quad_edges(const fd_sim_t *s, int idx);
+
+/* EEPROM access (1 KB on the ATmega328P). Return 0 on success. */
+int fd_sim_eeprom_read(fd_sim_t *s, uint16_t addr, uint8_t *buf, uint16_t len);
+int fd_sim_eeprom_write(fd_sim_t *s, uint16_t addr, const uint8_t *buf, uint16_t len);
+uint16_t fd_sim_eeprom_size(const fd_sim_t *s);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* FD_SIMAVR_H */

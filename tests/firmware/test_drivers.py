@@ -1,0 +1,58 @@
+"""Every motor driver option builds and drives its pins as docs/firmware.md says."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from fuzzydrive.protocol import DEFAULT
+from fuzzydrive_sim.simavr import SimAVR
+
+from .fwlink import FwLink
+
+COM0A0, COM0A1, COM0B0, COM0B1 = 6, 7, 4, 5
+
+
+def drive(elf: Path, v: int, w: int) -> tuple[SimAVR, FwLink]:
+    sim = SimAVR(elf)
+    fw = FwLink(sim)
+    fw.boot()
+    fw.ack("ARM")
+    fw.stream_twist(v, w, 800)
+    return sim, fw
+
+
+@pytest.mark.parametrize("driver", ["TB6612", "DRV8833"])
+def test_driver_builds_and_reports(driver: str, driver_elf: Callable[[str], Path]) -> None:
+    elf = driver_elf(driver)
+    sim = SimAVR(elf)
+    hello = FwLink(sim).boot()
+    flags = DEFAULT.enums["BuildFlags"]
+    want = flags["DRIVER_TB6612"] if driver == "TB6612" else 0
+    assert hello["build_flags"] == want
+    assert sim.read("PORTC") & 1 == 1  # STBY / nSLEEP high on A0
+    assert sim.read("DDRC") & 1 == 1
+
+
+def test_tb6612_direction_pins(driver_elf: Callable[[str], Path]) -> None:
+    sim, _ = drive(driver_elf("TB6612"), 300, 0)
+    portb = sim.read("PORTB")
+    assert (portb & 0b10111) == 0b00101  # AIN1, BIN1 high: forward
+    assert sim.read("OCR0A") > 0 and sim.read("OCR0B") > 0
+
+
+def test_drv8833_reverse_uses_inverted_pwm(driver_elf: Callable[[str], Path]) -> None:
+    elf = driver_elf("DRV8833")
+    sim, _ = drive(elf, 300, 0)
+    tccr = sim.read("TCCR0A")
+    assert (tccr >> COM0A1) & 1 and not (tccr >> COM0A0) & 1  # non-inverted forward
+    assert sim.read("PORTB") & 0b101 == 0  # IN2 low
+    sim.close()
+    sim, _ = drive(elf, -300, 0)
+    tccr = sim.read("TCCR0A")
+    assert (tccr >> COM0A0) & 1 and (tccr >> COM0A1) & 1  # inverted: low = drive reverse
+    assert (tccr >> COM0B0) & 1 and (tccr >> COM0B1) & 1
+    assert sim.read("PORTB") & 0b101 == 0b101  # IN2 high
+    assert sim.read("OCR0A") > 0

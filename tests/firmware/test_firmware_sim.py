@@ -1,0 +1,220 @@
+"""The real firmware ELF in simavr: boot, arming, motors, encoders, safety, link errors, EEPROM."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import re
+from pathlib import Path
+
+from fuzzydrive.protocol import DEFAULT
+from fuzzydrive_sim.simavr import SimAVR
+
+from .fwlink import FwLink
+
+ROOT = Path(__file__).resolve().parents[2]
+# Uno pins (firmware/uno/pins.h), AVR names.
+ENC_L = ("D2", "D4")
+ENC_R = ("D3", "D7")
+DIR_L1, DIR_L2, DIR_R1, DIR_R2 = 0, 1, 2, 4  # PORTB bits
+COM0A1, COM0B1 = 7, 5
+WHEEL_MM = 85.0
+COUNTS_PER_REV = 360  # x4 decoding >> 2 (FD_ENC_REPORT_SHIFT)
+
+
+def gain_table_hash() -> int:
+    text = (ROOT / "firmware" / "generated" / "gain_table.h").read_text()
+    m = re.search(r"kTableHash32\s*=\s*0x([0-9a-fA-F]+)", text)
+    assert m, "kTableHash32 not found in gain_table.h"
+    return int(m.group(1), 16)
+
+
+def motors(sim: SimAVR) -> dict[str, int]:
+    portb = sim.read("PORTB")
+    tccr = sim.read("TCCR0A")
+    return {
+        "ocr_l": sim.read("OCR0A"),
+        "ocr_r": sim.read("OCR0B"),
+        "on_l": (tccr >> COM0A1) & 1,
+        "on_r": (tccr >> COM0B1) & 1,
+        "l1": (portb >> DIR_L1) & 1,
+        "l2": (portb >> DIR_L2) & 1,
+        "r1": (portb >> DIR_R1) & 1,
+        "r2": (portb >> DIR_R2) & 1,
+    }
+
+
+def stopped(m: dict[str, int]) -> bool:
+    return m["on_l"] == 0 and m["on_r"] == 0 and m["l1"] + m["l2"] + m["r1"] + m["r2"] == 0
+
+
+def test_boot_hello_identifies_the_build(fw: FwLink) -> None:
+    h = fw.hello
+    assert h is not None
+    assert h["schema_hash"] == DEFAULT.schema.hash32
+    assert h["gain_table_hash"] == gain_table_hash()
+    assert h["loop_rate_hz"] == 50
+    assert (
+        h["protocol_version"] == DEFAULT.schema.version
+        if hasattr(DEFAULT.schema, "version")
+        else True
+    )
+    rc = DEFAULT.enums["ResetCause"]
+    assert h["reset_cause"] == rc["POWER_ON"]
+    flags = DEFAULT.enums["BuildFlags"]
+    assert h["build_flags"] == flags["DRIVER_L298N"]
+    hf = DEFAULT.enums["HelloFlags"]
+    assert h["flags"] & hf["SIMULATOR"] == 0  # the real firmware, not the host-built core
+    assert h["flags"] & hf["PARAMS_DEFAULTS"]  # blank EEPROM
+
+
+def test_disarmed_motors_off_and_twist_refused(fw: FwLink) -> None:
+    r = fw.command("TWIST", v_mm_s=200, omega_mrad_s=0)
+    assert r.name == "NACK"
+    assert r["code"] == DEFAULT.enums["NackCode"]["NOT_ARMED"]
+    fw.run_ms(60)
+    assert stopped(motors(fw.sim))
+
+
+def test_twist_drives_pwm_in_the_commanded_direction(fw: FwLink) -> None:
+    fw.ack("ARM")
+    fw.ack("TWIST", v_mm_s=300, omega_mrad_s=0)
+    fw.run_ms(200)
+    m = motors(fw.sim)
+    assert m["on_l"] and m["on_r"] and m["ocr_l"] > 0 and m["ocr_r"] > 0, m
+    assert (m["l1"], m["l2"], m["r1"], m["r2"]) == (1, 0, 1, 0), m  # forward
+    t = fw.telemetry()
+    assert t["pwm_l"] > 0 and t["pwm_r"] > 0
+
+    fw.stream_twist(-300, 0, 800)  # through zero at the acceleration limit
+    m = motors(fw.sim)
+    assert (m["l1"], m["l2"], m["r1"], m["r2"]) == (0, 1, 0, 1), m  # reverse
+    assert m["ocr_l"] > 0 and m["ocr_r"] > 0
+
+    fw.stream_twist(0, 2000, 800)  # turn left: right forward, left back
+    m = motors(fw.sim)
+    assert (m["l1"], m["l2"], m["r1"], m["r2"]) == (0, 1, 1, 0), m
+
+
+def test_encoder_rate_reported_as_wheel_speed(fw: FwLink) -> None:
+    sim = fw.sim
+    sim.quad_config(0, *ENC_L)
+    sim.quad_config(1, *ENC_R)
+    edges_l, edges_r = 1000.0, -2000.0  # x4 edges/s: 250 and -500 counts/s
+    sim.quad_rate(0, edges_l)
+    sim.quad_rate(1, edges_r)
+    fw.run_ms(300)
+    samples = [fw.telemetry() for _ in range(10)]
+    mm_per_count = math.pi * WHEEL_MM / COUNTS_PER_REV
+    want_l = edges_l / 4 * mm_per_count
+    want_r = edges_r / 4 * mm_per_count
+    vl = sum(t["v_meas_l_mm_s"] for t in samples) / len(samples)
+    vr = sum(t["v_meas_r_mm_s"] for t in samples) / len(samples)
+    assert abs(vl - want_l) < 3, (vl, want_l)
+    assert abs(vr - want_r) < 3, (vr, want_r)
+    assert sim.quad_edges(0) > 0 > sim.quad_edges(1)
+
+
+def test_estop_stops_the_motors(fw: FwLink) -> None:
+    fw.ack("ARM")
+    fw.ack("TWIST", v_mm_s=300, omega_mrad_s=0)
+    fw.run_ms(200)
+    assert not stopped(motors(fw.sim))
+    fw.ack("ESTOP")
+    fw.run_ms(25)  # the next tick
+    assert stopped(motors(fw.sim))
+    t = fw.telemetry()
+    assert t["pwm_l"] == 0 and t["pwm_r"] == 0
+    assert t["state"] == DEFAULT.enums["SafetyState"]["ESTOP"]
+    r = fw.command("TWIST", v_mm_s=300, omega_mrad_s=0)
+    assert r.name == "NACK"
+
+
+def test_twist_timeout_stops_the_motors(fw: FwLink) -> None:
+    fw.ack("ARM")
+    fw.ack("TWIST", v_mm_s=300, omega_mrad_s=0)
+    fw.run_ms(200)
+    assert not stopped(motors(fw.sim))
+    timeout_ms = DEFAULT.schema.param("twist_timeout").default
+    # Keep the link alive (STATUS requests) but stop streaming twists.
+    for _ in range(int(timeout_ms / 100) + 20):
+        fw.send("STATUS_REQUEST")
+        fw.run_ms(100)
+        if stopped(motors(fw.sim)):
+            break
+    assert stopped(motors(fw.sim))
+    t = fw.telemetry()
+    assert t["pwm_l"] == 0 and t["pwm_r"] == 0
+
+
+def test_corrupted_frame_is_counted_and_ignored(fw: FwLink) -> None:
+    before = fw.status()
+    good = bytearray(DEFAULT.encode_frame("ARM", 200))
+    good[2] ^= 0x40  # damage a byte inside the frame
+    fw.sim.uart_write(bytes(good))
+    fw.run_ms(50)
+    assert not [m for m in fw.messages if m.name in ("ACK", "NACK") and m["seq"] == 200]
+    after = fw.status()
+    assert after["crc_errors"] + after["framing_errors"] == (
+        before["crc_errors"] + before["framing_errors"] + 1
+    )
+    assert after["state"] == DEFAULT.enums["SafetyState"]["DISARMED"]  # not armed
+    fw.ack("ARM")  # the link still works
+
+
+def test_param_save_survives_reset(fw: FwLink) -> None:
+    pid = fw.param_id("kp_base")
+    default = DEFAULT.schema.param("kp_base").default
+    fw.ack("PARAM_SET", id=pid, value=default + 321)
+    r = fw.command("PARAM_SAVE", timeout_ms=3000)
+    assert r.name == "ACK", r.fields
+    assert fw.sim.eeprom_read(0, 2) == b"FD"  # magic 0x4446 little-endian
+    fw.sim.reset()
+    link = FwLink(fw.sim)
+    hello = link.boot()
+    assert hello["flags"] & DEFAULT.enums["HelloFlags"]["PARAMS_DEFAULTS"] == 0
+    link.send("PARAM_GET", id=pid)
+    v = link.wait_for(lambda m: m.name == "PARAM_VALUE" and m["id"] == pid)
+    assert v["value"] == default + 321
+    assert link.status()["param_source"] == DEFAULT.enums["ParamSource"]["EEPROM"]
+
+
+def test_telemetry_reports_step_time(fw: FwLink) -> None:
+    fw.sim.watch_pin("B5")
+    fw.run_ms(200)
+    edges = fw.sim.edges()
+    highs = [(a[0], b[0]) for a, b in itertools.pairwise(edges) if a[1] == 1 and b[1] == 0]
+    assert len(highs) >= 8
+    t = fw.telemetry()
+    widest_us = max(b - a for a, b in highs) / 16
+    # exec_us is TCNT1-timed (0.5 us) around the same code as the D13 pulse.
+    assert 0 < t["exec_us"] <= t["exec_max_us"]
+    assert abs(t["exec_max_us"] - widest_us) < 0.1 * widest_us + 20
+
+
+def test_watchdog_resets_a_hung_loop(fw: FwLink, firmware_elf: Path) -> None:
+    import subprocess
+
+    syms = subprocess.run(
+        ["avr-nm", str(firmware_elf)], check=True, capture_output=True, text=True
+    ).stdout
+    exit_addr = next(
+        int(line.split()[0], 16) for line in syms.splitlines() if line.endswith(" _exit")
+    )
+    sim = fw.sim
+    fw.run_ms(30)
+    sim.jump(exit_addr)  # avr-libc's _exit: cli, then an endless loop
+    start = sim.cycle
+    while sim.reset_count == 0:
+        sim.run(16_000)
+        assert sim.cycle - start < 16_000 * 600, "no watchdog reset within 600 ms"
+    hung_ms = (sim.cycle - start) / 16_000
+    assert 200 <= hung_ms <= 400  # WDTO_250MS
+    hello = fw.wait_for(lambda m: m.name == "HELLO")
+    assert hello["reset_cause"] == DEFAULT.enums["ResetCause"]["WATCHDOG"]
+
+
+def test_simulated_reset_reports_external_reset(fw: FwLink) -> None:
+    fw.sim.reset()
+    hello = FwLink(fw.sim).boot()
+    assert hello["reset_cause"] == DEFAULT.enums["ResetCause"]["EXTERNAL"]
