@@ -50,6 +50,7 @@ bench: setup
 	$(PY) bench/bench_compile.py
 	$(PY) bench/bench_core_step.py
 	$(PY) bench/bench_sim.py
+	$(PY) bench/bench_experiment.py
 
 include firmware/firmware.mk
 

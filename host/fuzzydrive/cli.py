@@ -24,6 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     from fuzzydrive.compiler.cli import add_parser as add_compile
     from fuzzydrive.demo import add_parser as add_demo
+    from fuzzydrive.experiment.cli import add_parser as add_experiment
     from fuzzydrive.fuzzy.cli import add_parser as add_fis
     from fuzzydrive.protocol.cli import add_parser as add_protocol
     from fuzzydrive.tools import add_all as add_tools
@@ -36,6 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_tools(sub)
     add_sim(sub)
     add_simavr(sub)
+    add_experiment(sub)
     add_demo(sub)
     return parser
 

@@ -1,7 +1,8 @@
-"""`fuzzydrive demo`: the paper's rule bases through the engine and the rule compiler.
+"""`fuzzydrive demo`: what `make demo` runs.
 
-Until the simulator lands this is the project's showcase: Table 5 (Experiment 1) reproduced,
-Table 1 compiled into the firmware's lookup table with its error figures, and plots.
+First the paper's rule bases through the engine and the rule compiler (Table 5 reproduced,
+Table 1 compiled into the firmware's lookup table with its error figures, plots), then a short
+version of the paper's comparison (Table 6) in the simulator, with tuned baselines.
 """
 
 from __future__ import annotations
@@ -65,7 +66,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     plot_fis(gains, out / "paper_gains.png")
     plot_fis(motor, out / "paper_motor.png")
     print(f"\nwrote {out / 'paper_gains.png'} and {out / 'paper_motor.png'}")
-    return 0
+    if args.no_experiment:
+        return 0
+    from fuzzydrive.experiment.demo import run_demo
+
+    print("\nExperiment 2 in the simulator (short version of `fuzzydrive experiment`)\n")
+    return run_demo(out / "experiment", jobs=args.jobs)
 
 
 def add_parser(subparsers: Any) -> None:
@@ -77,4 +83,8 @@ def add_parser(subparsers: Any) -> None:
         "print the figures and write plots. Example: fuzzydrive demo --out out/demo",
     )
     p.add_argument("--out", default="out/demo", help="folder for the figures (default out/demo)")
+    p.add_argument("--jobs", type=int, default=None, help="parallel runs (default: CPU count)")
+    p.add_argument(
+        "--no-experiment", action="store_true", help="only the rule-base part (no simulator)"
+    )
     p.set_defaults(func=_cmd_demo)

@@ -1,0 +1,341 @@
+"""`fuzzydrive experiment` and `fuzzydrive tune` (register both with `add_parser`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from fuzzydrive.cli import CliError
+from fuzzydrive.client.params import ParamError, read_param_file
+from fuzzydrive.experiment.runner import CONTROLLERS, DISTURBANCES, RunSpec
+from fuzzydrive.experiment.scenarios import SPEED_RANGE_M_S, make_scenarios
+from fuzzydrive.experiment.tune import (
+    DEFAULT_TUNING_DISTURBANCE,
+    DEFAULT_TUNING_SEEDS,
+    parse_seeds,
+)
+
+EXPERIMENT_EPILOG = """\
+examples:
+  fuzzydrive experiment --seeds 10 --jobs 2                      # simulator, all paths/controllers
+  fuzzydrive experiment --scenario circle --disturbance nominal,all --seeds 30 --json
+  fuzzydrive experiment --params params/ --out out/exp            # tuned_<controller>.toml files
+  fuzzydrive experiment --params pid=a.toml,hybrid=b.toml --seeds 5
+  fuzzydrive experiment --port /dev/ttyACM0 --seeds 3 --params params/   # a real robot
+
+Each run starts 0.22 m to the left of the path (the path's origin 22 cm to the robot's right),
+as the paper's error does. On a real robot (--port) the runs are one at a time and you are asked
+to put the robot back at its start before each (--yes: don't ask).
+"""
+
+TUNE_EPILOG = """\
+examples:
+  fuzzydrive tune -o params/                                      # every controller, budget 80
+  fuzzydrive tune --controllers pid,hybrid --budget 20 --jobs 2 -o params/
+  fuzzydrive tune --tuning-seeds 2000-2007 --scenario circle -o /tmp/tuned
+
+Writes params/tuned_<controller>.toml (load with `fuzzydrive param apply` or
+`fuzzydrive experiment --params params/`) and tune_summary.{json,md}. The tuning seeds must not
+overlap the experiment's evaluation seeds (1..N).
+"""
+
+
+def _list(text: str, allowed: tuple[str, ...], what: str) -> list[str]:
+    items: list[str] = []
+    for x in text.split(","):
+        x = x.strip()
+        if not x:
+            continue
+        if x == "all":
+            items.extend(a for a in allowed if a not in items)
+            continue
+        if x not in allowed:
+            raise CliError(f"unknown {what} {x!r}: one of {', '.join(allowed)} (or all)")
+        if x not in items:
+            items.append(x)
+    if not items:
+        raise CliError(f"no {what} given")
+    return items
+
+
+def _speed(v: str) -> float:
+    s = float(v)
+    lo, hi = SPEED_RANGE_M_S
+    if not lo <= s <= hi:
+        raise argparse.ArgumentTypeError(f"speed must be {lo}..{hi} m/s (the paper's range)")
+    return s
+
+
+def _params_for(spec: str | None, controllers: list[str]) -> dict[str, tuple[tuple[str, int], ...]]:
+    """--params: a folder of tuned_<c>.toml, one file for all, or c=file,c=file."""
+    if not spec:
+        return {}
+    out: dict[str, tuple[tuple[str, int], ...]] = {}
+    try:
+        if "=" in spec:
+            for part in spec.split(","):
+                c, _, f = part.partition("=")
+                if c.strip() not in CONTROLLERS:
+                    raise CliError(f"--params: unknown controller {c!r}")
+                out[c.strip()] = tuple(read_param_file(f.strip()).items())
+        elif Path(spec).is_dir():
+            for c in controllers:
+                tf = Path(spec) / f"tuned_{c}.toml"
+                if not tf.is_file():
+                    raise CliError(
+                        f"--params {spec}: no {tf.name} (run `fuzzydrive tune -o {spec}`)"
+                    )
+                out[c] = tuple(read_param_file(tf).items())
+        else:
+            vals = tuple(read_param_file(spec).items())
+            out = dict.fromkeys(controllers, vals)
+    except ParamError as exc:
+        raise CliError(str(exc)) from None
+    for c, p in out.items():
+        out[c] = tuple((k, v) for k, v in p if k != "controller_mode")  # the run sets the mode
+    return out
+
+
+def add_parser(subparsers: Any) -> None:
+    """Register `experiment` and `tune`."""
+    from fuzzydrive.tools._common import formatter
+
+    p = subparsers.add_parser(
+        "experiment",
+        help="the paper's comparison (Table 6): PID vs FLC vs hybrid over seeds, with statistics",
+        description="Run each controller on the paper's paths over N seeds (simulator) or N "
+        "repetitions (robot), score the logs, print mean ± std, paired differences (t CI, "
+        "Wilcoxon) and the table beside the paper's Table 6.",
+        epilog=EXPERIMENT_EPILOG,
+        formatter_class=formatter(),
+    )
+    p.add_argument("--scenario", default="all", help="circle, line, all or a comma list (all)")
+    p.add_argument("--controllers", default="pid,flc,hybrid", help="comma list (pid,flc,hybrid)")
+    p.add_argument(
+        "--disturbance",
+        default="nominal,all",
+        help="simulator presets nominal, slip, odobias, all (the preset) or a comma list; "
+        "'every' for all four (default nominal,all)",
+    )
+    p.add_argument("--seeds", type=int, default=10, metavar="N", help="seeds 1..N (10)")
+    p.add_argument(
+        "--speed", type=_speed, default=0.2, metavar="M/S", help="path speed 0.1-0.5 (0.2)"
+    )
+    p.add_argument(
+        "--offset",
+        type=float,
+        default=0.22,
+        metavar="M",
+        help="start offset to the left of the path [m] (0.22, the paper's initial error)",
+    )
+    p.add_argument(
+        "--params",
+        default=None,
+        metavar="FILE|DIR|c=FILE,...",
+        help="parameter file(s): one for all, a folder of tuned_<controller>.toml, or "
+        "pid=FILE,hybrid=FILE",
+    )
+    p.add_argument(
+        "--compare-default",
+        action="store_true",
+        help="with --params: also run the default gains (paired tuned − default)",
+    )
+    p.add_argument("--band", type=float, default=0.05, metavar="M", help="settling band [m]")
+    p.add_argument("--port", default=None, help="a real robot's port (default: the simulator)")
+    p.add_argument("--robot", default=None, metavar="FILE.toml", help="simulator robot file")
+    p.add_argument("--yes", action="store_true", help="robot: don't prompt between runs")
+    p.add_argument("--jobs", "-j", type=int, default=1, metavar="J", help="parallel runs (1)")
+    p.add_argument("--out", type=Path, default=None, metavar="DIR", help="write report + figures")
+    p.add_argument("--logs", type=Path, default=None, metavar="DIR", help="run logs (OUT/logs)")
+    p.add_argument("--json", action="store_true", help="print one JSON object with every figure")
+    p.set_defaults(func=main_experiment)
+
+    t = subparsers.add_parser(
+        "tune",
+        help="tune each controller's base gains fairly (scipy Nelder-Mead, same limits)",
+        description="Tune kp/ki/kd_base and kx_along of each controller on tuning seeds, under "
+        "the same turn-rate smoothness limit, minimising a documented cost "
+        "(docs/experiments.md); write tuned_<controller>.toml parameter files.",
+        epilog=TUNE_EPILOG,
+        formatter_class=formatter(),
+    )
+    t.add_argument("--controllers", default="pid,flc,hybrid", help="comma list")
+    t.add_argument("--scenario", default="all", help="circle, line or all (all)")
+    t.add_argument(
+        "--tuning-seeds",
+        default=f"{DEFAULT_TUNING_SEEDS[0]}-{DEFAULT_TUNING_SEEDS[-1]}",
+        help="seeds, e.g. 1000-1003 or 1000,1005 (default 1000-1003)",
+    )
+    t.add_argument(
+        "--disturbance",
+        default=DEFAULT_TUNING_DISTURBANCE,
+        choices=DISTURBANCES,
+        help=f"simulator preset while tuning ({DEFAULT_TUNING_DISTURBANCE})",
+    )
+    t.add_argument("--speed", type=_speed, default=0.2, metavar="M/S")
+    t.add_argument("--offset", type=float, default=0.22, metavar="M")
+    t.add_argument("--budget", type=int, default=80, metavar="N", help="cost evaluations (80)")
+    t.add_argument("--jobs", "-j", type=int, default=1, metavar="J")
+    t.add_argument("-o", "--output", type=Path, required=True, metavar="DIR")
+    t.add_argument("--json", action="store_true", help="print the summary as JSON")
+    t.set_defaults(func=main_tune)
+
+
+def _command() -> str:
+    return "fuzzydrive " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+
+
+def print_tables(agg: dict[str, Any], out: Any = None) -> None:
+    """Print every side-by-side table of ``agg`` and the conclusion (stdout)."""
+    from fuzzydrive.experiment.report import table_rows, text_table
+
+    out = out or sys.stdout
+    gains = sorted({c["gains"] for c in agg["cells"]})
+    dists = sorted({c["disturbance"] for c in agg["cells"]})
+    for g in gains:
+        for d in dists:
+            for src, what in (("odo", "vs odometry"), ("gt", "vs ground truth")):
+                rows = table_rows(agg, g, d, src)
+                if len(rows) <= 2:
+                    continue
+                print(
+                    f"\n== {g} gains, disturbance {d}, {what} (mean ± std over seeds) ==", file=out
+                )
+                print(text_table(rows), file=out)
+    ex = agg["exec_time"]
+    if all(v.get("exec_us_mean") is None for v in ex.values()):
+        print(f"\nExecution time: {next(iter(ex.values()))['note']}", file=out)
+    print("\nConclusion:", file=out)
+    for c in agg["conclusion"]:
+        print(f"  - {c}", file=out)
+
+
+def main_experiment(args: argparse.Namespace) -> int:
+    """`fuzzydrive experiment`."""
+    from fuzzydrive.experiment.core import Plan, run_experiment
+    from fuzzydrive.experiment.report import json_clean, write_report
+
+    err = sys.stderr
+    controllers = _list(args.controllers, CONTROLLERS, "controller")
+    if args.disturbance.strip() == "every":
+        dists = list(DISTURBANCES)
+    else:
+        dists = _list(args.disturbance, DISTURBANCES, "disturbance")
+    if args.seeds < 1:
+        raise CliError("--seeds must be >= 1")
+    try:
+        scenarios = make_scenarios(args.scenario, args.speed, args.offset)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    tuned = _params_for(args.params, controllers)
+    gain_sets: dict[str, dict[str, tuple[tuple[str, int], ...]]] = {}
+    if not tuned or args.compare_default:
+        gain_sets["default"] = {}
+    if tuned:
+        gain_sets["tuned"] = tuned
+    out_dir: Path | None = args.out
+    log_dir = args.logs or (out_dir / "logs" if out_dir else Path("out/experiment/logs"))
+    plan = Plan(
+        scenarios,
+        controllers,
+        dists,
+        list(range(1, args.seeds + 1)),
+        log_dir,
+        gain_sets,
+        port=args.port,
+        robot=args.robot,
+        band_m=args.band,
+    )
+    before = None
+    if args.port:
+        if args.jobs > 1:
+            print(
+                "fuzzydrive: a real robot runs one trajectory at a time (--jobs ignored)", file=err
+            )
+
+        def before(spec: RunSpec) -> None:
+            sc = spec.scenario
+            msg = (
+                f"next: {spec.controller} on the {sc.name} (repetition {spec.seed}, "
+                f"{spec.gains} gains). Put the robot at its start pose, facing along the path "
+                f"(the path starts {100 * sc.start_offset_m:.0f} cm to its right); "
+                "press Enter to run, Ctrl-C to stop."
+            )
+            print(f"fuzzydrive: {msg}", file=err)
+            if not args.yes:
+                try:
+                    input()
+                except EOFError:
+                    raise CliError(
+                        "no answer on stdin (use --yes to run without prompts)"
+                    ) from None
+
+    t0 = time.monotonic()
+    n = len(plan.specs())
+    print(f"fuzzydrive: {n} runs, {args.jobs} job(s); logs in {log_dir}", file=err)
+    agg, results = run_experiment(
+        plan,
+        jobs=1 if args.port else args.jobs,
+        before_each=before,
+        command=_command(),
+    )
+    agg["wall_time_s"] = round(time.monotonic() - t0, 2)
+    print(f"fuzzydrive: {n} runs in {agg['wall_time_s']:.1f} s", file=err)
+    print_tables(agg)
+    if out_dir is not None:
+        rep = write_report(agg, results, out_dir)
+        print(f"\nfuzzydrive: report {rep}", file=err)
+    if args.json:
+        print(json.dumps(json_clean(agg), allow_nan=False))
+    return 0 if agg["failed_runs"] == 0 else 1
+
+
+def main_tune(args: argparse.Namespace) -> int:
+    """`fuzzydrive tune`."""
+    from fuzzydrive.experiment.tune import tune_all
+
+    controllers = _list(args.controllers, CONTROLLERS, "controller")
+    try:
+        seeds = parse_seeds(args.tuning_seeds)
+        scenarios = make_scenarios(args.scenario, args.speed, args.offset)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    if args.budget < 1:
+        raise CliError("--budget must be >= 1")
+    res = tune_all(
+        controllers,
+        scenarios,
+        seeds,
+        args.budget,
+        args.output,
+        disturbance=args.disturbance,
+        jobs=args.jobs,
+        command=_command(),
+    )
+    for r in res:
+        print(
+            f"{r.controller:>7}: J {r.cost_before:.3f} -> {r.cost_after:.3f} "
+            f"({r.evaluations} evaluations) -> {r.file}"
+        )
+    if args.json:
+        print(json.dumps([r.as_dict() for r in res]))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Stand-alone entry (``python -m fuzzydrive.experiment experiment|tune ...``)."""
+    parser = argparse.ArgumentParser(prog="fuzzydrive")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    add_parser(sub)
+    args = parser.parse_args(argv)
+    try:
+        result: int = args.func(args)
+    except CliError as exc:
+        print(f"fuzzydrive: error: {exc}", file=sys.stderr)
+        return 2
+    return result

@@ -1,0 +1,572 @@
+"""Aggregate experiment runs, print the table beside the paper's Table 6, write the report.
+
+The conclusion is generated from the numbers: for each path, disturbance and gain set, the
+paired difference hybrid − PID of the average error (odometry and truth) with its 95 % t
+interval decides between "hybrid better", "PID better" and "no significant difference".
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fuzzydrive.experiment.metrics import METRIC_NAMES
+from fuzzydrive.experiment.runner import RunResult
+from fuzzydrive.experiment.stats import paired, summarize
+
+#: The paper's Table 6 (PID, FLC only, Hybrid, improvement %); None: not given.
+PAPER_TABLE6: dict[str, dict[str, Any]] = {
+    "circle.avg_error_cm": {"pid": 12.8, "flc": 9.4, "hybrid": 7.2, "sd": (2.3, 1.8, 1.1)},
+    "circle.max_error_cm": {"pid": 18.5, "flc": 14.2, "hybrid": 10.3},
+    "circle.rms_error_cm": {"pid": 13.6, "flc": 10.1, "hybrid": 7.8},
+    "circle.settling_time_s": {"pid": 3.2, "flc": 2.6, "hybrid": 2.2},
+    "circle.steady_state_error_cm": {"pid": 8.5, "flc": 2.4, "hybrid": 0.9},
+    "line.avg_error_cm": {"pid": 6.3, "flc": 4.8, "hybrid": 3.1, "sd": (1.5, 1.2, 0.8)},
+    "line.angular_dev_deg": {"pid": 4.2, "flc": 2.8, "hybrid": 1.6},
+    "exec_time_ms": {"pid": 2.1, "flc": 8.7, "hybrid": 11.3},
+    "cpu_percent": {"pid": 15, "flc": 42, "hybrid": 48},
+}
+#: Rows of the printed table: (scenario, metric, label).
+TABLE_ROWS: tuple[tuple[str, str, str], ...] = (
+    ("circle", "avg_error_cm", "Average error (cm)"),
+    ("circle", "max_error_cm", "Max error (cm)"),
+    ("circle", "rms_error_cm", "RMS error (cm)"),
+    ("circle", "settling_time_s", "Settling time (s)"),
+    ("circle", "steady_state_error_cm", "Steady-state error (cm)"),
+    ("circle", "path_dist_avg_cm", "Distance to path, avg (cm)"),
+    ("line", "avg_error_cm", "Average error (cm)"),
+    ("line", "angular_dev_deg", "Angular deviation (deg)"),
+    ("line", "path_dist_avg_cm", "Distance to path, avg (cm)"),
+)
+CTRL_LABEL = {"pid": "PID", "flc": "FLC", "hybrid": "Hybrid"}
+#: Metrics that get paired comparisons (odo_/gt_ prefixed).
+PAIRED_METRICS = (
+    "avg_error_cm",
+    "max_error_cm",
+    "rms_error_cm",
+    "settling_time_s",
+    "steady_state_error_cm",
+    "angular_dev_deg",
+    "path_dist_avg_cm",
+)
+PAIRS = (("pid", "hybrid"), ("flc", "hybrid"), ("pid", "flc"))
+#: One control period [µs] (50 Hz): CPU usage = mean tick execution time / period.
+TICK_US = 20_000.0
+NA_EXEC = "n/a in the simulator, see simavr figures in docs/firmware.md"
+
+
+def json_clean(obj: Any) -> Any:
+    """``obj`` with NaN/inf floats as None and tuples as lists (strict JSON)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {str(k): json_clean(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_clean(v) for v in obj]
+    if isinstance(obj, str | int | bool) or obj is None:
+        return obj
+    return str(obj)
+
+
+def _f(v: float | None) -> float:
+    return math.nan if v is None else float(v)
+
+
+def aggregate(results: list[RunResult], config: dict[str, Any]) -> dict[str, Any]:
+    """Every figure of an experiment as one JSON-able dict.
+
+    Returns
+    -------
+    dict
+        ``config``; ``cells`` (per gains/scenario/disturbance/controller: runs, failures,
+        mean/std/n of every metric); ``paired`` (B − A per pair of controllers, metric, with
+        t and bootstrap CIs and the Wilcoxon p); ``tuned_vs_default``; ``exec_time``;
+        ``paper_table6``; ``conclusion`` (sentences).
+    """
+    by_cell: dict[tuple[str, str, str, str], list[RunResult]] = defaultdict(list)
+    for r in results:
+        by_cell[r.spec.key()].append(r)
+    metric_keys = (
+        [f"odo_{m}" for m in METRIC_NAMES]
+        + [f"gt_{m}" for m in METRIC_NAMES]
+        + ["overshoot_cm", "omega_rate_rms", "exec_us_mean", "exec_us_max", "duration_s"]
+    )
+    cells = []
+    for key in sorted(by_cell):
+        rs = sorted(by_cell[key], key=lambda r: r.spec.seed)
+        ms = {}
+        for mk in metric_keys:
+            got = [r.metrics.get(mk) if r.ok else None for r in rs]
+            if all(v is None for v in got):
+                continue
+            ms[mk] = summarize(got).as_dict()
+        cells.append(
+            {
+                "gains": key[0],
+                "scenario": key[1],
+                "disturbance": key[2],
+                "controller": key[3],
+                "runs": len(rs),
+                "failed": sum(not r.ok for r in rs),
+                "seeds": [r.spec.seed for r in rs],
+                "metrics": ms,
+            }
+        )
+
+    def series(g: str, s: str, d: str, c: str, mk: str) -> dict[int, float]:
+        return {
+            r.spec.seed: _f(r.metrics.get(mk)) if r.ok else math.nan
+            for r in by_cell.get((g, s, d, c), [])
+        }
+
+    groups = sorted({k[:3] for k in by_cell})
+    controllers = sorted({k[3] for k in by_cell})
+    pair_rows = []
+    for g, s, d in groups:
+        for a, b in PAIRS:
+            if a not in controllers or b not in controllers:
+                continue
+            for base in PAIRED_METRICS:
+                for src in ("odo", "gt"):
+                    mk = f"{src}_{base}"
+                    sa, sb = series(g, s, d, a, mk), series(g, s, d, b, mk)
+                    seeds = sorted(set(sa) & set(sb))
+                    if not seeds or all(math.isnan(sa[k]) for k in seeds):
+                        continue
+                    p = paired([sa[k] for k in seeds], [sb[k] for k in seeds])
+                    row = {"gains": g, "scenario": s, "disturbance": d, "a": a, "b": b}
+                    row.update({"metric": mk, **p.as_dict(), "verdict": p.verdict()})
+                    pair_rows.append(row)
+    tvd = []
+    gain_sets = sorted({k[0] for k in by_cell})
+    if "default" in gain_sets and "tuned" in gain_sets:
+        for _, s, d in [x for x in groups if x[0] == "tuned"]:
+            for c in controllers:
+                for mk in ("odo_avg_error_cm", "gt_avg_error_cm"):
+                    sa, sb = series("default", s, d, c, mk), series("tuned", s, d, c, mk)
+                    seeds = sorted(set(sa) & set(sb))
+                    if not seeds:
+                        continue
+                    p = paired([sa[k] for k in seeds], [sb[k] for k in seeds])
+                    tvd.append(
+                        {"scenario": s, "disturbance": d, "controller": c, "metric": mk}
+                        | p.as_dict()
+                    )
+    exec_rows: dict[str, dict[str, Any]] = {}
+    for c in controllers:
+        vals: list[float] = [
+            _f(r.metrics.get("exec_us_mean")) for r in results if r.spec.controller == c and r.ok
+        ]
+        finite = [v for v in vals if math.isfinite(v)]
+        exec_rows[c] = (
+            {"exec_us_mean": float(np.mean(finite)), "n": len(finite)}
+            if finite
+            else {"exec_us_mean": None, "note": NA_EXEC}
+        )
+    out = {
+        "config": config,
+        "cells": cells,
+        "paired": pair_rows,
+        "tuned_vs_default": tvd,
+        "exec_time": exec_rows,
+        "paper_table6": {
+            k: {kk: (list(vv) if isinstance(vv, tuple) else vv) for kk, vv in v.items()}
+            for k, v in PAPER_TABLE6.items()
+        },
+        "failed_runs": sum(not r.ok for r in results),
+        "runs": len(results),
+    }
+    out["conclusion"] = conclusion(out)
+    return out
+
+
+def _cell(agg: dict[str, Any], g: str, s: str, d: str, c: str) -> dict[str, Any] | None:
+    for cell in agg["cells"]:
+        if (cell["gains"], cell["scenario"], cell["disturbance"], cell["controller"]) == (
+            g,
+            s,
+            d,
+            c,
+        ):
+            return dict(cell)
+    return None
+
+
+def _pair(  # noqa: PLR0917
+    agg: dict[str, Any], g: str, s: str, d: str, a: str, b: str, mk: str
+) -> dict[str, Any] | None:
+    for p in agg["paired"]:
+        if (p["gains"], p["scenario"], p["disturbance"], p["a"], p["b"], p["metric"]) == (
+            g,
+            s,
+            d,
+            a,
+            b,
+            mk,
+        ):
+            return dict(p)
+    return None
+
+
+def _ms(cell: dict[str, Any] | None, mk: str, sd: bool = True) -> str:
+    if cell is None or mk not in cell["metrics"]:
+        return "–"
+    m = cell["metrics"][mk]
+    if m["n"] == 0:
+        return "never" if m["n_missing"] else "–"
+    txt = f"{m['mean']:.2f} ± {m['std']:.2f}" if sd else f"{m['mean']:.2f}"
+    if m["n_missing"]:
+        txt += f" ({m['n_missing']} unsettled)"
+    return txt
+
+
+def _paper(key: str, c: str) -> str:
+    row = PAPER_TABLE6.get(key)
+    if row is None:
+        return "–"
+    v = row[c]
+    sd = row.get("sd")
+    if sd is not None:
+        return f"{v} ± {sd[('pid', 'flc', 'hybrid').index(c)]}"
+    return f"{v}"
+
+
+def _impr(a: float, b: float) -> str:
+    if not (math.isfinite(a) and math.isfinite(b)) or a == 0:
+        return "–"
+    return f"{100.0 * (a - b) / a:.1f}"
+
+
+def table_rows(agg: dict[str, Any], gains: str, dist: str, src: str = "odo") -> list[list[str]]:
+    """Rows of the side-by-side table for one gain set and disturbance (``src``: odo or gt)."""
+    rows: list[list[str]] = []
+    for s, m, label in TABLE_ROWS:
+        mk = f"{src}_{m}"
+        cells = {c: _cell(agg, gains, s, dist, c) for c in ("pid", "flc", "hybrid")}
+        if all(c is None or mk not in c["metrics"] for c in cells.values()):
+            continue
+        mean: dict[str, float] = {}
+        for c, cell in cells.items():
+            ok = cell is not None and mk in cell["metrics"]
+            mean[c] = float(cell["metrics"][mk]["mean"]) if cell is not None and ok else math.nan
+        p = _pair(agg, gains, s, dist, "pid", "hybrid", mk)
+        diff = (
+            f"{p['mean_diff']:+.2f} [{p['ci_t'][0]:+.2f}, {p['ci_t'][1]:+.2f}] "
+            f"p={p['p_wilcoxon']:.2g}"
+            if p and math.isfinite(p["mean_diff"]) and math.isfinite(p["ci_t"][0])
+            else "–"
+        )
+        pk = f"{s}.{m}"
+        paper_impr = "–"
+        if pk in PAPER_TABLE6:
+            pr = PAPER_TABLE6[pk]
+            paper_impr = _impr(pr["pid"], pr["hybrid"])
+        rows.append(
+            [
+                "Circle (1 m)" if s == "circle" else "Line (2 m)",
+                label,
+                _ms(cells["pid"], mk),
+                _ms(cells["flc"], mk),
+                _ms(cells["hybrid"], mk),
+                _impr(mean["pid"], mean["hybrid"]),
+                diff,
+                _paper(pk, "pid"),
+                _paper(pk, "flc"),
+                _paper(pk, "hybrid"),
+                paper_impr,
+            ]
+        )
+    ex = agg["exec_time"]
+    ours = []
+    for c in ("pid", "flc", "hybrid"):
+        v = ex.get(c, {}).get("exec_us_mean")
+        ours.append("n/a" if v is None else f"{v / 1000:.3f}")
+    rows.append(
+        ["Computation", "Execution time (ms)", *ours, "–", "–"]
+        + [_paper("exec_time_ms", c) for c in ("pid", "flc", "hybrid")]
+        + ["-438"]
+    )
+    cpu = []
+    for c in ("pid", "flc", "hybrid"):
+        v = ex.get(c, {}).get("exec_us_mean")
+        cpu.append("n/a" if v is None else f"{100.0 * v / TICK_US:.1f}")
+    rows.append(
+        ["Computation", "CPU usage (%)", *cpu, "–", "–"]
+        + [_paper("cpu_percent", c) for c in ("pid", "flc", "hybrid")]
+        + ["-220"]
+    )
+    return rows
+
+
+TABLE_HEADER = [
+    "Path",
+    "Metric",
+    "PID",
+    "FLC",
+    "Hybrid",
+    "Impr. %",
+    "Hybrid − PID [95% CI] (Wilcoxon p)",
+    "paper PID",
+    "paper FLC",
+    "paper Hybrid",
+    "paper impr. %",
+]
+
+
+def markdown_table(rows: list[list[str]], header: list[str] | None = None) -> str:
+    header = header or TABLE_HEADER
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def text_table(rows: list[list[str]], header: list[str] | None = None) -> str:
+    header = header or TABLE_HEADER
+    widths = [max(len(str(x)) for x in col) for col in zip(header, *rows, strict=True)]
+    fmt = "  ".join(f"{{:<{w}}}" for w in widths)
+    lines = [fmt.format(*header), fmt.format(*["-" * w for w in widths])]
+    lines += [fmt.format(*r) for r in rows]
+    return "\n".join(lines)
+
+
+#: Practical margin [cm]: differences smaller than this are "practically equal" even when
+#: statistically detectable. 0.1 cm = 1 mm, about one encoder count of travel (0.742 mm).
+PRACTICAL_MARGIN_CM = 0.1
+
+
+def classify(p: dict[str, Any], margin: float = PRACTICAL_MARGIN_CM) -> str:
+    """One of ``better``, ``worse`` (hybrid vs PID, beyond the margin and significant),
+    ``negligible`` (significant but |mean| < margin), ``no difference`` (CI covers 0)."""
+    lo, hi = p["ci_t"]
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return "no difference"
+    if lo <= 0.0 <= hi:
+        return "no difference"
+    if abs(p["mean_diff"]) < margin:
+        return "negligible"
+    return "better" if hi < 0 else "worse"
+
+
+_WORDS = {
+    "better": "the hybrid is better",
+    "worse": "PID is better",
+    "negligible": "a statistically detectable but negligible difference (< {m:g} cm)",
+    "no difference": "no significant difference",
+}
+
+
+def conclusion(agg: dict[str, Any], margin: float = PRACTICAL_MARGIN_CM) -> list[str]:
+    """Sentences stating what the paired differences say (hybrid vs PID, average error).
+
+    A difference counts when its 95 % t interval excludes 0 *and* its size is at least
+    ``margin`` [cm] (`PRACTICAL_MARGIN_CM`); smaller significant differences are reported as
+    negligible.
+    """
+    out: list[str] = []
+    groups = sorted({(c["gains"], c["scenario"], c["disturbance"]) for c in agg["cells"]})
+    counts: dict[tuple[str, str], dict[str, int]] = defaultdict(lambda: dict.fromkeys(_WORDS, 0))
+    for g, s, d in groups:
+        for src, what in (("odo", "odometry"), ("gt", "ground truth")):
+            p = _pair(agg, g, s, d, "pid", "hybrid", f"{src}_avg_error_cm")
+            if p is None or not math.isfinite(p["mean_diff"]):
+                continue
+            lo, hi = p["ci_t"]
+            k = classify(p, margin)
+            counts[(g, src)][k] += 1
+            rel = p.get("rel_change")
+            rel_txt = (
+                f", {100 * rel:+.1f} %" if isinstance(rel, float) and math.isfinite(rel) else ""
+            )
+            out.append(
+                f"{g} gains, {s}, {d}, vs {what}: {_WORDS[k].format(m=margin)} (hybrid − PID = "
+                f"{p['mean_diff']:+.3f} cm{rel_txt}, 95 % CI [{lo:+.3f}, {hi:+.3f}], Wilcoxon "
+                f"p = {p['p_wilcoxon']:.2g}, n = {p['n']})."
+            )
+    heads: list[str] = []
+    for (g, src), c in sorted(counts.items()):
+        what = "odometry" if src == "odo" else "ground truth"
+        n = sum(c.values())
+        heads.append(
+            f"{g} gains, average error vs {what}, {n} path/disturbance cases: hybrid better in "
+            f"{c['better']}, PID better in {c['worse']}, negligible difference (< {margin:g} cm) "
+            f"in {c['negligible']}, no significant difference in {c['no difference']}."
+        )
+    if heads:
+        tuned = [c for (g, _), c in counts.items() if g == "tuned"]
+        if tuned:
+            wins = sum(c["better"] for c in tuned)
+            if wins == 0:
+                heads.append(
+                    "With fairly tuned gains the hybrid does not beat the tuned PID in any case "
+                    "tested by a margin that matters: the paper's 43.7 % improvement in average "
+                    "error is not reproduced."
+                )
+            else:
+                heads.append(
+                    f"With tuned gains the hybrid beats the tuned PID in {wins} case(s) by more "
+                    f"than {margin:g} cm; see the intervals for the size of the effect."
+                )
+    return heads + out
+
+
+# ---- figures ----
+
+
+def _example_logs(results: list[RunResult]) -> dict[tuple[str, str, str], dict[str, Path]]:
+    """For each (gains, scenario, disturbance): the lowest seed's log per controller."""
+    out: dict[tuple[str, str, str], dict[str, Path]] = defaultdict(dict)
+    seed0 = min((r.spec.seed for r in results), default=0)
+    for r in results:
+        if r.spec.seed == seed0 and r.ok:
+            g, s, d, c = r.spec.key()
+            out[(g, s, d)][c] = r.spec.log_path
+    return out
+
+
+def write_figures(results: list[RunResult], out_dir: Path) -> list[tuple[str, Path]]:
+    """Trajectories overlaid per controller, error over time, and the hybrid's gains.
+
+    Returns
+    -------
+    list of (caption, path)
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    from fuzzydrive.experiment.metrics import window
+    from fuzzydrive.tools.logfile import read_log
+    from fuzzydrive.tools.plot import plot_log
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figs: list[tuple[str, Path]] = []
+    ex = _example_logs(results)
+    seed0 = min((r.spec.seed for r in results), default=0)
+    by_gs: dict[tuple[str, str], list[str]] = defaultdict(list)
+    for g, s, d in sorted(ex):
+        by_gs[(g, s)].append(d)
+    colors = {"pid": "C0", "flc": "C2", "hybrid": "C3"}
+    for (g, s), dists in sorted(by_gs.items()):
+        n = len(dists)
+        fig = Figure(figsize=(4.2 * n, 8), layout="constrained")
+        axs = fig.subplots(2, n, squeeze=False)
+        for j, d in enumerate(dists):
+            a, b = axs[0, j], axs[1, j]
+            ref_done = False
+            for c, path in sorted(ex[(g, s, d)].items()):
+                cols, meta = read_log(path)
+                w = window(cols, meta)
+                if not ref_done:
+                    a.plot(w.ref_x, w.ref_y, "k--", lw=1.0, label="reference")
+                    ref_done = True
+                lab = CTRL_LABEL.get(c, c)
+                a.plot(w.x, w.y, color=colors.get(c), lw=1.0, label=f"{lab} odometry")
+                eo = 100 * np.hypot(w.x - w.ref_x, w.y - w.ref_y)
+                b.plot(w.t, eo, color=colors.get(c), lw=1.0, label=f"{lab} odometry")
+                if w.gt_x is not None and w.gt_y is not None:
+                    a.plot(
+                        w.gt_x, w.gt_y, color=colors.get(c), lw=0.8, ls=":", label=f"{lab} truth"
+                    )
+                    eg = 100 * np.hypot(w.gt_x - w.ref_x, w.gt_y - w.ref_y)
+                    b.plot(w.t, eg, color=colors.get(c), lw=0.8, ls=":", label=f"{lab} truth")
+            a.set_aspect("equal", adjustable="datalim")
+            a.set(title=f"{s}, {d} ({g} gains, seed {seed0})", xlabel="x [m]", ylabel="y [m]")
+            b.axhline(5.0, color="0.6", lw=0.8, ls="--")
+            b.set(xlabel="t [s]", ylabel="position error [cm]", title="error to the reference")
+            if j == 0:
+                a.legend(fontsize=7, loc="best")
+                b.legend(fontsize=7, loc="best")
+        p = out_dir / f"trajectories_{g}_{s}.png"
+        fig.savefig(p, dpi=100)
+        figs.append(
+            (
+                f"{s}, {g} gains: trajectories (solid odometry, dotted ground truth) and the "
+                "position error over time (5 cm band dashed)",
+                p,
+            )
+        )
+    for (g, s, d), logs in sorted(ex.items()):
+        if d != "nominal" and any(k[2] == "nominal" for k in ex):
+            continue
+        if "hybrid" not in logs:
+            continue
+        cols, meta = read_log(logs["hybrid"])
+        fig = plot_log(cols, meta, title=f"hybrid, {s}, {d}, {g} gains, seed {seed0}")
+        p = out_dir / f"hybrid_gains_{g}_{s}_{d}.png"
+        fig.savefig(p, dpi=90)
+        figs.append((f"hybrid on the {s} ({d}, {g} gains): the paper's Fig. 9 panels", p))
+    return figs
+
+
+def write_report(
+    agg: dict[str, Any], results: list[RunResult], out_dir: Path, title: str = ""
+) -> Path:
+    """Write ``out_dir/report.md`` (tables, conclusion, figures) and ``results.json``."""
+    import json
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figs = write_figures(results, out_dir / "figures")
+    cfg = agg["config"]
+    lines = [f"# {title or 'fuzzydrive experiment: the paper’s Table 6 comparison, re-run'}", ""]
+    lines += [
+        f"Command: `{cfg.get('command', '')}`",
+        "",
+        f"Scenarios: {'; '.join(cfg.get('scenarios', []))}. Seeds: {cfg.get('seeds')}. "
+        f"Settling band {100 * cfg.get('band_m', 0.05):g} cm. Runs: {agg['runs']} "
+        f"({agg['failed_runs']} failed). Metric definitions: docs/experiments.md.",
+        "",
+        "## Conclusion (generated from the numbers)",
+        "",
+    ]
+    lines += [f"- {c}" for c in agg["conclusion"]]
+    lines.append("")
+    gains = sorted({c["gains"] for c in agg["cells"]})
+    dists = sorted({c["disturbance"] for c in agg["cells"]})
+    for g in gains:
+        for d in dists:
+            for src, what in (("odo", "against odometry"), ("gt", "against ground truth")):
+                rows = table_rows(agg, g, d, src)
+                if len(rows) <= 2:
+                    continue
+                lines += [f"## {g} gains, disturbance `{d}`, {what}", "", markdown_table(rows), ""]
+    if agg["tuned_vs_default"]:
+        lines += [
+            "## Tuned − default gains (paired, average error, cm)",
+            "",
+            "| path | disturbance | controller | metric | tuned − default [95% CI] | p |",
+            "|---|---|---|---|---|---|",
+        ]
+        for t in agg["tuned_vs_default"]:
+            if not math.isfinite(t["mean_diff"]):
+                continue
+            lines.append(
+                f"| {t['scenario']} | {t['disturbance']} | {t['controller']} | {t['metric']} | "
+                f"{t['mean_diff']:+.2f} [{t['ci_t'][0]:+.2f}, {t['ci_t'][1]:+.2f}] | "
+                f"{t['p_wilcoxon']:.2g} |"
+            )
+        lines.append("")
+    lines += [
+        "Execution time: "
+        + ", ".join(
+            f"{c}: {v['exec_us_mean'] / 1000:.3f} ms"
+            if v.get("exec_us_mean") is not None
+            else f"{c}: {v['note']}"
+            for c, v in agg["exec_time"].items()
+        ),
+        "",
+        "## Figures",
+        "",
+    ]
+    for cap, p in figs:
+        lines += [f"![{cap}]({p.relative_to(out_dir).as_posix()})", "", f"*{cap}*", ""]
+    path = out_dir / "report.md"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    (out_dir / "results.json").write_text(
+        json.dumps(json_clean(agg), indent=1, allow_nan=False) + "\n"
+    )
+    return path

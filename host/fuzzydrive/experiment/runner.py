@@ -1,0 +1,313 @@
+"""One experiment run, and many in parallel through a pluggable `concurrent.futures` executor.
+
+A run: open the port (``sim://`` in-process, or a real ``--port``), restore the robot's stored
+parameters, apply the run's parameters, select the controller, start the recorder (the same CSV
+as `fuzzydrive run`), ARM, START_TRAJECTORY with the scenario's start offset, log until the
+trajectory is done (plus a tail), STOP_TRAJECTORY, and DISARM in a ``finally``. The log is then
+scored by `metrics.log_metrics` — the same code that scores any robot log.
+
+Parallel runs go through any `concurrent.futures.Executor`: ``executor_factory(jobs)`` is called
+once per batch (default: a `ProcessPoolExecutor` of ``jobs`` processes; ``jobs = 1`` runs in
+this process). A Dask cluster plugs in as::
+
+    from distributed import Client
+    client = Client("tcp://scheduler:8786")          # or Client() for a local cluster
+    run_many(specs, executor_factory=lambda jobs: client.get_executor())
+
+(`RunSpec` and `run_one` are plain picklable objects; each worker needs this package installed
+and, for ``sim://``, the simulator.)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import traceback
+import urllib.parse
+from collections.abc import Callable, Iterable
+from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+from fuzzydrive.client import CommandRefused, Connection, LinkError, PortError, PortLost
+from fuzzydrive.client.params import lookup
+from fuzzydrive.experiment.metrics import DEFAULT_BAND_M, log_metrics
+from fuzzydrive.experiment.scenarios import Scenario
+from fuzzydrive.protocol import DEFAULT
+
+CONTROLLERS = ("pid", "flc", "hybrid")
+DISTURBANCES = ("nominal", "slip", "odobias", "all")
+
+ExecutorFactory = Callable[[int], Executor]
+
+
+def sim_url(seed: int, disturbance: str, robot: str | None = None) -> str:
+    """The in-process simulator's URL for one seed and disturbance preset (``speed=max``)."""
+    q: dict[str, str] = {"seed": str(seed), "speed": "max", "disturbance": disturbance}
+    if robot:
+        q["robot"] = robot
+    return "sim://?" + urllib.parse.urlencode(q)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one run needs (picklable).
+
+    Attributes
+    ----------
+    scenario : Scenario
+        Path, speed, start offset.
+    controller : str
+        ``pid``, ``flc`` or ``hybrid``.
+    seed : int
+        Simulator seed (on a real robot: the repetition number).
+    disturbance : str
+        Simulator preset (``real`` on a robot).
+    log_path : Path
+        CSV log to write.
+    params : tuple of (name, wire value)
+        Parameters applied before the run (e.g. a tuned file's), in wire units.
+    gains : str
+        Label of the parameter set (``default``, ``tuned``...).
+    port : str or None
+        A real port/URL; None: the simulator (`sim_url`).
+    robot : str or None
+        Simulator robot file.
+    inner : str
+        Inner loop (``pi`` or ``motor_flc``).
+    band_m : float
+        Settling band [m].
+    """
+
+    scenario: Scenario
+    controller: str
+    seed: int
+    disturbance: str
+    log_path: Path
+    params: tuple[tuple[str, int], ...] = ()
+    gains: str = "default"
+    port: str | None = None
+    robot: str | None = None
+    inner: str = "pi"
+    band_m: float = DEFAULT_BAND_M
+
+    @property
+    def url(self) -> str:
+        return self.port if self.port else sim_url(self.seed, self.disturbance, self.robot)
+
+    def key(self) -> tuple[str, str, str, str]:
+        """(gains, scenario, disturbance, controller): the cell this run belongs to."""
+        return (self.gains, self.scenario.name, self.disturbance, self.controller)
+
+
+@dataclass
+class RunResult:
+    """Outcome of one run: the log, the metrics, and what went wrong if anything."""
+
+    spec: RunSpec
+    outcome: str
+    metrics: dict[str, float | None] = field(default_factory=dict)
+    summary: dict[str, Any] = field(default_factory=dict)
+    error: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.outcome == "done" and self.error is None
+
+
+def _restore_params(conn: Connection) -> None:
+    """Start every run from the robot's stored parameters (defaults when none are stored)."""
+    try:
+        conn.command("PARAM_LOAD")
+    except CommandRefused:
+        conn.command("PARAM_RESET")
+
+
+def _apply(conn: Connection, params: Iterable[tuple[str, int]]) -> None:
+    for name, wire in params:
+        conn.param_set(lookup(name).id, int(wire))
+
+
+def run_one(spec: RunSpec, progress: TextIO | None = None) -> RunResult:
+    """Run one trajectory and score its log (never raises for a failed run: see ``error``).
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run.
+    progress : TextIO, optional
+        Where to report the recorder's progress (None: quiet).
+    """
+    from fuzzydrive.tools.log import record
+    from fuzzydrive.tools.recorder import Recorder
+    from fuzzydrive.tools.run import END_STATES, safe_disarm
+
+    enums = DEFAULT.enums
+    sc = spec.scenario
+    conn = Connection(spec.url, log=progress)
+    rec: Recorder | None = None
+    outcome = "not started"
+    error: str | None = None
+    summary: dict[str, Any] = {}
+    try:
+        fields = sc.start_fields()
+        conn.open()
+        _restore_params(conn)
+        _apply(conn, spec.params)
+        conn.command(
+            "SET_MODE",
+            controller=int(enums["ControllerMode"][spec.controller.upper()]),
+            inner=int(enums["InnerLoopMode"][spec.inner.upper()]),
+        )
+        meta = {
+            "run": f"trajectory={sc.name} controller={spec.controller} inner={spec.inner} "
+            f"speed_m_s={sc.speed_m_s} radius_m={sc.radius_m} length_m={sc.length_m} "
+            f"laps={sc.laps} direction=ccw duration_s=None",
+            "experiment": f"scenario={sc.name} controller={spec.controller} seed={spec.seed} "
+            f"disturbance={spec.disturbance} gains={spec.gains} offset_x_m={sc.offset_x_m} "
+            f"offset_y_m={sc.offset_y_m} offset_heading_rad={sc.offset_heading_rad}",
+            "params": " ".join(f"{k}={v}" for k, v in spec.params) or "none",
+        }
+        rec = Recorder(conn, spec.log_path, meta=meta, reconnect=False, progress=progress)
+        rec.start()
+        conn.command("ARM")
+        conn.command("START_TRAJECTORY", **fields)
+        outcome = "running"
+        seen_running = [False]
+        ended_at: list[float | None] = [None]
+        limit = 3.0 * sc.duration_s + 10.0  # a run that never ends is a failure, not a hang
+
+        def stop(r: Recorder) -> bool:
+            nonlocal outcome
+            t = r.last
+            if t is None:
+                return False
+            ts = DEFAULT.schema.enums["TrajectoryState"].by_value().get(int(t["traj_state"]), "")
+            state = DEFAULT.schema.enums["SafetyState"].by_value().get(int(t["state"]), "")
+            if ts == "running":
+                seen_running[0] = True
+            if ended_at[0] is None and (
+                state in ("estop", "fault") or (seen_running[0] and ts in END_STATES)
+            ):
+                ended_at[0] = r.elapsed_s
+                outcome = ts if state not in ("estop", "fault") else state
+            return ended_at[0] is not None and r.elapsed_s >= ended_at[0] + sc.tail_s
+
+        problem = record(conn, rec, limit, 5.0, stop)
+        if outcome == "running":
+            outcome = "time limit" if problem is None else "interrupted"
+        if problem is not None:
+            error = problem
+        if conn.port is not None:
+            with contextlib.suppress(LinkError):
+                conn.command("STOP_TRAJECTORY")
+    except (LinkError, PortError, PortLost, ValueError, OSError) as exc:
+        error = f"{type(exc).__name__}: {exc}"
+    except Exception as exc:  # a bug must not kill a 700-run sweep; it is reported per run
+        error = f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"
+    finally:
+        if conn.hello is not None:
+            safe_disarm(conn, progress if progress is not None else _Null())
+        if rec is not None and rec.writer is not None:
+            summary = rec.finish()
+        conn.close()
+    result = RunResult(spec, outcome, summary=summary, error=error)
+    if rec is not None and error is None:
+        try:
+            result.metrics = log_metrics(spec.log_path, spec.band_m)
+        except ValueError as exc:
+            result.error = f"scoring {spec.log_path}: {exc}"
+    return result
+
+
+class _Null:
+    def write(self, s: str) -> int:
+        return len(s)
+
+    def flush(self) -> None:
+        pass
+
+
+def default_executor(jobs: int) -> Executor:
+    """A `ProcessPoolExecutor` of ``jobs`` worker processes."""
+    return ProcessPoolExecutor(max_workers=jobs)
+
+
+def run_many(
+    specs: list[RunSpec],
+    jobs: int = 1,
+    *,
+    executor_factory: ExecutorFactory | None = None,
+    progress: TextIO | None = None,
+    before_each: Callable[[RunSpec], None] | None = None,
+    executor: Executor | None = None,
+) -> list[RunResult]:
+    """Run every spec; results in the order of ``specs``.
+
+    Parameters
+    ----------
+    specs : list of RunSpec
+        The runs.
+    jobs : int
+        Parallel workers; 1 (or ``before_each`` given) runs them here, one at a time.
+    executor_factory : callable, optional
+        ``factory(jobs) -> concurrent.futures.Executor`` (default `default_executor`); e.g.
+        ``lambda n: dask_client.get_executor()``.
+    progress : TextIO, optional
+        A line per finished run (stderr).
+    before_each : callable, optional
+        Called before each run when running sequentially (e.g. prompt the user to reposition a
+        real robot).
+    executor : Executor, optional
+        An executor to use (and not shut down), e.g. one shared by the tuner's evaluations.
+    """
+    out: list[RunResult] = []
+
+    def report(i: int, r: RunResult) -> None:
+        if progress is None:
+            return
+        s = r.spec
+        m = r.metrics.get("odo_avg_error_cm")
+        what = f"avg {m:.2f} cm" if isinstance(m, float) else (r.error or r.outcome)
+        print(
+            f"  [{i}/{len(specs)}] {s.gains} {s.scenario.name} {s.disturbance} {s.controller} "
+            f"seed {s.seed}: {r.outcome}, {what.splitlines()[0]}",
+            file=progress,
+            flush=True,
+        )
+
+    if executor is None and (jobs <= 1 or before_each is not None or len(specs) <= 1):
+        for i, s in enumerate(specs, 1):
+            if before_each is not None:
+                before_each(s)
+            r = run_one(s)
+            report(i, r)
+            out.append(r)
+        return out
+    ex = executor if executor is not None else (executor_factory or default_executor)(jobs)
+    try:
+        futures = [ex.submit(run_one, s) for s in specs]
+        for i, f in enumerate(futures, 1):
+            r = f.result()
+            report(i, r)
+            out.append(r)
+    finally:
+        if executor is None:
+            ex.shutdown(wait=True)
+    return out
+
+
+def print_failures(results: list[RunResult], out: TextIO = sys.stderr) -> int:
+    """Say which runs failed; return how many."""
+    bad = [r for r in results if not r.ok]
+    for r in bad[:10]:
+        s = r.spec
+        print(
+            f"fuzzydrive: run failed: {s.scenario.name} {s.disturbance} {s.controller} seed "
+            f"{s.seed} ({s.log_path}): {r.outcome} {r.error or ''}".rstrip(),
+            file=out,
+        )
+    if len(bad) > 10:
+        print(f"fuzzydrive: ... and {len(bad) - 10} more failed runs", file=out)
+    return len(bad)

@@ -1,0 +1,142 @@
+"""Metric functions against hand-computed cases."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fuzzydrive.experiment import metrics as M
+from fuzzydrive.tools.logfile import LogWriter, telemetry_columns
+
+
+def test_straight_line_constant_offset() -> None:
+    t = np.arange(0, 10, 0.02)
+    rx = 0.2 * t
+    ry = np.zeros_like(t)
+    m = M.pose_metrics(t, rx, ry + 0.10, np.zeros_like(t), rx, ry, np.zeros_like(t), 0.05)
+    for k in ("avg_error_cm", "max_error_cm", "rms_error_cm", "steady_state_error_cm"):
+        assert m[k] == pytest.approx(10.0, abs=1e-9)
+    for k in ("path_dist_avg_cm", "path_dist_max_cm", "path_dist_rms_cm"):
+        assert m[k] == pytest.approx(10.0, abs=1e-9)
+    assert math.isnan(m["settling_time_s"])  # 10 cm never inside a 5 cm band
+    assert m["angular_dev_deg"] == 0.0
+    m2 = M.pose_metrics(t, rx, ry + 0.10, np.zeros_like(t), rx, ry, np.zeros_like(t), 0.2)
+    assert m2["settling_time_s"] == 0.0
+
+
+def test_late_robot_time_error_but_on_path() -> None:
+    """Behind the reference by 5 cm on the line: position error 5 cm, distance to path 0."""
+    t = np.arange(0, 10, 0.02)
+    rx = 0.2 * t
+    z = np.zeros_like(t)
+    x = np.maximum(rx - 0.05, 0.0)  # held at the start until the reference is 5 cm ahead
+    m = M.pose_metrics(t, x, z, z, rx, z, z)
+    assert m["max_error_cm"] == pytest.approx(5.0)
+    assert m["path_dist_max_cm"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_circle_known_radial_error() -> None:
+    phi = np.linspace(0, 2 * np.pi, 2000)
+    t = phi / (0.2 / 0.5)
+    rx, ry = 0.5 * np.sin(phi), 0.5 * (1 - np.cos(phi))  # the core's CCW circle from the origin
+    rth = phi
+    # 5 cm outside the circle (centre (0, 0.5)), same phase
+    x, y = 0.55 * np.sin(phi), 0.5 - 0.55 * np.cos(phi)
+    m = M.pose_metrics(t, x, y, rth, rx, ry, rth)
+    assert m["avg_error_cm"] == pytest.approx(5.0, abs=1e-9)
+    assert m["rms_error_cm"] == pytest.approx(5.0, abs=1e-9)
+    # chords of a 2000-vertex polyline: sagitta 0.5 * (1 - cos(pi/2000)) ~ 0.6 um
+    assert m["path_dist_avg_cm"] == pytest.approx(5.0, abs=1e-3)
+    assert m["path_dist_max_cm"] == pytest.approx(5.0, abs=1e-3)
+
+
+def test_polyline_fast_path_matches_brute_force(monkeypatch: pytest.MonkeyPatch) -> None:
+    th = np.linspace(0, 2 * np.pi, 900)
+    path = np.column_stack([0.5 * np.cos(th), 0.5 * np.sin(th)])
+    rng = np.random.default_rng(1)
+    p = rng.normal(size=(700, 2)) * 0.4
+    fast = M.distance_to_polyline(p[:, 0], p[:, 1], path)
+    monkeypatch.setattr(M, "BRUTE_FORCE_PAIRS", 10**9)
+    slow = M.distance_to_polyline(p[:, 0], p[:, 1], path)
+    np.testing.assert_allclose(fast, slow, atol=1e-12)
+    # a point beyond a segment's end is measured to the end vertex
+    seg = np.array([[0.0, 0.0], [1.0, 0.0]])
+    d = M.distance_to_polyline(np.array([2.0, 0.5]), np.array([0.0, -0.25]), seg)
+    np.testing.assert_allclose(d, [1.0, 0.25])
+
+
+def test_settling_time_edge_cases() -> None:
+    t = np.arange(6) * 1.0
+    band = 0.05
+    assert M.settling_time(t, np.full(6, 0.01), band) == 0.0  # inside from the start
+    assert math.isnan(M.settling_time(t, np.array([0.2, 0, 0, 0, 0, 0.06]), band))  # ends out
+    # in, out, back in: the LAST entry counts
+    assert M.settling_time(t, np.array([0.2, 0.01, 0.2, 0.01, 0.01, 0.01]), band) == 3.0
+    # exactly on the band is inside
+    assert M.settling_time(t, np.array([0.2, 0.05, 0.05, 0.05, 0.05, 0.05]), band) == 1.0
+    assert math.isnan(M.settling_time(t[:0], np.array([]), band))
+    # NaN samples count as outside
+    assert M.settling_time(t, np.array([0, np.nan, 0, 0, 0, 0]), band) == 2.0
+    # time is relative to the window's start
+    assert M.settling_time(t + 10, np.array([0.2, 0.2, 0, 0, 0, 0]), band) == 2.0
+
+
+def test_steady_state_last_quarter() -> None:
+    t = np.linspace(0.0, 8.0, 801)
+    e = t.copy()  # mean over t in [6, 8] = 7
+    assert M.steady_state(t, e) == pytest.approx(7.0, abs=1e-9)
+
+
+def test_heading_error_wraps() -> None:
+    t = np.array([0.0, 1.0])
+    z = np.zeros(2)
+    m = M.pose_metrics(t, z, z, np.full(2, -3.1), z, z, np.full(2, 3.1))
+    assert m["angular_dev_deg"] == pytest.approx(math.degrees(2 * math.pi - 6.2), abs=1e-9)
+
+
+def test_overshoot() -> None:
+    assert M.overshoot_m(np.array([-0.22, -0.1, 0.0, 0.03, 0.01, -0.005])) == pytest.approx(0.03)
+    assert M.overshoot_m(np.array([-0.22, -0.1, -0.01])) == 0.0
+    assert M.overshoot_m(np.zeros(3)) == 0.0
+
+
+def _write_log(path: Path, ground_truth: bool) -> None:
+    cols = telemetry_columns(ground_truth=ground_truth)
+    w = LogWriter(path, cols, {"run": "synthetic"})
+    for k in range(-5, 501):
+        running = k >= 0
+        t = max(k, 0) * 0.02
+        row: dict[str, float | int | None] = {c.name: 0 for c in cols}
+        row.update(
+            host_time_s=0.02 * (k + 5),
+            t_ms=20 * (k + 5),
+            traj_state=1 if running else 0,
+            ref_x_mm=round(200 * t),
+            x_mm=round(200 * t),
+            y_mm=30,  # 3 cm to the left of the line, odometry
+            exec_us=0,
+        )
+        if ground_truth:
+            row.update(gt_t_ms=20 * (k + 5), gt_x_um=round(200_000 * t), gt_y_um=-60_000)
+        w.row(row)
+    w.close({"rows": 506})
+
+
+def test_log_metrics_odometry_and_truth(tmp_path: Path) -> None:
+    p = tmp_path / "a.csv"
+    _write_log(p, ground_truth=True)
+    m = M.log_metrics(p)
+    assert m["odo_avg_error_cm"] == pytest.approx(3.0)
+    assert m["gt_avg_error_cm"] == pytest.approx(6.0)
+    assert m["odo_settling_time_s"] == 0.0
+    assert m["gt_settling_time_s"] is not None and math.isnan(m["gt_settling_time_s"])
+    assert m["duration_s"] == pytest.approx(10.0)
+    assert m["exec_us_mean"] is None  # the simulator's host build reports 0: n/a, not 0
+    p2 = tmp_path / "b.csv"
+    _write_log(p2, ground_truth=False)
+    m2 = M.log_metrics(p2)
+    assert m2["odo_avg_error_cm"] == pytest.approx(3.0)
+    assert m2["gt_avg_error_cm"] is None

@@ -1,0 +1,43 @@
+"""Paired statistics on synthetic data."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fuzzydrive.experiment.stats import paired, summarize
+
+
+def test_summarize_counts_missing() -> None:
+    s = summarize([1.0, 2.0, 3.0, None, math.nan])
+    assert (s.mean, s.n, s.n_missing) == (2.0, 3, 2)
+    assert s.std == 1.0
+
+
+def test_known_difference_is_covered() -> None:
+    rng = np.random.default_rng(7)
+    a = rng.normal(10.0, 2.0, 30)  # seed-to-seed variation shared by both controllers
+    b = a - 1.0 + rng.normal(0.0, 0.3, 30)
+    p = paired(a, b)
+    assert p.ci_t[0] < -1.0 < p.ci_t[1]
+    assert p.ci_boot[0] < -1.0 < p.ci_boot[1]
+    assert p.p_wilcoxon < 1e-4
+    assert p.verdict() == "B better"
+
+
+def test_no_difference_is_not_significant() -> None:
+    rng = np.random.default_rng(11)
+    a = rng.normal(5.0, 1.0, 30)
+    b = a + rng.normal(0.0, 0.2, 30)
+    p = paired(a, b)
+    assert p.ci_t[0] < 0.0 < p.ci_t[1]
+    assert p.p_wilcoxon > 0.05
+    assert p.verdict() == "no significant difference"
+
+
+def test_identical_and_degenerate() -> None:
+    p = paired([1.0, 2.0, 3.0], [1.0, 2.0, 3.0])
+    assert p.mean_diff == 0.0 and p.p_wilcoxon == 1.0
+    q = paired([1.0, None], [2.0, 3.0])
+    assert q.n == 1 and math.isnan(q.ci_t[0])
