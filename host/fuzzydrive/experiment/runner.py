@@ -141,7 +141,7 @@ def run_one(spec: RunSpec, progress: TextIO | None = None) -> RunResult:
     """
     from fuzzydrive.tools.log import record
     from fuzzydrive.tools.recorder import Recorder
-    from fuzzydrive.tools.run import END_STATES, safe_disarm
+    from fuzzydrive.tools.run import TrajectoryWatch, safe_disarm
 
     enums = DEFAULT.enums
     sc = spec.scenario
@@ -173,28 +173,10 @@ def run_one(spec: RunSpec, progress: TextIO | None = None) -> RunResult:
         rec.start()
         conn.command("ARM")
         conn.command("START_TRAJECTORY", **fields)
-        outcome = "running"
-        seen_running = [False]
-        ended_at: list[float | None] = [None]
         limit = 3.0 * sc.duration_s + 10.0  # a run that never ends is a failure, not a hang
-
-        def stop(r: Recorder) -> bool:
-            nonlocal outcome
-            t = r.last
-            if t is None:
-                return False
-            ts = DEFAULT.schema.enums["TrajectoryState"].by_value().get(int(t["traj_state"]), "")
-            state = DEFAULT.schema.enums["SafetyState"].by_value().get(int(t["state"]), "")
-            if ts == "running":
-                seen_running[0] = True
-            if ended_at[0] is None and (
-                state in ("estop", "fault") or (seen_running[0] and ts in END_STATES)
-            ):
-                ended_at[0] = r.elapsed_s
-                outcome = ts if state not in ("estop", "fault") else state
-            return ended_at[0] is not None and r.elapsed_s >= ended_at[0] + sc.tail_s
-
-        problem = record(conn, rec, limit, 5.0, stop)
+        watch = TrajectoryWatch(sc.tail_s)
+        problem = record(conn, rec, limit, 5.0, watch)
+        outcome = watch.outcome
         if outcome == "running":
             outcome = "time limit" if problem is None else "interrupted"
         if problem is not None:

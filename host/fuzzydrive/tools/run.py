@@ -34,6 +34,36 @@ log`. DISARM is sent on every exit: end of the trajectory, Ctrl-C, any error.
 END_STATES = {"done", "aborted", "timeout"}
 
 
+class TrajectoryWatch:
+    """Tells from telemetry when a trajectory has ended, then waits a tail; the `record` stop.
+
+    The trajectory has ended when, after it was seen running, it reports done/aborted/timeout,
+    or when the robot is e-stopped or faulted. ``outcome`` is "running" until then, afterwards
+    the trajectory state or the safety state that ended it.
+    """
+
+    def __init__(self, tail_s: float) -> None:
+        self.tail_s = tail_s
+        self.outcome = "running"
+        self._seen_running = False
+        self._ended_at: float | None = None
+
+    def __call__(self, r: Recorder) -> bool:
+        t = r.last
+        if t is None:
+            return False
+        ts = enum_name("TrajectoryState", t["traj_state"])
+        state = enum_name("SafetyState", t["state"])
+        if ts == "running":
+            self._seen_running = True
+        if self._ended_at is None and (
+            state in ("estop", "fault") or (self._seen_running and ts in END_STATES)
+        ):
+            self._ended_at = r.elapsed_s
+            self.outcome = state if state in ("estop", "fault") else ts
+        return self._ended_at is not None and r.elapsed_s >= self._ended_at + self.tail_s
+
+
 def add_parser(sub: Any) -> None:
     p = sub.add_parser(
         "run",
@@ -236,27 +266,16 @@ def main(args: argparse.Namespace) -> int:
         conn.command("START_TRAJECTORY", **fields)
         print(f"fuzzydrive: {args.trajectory} started ({args.controller}/{args.inner})", file=err)
         outcome = "running"
-        seen_running = [False]
-        ended_at: list[float | None] = [None]
+        watch = TrajectoryWatch(args.tail)
 
         def stop(r: Recorder) -> bool:
             nonlocal outcome
             if r.segment > 0:  # the port was lost: an Uno reboots (disarmed) when reopened
                 outcome = "interrupted (port lost)"
                 return True
-            t = r.last
-            if t is None:
-                return False
-            ts = enum_name("TrajectoryState", t["traj_state"])
-            state = enum_name("SafetyState", t["state"])
-            if ts == "running":
-                seen_running[0] = True
-            if ended_at[0] is None and (
-                state in ("estop", "fault") or (seen_running[0] and ts in END_STATES)
-            ):
-                ended_at[0] = r.elapsed_s
-                outcome = ts if state not in ("estop", "fault") else state
-            return ended_at[0] is not None and r.elapsed_s >= ended_at[0] + args.tail
+            ended = watch(r)
+            outcome = watch.outcome
+            return ended
 
         limit = None if args.duration is None else args.duration + args.tail
         problem = record(conn, rec, limit, 5.0, stop)
