@@ -15,11 +15,11 @@ from fuzzydrive.experiment.core import Plan, run_experiment
 from fuzzydrive.experiment.metrics import METRIC_NAMES
 from fuzzydrive.experiment.report import write_report
 from fuzzydrive.experiment.runner import RunSpec, run_one
-from fuzzydrive.experiment.scenarios import Scenario, protocol_has_offset
+from fuzzydrive.experiment.scenarios import Scenario
 from fuzzydrive.experiment.tune import SMOOTHNESS_OMEGA_RATE_MAX, tune_all, tune_controller
 from fuzzydrive.tools.logfile import read_log
 
-OFFSET = 0.22 if protocol_has_offset() else 0.0
+OFFSET = 0.22
 SHORT = [
     Scenario("circle", speed_m_s=0.5, radius_m=0.25, offset_y_m=-OFFSET, tail_s=0.1),
     Scenario("line", speed_m_s=0.5, length_m=1.0, offset_y_m=-OFFSET, tail_s=0.1),

@@ -19,13 +19,6 @@ PAPER_START_OFFSET_M = 0.22
 SPEED_RANGE_M_S = (0.1, 0.5)
 DEFAULT_SPEED_M_S = 0.2
 SCENARIO_NAMES = ("circle", "line")
-_OFFSET_FIELDS = ("offset_x_mm", "offset_y_mm", "offset_heading_mrad")
-
-
-def protocol_has_offset() -> bool:
-    """True when this host's START_TRAJECTORY has the start-offset fields."""
-    names = {f.name for f in DEFAULT.schema.message("START_TRAJECTORY").fields}
-    return all(n in names for n in _OFFSET_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -82,22 +75,11 @@ class Scenario:
             return 2.0 * math.pi * self.radius_m * self.laps / self.speed_m_s
         return self.length_m / self.speed_m_s
 
-    def start_fields(self, with_offset: bool | None = None) -> dict[str, int]:
-        """START_TRAJECTORY fields (wire units).
-
-        Parameters
-        ----------
-        with_offset : bool, optional
-            Include the offset fields (default: when the protocol has them).
-
-        Raises
-        ------
-        ValueError
-            A non-zero offset but the protocol has no offset fields.
-        """
+    def start_fields(self) -> dict[str, int]:
+        """START_TRAJECTORY fields (wire units), the start offset included."""
         kinds = DEFAULT.enums["TrajectoryKind"]
         circle = self.name == "circle"
-        fields = {
+        return {
             "kind": int(kinds["CIRCLE" if circle else "LINE"]),
             "speed_mm_s": round(self.speed_m_s * 1000),
             "radius_mm": round(self.radius_m * 1000) if circle else 0,
@@ -105,20 +87,10 @@ class Scenario:
             "direction": 1,
             "laps": self.laps if circle else 0,
             "duration_ms": 0,
-        }
-        offset = {
             "offset_x_mm": round(self.offset_x_m * 1000),
             "offset_y_mm": round(self.offset_y_m * 1000),
             "offset_heading_mrad": round(self.offset_heading_rad * 1000),
         }
-        has = protocol_has_offset() if with_offset is None else with_offset
-        if has:
-            fields.update(offset)
-        elif any(offset.values()):
-            raise ValueError(
-                "this protocol's START_TRAJECTORY has no start-offset fields: use offset 0"
-            )
-        return fields
 
     def describe(self) -> str:
         off = f"start {100 * self.start_offset_m:.0f} cm off the path"
@@ -142,8 +114,7 @@ def make_scenarios(
     speed_m_s : float
         Path speed [m/s].
     offset_m : float, optional
-        Start offset to the right of the path [m] (default: the paper's 0.22 m; the offset is
-        dropped to 0 automatically when the protocol has no offset fields).
+        How far the robot starts to the left of the path [m] (default: the paper's 0.22 m).
     """
     items = names.split(",") if isinstance(names, str) else list(names)
     out: list[Scenario] = []
@@ -151,8 +122,6 @@ def make_scenarios(
         n = n.strip()
         for m in SCENARIO_NAMES if n == "all" else (n,):
             off = PAPER_START_OFFSET_M if offset_m is None else offset_m
-            if not protocol_has_offset():
-                off = 0.0
             sc = replace(Scenario(m, speed_m_s=speed_m_s), offset_y_m=-off)
             if sc not in out:
                 out.append(sc)
