@@ -6,7 +6,8 @@ the direction pins every tick). The step is timed cycle-exactly from the D13 (PB
 firmware raises around it. Prints cycles and microseconds (mean, worst) and avr-size figures.
 
 Run: ``make bench-firmware``, or
-``python bench/bench_firmware.py --elf build/firmware/firmware.elf``.
+``python bench/bench_firmware.py --elf build/firmware/firmware.elf`` (``--disarmed``: never ARM,
+the step is then odometry, the idle reference and telemetry).
 """
 
 from __future__ import annotations
@@ -53,6 +54,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--elf", default="build/firmware/firmware.elf")
     ap.add_argument("--ticks", type=int, default=1500)
+    ap.add_argument(
+        "--disarmed",
+        action="store_true",
+        help="never ARM: the step is odometry, the idle reference and telemetry only",
+    )
     args = ap.parse_args(argv)
     elf = Path(args.elf)
     sim = SimAVR(elf)
@@ -64,8 +70,9 @@ def main(argv: list[str] | None = None) -> int:
 
     sim.run(TICK * 5)
     dec.feed(sim.uart_read())
-    send("ARM")
-    sim.run(TICK)
+    if not args.disarmed:
+        send("ARM")
+        sim.run(TICK)
     send(
         "START_TRAJECTORY",
         kind=int(DEFAULT.enums["TrajectoryKind"]["CIRCLE"]),
@@ -104,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
     flash, ram = avr_size(elf)
     last = tlm[-1] if tlm else None
     print(f"firmware: {elf}")
-    print(f"steps timed: {len(widths)} (hybrid, circle r=500 mm v=200 mm/s, armed)")
+    what = "disarmed: no ARM" if args.disarmed else "hybrid, circle r=500 mm v=200 mm/s, armed"
+    print(f"steps timed: {len(widths)} ({what})")
     print(
         f"step time: mean {mean:.0f} cycles = {mean / 16:.1f} us; "
         f"worst {worst} cycles = {worst / 16:.1f} us (target <= 250 us)"

@@ -17,10 +17,13 @@ FW_RAM_MAX   ?= 1024
 
 FW_SRCS := $(sort $(wildcard firmware/uno/*.cpp)) $(sort $(wildcard firmware/core/*.cpp))
 # Size over speed (flash is the Uno's tighter budget): -mcall-prologues saves/restores registers
-# through shared library routines; without the two -fno-inline-* flags LTO inlines every
-# single-caller function into main and the image grows by ~2.8 KB.
-FW_OPTFLAGS ?= -mcall-prologues -fno-inline-functions-called-once -fno-inline-small-functions \
-	-fno-tree-switch-conversion
+# through shared library routines; without -fno-inline-functions-called-once LTO inlines every
+# single-caller function into main and the image grows by ~2.8 KB. Small functions (the
+# q-format conversions, rate limits, clamps) are inlined: +380 B, -2,500 cycles a step (the
+# former -fno-inline-small-functions paid a call and argument shuffle for each of them).
+# -mrelax lets the linker shorten call/jmp to rcall/rjmp where the target is in reach (-400 B).
+FW_OPTFLAGS ?= -mcall-prologues -fno-inline-functions-called-once -fno-tree-switch-conversion \
+	-mrelax
 FW_INCS := -Ifirmware/core -Ifirmware/generated -Ifirmware/hal/avr -Ifirmware/uno
 FW_CXXFLAGS := -mmcu=atmega328p -DF_CPU=16000000L -Os -flto -ffunction-sections -fdata-sections \
 	-std=gnu++14 -fno-exceptions -fno-threadsafe-statics -Wall -Wextra -Werror $(FW_OPTFLAGS) \
@@ -44,7 +47,7 @@ FW_SIM_CFLAGS := -O2 -std=gnu11 -fPIC -shared -Wall -Wextra -Werror \
 	-I/usr/include/simavr -I/usr/include/simavr/parts
 FW_SIM_LIBS   := -lsimavrparts -lsimavr -lutil -lpthread
 
-.PHONY: firmware firmware-elf firmware-sources harness bench-firmware FORCE
+.PHONY: firmware firmware-elf firmware-sources firmware-flags harness bench-firmware FORCE
 
 # The ELF and HEX without the budget check (tests run the ELF even when it is over budget).
 firmware-elf: $(FW_HEX)
@@ -58,6 +61,10 @@ firmware: firmware-elf
 
 firmware-sources:
 	@printf '%s\n' $(FW_SRCS)
+
+# The compile and link flags (tests check platformio.ini uses the same ones).
+firmware-flags:
+	@printf '%s\n' $(FW_CXXFLAGS) $(FW_LDFLAGS)
 
 $(FW_STAMP): FORCE
 	@mkdir -p $(@D)

@@ -11,7 +11,14 @@ namespace {
 
 using params::ParamId;
 
-int32_t P(const App* a, ParamId id) { return params_get(&a->params, id); }
+// A parameter's value by id, the table index resolved at compile time (params::index_of is
+// constexpr): a direct load instead of a lookup call per use.
+template <ParamId kId>
+int32_t P(const App* a) {
+    constexpr int16_t kIndex = params::index_of((uint8_t)kId);
+    static_assert(kIndex >= 0, "unknown parameter id");
+    return a->params.values[kIndex];
+}
 
 // duty/255 or gain per duty/255 -> Q15 duty units
 int32_t duty255_to_q15(int32_t v) { return fx_clamp((v * 32768 + 127) / 255, -32767, 32767); }
@@ -382,30 +389,30 @@ App g_app;
 }  // namespace
 
 uint8_t app_apply_params(App* a) {
-    const int32_t diam = P(a, ParamId::kWheelDiameter);
-    const int32_t base = P(a, ParamId::kWheelbase);
-    const int32_t cl = P(a, ParamId::kWheelCorrLeft) - 1000000;
-    const int32_t cr = P(a, ParamId::kWheelCorrRight) - 1000000;
-    if (!odometry_config(&a->odo_cfg, diam, (uint16_t)P(a, ParamId::kEncoderCpr), base, cl, cr,
-                         P(a, ParamId::kWheelbaseCorr) - 1000000, kLoopRateHz)) {
+    const int32_t diam = P<ParamId::kWheelDiameter>(a);
+    const int32_t base = P<ParamId::kWheelbase>(a);
+    const int32_t cl = P<ParamId::kWheelCorrLeft>(a) - 1000000;
+    const int32_t cr = P<ParamId::kWheelCorrRight>(a) - 1000000;
+    if (!odometry_config(&a->odo_cfg, diam, (uint16_t)P<ParamId::kEncoderCpr>(a), base, cl, cr,
+                         P<ParamId::kWheelbaseCorr>(a) - 1000000, kLoopRateHz)) {
         return 0;  // unusable geometry (e.g. so few counts per turn that a tick overflows)
     }
     ControllerConfig* c = &a->ctrl_cfg;
     controller_config_outer(
-        c, milli_to_q12(P(a, ParamId::kKpBase)), milli_to_q12(P(a, ParamId::kKiBase)),
-        milli_to_q12(P(a, ParamId::kKdBase)), milli_to_q12(P(a, ParamId::kKxAlong)),
-        P(a, ParamId::kEMax), P(a, ParamId::kEdotMax), P(a, ParamId::kIMax),
-        P(a, ParamId::kOmegaMax), P(a, ParamId::kOmegaRateMax), P(a, ParamId::kVMax),
-        P(a, ParamId::kAccelMax), (uint32_t)P(a, ParamId::kDFilterN), a->odo_cfg.wheelbase_mm_q10,
-        P(a, ParamId::kAlphaE), (uint8_t)P(a, ParamId::kControllerMode), kLoopRateHz);
-    const int32_t duty_max = duty255_to_q15(P(a, ParamId::kPwmLimit));
-    const int32_t flc_gain_q8 = (P(a, ParamId::kMotorFlcGain) * 256 + 500) / 1000;
-    const uint8_t inner = (uint8_t)P(a, ParamId::kInnerMode);
-    const int32_t db = duty255_to_q15(P(a, ParamId::kFfDeadband));
-    const int32_t kv = milli_duty_to_q8(P(a, ParamId::kFfBemfGain));
-    const int32_t kp = milli_duty_to_q8(P(a, ParamId::kWheelKp));
-    const int32_t ki = milli_duty_to_q8(P(a, ParamId::kWheelKi));
-    const int32_t mv = P(a, ParamId::kSupplyVoltage);
+        c, milli_to_q12(P<ParamId::kKpBase>(a)), milli_to_q12(P<ParamId::kKiBase>(a)),
+        milli_to_q12(P<ParamId::kKdBase>(a)), milli_to_q12(P<ParamId::kKxAlong>(a)),
+        P<ParamId::kEMax>(a), P<ParamId::kEdotMax>(a), P<ParamId::kIMax>(a),
+        P<ParamId::kOmegaMax>(a), P<ParamId::kOmegaRateMax>(a), P<ParamId::kVMax>(a),
+        P<ParamId::kAccelMax>(a), (uint32_t)P<ParamId::kDFilterN>(a), a->odo_cfg.wheelbase_mm_q10,
+        P<ParamId::kAlphaE>(a), (uint8_t)P<ParamId::kControllerMode>(a), kLoopRateHz);
+    const int32_t duty_max = duty255_to_q15(P<ParamId::kPwmLimit>(a));
+    const int32_t flc_gain_q8 = (P<ParamId::kMotorFlcGain>(a) * 256 + 500) / 1000;
+    const uint8_t inner = (uint8_t)P<ParamId::kInnerMode>(a);
+    const int32_t db = duty255_to_q15(P<ParamId::kFfDeadband>(a));
+    const int32_t kv = milli_duty_to_q8(P<ParamId::kFfBemfGain>(a));
+    const int32_t kp = milli_duty_to_q8(P<ParamId::kWheelKp>(a));
+    const int32_t ki = milli_duty_to_q8(P<ParamId::kWheelKi>(a));
+    const int32_t mv = P<ParamId::kSupplyVoltage>(a);
     // wheel PI integral limit: the whole duty range (the output clamp bounds the sum)
     wheel_config(&c->wheel, db, kv, kp, ki, duty_max, duty_max, inner, flc_gain_q8, mv,
                  kLoopRateHz);
@@ -413,11 +420,11 @@ uint8_t app_apply_params(App* a) {
         wheel_rpm_factor(fx_muldiv(diam, 1000000 + cl, 1000000));
     c->rpm_q4_per_mm_s_q16_r =
         wheel_rpm_factor(fx_muldiv(diam, 1000000 + cr, 1000000));
-    traj_config_twist(&a->traj, (uint16_t)P(a, ParamId::kTwistTimeout), P(a, ParamId::kAccelMax),
-                      P(a, ParamId::kOmegaRateMax) > 0 ? P(a, ParamId::kOmegaRateMax) : 1000000,
+    traj_config_twist(&a->traj, (uint16_t)P<ParamId::kTwistTimeout>(a), P<ParamId::kAccelMax>(a),
+                      P<ParamId::kOmegaRateMax>(a) > 0 ? P<ParamId::kOmegaRateMax>(a) : 1000000,
                       kLoopRateHz);
     a->host_timeout_ticks =
-        (uint16_t)(((uint32_t)P(a, ParamId::kHostTimeout) * kLoopRateHz + 999U) / 1000U);
+        (uint16_t)(((uint32_t)P<ParamId::kHostTimeout>(a) * kLoopRateHz + 999U) / 1000U);
     return 1;
 }
 
@@ -534,7 +541,7 @@ void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16
     *pwm_l = a->pwm_l;
     *pwm_r = a->pwm_r;
 
-    const uint8_t div = (uint8_t)P(a, ParamId::kTelemetryDivider);
+    const uint8_t div = (uint8_t)P<ParamId::kTelemetryDivider>(a);
     if (div != 0 && ++a->tlm_count >= div) {
         a->tlm_count = 0;
         send_telemetry(a);

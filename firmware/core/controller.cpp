@@ -63,27 +63,12 @@ void controller_config_outer(ControllerConfig* c, int32_t kp_base_q12, int32_t k
 }
 
 void controller_reset(ControllerState* s) {
-    pid_reset(&s->outer);
-    wheel_reset(&s->wl);
-    wheel_reset(&s->wr);
-    s->err.ex_mm_q10 = 0;
-    s->err.ey_mm_q10 = 0;
-    s->err.eth_b32 = 0;
-    s->err.eth_rad_q15 = 0;
-    s->err.e_comp_mm_q10 = 0;
+    // Every field is reset: the PID and wheel states, errors, gains, commands and targets to 0
+    // (as pid_reset / wheel_reset do), the gain factors to x1.0.
+    fx_zero(s, sizeof *s);
     s->gf.kp_q13 = 8192;
     s->gf.ki_q13 = 8192;
     s->gf.kd_q13 = 8192;
-    s->k.kp = 0;
-    s->k.ki = 0;
-    s->k.kd = 0;
-    s->e_q15 = 0;
-    s->de_q15 = 0;
-    s->omega_fb_q15 = 0;
-    s->v_cmd_mm_s_q10 = 0;
-    s->omega_cmd_rad_s_q15 = 0;
-    s->vl_target_mm_s_q10 = 0;
-    s->vr_target_mm_s_q10 = 0;
     s->mode_active = 0xFF;  // none yet: the first step takes the configured mode without transfer
 }
 
@@ -122,8 +107,8 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
                                  ref->y_mm_q10, ref->theta_b32, c->alpha_mm_per_rad);
         // de_y = v_r sin(e_theta) - omega e_x  (kinematic, not differenced odometry)
         const int32_t vr_sin = fx_mul_q15(ref->v_mm_s_q10, trig_sin_q15((uint32_t)s->err.eth_b32));
-        const int32_t ex_mm = fx_clamp(fx_asr(s->err.ex_mm_q10, 10), -2000, 2000);
-        const int32_t om = fx_clamp(odo->omega_rad_s_q15, -(INT32_C(1) << 18), INT32_C(1) << 18);
+        const int32_t ex_mm = fx_clampi(fx_asr(s->err.ex_mm_q10, 10), -2000, 2000);
+        const int32_t om = fx_clampi(odo->omega_rad_s_q15, -(INT32_C(1) << 18), INT32_C(1) << 18);
         const int32_t om_ex = fx_asr(om * ex_mm, 5);  // rad/s Q15 * mm -> mm/s Q10
         s->e_q15 = fx_norm_q15(s->err.ey_mm_q10, c->e_max_mm_q10, c->e_norm_k);
         s->de_q15 = fx_norm_q15(vr_sin - om_ex, c->de_max_mm_s_q10, c->de_norm_k);
@@ -142,7 +127,7 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         s->omega_fb_q15 = pid_step(&s->outer, &c->outer, &s->k, s->e_q15, s->de_q15, 1);
         w += s->omega_fb_q15;
         // v = v_r cos(e_theta) + k_x e_x, with e_x in mm Q4 (|.| <= 2^14) times k_x Q12
-        const int32_t ex_q4 = fx_clamp(fx_asr(s->err.ex_mm_q10, 6), -16000, 16000);
+        const int32_t ex_q4 = fx_clampi(fx_asr(s->err.ex_mm_q10, 6), -16000, 16000);
         v = fx_mul_q15(ref->v_mm_s_q10, trig_cos_q15((uint32_t)s->err.eth_b32)) +
             fx_asr(ex_q4 * c->kx_q12 + 32, 6);
     } else {
@@ -158,9 +143,9 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         s->err.e_comp_mm_q10 = 0;
         s->mode_active = c->mode;
     }
-    v = fx_clamp(v, -c->v_max_mm_s_q10, c->v_max_mm_s_q10);
+    v = fx_clampi(v, -c->v_max_mm_s_q10, c->v_max_mm_s_q10);
     v = rate_limit(s->v_cmd_mm_s_q10, v, c->dv_max_mm_s_q10);
-    w = fx_clamp(w, -c->omega_max_q15, c->omega_max_q15);
+    w = fx_clampi(w, -c->omega_max_q15, c->omega_max_q15);
     w = rate_limit(s->omega_cmd_rad_s_q15, w, c->domega_max_q15);
     s->v_cmd_mm_s_q10 = v;
     s->omega_cmd_rad_s_q15 = w;

@@ -3,32 +3,151 @@
 
 namespace fd {
 
-int32_t fx_clamp(int32_t v, int32_t lo, int32_t hi) { return v < lo ? lo : (v > hi ? hi : v); }
+int32_t fx_clamp(int32_t v, int32_t lo, int32_t hi) { return fx_clampi(v, lo, hi); }
+
+void fx_zero(void* p, uint16_t n) {
+    uint8_t* b = static_cast<uint8_t*>(p);
+    for (; n != 0; --n) *b++ = 0;
+}
 
 int32_t fx_abs(int32_t v) { return v < 0 ? -v : v; }
 
 int16_t fx_sat16(int32_t v) { return (int16_t)fx_clamp(v, -32768, 32767); }
 
-int32_t fx_mul_q15(int32_t a, int32_t q) {
-    if (q > -32768 && q < 32768) {
-        // a == ah * 2^16 + al (ah = floor(a / 2^16) is int16 for any int32 a, 0 <= al < 2^16):
-        // a q / 2^15 = 2 ah q + al q / 2^15 with 2 ah q exact (|ah| <= 2^14 for |a| < 2^30), so
-        // round(a q / 2^15) = 2 ah q + ((al q + 2^14) >> 15): two 16 x 16 products, no 32-bit
-        // multiply and no looping shift; bit-identical to the split below.
-        const int16_t q16 = (int16_t)q;
-        const int16_t ah = (int16_t)(a >> 16);
-        const uint16_t al = (uint16_t)a;
-        const int32_t lo = fx_mulsu16(q16, al);  // |.| < 2^31
-        return (int32_t)((uint32_t)fx_mul16(ah, q16) * 2U) + fx_asr(lo + INT32_C(16384), 15);
+namespace {
+
+// |q| < 2^15. a == ah * 2^16 + al (ah = floor(a / 2^16) is int16 for any int32 a, 0 <= al <
+// 2^16): a q / 2^15 = 2 ah q + al q / 2^15 with 2 ah q exact (|ah| <= 2^14 for |a| < 2^30), so
+// round(a q / 2^15) = 2 ah q + ((al q + 2^14) >> 15): two 16 x 16 products, no 32-bit multiply
+// and no looping shift; bit-identical to the general split in mul_q15_rest.
+__attribute__((always_inline)) inline int32_t mul_q15_small(int32_t a, int32_t q) {
+    const int16_t q16 = (int16_t)q;
+    const int16_t ah = (int16_t)(a >> 16);
+    const uint16_t al = (uint16_t)a;
+    const int32_t lo = fx_mulsu16(q16, al);  // |.| < 2^31
+    return (int32_t)((uint32_t)fx_mul16(ah, q16) * 2U) + fx_asr(lo + INT32_C(16384), 15);
+}
+
+}  // namespace
+
+// |q| >= 2^15. Kept out of fx_mul_q15 so that the common path stays a small leaf (no
+// -mcall-prologues register save on every call). C linkage: the AVR fx_mul_q15 jumps here.
+extern "C" __attribute__((noinline, used)) int32_t fd_mul_q15_rest(int32_t a, int32_t q) {
+    // |q| in [2^15, 3 * 2^15): a q / 2^15 = +-a + a (q -+ 2^15) / 2^15 with +-a an exact
+    // integer, so the rounding is that of the remainder (cos = 32768 and the circle's
+    // 32768 - cos <= 65536 land here; formerly two 32-bit __mulsi3 calls).
+    if (q >= 32768 && q < 98304) {
+        return a + fx_mul_q15(a, q - 32768);
+    }
+    if (q <= -32768 && q > -98304) {
+        return fx_mul_q15(a, q + 32768) - a;
     }
     const int32_t ah = a >> 15;              // floor
     const int32_t al = a & INT32_C(0x7FFF);  // a == ah * 2^15 + al, al >= 0
     return ah * q + fx_asr(al * q + INT32_C(16384), 15);
 }
 
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// floor((a q + 2^14) / 2^15) mod 2^32, the value of mul_q15_small for every int32 a when
+// |q| < 2^15 (else a jump to fd_mul_q15_rest): the exact 48-bit product from eight 8 x 8
+// hardware multiplies (AVR201's signed partial products, sign-extended with sbc), rounded and
+// shifted. Only call-clobbered registers, so no register save at all (the C form paid a
+// 10-register push/pop on every call). avr-gcc ABI: a = r25:r22, q = r21:r18, result r25:r22,
+// r1 zero on return. tests/firmware/test_fixed_avr.py checks it in simavr against the exact
+// product.
+__attribute__((naked, noinline)) int32_t fx_mul_q15(int32_t a, int32_t q) {
+    (void)a;
+    (void)q;
+    __asm__ volatile(
+        // |q| < 2^15: bytes 3, 2 of q are the sign extension of byte 1, and q != -2^15
+        "mov  r26, r19\n\t"
+        "lsl  r26\n\t"
+        "sbc  r26, r26\n\t"
+        "cp   r20, r26\n\t"
+        "brne 8f\n\t"
+        "cp   r21, r26\n\t"
+        "brne 8f\n\t"
+        "cpi  r19, 0x80\n\t"
+        "brne 1f\n\t"
+        "tst  r18\n\t"
+        "brne 1f\n\t"
+        "8:\n\t"
+        "jmp  fd_mul_q15_rest\n\t"  // |q| >= 2^15
+        "1:\n\t"
+        "movw r20, r18\n\t"  // Q1:Q0 = r21:r20
+        "mov  r18, r24\n\t"  // A2
+        "mov  r19, r25\n\t"  // A3
+        "clr  r25\n\t"       // zero
+        "mul  r22, r20\n\t"  // A0 Q0 @0: only its high byte is kept (P1)
+        "mov  r26, r1\n\t"
+        "mul  r18, r20\n\t"  // A2 Q0 @2 -> P2 P3
+        "mov  r27, r0\n\t"
+        "mov  r30, r1\n\t"
+        "muls r19, r21\n\t"  // A3 Q1 @4 -> P4 P5 (signed x signed)
+        "mov  r31, r0\n\t"
+        "mov  r24, r1\n\t"
+        "mul  r23, r20\n\t"  // A1 Q0 @1
+        "add  r26, r0\n\t"
+        "adc  r27, r1\n\t"
+        "adc  r30, r25\n\t"
+        "adc  r31, r25\n\t"
+        "adc  r24, r25\n\t"
+        "mulsu r21, r22\n\t"  // Q1 A0 @1 (C = sign: extend over P3..P5)
+        "sbc  r30, r25\n\t"
+        "sbc  r31, r25\n\t"
+        "sbc  r24, r25\n\t"
+        "add  r26, r0\n\t"
+        "adc  r27, r1\n\t"
+        "adc  r30, r25\n\t"
+        "adc  r31, r25\n\t"
+        "adc  r24, r25\n\t"
+        "mulsu r21, r23\n\t"  // Q1 A1 @2
+        "sbc  r31, r25\n\t"
+        "sbc  r24, r25\n\t"
+        "add  r27, r0\n\t"
+        "adc  r30, r1\n\t"
+        "adc  r31, r25\n\t"
+        "adc  r24, r25\n\t"
+        "mulsu r21, r18\n\t"  // Q1 A2 @3
+        "sbc  r24, r25\n\t"
+        "add  r30, r0\n\t"
+        "adc  r31, r1\n\t"
+        "adc  r24, r25\n\t"
+        "mulsu r19, r20\n\t"  // A3 Q0 @3
+        "sbc  r24, r25\n\t"
+        "add  r30, r0\n\t"
+        "adc  r31, r1\n\t"
+        "adc  r24, r25\n\t"
+        "ldi  r20, 0x40\n\t"  // + 2^14 (bit 6 of P1)
+        "add  r26, r20\n\t"
+        "adc  r27, r25\n\t"
+        "adc  r30, r25\n\t"
+        "adc  r31, r25\n\t"
+        "adc  r24, r25\n\t"
+        "lsl  r26\n\t"        // >> 15 = << 1 of P1..P5, keep P2..P5
+        "rol  r27\n\t"
+        "rol  r30\n\t"
+        "rol  r31\n\t"
+        "rol  r24\n\t"
+        "mov  r22, r27\n\t"
+        "mov  r23, r30\n\t"
+        "mov  r25, r24\n\t"
+        "mov  r24, r31\n\t"
+        "clr  r1\n\t"
+        "ret\n\t");
+}
+#else
+int32_t fx_mul_q15(int32_t a, int32_t q) {
+    if (q > -32768 && q < 32768) {
+        return mul_q15_small(a, q);
+    }
+    return fd_mul_q15_rest(a, q);
+}
+#endif
+
 int32_t fx_norm_q15(int32_t x, int32_t max, int32_t k) {
-    const int32_t c = fx_clamp(x, -max, max);
-    return fx_clamp(fx_asr(c * k + INT32_C(16384), 15), -32768, 32768);
+    const int32_t c = fx_clampi(x, -max, max);
+    return fx_clampi(fx_asr(c * k + INT32_C(16384), 15), -32768, 32768);
 }
 
 int32_t fx_norm_k(int32_t max) { return (int32_t)((UINT32_C(1) << 30) / (uint32_t)max); }

@@ -154,11 +154,18 @@ __attribute__((always_inline)) static inline int32_t fx_mulsu16(int16_t a, uint1
 // of flash, and the budget is flash, not cycles.
 
 int32_t fx_clamp(int32_t v, int32_t lo, int32_t hi);
+// The same clamp inlined, for the per-tick paths (a call costs more cycles than the compare).
+__attribute__((always_inline)) static inline int32_t fx_clampi(int32_t v, int32_t lo, int32_t hi) {
+    return v < lo ? lo : (v > hi ? hi : v);
+}
 int32_t fx_abs(int32_t v);
 int16_t fx_sat16(int32_t v);
 
-// round(a * q / 2^15) computed exactly in 32-bit arithmetic for |a| < 2^30, |q| <= 2^15
-// (a is split into 15-bit halves; no 64-bit product on the AVR).
+// Zero n bytes at p (state resets: one loop instead of a store per field).
+void fx_zero(void* p, uint16_t n);
+
+// round(a * q / 2^15) (half up) computed exactly for |a| < 2^30, |q| <= 2^16, without a 64-bit
+// product: 16 x 16 products in C, on the AVR a register-only assembly routine (fixed.cpp).
 int32_t fx_mul_q15(int32_t a, int32_t q);
 
 // Saturating normalisation to Q15: sat(x / max) with k = floor(2^30 / max) precomputed,

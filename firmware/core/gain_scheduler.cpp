@@ -20,7 +20,7 @@ static_assert(gt::kIn1MinQ16 == -65536 && gt::kIn1MaxQ16 == 65536,
 namespace {
 
 // Stored value -> Q13 factor (shift left or right by the difference of fractional bits).
-int16_t to_q13(int32_t stored, int8_t frac_bits) {
+__attribute__((always_inline)) inline int16_t to_q13(int32_t stored, int8_t frac_bits) {
     int32_t v = stored;
     if (frac_bits > 13) {
         const uint8_t s = (uint8_t)(frac_bits - 13);
@@ -45,13 +45,39 @@ int32_t gain_scheduler_lookup(uint8_t output, int32_t u0, int32_t u1) {
     return interp_bilinear(&gt::kTable[output][0], gt::kGrid0, gt::kGrid1, u0, u1);
 }
 
+namespace {
+
+// One output at a shared cell: the same operations as interp_bilinear.
+__attribute__((always_inline)) inline int32_t cell_lookup(const gt::value_t* t, uint16_t f0, uint16_t f1) {
+    const int32_t a = interp_read(t);
+    const int32_t b = interp_read(t + gt::kGrid1);
+    const int32_t c = interp_read(t + 1U);
+    const int32_t d = interp_read(t + gt::kGrid1 + 1U);
+    const int32_t v0 = interp_lerp(a, b, f0);
+    const int32_t v1 = interp_lerp(c, d, f0);
+    return interp_lerp(v0, v1, f1);
+}
+
+}  // namespace
+
 GainFactors gain_scheduler_eval(int32_t e_q15, int32_t de_q15) {
-    const int32_t u0 = interp_pos_from_signed_q15(e_q15);
-    const int32_t u1 = interp_pos_from_signed_q15(de_q15);
+    // The cell and its weights are computed once for the three outputs (bit-identical to three
+    // gain_scheduler_lookup calls).
+    const InterpAxis a0 = interp_axis(interp_pos_from_signed_q15(e_q15), gt::kGrid0);
+    const InterpAxis a1 = interp_axis(interp_pos_from_signed_q15(de_q15), gt::kGrid1);
+    const uint16_t base = (uint16_t)(a0.cell * (uint16_t)gt::kGrid1 + a1.cell);
+    // one loop body for the three outputs (a call per output would pay -mcall-prologues' full
+    // register save each time; three inlined copies cost flash)
+    int32_t v[gt::kNumOutputs];
+    const gt::value_t* t = &gt::kTable[0][base];
+    for (uint8_t o = 0; o < gt::kNumOutputs; ++o) {
+        v[o] = cell_lookup(t, a0.f, a1.f);
+        t += gt::kGrid0 * gt::kGrid1;
+    }
     GainFactors g;
-    g.kp_q13 = to_q13(gain_scheduler_lookup(gt::kOut_dKp, u0, u1), gt::kOutFracBits[gt::kOut_dKp]);
-    g.ki_q13 = to_q13(gain_scheduler_lookup(gt::kOut_dKi, u0, u1), gt::kOutFracBits[gt::kOut_dKi]);
-    g.kd_q13 = to_q13(gain_scheduler_lookup(gt::kOut_dKd, u0, u1), gt::kOutFracBits[gt::kOut_dKd]);
+    g.kp_q13 = to_q13(v[gt::kOut_dKp], gt::kOutFracBits[gt::kOut_dKp]);
+    g.ki_q13 = to_q13(v[gt::kOut_dKi], gt::kOutFracBits[gt::kOut_dKi]);
+    g.kd_q13 = to_q13(v[gt::kOut_dKd], gt::kOutFracBits[gt::kOut_dKd]);
     return g;
 }
 

@@ -182,6 +182,75 @@ bool Link::send(uint8_t msg_id, const uint8_t* payload, uint8_t len) {
     }
     if (++pos == cap) pos = 0;
   }
+#if defined(__AVR__) && defined(__OPTIMIZE__)  // (-O0 has too few free registers for it)
+  // The payload loop in assembly (gcc 5.4 makes ~48 cycles a byte of the C form below, this is
+  // ~38): the same CRC step (the shift/xor form of crc16_step) and COBS bookkeeping on pointers;
+  // a zero byte closes the block through Z (saved on the stack). Every frame the firmware sends
+  // is CRC-checked and COBS-decoded by the Python codec in the simavr tests.
+  if (len != 0) {
+    const uint8_t* src = payload;
+    uint8_t* p = buf + pos;
+    uint8_t* cp = buf + code_pos;
+    uint8_t* const end = buf + cap;
+    uint8_t n = len;
+    uint8_t b;
+    uint8_t t;
+    __asm__ volatile(
+        "1:\n\t"
+        "ld   %[b], Z+\n\t"
+        "eor  %B[crc], %[b]\n\t"  // x = hi ^ b
+        "mov  %[t], %B[crc]\n\t"
+        "swap %[t]\n\t"
+        "andi %[t], 0x0F\n\t"
+        "eor  %B[crc], %[t]\n\t"  // x ^= x >> 4
+        "mov  %[t], %B[crc]\n\t"
+        "swap %[t]\n\t"
+        "andi %[t], 0xF0\n\t"
+        "eor  %A[crc], %[t]\n\t"  // lo ^= x << 4
+        "mov  %[t], %B[crc]\n\t"
+        "lsr  %[t]\n\t"
+        "lsr  %[t]\n\t"
+        "lsr  %[t]\n\t"
+        "eor  %A[crc], %[t]\n\t"  // lo ^= x >> 3: the new high byte
+        "mov  %[t], %B[crc]\n\t"
+        "swap %[t]\n\t"
+        "lsl  %[t]\n\t"
+        "andi %[t], 0xE0\n\t"
+        "eor  %[t], %B[crc]\n\t"  // (x << 5) ^ x: the new low byte
+        "mov  %B[crc], %A[crc]\n\t"
+        "mov  %A[crc], %[t]\n\t"
+        "tst  %[b]\n\t"
+        "brne 2f\n\t"
+        "push r30\n\t"  // a zero ends the block: its code byte goes to *cp
+        "push r31\n\t"
+        "movw r30, %[cp]\n\t"
+        "st   Z, %[code]\n\t"
+        "pop  r31\n\t"
+        "pop  r30\n\t"
+        "movw %[cp], r26\n\t"
+        "clr  %[code]\n\t"
+        "inc  %[code]\n\t"
+        "rjmp 3f\n\t"
+        "2:\n\t"
+        "st   X, %[b]\n\t"
+        "inc  %[code]\n\t"
+        "3:\n\t"
+        "adiw r26, 1\n\t"  // ring wrap by a compare
+        "cp   r26, %A[end]\n\t"
+        "cpc  r27, %B[end]\n\t"
+        "brne 4f\n\t"
+        "movw r26, %[start]\n\t"
+        "4:\n\t"
+        "dec  %[n]\n\t"
+        "brne 1b\n\t"
+        : [src] "+z"(src), [p] "+x"(p), [cp] "+r"(cp), [crc] "+r"(crc), [code] "+r"(code),
+          [n] "+r"(n), [b] "=&r"(b), [t] "=&d"(t)
+        : [start] "r"(buf), [end] "r"(end)
+        : "memory");
+    pos = static_cast<uint16_t>(p - buf);
+    code_pos = static_cast<uint16_t>(cp - buf);
+  }
+#else
   for (uint8_t i = 0; i < len; ++i) {
     const uint8_t b = payload[i];
     crc = crc16_step(crc, b);
@@ -195,6 +264,7 @@ bool Link::send(uint8_t msg_id, const uint8_t* payload, uint8_t len) {
     }
     if (++pos == cap) pos = 0;
   }
+#endif
   const uint8_t tail[2] = {static_cast<uint8_t>(crc & 0xFFu), static_cast<uint8_t>(crc >> 8)};
   for (uint8_t i = 0; i < 2; ++i) {
     const uint8_t b = tail[i];
@@ -218,11 +288,18 @@ bool Link::send(uint8_t msg_id, const uint8_t* payload, uint8_t len) {
 
 uint16_t Link::tx_pop(uint8_t* buf, uint16_t cap) {
   const uint16_t n = cap < tx_used_ ? cap : tx_used_;
+  // At most two contiguous runs (the ring wraps once); pointer loops, no per-byte wrap test.
   uint16_t tail = tx_tail_;
-  for (uint16_t i = 0; i < n; ++i) {
-    buf[i] = tx_buf_[tail];
-    if (++tail == tx_cap_) tail = 0;
-  }
+  uint16_t first = static_cast<uint16_t>(tx_cap_ - tail);
+  if (first > n) first = n;
+  const uint8_t* src = tx_buf_ + tail;
+  for (uint16_t i = first; i != 0; --i) *buf++ = *src++;
+  tail = static_cast<uint16_t>(tail + first);
+  if (tail == tx_cap_) tail = 0;
+  const uint16_t rest = static_cast<uint16_t>(n - first);
+  src = tx_buf_ + tail;
+  for (uint16_t i = rest; i != 0; --i) *buf++ = *src++;
+  tail = static_cast<uint16_t>(tail + rest);
   tx_tail_ = tail;
   tx_used_ = static_cast<uint16_t>(tx_used_ - n);
   return n;

@@ -70,12 +70,11 @@ class Link {
   /// when the whole frame does not fit in the TX ring or @p len exceeds proto::kMaxPayload.
   bool send(uint8_t msg_id, const uint8_t* payload, uint8_t len);
 
-  /// Encode a generated message struct and send() it.
+  /// Send a generated message struct: its packed bytes are the payload (protocol.h), so they
+  /// go to send() as they are, with no intermediate encode copy.
   template <class T>
   bool send_msg(const T& msg) {
-    uint8_t buf[T::kSize > 0 ? T::kSize : 1];
-    const uint8_t n = proto::encode(msg, buf);
-    return send(T::kId, buf, n);
+    return send(T::kId, proto::detail::bytes_of(msg), T::kSize);
   }
 
   /// Bytes waiting in the TX ring.

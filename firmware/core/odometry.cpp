@@ -62,16 +62,7 @@ uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t count
 }
 
 void odometry_reset(OdometryState* s) {
-    s->x_mm_q10 = 0;
-    s->y_mm_q10 = 0;
-    s->theta_b32 = 0;
-    s->enc_prev_l = 0;
-    s->enc_prev_r = 0;
-    s->v_l_mm_s_q10 = 0;
-    s->v_r_mm_s_q10 = 0;
-    s->omega_rad_s_q15 = 0;
-    s->has_prev = 0;
-    s->fault = 0;
+    fx_zero(s, sizeof *s);  // pose, previous counts, speeds, has_prev and fault: all 0
 }
 
 void odometry_set_pose(OdometryState* s, int32_t x_mm_q10, int32_t y_mm_q10, uint32_t theta_b32) {

@@ -36,6 +36,7 @@ void pid_clear_integral(PidState* s) {
 void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, uint16_t rate_hz,
                 uint8_t gain_shift, int32_t in_max) {
     c->gain_shift = gain_shift > 20 ? 20 : gain_shift;
+    c->half = c->gain_shift ? (INT32_C(1) << (uint8_t)(c->gain_shift - 1U)) : 0;
     c->in_max = in_max < 1 ? 1 : in_max;
     c->k_max = INT32_C(0x7FFFFFFF) / c->in_max;
     if (rate_hz < 32) {
@@ -56,24 +57,24 @@ void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, 
 
 int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t de,
                  uint8_t has_de) {
-    e = fx_clamp(e, -c->in_max, c->in_max);
-    const int32_t kp = fx_clamp(g->kp, -c->k_max, c->k_max);
-    const int32_t ki = fx_clamp(g->ki, -c->k_max, c->k_max);
-    const int32_t kd = fx_clamp(g->kd, -c->k_max, c->k_max);
+    e = fx_clampi(e, -c->in_max, c->in_max);
+    const int32_t kp = fx_clampi(g->kp, -c->k_max, c->k_max);
+    const int32_t ki = fx_clampi(g->ki, -c->k_max, c->k_max);
+    const int32_t kd = fx_clampi(g->kd, -c->k_max, c->k_max);
     const uint8_t sh = c->gain_shift;
-    const int32_t half = sh ? (INT32_C(1) << (uint8_t)(sh - 1U)) : 0;
+    const int32_t half = c->half;  // precomputed: a variable shift loops on the AVR
 
     if (!has_de) {
         de = s->has_prev ? (e - s->e_prev) * (int32_t)c->rate_hz : 0;
     }
-    de = fx_clamp(de, -c->in_max, c->in_max);
+    de = fx_clampi(de, -c->in_max, c->in_max);
     s->e_prev = e;
     s->has_prev = 1;
 
     const int32_t p = asr_gain(kp * e + half, sh);
     const int32_t d_raw = asr_gain(kd * de + half, sh);
     // d_filt += a (d_raw - d_filt); the step is clamped to 2^16 so that the product fits.
-    const int32_t dd = fx_clamp(d_raw - s->d_filt, -(INT32_C(1) << 16), INT32_C(1) << 16);
+    const int32_t dd = fx_clampi(d_raw - s->d_filt, -(INT32_C(1) << 16), INT32_C(1) << 16);
     if (c->d_alpha_q15 >= 32767) {
         s->d_filt = d_raw;  // unfiltered (N = 0)
     } else {
@@ -83,7 +84,7 @@ int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
 
     // Integral increment: (K_i e) per second times T, kept with 8 extra fraction bits.
     const int32_t lim = (INT32_C(1) << 20) - 1;
-    const int32_t rate = fx_clamp(asr_gain(ki * e, sh), -lim, lim);  // output units per second
+    const int32_t rate = fx_clampi(asr_gain(ki * e, sh), -lim, lim);  // output units per second
     const int32_t inc_q8 = (rate * (int32_t)c->dt_q16) >> 8;  // |.| <= 2^20 * 2^11 / 2^8
     const int32_t i_lim_q8 = c->i_max * 256;
     const int32_t i_now = s->i_q8 >> 8;
@@ -93,17 +94,17 @@ int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
     const uint8_t hold = (u_unsat > c->out_max && inc_q8 > 0) ||
                          (u_unsat < -c->out_max && inc_q8 < 0);
     if (!hold) {
-        s->i_q8 = fx_clamp(s->i_q8 + inc_q8, -i_lim_q8, i_lim_q8);
+        s->i_q8 = fx_clampi(s->i_q8 + inc_q8, -i_lim_q8, i_lim_q8);
     }
     const int32_t i = s->i_q8 >> 8;
-    return fx_clamp(p + i + d, -c->out_max, c->out_max);
+    return fx_clampi(p + i + d, -c->out_max, c->out_max);
 }
 
 void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t u_target) {
     e = fx_clamp(e, -c->in_max, c->in_max);
     const int32_t kp = fx_clamp(g->kp, -c->k_max, c->k_max);
     const uint8_t sh = c->gain_shift;
-    const int32_t half = sh ? (INT32_C(1) << (uint8_t)(sh - 1U)) : 0;
+    const int32_t half = c->half;  // precomputed: a variable shift loops on the AVR
     const int32_t p = asr_gain(kp * e + half, sh);
     const int32_t i = fx_clamp(u_target - p - s->d_filt, -c->i_max, c->i_max);
     s->i_q8 = i * 256;

@@ -10,8 +10,8 @@ TrackErr tracking_errors(int32_t x_mm_q10, int32_t y_mm_q10, uint32_t theta_b32,
                          int32_t yr_mm_q10, uint32_t thetar_b32, int32_t alpha_mm_per_rad) {
     // Differences clamped to +-1 km (fx_mul_q15 needs |a| < 2^30).
     const int32_t lim = INT32_C(1000000) * 1024;
-    const int32_t dx = fx_clamp(xr_mm_q10 - x_mm_q10, -lim, lim);
-    const int32_t dy = fx_clamp(yr_mm_q10 - y_mm_q10, -lim, lim);
+    const int32_t dx = fx_clampi(xr_mm_q10 - x_mm_q10, -lim, lim);
+    const int32_t dy = fx_clampi(yr_mm_q10 - y_mm_q10, -lim, lim);
     const int32_t c = trig_cos_q15(theta_b32);
     const int32_t s = trig_sin_q15(theta_b32);
     TrackErr e;
@@ -19,7 +19,7 @@ TrackErr tracking_errors(int32_t x_mm_q10, int32_t y_mm_q10, uint32_t theta_b32,
     e.ey_mm_q10 = fx_mul_q15(dy, c) - fx_mul_q15(dx, s);
     e.eth_b32 = (int32_t)(thetar_b32 - theta_b32);
     e.eth_rad_q15 = trig_b32_to_rad_q15(e.eth_b32);
-    const int32_t alpha = fx_clamp(alpha_mm_per_rad, 0, 10000);
+    const int32_t alpha = fx_clampi(alpha_mm_per_rad, 0, 10000);
     // alpha [mm/rad] * |e_theta| [rad Q15] = mm Q15 -> Q10
     const int32_t ang = fx_asr(alpha * fx_abs(e.eth_rad_q15) + 16, 5);
     e.e_comp_mm_q10 = (int32_t)trig_hypot(e.ex_mm_q10, e.ey_mm_q10) + ang;

@@ -15,12 +15,14 @@ void set_origin(TrajState* t, int32_t x0, int32_t y0, uint32_t th0) {
     t->x0_mm_q10 = x0;
     t->y0_mm_q10 = y0;
     t->theta0_b32 = th0;
+    t->cos0_q15 = trig_cos_q15(th0);  // once per start, not per tick
+    t->sin0_q15 = trig_sin_q15(th0);
 }
 
 // origin + rot(theta0) * (lx, ly)
 void place(const TrajState* t, int32_t lx, int32_t ly, TrajRef* r) {
-    const int32_t c = trig_cos_q15(t->theta0_b32);
-    const int32_t s = trig_sin_q15(t->theta0_b32);
+    const int32_t c = t->cos0_q15;
+    const int32_t s = t->sin0_q15;
     r->x_mm_q10 = t->x0_mm_q10 + fx_mul_q15(lx, c) - fx_mul_q15(ly, s);
     r->y_mm_q10 = t->y0_mm_q10 + fx_mul_q15(lx, s) + fx_mul_q15(ly, c);
 }

@@ -36,9 +36,10 @@ const uint32_t kAtanB32[24] FD_PROGMEM = {
 int32_t trig_sin_q15(uint32_t angle_b32) {
     // Byte-wise extraction (no 32-bit shifts by 30/23, which loop on the AVR):
     // quadrant = angle >> 30, idx = r >> 23 = (r >> 16) >> 7, frac = (r >> 8) & 0x7FFF.
-    const uint8_t quadrant = (uint8_t)((uint8_t)(angle_b32 >> 24) >> 6);
+    // quadrant bits tested in the top byte (a ">> 6" of it was compiled as a 6-step loop)
+    const uint8_t top = (uint8_t)(angle_b32 >> 24);
     uint32_t r = angle_b32 & 0x3FFFFFFFUL;
-    if (quadrant & 1U) {
+    if (top & 0x40U) {
         r = 0x40000000UL - r;  // mirror: sin(pi/2 + x) = sin(pi/2 - x)
     }
     const uint8_t idx = (uint8_t)((uint16_t)(r >> 16) >> 7);  // 0..128
@@ -52,7 +53,7 @@ int32_t trig_sin_q15(uint32_t angle_b32) {
         const int16_t frac = (int16_t)((uint16_t)(r >> 8) & 0x7FFFU);
         v = t0 + fx_asr(fx_mul16((int16_t)(t1 - t0), frac) + 16384, 15);
     }
-    return (quadrant & 2U) ? -v : v;
+    return (top & 0x80U) ? -v : v;
 }
 
 int32_t trig_cos_q15(uint32_t angle_b32) { return trig_sin_q15(angle_b32 + 0x40000000UL); }

@@ -68,22 +68,22 @@ int32_t wheel_step(WheelState* s, const WheelConfig* c, int32_t rpm_factor_q16,
     int32_t fb;
     if (c->inner_mode == kInnerFlc) {
         // x = 175 RPM + (measured - target) [RPM Q4]
-        const int32_t t_mm = fx_clamp(fx_asr(target_mm_s_q10 + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
-        const int32_t m_mm = fx_clamp(fx_asr(measured_mm_s_q10 + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
+        const int32_t t_mm = fx_clampi(fx_asr(target_mm_s_q10 + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
+        const int32_t m_mm = fx_clampi(fx_asr(measured_mm_s_q10 + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
         // k ~ 2^17.8 for an 85 mm wheel, clamped to 2^18: |m - t| <= 2^13 times k/4 fits 31 bits
-        const int32_t k = fx_clamp(rpm_factor_q16, 0, INT32_C(1) << 18);
+        const int32_t k = fx_clampi(rpm_factor_q16, 0, INT32_C(1) << 18);
         const int32_t err_rpm_q4 = (int32_t)(((m_mm - t_mm) * (k >> 2) + (1 << 13)) >> 14);
         const int32_t dv_q12 = motor_flc_volts_q12(kMotorFlcCenterRpmQ4 + err_rpm_q4) -
                                kMotorFlcNeutralVoltsQ12;
         // duty step = gain * dV * (32768 / V_supply): (dv * gain) >> 8 (<= 2^18), * k_q8 >> 8
         const int32_t step = ((((dv_q12 * c->flc_gain_q8) >> 8) * c->flc_k_q8) + 128) >> 8;
-        s->flc_acc_q15 = fx_clamp(s->flc_acc_q15 + step, -c->duty_max_q15, c->duty_max_q15);
+        s->flc_acc_q15 = fx_clampi(s->flc_acc_q15 + step, -c->duty_max_q15, c->duty_max_q15);
         fb = s->flc_acc_q15;
     } else {
         const int32_t e_mm_s = fx_asr(target_mm_s_q10 - measured_mm_s_q10 + 512, 10);
         fb = pid_step(&s->pi, &c->pi, &c->g, e_mm_s, 0, 1);
     }
-    const int32_t duty = fx_clamp(ff + fb, -c->duty_max_q15, c->duty_max_q15);
+    const int32_t duty = fx_clampi(ff + fb, -c->duty_max_q15, c->duty_max_q15);
     s->duty_q15 = duty;
     return duty;
 }

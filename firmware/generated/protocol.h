@@ -2,8 +2,9 @@
 // host/fuzzydrive/protocol/messages.toml (sha256 b00fc275cb63404879c3bd2d22d6740e753df953336cfb3314d66243bf6b912f) — DO NOT EDIT.
 // Regenerate: python -m fuzzydrive.protocol.cppgen -o firmware/generated/protocol.h
 //
-// Serial protocol: message ids, payload structs with byte-wise little-endian
-// encode()/decode(), enumerations and the parameter table. C++14, no STL, no heap;
+// Serial protocol: message ids, packed payload structs whose bytes are the little-endian
+// payload (encode()/decode() copy them), enumerations and the parameter table. C++14, no
+// STL, no heap;
 // only <stdint.h>/<stddef.h>. Frame = COBS([msg_id][seq][payload][crc16 LE]) 0x00;
 // CRC-16/CCITT (poly 0x1021, non-reflected) seeded with crc_seed(msg_id). See
 // docs/protocol.md.
@@ -235,34 +236,20 @@ constexpr uint16_t crc_seed(uint8_t msg_id,
   return is_frozen(msg_id) ? kFrozenCrcSeed : fingerprint;
 }
 
+// Message structs are packed and both targets (AVR, x86-64) are little-endian: a struct's bytes
+// are its wire payload, so one byte copy encodes or decodes any message (no per-field code).
+#define FD_PROTO_PACKED __attribute__((packed))
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__,
+              "packed message structs are the little-endian wire image");
+
 namespace detail {
-// Byte-wise little-endian (never memcpy a struct: AVR and x86 differ in padding).
-inline void put_u8(uint8_t* p, uint8_t v) { p[0] = v; }
-inline void put_i8(uint8_t* p, int8_t v) { p[0] = static_cast<uint8_t>(v); }
-inline void put_u16(uint8_t* p, uint16_t v) {
-  p[0] = static_cast<uint8_t>(v & 0xFFu);
-  p[1] = static_cast<uint8_t>(v >> 8);
+inline void copy(uint8_t* dst, const uint8_t* src, uint8_t n) {
+  for (uint8_t i = 0; i < n; ++i) dst[i] = src[i];
 }
-inline void put_i16(uint8_t* p, int16_t v) { put_u16(p, static_cast<uint16_t>(v)); }
-inline void put_u32(uint8_t* p, uint32_t v) {
-  p[0] = static_cast<uint8_t>(v & 0xFFu);
-  p[1] = static_cast<uint8_t>((v >> 8) & 0xFFu);
-  p[2] = static_cast<uint8_t>((v >> 16) & 0xFFu);
-  p[3] = static_cast<uint8_t>(v >> 24);
+template <class T>
+inline const uint8_t* bytes_of(const T& m) {
+  return reinterpret_cast<const uint8_t*>(&m);
 }
-inline void put_i32(uint8_t* p, int32_t v) { put_u32(p, static_cast<uint32_t>(v)); }
-inline uint8_t get_u8(const uint8_t* p) { return p[0]; }
-inline int8_t get_i8(const uint8_t* p) { return static_cast<int8_t>(p[0]); }
-inline uint16_t get_u16(const uint8_t* p) {
-  return static_cast<uint16_t>(static_cast<uint16_t>(p[0]) |
-                               static_cast<uint16_t>(static_cast<uint16_t>(p[1]) << 8));
-}
-inline int16_t get_i16(const uint8_t* p) { return static_cast<int16_t>(get_u16(p)); }
-inline uint32_t get_u32(const uint8_t* p) {
-  return static_cast<uint32_t>(p[0]) | (static_cast<uint32_t>(p[1]) << 8) |
-         (static_cast<uint32_t>(p[2]) << 16) | (static_cast<uint32_t>(p[3]) << 24);
-}
-inline int32_t get_i32(const uint8_t* p) { return static_cast<int32_t>(get_u32(p)); }
 }  // namespace detail
 
 // ---- messages ----
@@ -280,34 +267,17 @@ struct Hello {
   uint8_t reset_cause;  ///< ResetCause: Why the MCU started.
   uint8_t flags;  ///< [bits:HelloFlags] HelloFlags bits.
   uint8_t build_flags;  ///< [bits:BuildFlags] BuildFlags bits.
-};
+} FD_PROTO_PACKED;
 
+static_assert(sizeof(Hello) == Hello::kSize, "packed layout must equal the wire layout");
 inline uint8_t encode(const Hello& m, uint8_t* out) {
-  detail::put_u8(out + 0, m.fw_major);
-  detail::put_u8(out + 1, m.fw_minor);
-  detail::put_u8(out + 2, m.fw_patch);
-  detail::put_u16(out + 3, m.protocol_version);
-  detail::put_u32(out + 5, m.schema_hash);
-  detail::put_u32(out + 9, m.gain_table_hash);
-  detail::put_u16(out + 13, m.loop_rate_hz);
-  detail::put_u8(out + 15, m.reset_cause);
-  detail::put_u8(out + 16, m.flags);
-  detail::put_u8(out + 17, m.build_flags);
+  detail::copy(out, detail::bytes_of(m), Hello::kSize);
   return Hello::kSize;
 }
 
 inline bool decode(const uint8_t* in, uint8_t len, Hello* out) {
   if (len != Hello::kSize) return false;
-  out->fw_major = detail::get_u8(in + 0);
-  out->fw_minor = detail::get_u8(in + 1);
-  out->fw_patch = detail::get_u8(in + 2);
-  out->protocol_version = detail::get_u16(in + 3);
-  out->schema_hash = detail::get_u32(in + 5);
-  out->gain_table_hash = detail::get_u32(in + 9);
-  out->loop_rate_hz = detail::get_u16(in + 13);
-  out->reset_cause = detail::get_u8(in + 15);
-  out->flags = detail::get_u8(in + 16);
-  out->build_flags = detail::get_u8(in + 17);
+  detail::copy(reinterpret_cast<uint8_t*>(out), in, Hello::kSize);
   return true;
 }
 
@@ -418,18 +388,17 @@ struct SetMode {
   enum : uint8_t { kId = 0x15, kSize = 2 };
   uint8_t controller;  ///< ControllerMode: Outer-loop controller.
   uint8_t inner;  ///< InnerLoopMode: Inner wheel-speed loop.
-};
+} FD_PROTO_PACKED;
 
+static_assert(sizeof(SetMode) == SetMode::kSize, "packed layout must equal the wire layout");
 inline uint8_t encode(const SetMode& m, uint8_t* out) {
-  detail::put_u8(out + 0, m.controller);
-  detail::put_u8(out + 1, m.inner);
+  detail::copy(out, detail::bytes_of(m), SetMode::kSize);
   return SetMode::kSize;
 }
 
 inline bool decode(const uint8_t* in, uint8_t len, SetMode* out) {
   if (len != SetMode::kSize) return false;
-  out->controller = detail::get_u8(in + 0);
-  out->inner = detail::get_u8(in + 1);
+  detail::copy(reinterpret_cast<uint8_t*>(out), in, SetMode::kSize);
   return true;
 }
 
@@ -446,34 +415,17 @@ struct StartTrajectory {
   int16_t offset_x_mm;  ///< [mm] Path origin ahead of the robot's pose at the start (robot frame).
   int16_t offset_y_mm;  ///< [mm] Path origin to the left of the robot (robot frame): -220 puts the path 22 cm to its right, an initial cross-track error of 0.22 m.
   int16_t offset_heading_mrad;  ///< [mrad] range [-3142, 3142]. Path heading relative to the robot's heading at the start.
-};
+} FD_PROTO_PACKED;
 
+static_assert(sizeof(StartTrajectory) == StartTrajectory::kSize, "packed layout must equal the wire layout");
 inline uint8_t encode(const StartTrajectory& m, uint8_t* out) {
-  detail::put_u8(out + 0, m.kind);
-  detail::put_i16(out + 1, m.speed_mm_s);
-  detail::put_u16(out + 3, m.radius_mm);
-  detail::put_u16(out + 5, m.length_mm);
-  detail::put_i8(out + 7, m.direction);
-  detail::put_u8(out + 8, m.laps);
-  detail::put_u32(out + 9, m.duration_ms);
-  detail::put_i16(out + 13, m.offset_x_mm);
-  detail::put_i16(out + 15, m.offset_y_mm);
-  detail::put_i16(out + 17, m.offset_heading_mrad);
+  detail::copy(out, detail::bytes_of(m), StartTrajectory::kSize);
   return StartTrajectory::kSize;
 }
 
 inline bool decode(const uint8_t* in, uint8_t len, StartTrajectory* out) {
   if (len != StartTrajectory::kSize) return false;
-  out->kind = detail::get_u8(in + 0);
-  out->speed_mm_s = detail::get_i16(in + 1);
-  out->radius_mm = detail::get_u16(in + 3);
-  out->length_mm = detail::get_u16(in + 5);
-  out->direction = detail::get_i8(in + 7);
-  out->laps = detail::get_u8(in + 8);
-  out->duration_ms = detail::get_u32(in + 9);
-  out->offset_x_mm = detail::get_i16(in + 13);
-  out->offset_y_mm = detail::get_i16(in + 15);
-  out->offset_heading_mrad = detail::get_i16(in + 17);
+  detail::copy(reinterpret_cast<uint8_t*>(out), in, StartTrajectory::kSize);
   return true;
 }
 
@@ -499,18 +451,17 @@ struct Twist {
   enum : uint8_t { kId = 0x18, kSize = 4 };
   int16_t v_mm_s;  ///< [mm/s] range [-2000, 2000]. Linear velocity.
   int16_t omega_mrad_s;  ///< [mrad/s] range [-20000, 20000]. Angular velocity, + counter-clockwise.
-};
+} FD_PROTO_PACKED;
 
+static_assert(sizeof(Twist) == Twist::kSize, "packed layout must equal the wire layout");
 inline uint8_t encode(const Twist& m, uint8_t* out) {
-  detail::put_i16(out + 0, m.v_mm_s);
-  detail::put_i16(out + 2, m.omega_mrad_s);
+  detail::copy(out, detail::bytes_of(m), Twist::kSize);
   return Twist::kSize;
 }
 
 inline bool decode(const uint8_t* in, uint8_t len, Twist* out) {
   if (len != Twist::kSize) return false;
-  out->v_mm_s = detail::get_i16(in + 0);
-  out->omega_mrad_s = detail::get_i16(in + 2);
+  detail::copy(reinterpret_cast<uint8_t*>(out), in, Twist::kSize);
   return true;
 }
 
@@ -518,16 +469,17 @@ inline bool decode(const uint8_t* in, uint8_t len, Twist* out) {
 struct ParamGet {
   enum : uint8_t { kId = 0x20, kSize = 1 };
   uint8_t id;  ///< Parameter id.
-};
+} FD_PROTO_PACKED;
 
+static_assert(sizeof(ParamGet) == ParamGet::kSize, "packed layout must equal the wire layout");
 inline uint8_t encode(const ParamGet& m, uint8_t* out) {
-  detail::put_u8(out + 0, m.id);
+  detail::copy(out, detail::bytes_of(m), ParamGet::kSize);
   return ParamGet::kSize;
 }
 
 inline bool decode(const uint8_t* in, uint8_t len, ParamGet* out) {
   if (len != ParamGet::kSize) return false;
-  out->id = detail::get_u8(in + 0);
+  detail::copy(reinterpret_cast<uint8_t*>(out), in, ParamGet::kSize);
   return true;
 }
 
@@ -536,18 +488,17 @@ struct ParamSet {
   enum : uint8_t { kId = 0x21, kSize = 5 };
   uint8_t id;  ///< Parameter id.
   int32_t value;  ///< [param] New value in the parameter's scaled integer unit.
-};
+} FD_PROTO_PACKED;
 
+static_assert(sizeof(ParamSet) == ParamSet::kSize, "packed layout must equal the wire layout");
 inline uint8_t encode(const ParamSet& m, uint8_t* out) {
-  detail::put_u8(out + 0, m.id);
-  detail::put_i32(out + 1, m.value);
+  detail::copy(out, detail::bytes_of(m), ParamSet::kSize);
   return ParamSet::kSize;
 }
 
 inline bool decode(const uint8_t* in, uint8_t len, ParamSet* out) {
   if (len != ParamSet::kSize) return false;
-  out->id = detail::get_u8(in + 0);
-  out->value = detail::get_i32(in + 1);
+  detail::copy(reinterpret_cast<uint8_t*>(out), in, ParamSet::kSize);
   return true;
 }
 
@@ -607,18 +558,17 @@ struct Ack {
   enum : uint8_t { kId = 0x40, kSize = 2 };
   uint8_t msg_id;  ///< Id of the acknowledged message.
   uint8_t seq;  ///< Sequence number of the acknowledged frame.
-};
+} FD_PROTO_PACKED;
 
+static_assert(sizeof(Ack) == Ack::kSize, "packed layout must equal the wire layout");
 inline uint8_t encode(const Ack& m, uint8_t* out) {
-  detail::put_u8(out + 0, m.msg_id);
-  detail::put_u8(out + 1, m.seq);
+  detail::copy(out, detail::bytes_of(m), Ack::kSize);
   return Ack::kSize;
 }
 
 inline bool decode(const uint8_t* in, uint8_t len, Ack* out) {
   if (len != Ack::kSize) return false;
-  out->msg_id = detail::get_u8(in + 0);
-  out->seq = detail::get_u8(in + 1);
+  detail::copy(reinterpret_cast<uint8_t*>(out), in, Ack::kSize);
   return true;
 }
 
@@ -628,20 +578,17 @@ struct Nack {
   uint8_t msg_id;  ///< Id of the refused message.
   uint8_t seq;  ///< Sequence number of the refused frame.
   uint8_t code;  ///< NackCode: Why.
-};
+} FD_PROTO_PACKED;
 
+static_assert(sizeof(Nack) == Nack::kSize, "packed layout must equal the wire layout");
 inline uint8_t encode(const Nack& m, uint8_t* out) {
-  detail::put_u8(out + 0, m.msg_id);
-  detail::put_u8(out + 1, m.seq);
-  detail::put_u8(out + 2, m.code);
+  detail::copy(out, detail::bytes_of(m), Nack::kSize);
   return Nack::kSize;
 }
 
 inline bool decode(const uint8_t* in, uint8_t len, Nack* out) {
   if (len != Nack::kSize) return false;
-  out->msg_id = detail::get_u8(in + 0);
-  out->seq = detail::get_u8(in + 1);
-  out->code = detail::get_u8(in + 2);
+  detail::copy(reinterpret_cast<uint8_t*>(out), in, Nack::kSize);
   return true;
 }
 
@@ -682,82 +629,17 @@ struct Telemetry {
   uint8_t crc_errors;  ///< [count] RX CRC errors since boot, saturating at 255 (full count in STATUS).
   uint8_t overruns;  ///< [count] Tick overruns (deadline missed) since boot, saturating at 255.
   uint8_t dropped_tx;  ///< [count] TX frames dropped (buffer full) since boot, saturating at 255.
-};
+} FD_PROTO_PACKED;
 
+static_assert(sizeof(Telemetry) == Telemetry::kSize, "packed layout must equal the wire layout");
 inline uint8_t encode(const Telemetry& m, uint8_t* out) {
-  detail::put_u32(out + 0, m.t_ms);
-  detail::put_u8(out + 4, m.controller);
-  detail::put_u8(out + 5, m.inner);
-  detail::put_u8(out + 6, m.state);
-  detail::put_u8(out + 7, m.traj_kind);
-  detail::put_u8(out + 8, m.traj_state);
-  detail::put_u8(out + 9, m.flags);
-  detail::put_i32(out + 10, m.x_mm);
-  detail::put_i32(out + 14, m.y_mm);
-  detail::put_i16(out + 18, m.theta_mrad);
-  detail::put_i32(out + 20, m.ref_x_mm);
-  detail::put_i32(out + 24, m.ref_y_mm);
-  detail::put_i16(out + 28, m.ref_theta_mrad);
-  detail::put_i16(out + 30, m.e_x_mm);
-  detail::put_i16(out + 32, m.e_y_mm);
-  detail::put_i16(out + 34, m.e_theta_mrad);
-  detail::put_u16(out + 36, m.e_comp_mm);
-  detail::put_i16(out + 38, m.v_meas_l_mm_s);
-  detail::put_i16(out + 40, m.v_meas_r_mm_s);
-  detail::put_i16(out + 42, m.v_cmd_l_mm_s);
-  detail::put_i16(out + 44, m.v_cmd_r_mm_s);
-  detail::put_i16(out + 46, m.pwm_l);
-  detail::put_i16(out + 48, m.pwm_r);
-  detail::put_u16(out + 50, m.kp_milli);
-  detail::put_u16(out + 52, m.ki_milli);
-  detail::put_u16(out + 54, m.kd_milli);
-  detail::put_u16(out + 56, m.dkp_milli);
-  detail::put_u16(out + 58, m.dki_milli);
-  detail::put_u16(out + 60, m.dkd_milli);
-  detail::put_u16(out + 62, m.exec_us);
-  detail::put_u16(out + 64, m.exec_max_us);
-  detail::put_u8(out + 66, m.crc_errors);
-  detail::put_u8(out + 67, m.overruns);
-  detail::put_u8(out + 68, m.dropped_tx);
+  detail::copy(out, detail::bytes_of(m), Telemetry::kSize);
   return Telemetry::kSize;
 }
 
 inline bool decode(const uint8_t* in, uint8_t len, Telemetry* out) {
   if (len != Telemetry::kSize) return false;
-  out->t_ms = detail::get_u32(in + 0);
-  out->controller = detail::get_u8(in + 4);
-  out->inner = detail::get_u8(in + 5);
-  out->state = detail::get_u8(in + 6);
-  out->traj_kind = detail::get_u8(in + 7);
-  out->traj_state = detail::get_u8(in + 8);
-  out->flags = detail::get_u8(in + 9);
-  out->x_mm = detail::get_i32(in + 10);
-  out->y_mm = detail::get_i32(in + 14);
-  out->theta_mrad = detail::get_i16(in + 18);
-  out->ref_x_mm = detail::get_i32(in + 20);
-  out->ref_y_mm = detail::get_i32(in + 24);
-  out->ref_theta_mrad = detail::get_i16(in + 28);
-  out->e_x_mm = detail::get_i16(in + 30);
-  out->e_y_mm = detail::get_i16(in + 32);
-  out->e_theta_mrad = detail::get_i16(in + 34);
-  out->e_comp_mm = detail::get_u16(in + 36);
-  out->v_meas_l_mm_s = detail::get_i16(in + 38);
-  out->v_meas_r_mm_s = detail::get_i16(in + 40);
-  out->v_cmd_l_mm_s = detail::get_i16(in + 42);
-  out->v_cmd_r_mm_s = detail::get_i16(in + 44);
-  out->pwm_l = detail::get_i16(in + 46);
-  out->pwm_r = detail::get_i16(in + 48);
-  out->kp_milli = detail::get_u16(in + 50);
-  out->ki_milli = detail::get_u16(in + 52);
-  out->kd_milli = detail::get_u16(in + 54);
-  out->dkp_milli = detail::get_u16(in + 56);
-  out->dki_milli = detail::get_u16(in + 58);
-  out->dkd_milli = detail::get_u16(in + 60);
-  out->exec_us = detail::get_u16(in + 62);
-  out->exec_max_us = detail::get_u16(in + 64);
-  out->crc_errors = detail::get_u8(in + 66);
-  out->overruns = detail::get_u8(in + 67);
-  out->dropped_tx = detail::get_u8(in + 68);
+  detail::copy(reinterpret_cast<uint8_t*>(out), in, Telemetry::kSize);
   return true;
 }
 
@@ -778,42 +660,17 @@ struct Status {
   uint8_t param_source;  ///< ParamSource: Where the parameters came from.
   uint8_t last_nack;  ///< [enum:NackCode] Code of the last NACK sent (0 = none).
   uint8_t reset_cause;  ///< ResetCause: Why the MCU started.
-};
+} FD_PROTO_PACKED;
 
+static_assert(sizeof(Status) == Status::kSize, "packed layout must equal the wire layout");
 inline uint8_t encode(const Status& m, uint8_t* out) {
-  detail::put_u32(out + 0, m.uptime_ms);
-  detail::put_u32(out + 4, m.rx_frames);
-  detail::put_u16(out + 8, m.crc_errors);
-  detail::put_u16(out + 10, m.framing_errors);
-  detail::put_u16(out + 12, m.rx_overruns);
-  detail::put_u16(out + 14, m.dropped_tx);
-  detail::put_u16(out + 16, m.tick_overruns);
-  detail::put_u16(out + 18, m.tx_free);
-  detail::put_u16(out + 20, m.tx_capacity);
-  detail::put_u16(out + 22, m.exec_max_us);
-  detail::put_u8(out + 24, m.state);
-  detail::put_u8(out + 25, m.param_source);
-  detail::put_u8(out + 26, m.last_nack);
-  detail::put_u8(out + 27, m.reset_cause);
+  detail::copy(out, detail::bytes_of(m), Status::kSize);
   return Status::kSize;
 }
 
 inline bool decode(const uint8_t* in, uint8_t len, Status* out) {
   if (len != Status::kSize) return false;
-  out->uptime_ms = detail::get_u32(in + 0);
-  out->rx_frames = detail::get_u32(in + 4);
-  out->crc_errors = detail::get_u16(in + 8);
-  out->framing_errors = detail::get_u16(in + 10);
-  out->rx_overruns = detail::get_u16(in + 12);
-  out->dropped_tx = detail::get_u16(in + 14);
-  out->tick_overruns = detail::get_u16(in + 16);
-  out->tx_free = detail::get_u16(in + 18);
-  out->tx_capacity = detail::get_u16(in + 20);
-  out->exec_max_us = detail::get_u16(in + 22);
-  out->state = detail::get_u8(in + 24);
-  out->param_source = detail::get_u8(in + 25);
-  out->last_nack = detail::get_u8(in + 26);
-  out->reset_cause = detail::get_u8(in + 27);
+  detail::copy(reinterpret_cast<uint8_t*>(out), in, Status::kSize);
   return true;
 }
 
@@ -825,24 +682,17 @@ struct ParamValue {
   int32_t min_value;  ///< [param] Smallest allowed value.
   int32_t max_value;  ///< [param] Largest allowed value.
   int32_t default_value;  ///< [param] Compiled-in default.
-};
+} FD_PROTO_PACKED;
 
+static_assert(sizeof(ParamValue) == ParamValue::kSize, "packed layout must equal the wire layout");
 inline uint8_t encode(const ParamValue& m, uint8_t* out) {
-  detail::put_u8(out + 0, m.id);
-  detail::put_i32(out + 1, m.value);
-  detail::put_i32(out + 5, m.min_value);
-  detail::put_i32(out + 9, m.max_value);
-  detail::put_i32(out + 13, m.default_value);
+  detail::copy(out, detail::bytes_of(m), ParamValue::kSize);
   return ParamValue::kSize;
 }
 
 inline bool decode(const uint8_t* in, uint8_t len, ParamValue* out) {
   if (len != ParamValue::kSize) return false;
-  out->id = detail::get_u8(in + 0);
-  out->value = detail::get_i32(in + 1);
-  out->min_value = detail::get_i32(in + 5);
-  out->max_value = detail::get_i32(in + 9);
-  out->default_value = detail::get_i32(in + 13);
+  detail::copy(reinterpret_cast<uint8_t*>(out), in, ParamValue::kSize);
   return true;
 }
 
@@ -857,22 +707,17 @@ struct SimGroundTruth {
   int32_t x_um;  ///< [um] True x.
   int32_t y_um;  ///< [um] True y.
   int32_t theta_urad;  ///< [urad] range [-3141593, 3141593]. True heading, wrapped.
-};
+} FD_PROTO_PACKED;
 
+static_assert(sizeof(SimGroundTruth) == SimGroundTruth::kSize, "packed layout must equal the wire layout");
 inline uint8_t encode(const SimGroundTruth& m, uint8_t* out) {
-  detail::put_u32(out + 0, m.t_ms);
-  detail::put_i32(out + 4, m.x_um);
-  detail::put_i32(out + 8, m.y_um);
-  detail::put_i32(out + 12, m.theta_urad);
+  detail::copy(out, detail::bytes_of(m), SimGroundTruth::kSize);
   return SimGroundTruth::kSize;
 }
 
 inline bool decode(const uint8_t* in, uint8_t len, SimGroundTruth* out) {
   if (len != SimGroundTruth::kSize) return false;
-  out->t_ms = detail::get_u32(in + 0);
-  out->x_um = detail::get_i32(in + 4);
-  out->y_um = detail::get_i32(in + 8);
-  out->theta_urad = detail::get_i32(in + 12);
+  detail::copy(reinterpret_cast<uint8_t*>(out), in, SimGroundTruth::kSize);
   return true;
 }
 

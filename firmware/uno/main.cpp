@@ -36,21 +36,20 @@ void feed_rx(void) {
     }
 }
 
+// The core's frame ring -> the UART ring, copied once, straight into the ring's free span
+// (at most two spans: the ring wraps once).
 void pump_tx(void) {
-    uint8_t buf[16];
-    for (;;) {
-        uint8_t room = uart_tx_free();
+    for (uint8_t pass = 0; pass < 2; ++pass) {
+        uint8_t room;
+        uint8_t* const span = uart_tx_span(&room);
         if (room == 0) {
             return;
         }
-        if (room > sizeof buf) {
-            room = sizeof buf;
+        const uint8_t n = (uint8_t)fd::fd_app_take_tx(span, room);
+        uart_tx_commit(n);
+        if (n < room) {
+            return;  // the core has nothing more
         }
-        const uint16_t n = fd::fd_app_take_tx(buf, room);
-        if (n == 0) {
-            return;
-        }
-        uart_write(buf, (uint8_t)n);
     }
 }
 

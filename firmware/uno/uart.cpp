@@ -67,6 +67,22 @@ uint8_t uart_write(const uint8_t* data, uint8_t len) {
     return n;
 }
 
+uint8_t* uart_tx_span(uint8_t* room) {
+    const uint8_t head = tx_head;
+    const uint8_t free_total = uart_tx_free();
+    const uint8_t to_end = (uint8_t)(FD_UART_TX_SIZE - head);
+    *room = free_total < to_end ? free_total : to_end;
+    return &tx_buf[head];
+}
+
+void uart_tx_commit(uint8_t n) {
+    if (n == 0) {
+        return;
+    }
+    tx_head = (uint8_t)((tx_head + n) & kTxMask);
+    UCSR0B |= _BV(UDRIE0);  // after publishing tx_head (see uart_write)
+}
+
 uint16_t uart_rx_overflows(void) {
     const uint8_t s = SREG;
     cli();

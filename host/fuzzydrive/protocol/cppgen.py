@@ -13,7 +13,6 @@ from fuzzydrive.protocol.schema import (
     FROZEN_CRC_SEED,
     FROZEN_IDS,
     EnumDef,
-    FieldDef,
     MessageDef,
     Schema,
     load_schema,
@@ -58,14 +57,6 @@ def _enum(e: EnumDef) -> list[str]:
     return lines
 
 
-def _put(f: FieldDef, offset: int) -> str:
-    return f"  detail::put_{f.type}(out + {offset}, m.{f.name});"
-
-
-def _get(f: FieldDef, offset: int) -> str:
-    return f"  out->{f.name} = detail::get_{f.type}(in + {offset});"
-
-
 def _message(m: MessageDef) -> list[str]:
     lines = [
         f"/// {m.name} (0x{m.id:02X}, {m.direction}, {m.size} B): {_comment(m.description)}",
@@ -78,57 +69,55 @@ def _message(m: MessageDef) -> list[str]:
         parts.append(_comment(f.description))
         doc = " ".join(p for p in parts if p)
         lines.append(f"  {_CTYPE[f.type]} {f.name};  ///< {doc}".rstrip())
-    lines += ["};", ""]
+    if m.fields:
+        # Packed: the struct's bytes are the little-endian wire image (checked below), so
+        # encode/decode are one generic byte copy instead of field-by-field code.
+        lines += ["} FD_PROTO_PACKED;", ""]
+        lines.append(
+            f"static_assert(sizeof({m.camel}) == {m.camel}::kSize, "
+            '"packed layout must equal the wire layout");'
+        )
+    else:
+        lines += ["};", ""]
     lines.append(f"inline uint8_t encode(const {m.camel}& m, uint8_t* out) {{")
     if not m.fields:
-        lines += ["  (void)m;", "  (void)out;"]
-    off = 0
-    for f in m.fields:
-        lines.append(_put(f, off))
-        off += f.size
-    lines += [f"  return {m.camel}::kSize;", "}", ""]
+        lines += ["  (void)m;", "  (void)out;", f"  return {m.camel}::kSize;", "}", ""]
+    else:
+        lines += [
+            f"  detail::copy(out, detail::bytes_of(m), {m.camel}::kSize);",
+            f"  return {m.camel}::kSize;",
+            "}",
+            "",
+        ]
     lines.append(f"inline bool decode(const uint8_t* in, uint8_t len, {m.camel}* out) {{")
     if not m.fields:
         lines += ["  (void)in;", "  (void)out;", f"  return len == {m.camel}::kSize;", "}", ""]
         return lines
     lines.append(f"  if (len != {m.camel}::kSize) return false;")
-    off = 0
-    for f in m.fields:
-        lines.append(_get(f, off))
-        off += f.size
-    lines += ["  return true;", "}", ""]
+    lines += [
+        f"  detail::copy(reinterpret_cast<uint8_t*>(out), in, {m.camel}::kSize);",
+        "  return true;",
+        "}",
+        "",
+    ]
     return lines
 
 
 _HELPERS = """\
+// Message structs are packed and both targets (AVR, x86-64) are little-endian: a struct's bytes
+// are its wire payload, so one byte copy encodes or decodes any message (no per-field code).
+#define FD_PROTO_PACKED __attribute__((packed))
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__,
+              "packed message structs are the little-endian wire image");
+
 namespace detail {
-// Byte-wise little-endian (never memcpy a struct: AVR and x86 differ in padding).
-inline void put_u8(uint8_t* p, uint8_t v) { p[0] = v; }
-inline void put_i8(uint8_t* p, int8_t v) { p[0] = static_cast<uint8_t>(v); }
-inline void put_u16(uint8_t* p, uint16_t v) {
-  p[0] = static_cast<uint8_t>(v & 0xFFu);
-  p[1] = static_cast<uint8_t>(v >> 8);
+inline void copy(uint8_t* dst, const uint8_t* src, uint8_t n) {
+  for (uint8_t i = 0; i < n; ++i) dst[i] = src[i];
 }
-inline void put_i16(uint8_t* p, int16_t v) { put_u16(p, static_cast<uint16_t>(v)); }
-inline void put_u32(uint8_t* p, uint32_t v) {
-  p[0] = static_cast<uint8_t>(v & 0xFFu);
-  p[1] = static_cast<uint8_t>((v >> 8) & 0xFFu);
-  p[2] = static_cast<uint8_t>((v >> 16) & 0xFFu);
-  p[3] = static_cast<uint8_t>(v >> 24);
+template <class T>
+inline const uint8_t* bytes_of(const T& m) {
+  return reinterpret_cast<const uint8_t*>(&m);
 }
-inline void put_i32(uint8_t* p, int32_t v) { put_u32(p, static_cast<uint32_t>(v)); }
-inline uint8_t get_u8(const uint8_t* p) { return p[0]; }
-inline int8_t get_i8(const uint8_t* p) { return static_cast<int8_t>(p[0]); }
-inline uint16_t get_u16(const uint8_t* p) {
-  return static_cast<uint16_t>(static_cast<uint16_t>(p[0]) |
-                               static_cast<uint16_t>(static_cast<uint16_t>(p[1]) << 8));
-}
-inline int16_t get_i16(const uint8_t* p) { return static_cast<int16_t>(get_u16(p)); }
-inline uint32_t get_u32(const uint8_t* p) {
-  return static_cast<uint32_t>(p[0]) | (static_cast<uint32_t>(p[1]) << 8) |
-         (static_cast<uint32_t>(p[2]) << 16) | (static_cast<uint32_t>(p[3]) << 24);
-}
-inline int32_t get_i32(const uint8_t* p) { return static_cast<int32_t>(get_u32(p)); }
 }  // namespace detail
 """
 
@@ -148,8 +137,9 @@ def render_header(schema: Schema) -> str:
         f"// {DEFINITION_REPO_PATH} (sha256 {schema.source_sha256}) — DO NOT EDIT.",
         f"// Regenerate: {REGEN_COMMAND}",
         "//",
-        "// Serial protocol: message ids, payload structs with byte-wise little-endian",
-        "// encode()/decode(), enumerations and the parameter table. C++14, no STL, no heap;",
+        "// Serial protocol: message ids, packed payload structs whose bytes are the little-endian",
+        "// payload (encode()/decode() copy them), enumerations and the parameter table. C++14, no",
+        "// STL, no heap;",
         "// only <stdint.h>/<stddef.h>. Frame = COBS([msg_id][seq][payload][crc16 LE]) 0x00;",
         "// CRC-16/CCITT (poly 0x1021, non-reflected) seeded with crc_seed(msg_id). See",
         "// docs/protocol.md.",

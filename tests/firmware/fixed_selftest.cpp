@@ -1,0 +1,28 @@
+// fixed_selftest.cpp: runs the core's fixed-point primitives (firmware/core/fixed.cpp, built for
+// the ATmega328P with the firmware's flags) on inputs placed in RAM by the simavr test
+// (test_fixed_avr.py), so the AVR-only code paths (inline/naked assembly) are checked against
+// the exact arithmetic. Protocol: the test writes fd_t_n pairs into fd_t_a / fd_t_q, sets
+// fd_t_cmd = 1 and runs until the program has cleared it; results are in fd_t_r.
+#include <stdint.h>
+
+#include "fixed.h"
+
+extern "C" {
+volatile uint8_t fd_t_cmd;
+volatile uint8_t fd_t_n;
+int32_t fd_t_a[48];
+int32_t fd_t_q[48];
+int32_t fd_t_r[48];
+}
+
+int main(void) {
+    for (;;) {
+        if (fd_t_cmd == 1) {
+            const uint8_t n = fd_t_n;
+            for (uint8_t i = 0; i < n; ++i) {
+                fd_t_r[i] = fd::fx_mul_q15(fd_t_a[i], fd_t_q[i]);
+            }
+            fd_t_cmd = 0;
+        }
+    }
+}
