@@ -36,7 +36,7 @@ def test_static_ram_fits_the_budget() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 4 open: the core links to ~31 KB of flash against the 16 KB budget "
+    reason="issue 4 open: the core links to ~30 KB of flash against the 16 KB budget "
     "(docs/firmware.md); remove this mark when `make firmware` passes",
 )
 def test_flash_fits_the_budget() -> None:
@@ -80,19 +80,12 @@ def test_platformio_builds_the_same_sources() -> None:
 
 def test_platformio_flags_match_the_makefile() -> None:
     _, env = platformio_sources()
-    flags = env["build_flags"].split()
-    for inc in ("firmware/core", "firmware/generated", "firmware/hal/avr", "firmware/uno"):
-        assert f"-I{inc}" in flags
-    for f in (
-        "-std=gnu++14",
-        "-fno-exceptions",
-        "-fno-threadsafe-statics",
-        "-Wall",
-        "-Wextra",
-        "-Werror",
-        "-flto",
-        "-mcall-prologues",
-    ):
-        assert f in flags, f
-    assert "-DFD_MOTOR_DRIVER=FD_DRIVER_L298N" in flags
-    assert Path(ROOT / "firmware" / "firmware.mk").is_file()
+    pio = set(env["build_flags"].split())
+    # The MCU and clock come from PlatformIO's board definition (board = uno, f_cpu).
+    board = {"-mmcu=atmega328p", "-DF_CPU=16000000L"}
+    mk = [f for f in make("firmware-flags").stdout.split() if f not in board]
+    assert mk, "firmware-flags printed nothing"
+    missing = [f for f in mk if f not in pio]
+    assert not missing, f"platformio.ini build_flags lack {missing}"
+    extra = sorted(f for f in pio if f not in mk)
+    assert not extra, f"platformio.ini build_flags have {extra}, firmware.mk does not"
