@@ -16,6 +16,7 @@ from pathlib import Path
 
 import serial
 
+from fuzzydrive.experiment.scenarios import Scenario
 from fuzzydrive.protocol import DEFAULT as CODEC
 from fuzzydrive_sim.robot import build_robot
 from fuzzydrive_sim.urls import register
@@ -25,24 +26,12 @@ E = CODEC.enums
 
 
 def commands() -> bytes:
-    """ARM, SET_MODE hybrid, START_TRAJECTORY circle r=500 mm v=200 mm/s."""
+    """ARM, SET_MODE hybrid, START_TRAJECTORY circle r=500 mm v=200 mm/s (endless, on the path)."""
+    circle = Scenario("circle", laps=0, offset_y_m=0.0).start_fields()
     return (
         CODEC.encode_frame("ARM", 1)
         + CODEC.encode_frame("SET_MODE", 2, controller=int(E["ControllerMode"]["HYBRID"]), inner=0)
-        + CODEC.encode_frame(
-            "START_TRAJECTORY",
-            3,
-            kind=int(E["TrajectoryKind"]["CIRCLE"]),
-            speed_mm_s=200,
-            radius_mm=500,
-            length_mm=0,
-            direction=1,
-            laps=0,
-            duration_ms=0,
-            offset_x_mm=0,
-            offset_y_mm=0,
-            offset_heading_mrad=0,
-        )
+        + CODEC.encode_frame("START_TRAJECTORY", 3, **circle)
     )
 
 

@@ -16,32 +16,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from bench_sim import commands
 from fuzzydrive.protocol import DEFAULT as CODEC
 from fuzzydrive_sim.plant import Plant, RobotParams, apply_disturbance
 from fuzzydrive_sim.robot import build_robot
-
-E = CODEC.enums
-
-
-def circle_commands() -> bytes:
-    return (
-        CODEC.encode_frame("ARM", 1)
-        + CODEC.encode_frame("SET_MODE", 2, controller=int(E["ControllerMode"]["HYBRID"]), inner=0)
-        + CODEC.encode_frame(
-            "START_TRAJECTORY",
-            3,
-            kind=int(E["TrajectoryKind"]["CIRCLE"]),
-            speed_mm_s=200,
-            radius_mm=500,
-            length_mm=0,
-            direction=1,
-            laps=0,
-            duration_ms=0,
-            offset_x_mm=0,
-            offset_y_mm=0,
-            offset_heading_mrad=0,
-        )
-    )
 
 
 def motor_step(out: Path) -> None:
@@ -75,7 +53,7 @@ def motor_step(out: Path) -> None:
 
 def circle(disturbance: str, seed: int, laps: float) -> dict[str, np.ndarray]:
     r = build_robot(seed=seed, disturbance=disturbance)
-    r.receive(circle_commands())
+    r.receive(commands())
     seconds = laps * 2 * math.pi * 0.5 / 0.2
     msgs = CODEC.decode_frames(r.take_boot() + r.run(seconds))
     tlm = [m for m in msgs if m.name == "TELEMETRY"]
@@ -124,7 +102,7 @@ def circles(out: Path, laps: float) -> None:
 def odobias_drift() -> None:
     """Truth drift per lap with a 1 % diameter difference (brief: ~7 cm per lap)."""
     r = build_robot(seed=1, disturbance="nominal", overrides=["wheels.diameter_error_right=0.01"])
-    r.receive(circle_commands())
+    r.receive(commands())
     lap_s = 2 * math.pi * 0.5 / 0.2
     msgs = CODEC.decode_frames(r.run(2 * lap_s))
     tlm = [m for m in msgs if m.name == "TELEMETRY"]
