@@ -1,6 +1,8 @@
 // app.cpp: see app.h.
 #include "app.h"
 
+#include <stddef.h>
+
 #include "fixed.h"
 #include "gain_scheduler.h"
 #include "trig.h"
@@ -24,14 +26,13 @@ int32_t P(const App* a) {
 int32_t duty255_to_q15(int32_t v) { return fx_clamp((v * 32768 + 127) / 255, -32767, 32767); }
 // milli (duty/255 per mm/s) -> duty_q15 per mm/s in Q8: v / 1000 * 32768 / 255 * 256
 int32_t milli_duty_to_q8(int32_t v) { return fx_muldiv(v, 8388608, 255000); }
-int32_t milli_to_q12(int32_t v) { return (v * 4096 + 500) / 1000; }
 
 int16_t sat16(int32_t v) { return fx_sat16(v); }
 int32_t q10_to_mm(int32_t v) { return fx_asr(v + 512, 10); }
 int16_t q10_to_mm16(int32_t v) { return sat16(q10_to_mm(v)); }
 int16_t b32_to_mrad(int32_t b) { return (int16_t)fx_asr(trig_b32_to_rad_q15(b) * 1000 + 16384, 15); }
-uint16_t q12_to_milli(int32_t k) { return (uint16_t)fx_clamp(fx_asr(k * 1000 + 2048, 12), 0, 65535); }
-uint16_t q13_to_milli(int32_t f) { return (uint16_t)fx_clamp(fx_asr(f * 1000 + 4096, 13), 0, 65535); }
+uint16_t q12_to_milli(int32_t k) { return (uint16_t)fx_clampi(fx_asr(k * 1000 + 2048, 12), 0, 65535); }
+uint16_t q13_to_milli(int32_t f) { return (uint16_t)fx_clampi(fx_asr(f * 1000 + 4096, 13), 0, 65535); }
 uint8_t sat8(uint16_t v) { return v > 255U ? 255U : (uint8_t)v; }
 
 void send_ack(App* a, const LinkFrame* f) {
@@ -107,7 +108,9 @@ void stop_motion(App* a, uint8_t traj_state) {
     controller_reset(&a->ctrl);
 }
 
-void send_telemetry(App* a) {
+// Out of line (as start_trajectory): inlined into its single caller each costs more flash
+// (register pressure in the big caller) than the call: -290 B and -140 B on the AVR.
+__attribute__((noinline)) void send_telemetry(App* a) {
     proto::Telemetry m;
     const ControllerState& c = a->ctrl;
     m.t_ms = a->ticks * (1000U / kLoopRateHz);
@@ -126,7 +129,7 @@ void send_telemetry(App* a) {
     m.e_x_mm = q10_to_mm16(c.err.ex_mm_q10);
     m.e_y_mm = q10_to_mm16(c.err.ey_mm_q10);
     m.e_theta_mrad = b32_to_mrad(c.err.eth_b32);
-    m.e_comp_mm = (uint16_t)fx_clamp(q10_to_mm(c.err.e_comp_mm_q10), 0, 65535);
+    m.e_comp_mm = (uint16_t)fx_clampi(q10_to_mm(c.err.e_comp_mm_q10), 0, 65535);
     m.v_meas_l_mm_s = q10_to_mm16(a->odo.v_l_mm_s_q10);
     m.v_meas_r_mm_s = q10_to_mm16(a->odo.v_r_mm_s_q10);
     m.v_cmd_l_mm_s = q10_to_mm16(c.vl_target_mm_s_q10);
@@ -148,7 +151,8 @@ void send_telemetry(App* a) {
     a->link.send_msg(m);
 }
 
-uint8_t start_trajectory(App* a, const proto::StartTrajectory& m, proto::NackCode* code) {
+__attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTrajectory& m,
+                                                   proto::NackCode* code) {
     *code = proto::NackCode::kOutOfRange;
     if (m.speed_mm_s < -2000 || m.speed_mm_s > 2000 || m.direction < -1 || m.direction > 1 ||
         m.offset_heading_mrad < -3142 || m.offset_heading_mrad > 3142) {
@@ -169,17 +173,20 @@ uint8_t start_trajectory(App* a, const proto::StartTrajectory& m, proto::NackCod
             traj_start_line(&a->traj, x0, y0, th0, m.speed_mm_s, m.length_mm, kLoopRateHz);
             break;
         case kTrajCircle:
+        case kTrajEight: {
+            // traj_start_eight is a CCW circle set-up with kind = eight: one call site here
+            // (each inlined start_round costs ~140 B on the AVR).
+            const uint8_t eight = m.kind == kTrajEight;
             if (!traj_start_circle(&a->traj, x0, y0, th0, m.radius_mm, m.speed_mm_s,
-                                   (int8_t)(m.direction < 0 ? -1 : 1), m.laps, kLoopRateHz)) {
+                                   (int8_t)(!eight && m.direction < 0 ? -1 : 1), m.laps,
+                                   kLoopRateHz)) {
                 return 0;
             }
-            break;
-        case kTrajEight:
-            if (!traj_start_eight(&a->traj, x0, y0, th0, m.radius_mm, m.speed_mm_s, m.laps,
-                                  kLoopRateHz)) {
-                return 0;
+            if (eight) {
+                a->traj.kind = kTrajEight;
             }
             break;
+        }
         case kTrajTwist:
             traj_start_twist(&a->traj);
             break;
@@ -194,7 +201,17 @@ uint8_t start_trajectory(App* a, const proto::StartTrajectory& m, proto::NackCod
     return 1;
 }
 
-void dispatch(App* a, const LinkFrame* f) {
+// The frame's payload as message T. dispatch has checked f->len == payload_size(msg_id), which
+// is T::kSize (static_assert), so the decode cannot fail: one copy, no BadLength branch per case.
+template <class T>
+T payload_as(const LinkFrame* f) {
+    static_assert(proto::payload_size(T::kId) == T::kSize, "generated sizes disagree");
+    T m;
+    proto::detail::copy(reinterpret_cast<uint8_t*>(&m), f->payload, T::kSize);
+    return m;
+}
+
+__attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
     using proto::MsgId;
     using proto::NackCode;
     const uint8_t expected = proto::payload_size(f->msg_id);
@@ -240,11 +257,7 @@ void dispatch(App* a, const LinkFrame* f) {
             a->odo.fault = 0;
             break;
         case MsgId::kSetMode: {
-            proto::SetMode m = proto::SetMode();
-            if (!proto::decode(f->payload, f->len, &m)) {
-                send_nack(a, f, NackCode::kBadLength);
-                return;
-            }
+            const proto::SetMode m = payload_as<proto::SetMode>(f);
             if (m.controller > kCtrlHybrid || m.inner > kInnerFlc) {
                 send_nack(a, f, NackCode::kBadEnum);
                 return;
@@ -255,11 +268,7 @@ void dispatch(App* a, const LinkFrame* f) {
             break;
         }
         case MsgId::kStartTrajectory: {
-            proto::StartTrajectory m = proto::StartTrajectory();
-            if (!proto::decode(f->payload, f->len, &m)) {
-                send_nack(a, f, NackCode::kBadLength);
-                return;
-            }
+            const proto::StartTrajectory m = payload_as<proto::StartTrajectory>(f);
             if (!safety_motors_enabled(&a->safety)) {
                 send_nack(a, f, NackCode::kNotArmed);
                 return;
@@ -279,11 +288,7 @@ void dispatch(App* a, const LinkFrame* f) {
             a->traj_end_tick = 0;
             break;
         case MsgId::kTwist: {
-            proto::Twist m = proto::Twist();
-            if (!proto::decode(f->payload, f->len, &m)) {
-                send_nack(a, f, NackCode::kBadLength);
-                return;
-            }
+            const proto::Twist m = payload_as<proto::Twist>(f);
             if (!safety_motors_enabled(&a->safety)) {
                 send_nack(a, f, NackCode::kNotArmed);
                 return;
@@ -302,11 +307,7 @@ void dispatch(App* a, const LinkFrame* f) {
             break;
         }
         case MsgId::kParamGet: {
-            proto::ParamGet m = proto::ParamGet();
-            if (!proto::decode(f->payload, f->len, &m)) {
-                send_nack(a, f, NackCode::kBadLength);
-                return;
-            }
+            const proto::ParamGet m = payload_as<proto::ParamGet>(f);
             if (params_index(m.id) < 0) {
                 send_nack(a, f, NackCode::kBadParamId);
                 return;
@@ -315,11 +316,7 @@ void dispatch(App* a, const LinkFrame* f) {
             return;  // answered by PARAM_VALUE
         }
         case MsgId::kParamSet: {
-            proto::ParamSet m = proto::ParamSet();
-            if (!proto::decode(f->payload, f->len, &m)) {
-                send_nack(a, f, NackCode::kBadLength);
-                return;
-            }
+            const proto::ParamSet m = payload_as<proto::ParamSet>(f);
             const int32_t old = params_get(&a->params, m.id);
             const uint8_t old_source = a->params.source;
             const uint8_t r = params_set(&a->params, m.id, m.value);
@@ -388,7 +385,129 @@ App g_app;
 
 }  // namespace
 
+namespace {
+
+// Parameter -> configuration field conversions, one PROGMEM row per field and one loop
+// (instead of per-field code: each lds/convert/clamp/sts sequence cost 60-80 B on the AVR).
+enum ConvKind : uint8_t {
+    kCvRaw = 0,      // clamp(v)
+    kCvX1024,        // clamp(v) * 1024 (mm -> mm Q10)
+    kCvMradQ15,      // traj_mrad_s_to_q15(clamp(v)) (mrad -> rad Q15)
+    kCvMilliQ12,     // clamp(round(v * 4096 / 1000)) (milli -> Q12)
+    kCvMilliQ8,      // clamp(round(v * 256 / 1000)) (milli -> Q8)
+    kCvDuty255,      // clamp(duty255_to_q15(v)) (duty/255 -> Q15 duty)
+    kCvMilliDutyQ8,  // clamp(milli_duty_to_q8(v))
+};
+
+struct ParamConv {
+    int32_t lo;
+    int32_t hi;
+    uint8_t index;   // parameter table index
+    uint8_t kind;    // ConvKind
+    uint8_t offset;  // int32_t field in ControllerConfig
+};
+
+constexpr uint8_t pidx(ParamId id) { return (uint8_t)params::index_of((uint8_t)id); }
+
+#define FD_CONV(id, kind, field, lo, hi) \
+    { lo, hi, pidx(ParamId::id), kind, (uint8_t)offsetof(ControllerConfig, field) }
+
+static_assert(sizeof(ControllerConfig) < 256, "ParamConv offsets are 8 bits");
+
+const ParamConv kConv[] FD_PROGMEM = {
+    // Base gains up to 8.0 (parameter range): the scheduled product (factor <= 2) is clamped
+    // by the PID to its k_max (16.0).
+    FD_CONV(kKpBase, kCvMilliQ12, kp_base_q12, 0, 32767),
+    FD_CONV(kKiBase, kCvMilliQ12, ki_base_q12, 0, 32767),
+    FD_CONV(kKdBase, kCvMilliQ12, kd_base_q12, 0, 32767),
+    FD_CONV(kKxAlong, kCvMilliQ12, kx_q12, 0, 65535),
+    FD_CONV(kEMax, kCvX1024, e_max_mm_q10, 1, 100000),
+    FD_CONV(kEdotMax, kCvX1024, de_max_mm_s_q10, 1, 100000),
+    FD_CONV(kOmegaMax, kCvMradQ15, omega_max_q15, 0, 8000),
+    FD_CONV(kOmegaRateMax, kCvMradQ15, domega_max_q15, 0, 1000000),  // per s; per tick below
+    FD_CONV(kVMax, kCvX1024, v_max_mm_s_q10, 0, 4000),
+    FD_CONV(kAccelMax, kCvX1024, dv_max_mm_s_q10, 0, 100000),  // per s; per tick below
+    FD_CONV(kAlphaE, kCvRaw, alpha_mm_per_rad, INT32_MIN, INT32_MAX),
+    FD_CONV(kPwmLimit, kCvDuty255, wheel.duty_max_q15, 0, 32767),
+    FD_CONV(kFfDeadband, kCvDuty255, wheel.deadband_q15, 0, 32767),  // <= duty_max below
+    FD_CONV(kFfBemfGain, kCvMilliDutyQ8, wheel.kv_q8, 0, INT32_C(1) << 16),
+    FD_CONV(kWheelKp, kCvMilliDutyQ8, wheel.g.kp, INT32_MIN, INT32_MAX),
+    FD_CONV(kWheelKi, kCvMilliDutyQ8, wheel.g.ki, INT32_MIN, INT32_MAX),
+    FD_CONV(kMotorFlcGain, kCvMilliQ8, wheel.flc_gain_q8, 0, 4096),
+};
+
+#undef FD_CONV
+
+int32_t convert(const ParamConv* row, int32_t v) {
+    const uint8_t kind = fd_pgm_read_u8(&row->kind);
+    const int32_t lo = fd_pgm_read_i32(&row->lo);
+    const int32_t hi = fd_pgm_read_i32(&row->hi);
+    switch (kind) {
+        case kCvX1024:
+            return fx_clamp(v, lo, hi) * 1024;
+        case kCvMradQ15:
+            return traj_mrad_s_to_q15(fx_clamp(v, lo, hi));
+        case kCvMilliQ12:
+            v = (v * 4096 + 500) / 1000;
+            break;
+        case kCvMilliQ8:
+            v = (v * 256 + 500) / 1000;
+            break;
+        case kCvDuty255:
+            v = duty255_to_q15(v);
+            break;
+        case kCvMilliDutyQ8:
+            v = milli_duty_to_q8(v);
+            break;
+        default:
+            break;
+    }
+    return fx_clamp(v, lo, hi);
+}
+
+// The outer loop and wheel configuration from the parameters (every ControllerConfig field).
+void controller_configure(App* a) {
+    ControllerConfig* c = &a->ctrl_cfg;
+    uint8_t* base = (uint8_t*)c;
+    for (uint8_t i = 0; i < sizeof kConv / sizeof kConv[0]; ++i) {
+        const ParamConv* row = &kConv[i];
+        const int32_t v = a->params.values[fd_pgm_read_u8(&row->index)];
+        *(int32_t*)(base + fd_pgm_read_u8(&row->offset)) = convert(row, v);
+    }
+    c->e_norm_k = fx_norm_k(c->e_max_mm_q10);
+    c->de_norm_k = fx_norm_k(c->de_max_mm_s_q10);
+    if (P<ParamId::kOmegaRateMax>(a) <= 0) {
+        c->domega_max_q15 = INT32_C(1) << 30;  // 0 = no rate limit
+    } else {
+        const int32_t dw = c->domega_max_q15 / kLoopRateHz;
+        c->domega_max_q15 = dw < 1 ? 1 : dw;
+    }
+    const int32_t dv = c->dv_max_mm_s_q10 / kLoopRateHz;
+    c->dv_max_mm_s_q10 = dv < 1 ? 1 : dv;
+    c->half_base_mm_q4 = fx_clamp(a->odo_cfg.wheelbase_mm_q10 >> 7, 1, 8191);
+    const uint8_t mode = (uint8_t)P<ParamId::kControllerMode>(a);
+    c->mode = mode <= (uint8_t)kCtrlHybrid ? mode : (uint8_t)kCtrlPid;
+    pid_config(&c->outer, traj_mrad_s_to_q15(fx_clamp(P<ParamId::kIMax>(a), 0, 10000)),
+               c->omega_max_q15, (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz, 12, 32768);
+    WheelConfig* w = &c->wheel;
+    w->deadband_q15 = fx_clamp(w->deadband_q15, 0, w->duty_max_q15);
+    // wheel PI integral limit: the whole duty range (the output clamp bounds the sum)
+    pid_config(&w->pi, w->duty_max_q15, w->duty_max_q15, 0, kLoopRateHz, 8, kMaxWheelErrMmS);
+    w->g.kd = 0;
+    w->inner_mode = P<ParamId::kInnerMode>(a) == kInnerFlc ? kInnerFlc : kInnerPi;
+    int32_t mv = P<ParamId::kSupplyVoltage>(a);
+    if (mv < 1000) {
+        mv = 1000;
+    }
+    // duty_q15 per volt Q12, in Q8: 32768 / V_supply / 4096 * 256 = 2048000 / supply_mv
+    w->flc_k_q8 = (int32_t)(INT32_C(2048000) / mv);
+}
+
+}  // namespace
+
 uint8_t app_apply_params(App* a) {
+    // Field access through a pointer (ldd/std) instead of absolute lds/sts: -380 B on the AVR.
+    FD_OPAQUE(a);
     const int32_t diam = P<ParamId::kWheelDiameter>(a);
     const int32_t base = P<ParamId::kWheelbase>(a);
     const int32_t cl = P<ParamId::kWheelCorrLeft>(a) - 1000000;
@@ -397,25 +516,8 @@ uint8_t app_apply_params(App* a) {
                          P<ParamId::kWheelbaseCorr>(a) - 1000000, kLoopRateHz)) {
         return 0;  // unusable geometry (e.g. so few counts per turn that a tick overflows)
     }
+    controller_configure(a);
     ControllerConfig* c = &a->ctrl_cfg;
-    controller_config_outer(
-        c, milli_to_q12(P<ParamId::kKpBase>(a)), milli_to_q12(P<ParamId::kKiBase>(a)),
-        milli_to_q12(P<ParamId::kKdBase>(a)), milli_to_q12(P<ParamId::kKxAlong>(a)),
-        P<ParamId::kEMax>(a), P<ParamId::kEdotMax>(a), P<ParamId::kIMax>(a),
-        P<ParamId::kOmegaMax>(a), P<ParamId::kOmegaRateMax>(a), P<ParamId::kVMax>(a),
-        P<ParamId::kAccelMax>(a), (uint32_t)P<ParamId::kDFilterN>(a), a->odo_cfg.wheelbase_mm_q10,
-        P<ParamId::kAlphaE>(a), (uint8_t)P<ParamId::kControllerMode>(a), kLoopRateHz);
-    const int32_t duty_max = duty255_to_q15(P<ParamId::kPwmLimit>(a));
-    const int32_t flc_gain_q8 = (P<ParamId::kMotorFlcGain>(a) * 256 + 500) / 1000;
-    const uint8_t inner = (uint8_t)P<ParamId::kInnerMode>(a);
-    const int32_t db = duty255_to_q15(P<ParamId::kFfDeadband>(a));
-    const int32_t kv = milli_duty_to_q8(P<ParamId::kFfBemfGain>(a));
-    const int32_t kp = milli_duty_to_q8(P<ParamId::kWheelKp>(a));
-    const int32_t ki = milli_duty_to_q8(P<ParamId::kWheelKi>(a));
-    const int32_t mv = P<ParamId::kSupplyVoltage>(a);
-    // wheel PI integral limit: the whole duty range (the output clamp bounds the sum)
-    wheel_config(&c->wheel, db, kv, kp, ki, duty_max, duty_max, inner, flc_gain_q8, mv,
-                 kLoopRateHz);
     c->rpm_q4_per_mm_s_q16_l =
         wheel_rpm_factor(fx_muldiv(diam, 1000000 + cl, 1000000));
     c->rpm_q4_per_mm_s_q16_r =

@@ -9,7 +9,8 @@ namespace fd {
 namespace {
 
 // K_base (Q12, <= 2^15) times a factor (Q13, <= 2^15): the product fits 31 bits.
-int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
+// Out of line: three calls a step, -124 B for ~70 cycles.
+__attribute__((noinline)) int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
     return fx_asr(k_q12 * (int32_t)f_q13 + 4096, 13);
 }
 
@@ -24,43 +25,6 @@ int32_t rate_limit(int32_t prev, int32_t next, int32_t step) {
 }
 
 }  // namespace
-
-void controller_config_outer(ControllerConfig* c, int32_t kp_base_q12, int32_t ki_base_q12,
-                             int32_t kd_base_q12, int32_t kx_q12, int32_t e_max_mm,
-                             int32_t de_max_mm_s, int32_t i_max_mrad_s, int32_t omega_max_mrad_s,
-                             int32_t omega_rate_mrad_s2, int32_t v_max_mm_s, int32_t accel_mm_s2,
-                             uint32_t deriv_n_milli, int32_t wheelbase_mm_q10,
-                             int32_t alpha_mm_per_rad, uint8_t mode, uint16_t rate_hz) {
-    if (rate_hz == 0) {
-        rate_hz = 50;
-    }
-    // Gains: the base gain times a factor of at most 4 must stay within the PID clamp (2^16).
-    // Base gains up to 8.0 (parameter range); the scheduled product is clamped by the PID to
-    // its k_max (16.0), the worst case of an 8.0 base with a factor 2.
-    c->kp_base_q12 = fx_clamp(kp_base_q12, 0, 32767);
-    c->ki_base_q12 = fx_clamp(ki_base_q12, 0, 32767);
-    c->kd_base_q12 = fx_clamp(kd_base_q12, 0, 32767);
-    c->kx_q12 = fx_clamp(kx_q12, 0, 65535);
-    c->e_max_mm_q10 = fx_clamp(e_max_mm, 1, 100000) * 1024;
-    c->e_norm_k = fx_norm_k(c->e_max_mm_q10);
-    c->de_max_mm_s_q10 = fx_clamp(de_max_mm_s, 1, 100000) * 1024;
-    c->de_norm_k = fx_norm_k(c->de_max_mm_s_q10);
-    c->omega_max_q15 = traj_mrad_s_to_q15(fx_clamp(omega_max_mrad_s, 0, 8000));
-    if (omega_rate_mrad_s2 <= 0) {
-        c->domega_max_q15 = INT32_C(1) << 30;  // 0 = no rate limit
-    } else {
-        const int32_t dw = traj_mrad_s_to_q15(fx_clamp(omega_rate_mrad_s2, 0, 1000000)) / rate_hz;
-        c->domega_max_q15 = dw < 1 ? 1 : dw;
-    }
-    c->v_max_mm_s_q10 = fx_clamp(v_max_mm_s, 0, 4000) * 1024;
-    const int32_t dv = (fx_clamp(accel_mm_s2, 0, 100000) * 1024) / rate_hz;
-    c->dv_max_mm_s_q10 = dv < 1 ? 1 : dv;
-    c->half_base_mm_q4 = fx_clamp(wheelbase_mm_q10 >> 7, 1, 8191);
-    c->alpha_mm_per_rad = alpha_mm_per_rad;
-    c->mode = mode <= (uint8_t)kCtrlHybrid ? mode : (uint8_t)kCtrlPid;
-    pid_config(&c->outer, traj_mrad_s_to_q15(fx_clamp(i_max_mrad_s, 0, 10000)), c->omega_max_q15,
-               deriv_n_milli, rate_hz, 12, 32768);
-}
 
 void controller_reset(ControllerState* s) {
     // Every field is reset: the PID and wheel states, errors, gains, commands and targets to 0

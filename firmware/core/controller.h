@@ -65,20 +65,19 @@ struct ControllerState {
     uint8_t mode_active;
 };
 
-// Outer-loop limits: omega_max [mrad/s], omega_rate [mrad/s^2], v_max [mm/s], accel [mm/s^2],
-// i_max [mrad/s], derivative filter N [1/1000 1/s]; omega_rate 0 = no rate limit.
-void controller_config_outer(ControllerConfig* c, int32_t kp_base_q12, int32_t ki_base_q12,
-                             int32_t kd_base_q12, int32_t kx_q12, int32_t e_max_mm,
-                             int32_t de_max_mm_s, int32_t i_max_mrad_s, int32_t omega_max_mrad_s,
-                             int32_t omega_rate_mrad_s2, int32_t v_max_mm_s, int32_t accel_mm_s2,
-                             uint32_t deriv_n_milli, int32_t wheelbase_mm_q10,
-                             int32_t alpha_mm_per_rad, uint8_t mode, uint16_t rate_hz);
+// The configuration is filled from the parameters by app_apply_params (app.cpp, one PROGMEM
+// conversion table): gains milli -> Q12 clamped to [0, 32767] (k_x [0, 65535]); e_max, e'_max
+// [mm, mm/s] clamped to [1, 100000] -> Q10 and their 2^30 / max normalisers; omega_max [mrad/s]
+// clamped to [0, 8000] -> Q15; omega_rate [mrad/s^2] clamped to [0, 10^6] -> Q15 per tick
+// (>= 1; a parameter of 0 = no rate limit, 2^30); v_max [mm/s] [0, 4000] and accel [mm/s^2]
+// [0, 10^5] -> Q10 (accel per tick, >= 1); i_max [mrad/s] [0, 10000] -> Q15; b/2 in mm Q4.
 
 void controller_reset(ControllerState* s);
 // Zero all integrators (outer I, wheel PI / FLC accumulators), e.g. on a command timeout.
 void controller_clear_integrators(ControllerState* s);
 
 // One tick: reference and odometry in, motor duties (Q15) out.
+__attribute__((noinline))  // out of line: -100 B
 void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRef* ref,
                      const OdometryState* odo, int16_t* duty_l_q15, int16_t* duty_r_q15);
 

@@ -12,7 +12,7 @@ void fx_zero(void* p, uint16_t n) {
 
 int32_t fx_abs(int32_t v) { return v < 0 ? -v : v; }
 
-int16_t fx_sat16(int32_t v) { return (int16_t)fx_clamp(v, -32768, 32767); }
+int16_t fx_sat16(int32_t v) { return (int16_t)fx_clampi(v, -32768, 32767); }
 
 namespace {
 

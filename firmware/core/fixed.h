@@ -153,7 +153,8 @@ __attribute__((always_inline)) static inline int32_t fx_mulsu16(int16_t a, uint1
 // The helpers are out of line (fixed.cpp): on the AVR every inlined 32-bit clamp costs ~30 bytes
 // of flash, and the budget is flash, not cycles.
 
-int32_t fx_clamp(int32_t v, int32_t lo, int32_t hi);
+// Out of line (configuration paths: one call instead of ~30 bytes of compares per use).
+__attribute__((noinline)) int32_t fx_clamp(int32_t v, int32_t lo, int32_t hi);
 // The same clamp inlined, for the per-tick paths (a call costs more cycles than the compare).
 __attribute__((always_inline)) static inline int32_t fx_clampi(int32_t v, int32_t lo, int32_t hi) {
     return v < lo ? lo : (v > hi ? hi : v);

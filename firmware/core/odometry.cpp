@@ -15,7 +15,7 @@ int32_t clamp_delta(int32_t now, int32_t prev, uint8_t* fault) {
     const int32_t d = (int32_t)((uint32_t)now - (uint32_t)prev);
     if (d > kOdometryMaxCountsPerTick || d < -kOdometryMaxCountsPerTick) {
         *fault = 1;
-        return fx_clamp(d, -kOdometryMaxCountsPerTick, kOdometryMaxCountsPerTick);
+        return fx_clampi(d, -kOdometryMaxCountsPerTick, kOdometryMaxCountsPerTick);
     }
     return d;
 }
@@ -35,27 +35,27 @@ uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t count
     const int32_t dr_um = apply_ppm(wheel_diam_um, corr_r_ppm);
     const int32_t b_um = apply_ppm(wheelbase_um, corr_b_ppm);
     // travel per count = pi D / cpr [mm] in Q20: D_um * (pi * 2^20) / (1000 cpr); pi*2^20 = 3294199
-    // (dl_um, dr_um, b_um > 0: diameters and wheelbase >= 1000 um, corrections >= -50 %)
-    uint8_t o1;
-    uint8_t o2;
-    uint8_t o3;
-    uint8_t o4;
-    const int32_t ml = (int32_t)fx_umuldiv((uint32_t)dl_um, 3294199U, 1000U, counts_per_rev, &o1);
-    const int32_t mr = (int32_t)fx_umuldiv((uint32_t)dr_um, 3294199U, 1000U, counts_per_rev, &o2);
     // heading per count = (pi D / cpr) / b [rad] = D * 2^31 / (cpr * b) [binary angle]
-    const int32_t al = (int32_t)fx_umuldiv((uint32_t)dl_um, 0x80000000UL, counts_per_rev,
-                                           (uint32_t)b_um, &o3);
-    const int32_t ar = (int32_t)fx_umuldiv((uint32_t)dr_um, 0x80000000UL, counts_per_rev,
-                                           (uint32_t)b_um, &o4);
-    // Keep the per-tick products (<= 64 counts) inside 31 bits.
+    // (dl_um, dr_um, b_um > 0: diameters and wheelbase >= 1000 um, corrections >= -50 %)
+    // One loop over the four factors (ml, mr, al, ar): each must fit 31 bits and keep the
+    // per-tick products (<= 64 counts) inside 31 bits; the travels must be >= 1.
     const int32_t lim = INT32_C(0x7FFFFFFF) / (kOdometryMaxCountsPerTick * 2);
-    if ((o1 | o2 | o3 | o4) || ml > lim || mr > lim || al > lim || ar > lim || ml < 1 || mr < 1) {
-        return 0;
+    int32_t k[4];
+    for (uint8_t i = 0; i < 4; ++i) {
+        const uint8_t heading = i >= 2;
+        uint8_t ovf;
+        k[i] = (int32_t)fx_umuldiv((uint32_t)((i & 1U) ? dr_um : dl_um),
+                                   heading ? 0x80000000UL : 3294199U,
+                                   heading ? (uint32_t)counts_per_rev : 1000U,
+                                   heading ? (uint32_t)b_um : (uint32_t)counts_per_rev, &ovf);
+        if (ovf || k[i] > lim || (!heading && k[i] < 1)) {
+            return 0;
+        }
     }
-    c->mm_q20_per_count_l = (int32_t)ml;
-    c->mm_q20_per_count_r = (int32_t)mr;
-    c->b32_per_count_l = (int32_t)al;
-    c->b32_per_count_r = (int32_t)ar;
+    c->mm_q20_per_count_l = k[0];
+    c->mm_q20_per_count_r = k[1];
+    c->b32_per_count_l = k[2];
+    c->b32_per_count_r = k[3];
     c->wheelbase_mm_q10 = fx_muldiv(b_um, 1024, 1000);
     c->rate_hz = rate_hz;
     return 1;
@@ -92,7 +92,7 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
     const int32_t half = (int32_t)dth >> 1;
 
     // sinc(h) = sin(h)/h ~ 1 - h^2/6 + h^4/120 (error < 2e-4 at |h| = 1 rad, < 1e-9 at 0.05 rad)
-    const int32_t h = fx_clamp(trig_b32_to_rad_q15(half), -32768, 32768);
+    const int32_t h = fx_clampi(trig_b32_to_rad_q15(half), -32768, 32768);
     const int32_t h2 = fx_asr(h * h, 15);
     const int32_t h4 = fx_asr(h2 * h2, 15);
     const int32_t sinc = 32768 - fx_asr(h2 * 5461 + 16384, 15) + fx_asr(h4 * 273 + 16384, 15);

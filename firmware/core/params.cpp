@@ -46,7 +46,24 @@ params::ParamInfo params_info(uint8_t index) {
     return r;
 }
 
-int16_t params_index(uint8_t id) { return params::index_of(id); }
+namespace {
+// index_of (the generated switch, for compile-time use) agrees with the table's id column.
+constexpr bool index_of_matches_table(uint8_t i) {
+    return i >= params::kCount ||
+           (params::index_of(params::kTable[i].id) == i && index_of_matches_table(i + 1));
+}
+static_assert(index_of_matches_table(0), "params::index_of disagrees with params::kTable");
+}  // namespace
+
+// At run time a scan of the table's id column (~30 B) instead of the switch (~210 B on the AVR).
+int16_t params_index(uint8_t id) {
+    for (uint8_t i = 0; i < params::kCount; ++i) {
+        if (fd_pgm_read_u8(&params::kTable[i].id) == id) {
+            return i;
+        }
+    }
+    return -1;
+}
 
 void params_defaults(ParamStore* p) {
     for (uint8_t i = 0; i < params::kCount; ++i) {

@@ -100,6 +100,7 @@ int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
     return fx_clampi(p + i + d, -c->out_max, c->out_max);
 }
 
+__attribute__((noinline))
 void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t u_target) {
     e = fx_clamp(e, -c->in_max, c->in_max);
     const int32_t kp = fx_clamp(g->kp, -c->k_max, c->k_max);

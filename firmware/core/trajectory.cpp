@@ -11,7 +11,7 @@ namespace {
 
 constexpr uint32_t kB32PerRad = 683565276UL;  // 2^32 / (2 pi)
 
-void set_origin(TrajState* t, int32_t x0, int32_t y0, uint32_t th0) {
+__attribute__((noinline)) void set_origin(TrajState* t, int32_t x0, int32_t y0, uint32_t th0) {
     t->x0_mm_q10 = x0;
     t->y0_mm_q10 = y0;
     t->theta0_b32 = th0;

@@ -8,26 +8,6 @@ namespace fd {
 
 namespace {
 constexpr int32_t kMaxWheelMmS = 4096;  // speed clamp, mm/s
-constexpr int32_t kMaxWheelErrMmS = 1024;  // |error| clamp for the PI (k_max = 2^21)
-}
-
-void wheel_config(WheelConfig* c, int32_t deadband_q15, int32_t kv_q8, int32_t kp_q8,
-                  int32_t ki_q8, int32_t i_max_q15, int32_t duty_max_q15, uint8_t inner_mode,
-                  int32_t flc_gain_q8, int32_t supply_mv, uint16_t rate_hz) {
-    c->duty_max_q15 = fx_clamp(duty_max_q15, 0, 32767);
-    c->deadband_q15 = fx_clamp(deadband_q15, 0, c->duty_max_q15);
-    c->kv_q8 = fx_clamp(kv_q8, 0, INT32_C(1) << 16);
-    pid_config(&c->pi, fx_clamp(i_max_q15, 0, 32767), c->duty_max_q15, 0, rate_hz, 8, kMaxWheelErrMmS);
-    c->g.kp = kp_q8;
-    c->g.ki = ki_q8;
-    c->g.kd = 0;
-    c->inner_mode = inner_mode == kInnerFlc ? kInnerFlc : kInnerPi;
-    c->flc_gain_q8 = fx_clamp(flc_gain_q8, 0, 4096);
-    if (supply_mv < 1000) {
-        supply_mv = 1000;
-    }
-    // duty_q15 per volt Q12, in Q8: 32768 / V_supply / 4096 * 256 = 2048000 / supply_mv
-    c->flc_k_q8 = (int32_t)(INT32_C(2048000) / supply_mv);
 }
 
 int32_t wheel_rpm_factor(int32_t wheel_diam_um) {
@@ -52,13 +32,13 @@ void wheel_clear_integral(WheelState* s) {
 }
 
 int32_t wheel_feedforward_q15(const WheelConfig* c, int32_t target_mm_s_q10) {
-    const int32_t v_mm_s = fx_clamp(fx_asr(target_mm_s_q10 + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
+    const int32_t v_mm_s = fx_clampi(fx_asr(target_mm_s_q10 + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
     if (v_mm_s == 0) {
         return 0;
     }
     const int32_t back_emf = (v_mm_s * c->kv_q8 + 128) >> 8;
     const int32_t ff = back_emf + (v_mm_s > 0 ? c->deadband_q15 : -c->deadband_q15);
-    return fx_clamp(ff, -c->duty_max_q15, c->duty_max_q15);
+    return fx_clampi(ff, -c->duty_max_q15, c->duty_max_q15);
 }
 
 int32_t wheel_step(WheelState* s, const WheelConfig* c, int32_t rpm_factor_q16,

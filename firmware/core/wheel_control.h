@@ -34,12 +34,11 @@ struct WheelState {
     int32_t duty_q15;     // last output
 };
 
-// Gains and limits: deadband and duty_max as duty fractions Q15; kv as duty_q15 per mm/s Q8;
-// kp (duty_q15 per mm/s) and ki (duty_q15 per mm/s per s) in Q8; i_max as duty Q15;
-// supply_mv for the FLC's volts -> duty scaling.
-void wheel_config(WheelConfig* c, int32_t deadband_q15, int32_t kv_q8, int32_t kp_q8,
-                  int32_t ki_q8, int32_t i_max_q15, int32_t duty_max_q15, uint8_t inner_mode,
-                  int32_t flc_gain_q8, int32_t supply_mv, uint16_t rate_hz);
+// The configuration is filled from the parameters by app_apply_params (app.cpp, table-driven):
+// deadband and duty_max as duty fractions Q15; kv as duty_q15 per mm/s Q8; kp (duty_q15 per
+// mm/s) and ki (duty_q15 per mm/s per s) in Q8; the PI's integral limit = duty_max, its input
+// clamp kMaxWheelErrMmS; flc_k_q8 = 2048000 / supply_mv (supply >= 1000 mV).
+constexpr int32_t kMaxWheelErrMmS = 1024;  // |error| clamp for the PI (k_max = 2^21)
 // The FLC's speed conversion for a wheel of this diameter: RPM Q4 per mm/s, in Q16.
 int32_t wheel_rpm_factor(int32_t wheel_diam_um);
 void wheel_reset(WheelState* s);
