@@ -9,9 +9,9 @@ namespace fd {
 namespace {
 
 // K_base (Q12, <= 2^15) times a factor (Q13, <= 2^15): the product fits 31 bits.
-// Out of line: three calls a step, -124 B for ~70 cycles.
+// Out of line: three calls a step, -124 B for ~70 cycles. f_q13 is int16_t: a 32 x 16 product.
 __attribute__((noinline)) int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
-    return fx_asr(k_q12 * (int32_t)f_q13 + 4096, 13);
+    return fx_asr(fx_mul32x16(k_q12, f_q13) + 4096, 13);
 }
 
 int32_t rate_limit(int32_t prev, int32_t next, int32_t step) {
@@ -73,7 +73,8 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         const int32_t vr_sin = fx_mul_q15(ref->v_mm_s_q10, trig_sin_q15((uint32_t)s->err.eth_b32));
         const int32_t ex_mm = fx_clampi(fx_asr(s->err.ex_mm_q10, 10), -2000, 2000);
         const int32_t om = fx_clampi(odo->omega_rad_s_q15, -(INT32_C(1) << 18), INT32_C(1) << 18);
-        const int32_t om_ex = fx_asr(om * ex_mm, 5);  // rad/s Q15 * mm -> mm/s Q10
+        // rad/s Q15 * mm -> mm/s Q10; |ex_mm| <= 2000: a 32 x 16 product
+        const int32_t om_ex = fx_asr(fx_mul32x16(om, (int16_t)ex_mm), 5);
         s->e_q15 = fx_norm_q15(s->err.ey_mm_q10, c->e_max_mm_q10, c->e_norm_k);
         s->de_q15 = fx_norm_q15(vr_sin - om_ex, c->de_max_mm_s_q10, c->de_norm_k);
 
@@ -93,7 +94,7 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         // v = v_r cos(e_theta) + k_x e_x, with e_x in mm Q4 (|.| <= 2^14) times k_x Q12
         const int32_t ex_q4 = fx_clampi(fx_asr(s->err.ex_mm_q10, 6), -16000, 16000);
         v = fx_mul_q15(ref->v_mm_s_q10, trig_cos_q15((uint32_t)s->err.eth_b32)) +
-            fx_asr(ex_q4 * c->kx_q12 + 32, 6);
+            fx_asr(fx_mul32x16(c->kx_q12, (int16_t)ex_q4) + 32, 6);  // |ex_q4| <= 16000
     } else {
         // Velocity reference only (idle or streamed twist): no pose loop, no integral.
         pid_reset(&s->outer);
@@ -114,8 +115,9 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
     s->v_cmd_mm_s_q10 = v;
     s->omega_cmd_rad_s_q15 = w;
 
-    // omega [rad/s Q15] * b/2 [mm Q4] = mm/s Q19 -> Q10
-    const int32_t dw = fx_asr(w * c->half_base_mm_q4 + 256, 9);
+    // omega [rad/s Q15] * b/2 [mm Q4] = mm/s Q19 -> Q10; b/2 in [1, 8191] (app_apply_params'
+    // clamp): a 32 x 16 product
+    const int32_t dw = fx_asr(fx_mul32x16(w, (int16_t)c->half_base_mm_q4) + 256, 9);
     s->vl_target_mm_s_q10 = v - dw;
     s->vr_target_mm_s_q10 = v + dw;
     if (!ref->has_pose && v == 0 && w == 0) {

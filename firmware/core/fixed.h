@@ -150,6 +150,34 @@ __attribute__((always_inline)) static inline int32_t fx_mulsu16(int16_t a, uint1
 #endif
 }
 
+// 32 x 16 products: the low 32 bits of a * b, for a 16-bit b (the call site says why it fits).
+// avr-gcc 5.4 with LTO calls the 32 x 32 __mulsi3 (~70 cycles) for these once b has been an
+// int32_t; on the AVR they call libgcc's own 16 x 32 routines directly (__mulshisi3 /
+// __muluhisi3, ~40 cycles; R25:R22 = R27:R26 * R21:R18, clobber r0 only, r1 cleared), the
+// routines gcc uses when it sees the 16-bit operand. Same product, so the same bits.
+__attribute__((always_inline)) static inline int32_t fx_mul32x16(int32_t a, int16_t b) {
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+    register int32_t r __asm__("r22");
+    register int32_t ra __asm__("r18") = a;
+    register int16_t rb __asm__("r26") = b;
+    __asm__("call __mulshisi3" : "=r"(r) : "r"(ra), "r"(rb) : "r0");
+    return r;
+#else
+    return a * (int32_t)b;
+#endif
+}
+__attribute__((always_inline)) static inline int32_t fx_mul32x16u(int32_t a, uint16_t b) {
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+    register int32_t r __asm__("r22");
+    register int32_t ra __asm__("r18") = a;
+    register uint16_t rb __asm__("r26") = b;
+    __asm__("call __muluhisi3" : "=r"(r) : "r"(ra), "r"(rb) : "r0");
+    return r;
+#else
+    return a * (int32_t)b;
+#endif
+}
+
 // The helpers are out of line (fixed.cpp): on the AVR every inlined 32-bit clamp costs ~30 bytes
 // of flash, and the budget is flash, not cycles.
 

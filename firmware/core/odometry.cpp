@@ -83,31 +83,38 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
     s->enc_prev_l = enc_l;
     s->enc_prev_r = enc_r;
 
-    const int32_t sl_q20 = dl * c->mm_q20_per_count_l;
-    const int32_t sr_q20 = dr * c->mm_q20_per_count_r;
+    // |dl|, |dr| <= kOdometryMaxCountsPerTick = 64 (clamp_delta): 32 x 16 products, the same
+    // low 32 bits as the 32 x 32 ones (fx_mul32x16)
+    const int32_t sl_q20 = fx_mul32x16(c->mm_q20_per_count_l, (int16_t)dl);
+    const int32_t sr_q20 = fx_mul32x16(c->mm_q20_per_count_r, (int16_t)dr);
     const int32_t sl_q10 = fx_asr(sl_q20 + 512, 10);
     const int32_t sr_q10 = fx_asr(sr_q20 + 512, 10);
     const int32_t s_q10 = fx_asr(sl_q20 + sr_q20 + 1024, 11);  // mean travel
-    const uint32_t dth = (uint32_t)(dr * c->b32_per_count_r) - (uint32_t)(dl * c->b32_per_count_l);
+    const uint32_t dth = (uint32_t)fx_mul32x16(c->b32_per_count_r, (int16_t)dr) -
+                         (uint32_t)fx_mul32x16(c->b32_per_count_l, (int16_t)dl);
     const int32_t half = (int32_t)dth >> 1;
 
     // sinc(h) = sin(h)/h ~ 1 - h^2/6 + h^4/120 (error < 2e-4 at |h| = 1 rad, < 1e-9 at 0.05 rad)
     const int32_t h = fx_clampi(trig_b32_to_rad_q15(half), -32768, 32768);
-    const int32_t h2 = fx_asr(h * h, 15);
-    const int32_t h4 = fx_asr(h2 * h2, 15);
-    const int32_t sinc = 32768 - fx_asr(h2 * 5461 + 16384, 15) + fx_asr(h4 * 273 + 16384, 15);
+    // 32 x 16 products: |h| <= 2^15, 0 <= h2, h4 <= 2^15 (fit 16 bits unsigned), and
+    // 27307 <= sinc <= 32768 (unsigned 16 bits)
+    const uint16_t ah = (uint16_t)(h < 0 ? -h : h);
+    const int32_t h2 = fx_asr(fx_mul32x16u(ah, ah), 15);
+    const int32_t h4 = fx_asr(fx_mul32x16u(h2, (uint16_t)h2), 15);
+    const int32_t sinc = 32768 - fx_asr(fx_mul32x16(h2, 5461) + 16384, 15) +
+                         fx_asr(fx_mul32x16(h4, 273) + 16384, 15);
 
     const uint32_t mid = s->theta_b32 + (uint32_t)half;
-    const int32_t cx = fx_asr(trig_cos_q15(mid) * sinc + 16384, 15);
-    const int32_t cy = fx_asr(trig_sin_q15(mid) * sinc + 16384, 15);
+    const int32_t cx = fx_asr(fx_mul32x16u(trig_cos_q15(mid), (uint16_t)sinc) + 16384, 15);
+    const int32_t cy = fx_asr(fx_mul32x16u(trig_sin_q15(mid), (uint16_t)sinc) + 16384, 15);
     s->x_mm_q10 += fx_mul_q15(s_q10, cx);
     s->y_mm_q10 += fx_mul_q15(s_q10, cy);
     s->theta_b32 += dth;
 
-    const int32_t rate = (int32_t)c->rate_hz;
-    s->v_l_mm_s_q10 = sl_q10 * rate;
-    s->v_r_mm_s_q10 = sr_q10 * rate;
-    s->omega_rad_s_q15 = trig_b32_to_rad_q15((int32_t)dth) * rate;
+    const uint16_t rate = c->rate_hz;  // uint16_t: 32 x 16 products
+    s->v_l_mm_s_q10 = fx_mul32x16u(sl_q10, rate);
+    s->v_r_mm_s_q10 = fx_mul32x16u(sr_q10, rate);
+    s->omega_rad_s_q15 = fx_mul32x16u(trig_b32_to_rad_q15((int32_t)dth), rate);
 }
 
 }  // namespace fd

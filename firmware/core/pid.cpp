@@ -18,6 +18,23 @@ int32_t asr_gain(int32_t x, uint8_t sh) {
     return x >> sh;
 }
 
+// k * x (the low 32 bits, as the plain product). The inputs are clamped to +-in_max, which the
+// app sets to 32768 (outer loop) or kMaxWheelErrMmS = 1024 (wheel PI): |x| fits 16 bits
+// unsigned, so on the AVR a 32 x 16 product of |x| negated for x < 0 (-(k |x|) = k x mod
+// 2^32), with the 32 x 32 product kept for a larger in_max.
+__attribute__((always_inline)) inline int32_t mul_in(int32_t k, int32_t x) {
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+    const uint32_t ax = x < 0 ? 0U - (uint32_t)x : (uint32_t)x;
+    if ((uint16_t)(ax >> 16) != 0U) {
+        return k * x;
+    }
+    const uint32_t p = (uint32_t)fx_mul32x16u(k, (uint16_t)ax);
+    return (int32_t)(x < 0 ? 0U - p : p);
+#else
+    return k * x;
+#endif
+}
+
 }  // namespace
 
 void pid_reset(PidState* s) {
@@ -65,27 +82,30 @@ int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
     const int32_t half = c->half;  // precomputed: a variable shift loops on the AVR
 
     if (!has_de) {
-        de = s->has_prev ? (e - s->e_prev) * (int32_t)c->rate_hz : 0;
+        // rate_hz is 16 bits (uint16_t): a 32 x 16 product, the same low 32 bits
+        de = s->has_prev ? fx_mul32x16u(e - s->e_prev, c->rate_hz) : 0;
     }
     de = fx_clampi(de, -c->in_max, c->in_max);
     s->e_prev = e;
     s->has_prev = 1;
 
-    const int32_t p = asr_gain(kp * e + half, sh);
-    const int32_t d_raw = asr_gain(kd * de + half, sh);
+    const int32_t p = asr_gain(mul_in(kp, e) + half, sh);
+    const int32_t d_raw = asr_gain(mul_in(kd, de) + half, sh);
     // d_filt += a (d_raw - d_filt); the step is clamped to 2^16 so that the product fits.
     const int32_t dd = fx_clampi(d_raw - s->d_filt, -(INT32_C(1) << 16), INT32_C(1) << 16);
     if (c->d_alpha_q15 >= 32767) {
         s->d_filt = d_raw;  // unfiltered (N = 0)
     } else {
-        s->d_filt += fx_asr(dd * (int32_t)c->d_alpha_q15 + 16384, 15);
+        // d_alpha_q15 is int16_t (0 <= a <= 32767): a 32 x 16 product, |dd| <= 2^16
+        s->d_filt += fx_asr(fx_mul32x16(dd, c->d_alpha_q15) + 16384, 15);
     }
     const int32_t d = s->d_filt;
 
     // Integral increment: (K_i e) per second times T, kept with 8 extra fraction bits.
     const int32_t lim = (INT32_C(1) << 20) - 1;
-    const int32_t rate = fx_clampi(asr_gain(ki * e, sh), -lim, lim);  // output units per second
-    const int32_t inc_q8 = (rate * (int32_t)c->dt_q16) >> 8;  // |.| <= 2^20 * 2^11 / 2^8
+    const int32_t rate = fx_clampi(asr_gain(mul_in(ki, e), sh), -lim, lim);  // output units per second
+    // dt_q16 is uint16_t (<= 2048): a 32 x 16 product
+    const int32_t inc_q8 = fx_mul32x16u(rate, c->dt_q16) >> 8;  // |.| <= 2^20 * 2^11 / 2^8
     const int32_t i_lim_q8 = c->i_max * 256;
     const int32_t i_now = s->i_q8 >> 8;
     const int32_t u_unsat = p + i_now + d;

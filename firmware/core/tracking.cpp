@@ -21,7 +21,8 @@ TrackErr tracking_errors(int32_t x_mm_q10, int32_t y_mm_q10, uint32_t theta_b32,
     e.eth_rad_q15 = trig_b32_to_rad_q15(e.eth_b32);
     const int32_t alpha = fx_clampi(alpha_mm_per_rad, 0, 10000);
     // alpha [mm/rad] * |e_theta| [rad Q15] = mm Q15 -> Q10
-    const int32_t ang = fx_asr(alpha * fx_abs(e.eth_rad_q15) + 16, 5);
+    // 0 <= alpha <= 10000: a 32 x 16 product
+    const int32_t ang = fx_asr(fx_mul32x16(fx_abs(e.eth_rad_q15), (int16_t)alpha) + 16, 5);
     e.e_comp_mm_q10 = (int32_t)trig_hypot(e.ex_mm_q10, e.ey_mm_q10) + ang;
     return e;
 }

@@ -36,7 +36,8 @@ int32_t wheel_feedforward_q15(const WheelConfig* c, int32_t target_mm_s_q10) {
     if (v_mm_s == 0) {
         return 0;
     }
-    const int32_t back_emf = (v_mm_s * c->kv_q8 + 128) >> 8;
+    // |v_mm_s| <= kMaxWheelMmS = 4096: a 32 x 16 product
+    const int32_t back_emf = (fx_mul32x16(c->kv_q8, (int16_t)v_mm_s) + 128) >> 8;
     const int32_t ff = back_emf + (v_mm_s > 0 ? c->deadband_q15 : -c->deadband_q15);
     return fx_clampi(ff, -c->duty_max_q15, c->duty_max_q15);
 }
@@ -52,7 +53,9 @@ int32_t wheel_step(WheelState* s, const WheelConfig* c, int32_t rpm_factor_q16,
         const int32_t m_mm = fx_clampi(fx_asr(measured_mm_s_q10 + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
         // k ~ 2^17.8 for an 85 mm wheel, clamped to 2^18: |m - t| <= 2^13 times k/4 fits 31 bits
         const int32_t k = fx_clampi(rpm_factor_q16, 0, INT32_C(1) << 18);
-        const int32_t err_rpm_q4 = (int32_t)(((m_mm - t_mm) * (k >> 2) + (1 << 13)) >> 14);
+        // |m - t| <= 2 kMaxWheelMmS = 8192: a 32 x 16 product
+        const int32_t err_rpm_q4 =
+            (int32_t)((fx_mul32x16(k >> 2, (int16_t)(m_mm - t_mm)) + (1 << 13)) >> 14);
         const int32_t dv_q12 = motor_flc_volts_q12(kMotorFlcCenterRpmQ4 + err_rpm_q4) -
                                kMotorFlcNeutralVoltsQ12;
         // duty step = gain * dV * (32768 / V_supply): (dv * gain) >> 8 (<= 2^18), * k_q8 >> 8
