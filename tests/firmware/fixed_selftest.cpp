@@ -2,7 +2,8 @@
 // the ATmega328P with the firmware's flags) on inputs placed in RAM by the simavr test
 // (test_fixed_avr.py), so the AVR-only code paths (inline/naked assembly) are checked against
 // the exact arithmetic. Protocol: the test writes fd_t_n pairs into fd_t_a / fd_t_q, sets
-// fd_t_cmd = 1 and runs until the program has cleared it; results are in fd_t_r.
+// fd_t_cmd to the operation (1 fx_mul_q15, 2 fx_mul32x16, 3 fx_mul32x16u) and runs until the
+// program has cleared it; results are in fd_t_r.
 #include <stdint.h>
 
 #include "fixed.h"
@@ -17,10 +18,17 @@ int32_t fd_t_r[48];
 
 int main(void) {
     for (;;) {
-        if (fd_t_cmd == 1) {
+        const uint8_t op = fd_t_cmd;
+        if (op != 0) {
             const uint8_t n = fd_t_n;
             for (uint8_t i = 0; i < n; ++i) {
-                fd_t_r[i] = fd::fx_mul_q15(fd_t_a[i], fd_t_q[i]);
+                if (op == 1) {
+                    fd_t_r[i] = fd::fx_mul_q15(fd_t_a[i], fd_t_q[i]);
+                } else if (op == 2) {
+                    fd_t_r[i] = fd::fx_mul32x16(fd_t_a[i], (int16_t)fd_t_q[i]);
+                } else {
+                    fd_t_r[i] = fd::fx_mul32x16u(fd_t_a[i], (uint16_t)fd_t_q[i]);
+                }
             }
             fd_t_cmd = 0;
         }

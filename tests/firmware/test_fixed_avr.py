@@ -2,7 +2,9 @@
 
 fx_mul_q15 has an AVR-only assembly fast path (firmware/core/fixed.cpp); the host build uses C.
 Both must give round-half-up(a q / 2^15) (floor of (a q + 2^14) / 2^15) for the documented
-range |a| < 2^30, |q| <= 2^16, so host and AVR stay bit-identical.
+range |a| < 2^30, |q| <= 2^16, so host and AVR stay bit-identical. fx_mul32x16 / fx_mul32x16u
+(firmware/core/fixed.h) call libgcc's 16x32 routines on the AVR and must give the low 32 bits
+of the product, as the plain 32x32 multiply they replace.
 """
 
 from __future__ import annotations
@@ -46,10 +48,25 @@ def _symbols(elf: Path) -> dict[str, int]:
     return syms
 
 
-def _exact(a: int, q: int) -> int:
-    r = (a * q + (1 << 14)) >> 15  # Python >> is floor
+def _wrap32(r: int) -> int:
     r &= 0xFFFFFFFF
     return r - (1 << 32) if r & 0x80000000 else r
+
+
+def _exact(a: int, q: int) -> int:
+    return _wrap32((a * q + (1 << 14)) >> 15)  # Python >> is floor
+
+
+def _mul_cases(unsigned: bool) -> list[tuple[int, int]]:
+    rng = random.Random(5 + unsigned)
+    lo, hi = (0, 65535) if unsigned else (-32768, 32767)
+    edges_a = [0, 1, -1, 255, -256, 32767, -32768, 65535, -65536, 2**31 - 1, -(2**31),
+               0x12345678, -0x12345678]  # fmt: skip
+    edges_b = [lo, hi, 0, 1, 2, 255, 256, 1000, 32767] + ([] if unsigned else [-1, -2, -1000])
+    cases = [(a, b) for a in edges_a for b in edges_b]
+    for _ in range(2000):
+        cases.append((rng.randint(-(2**31), 2**31 - 1), rng.randint(lo, hi)))
+    return cases
 
 
 def _cases() -> list[tuple[int, int]]:
@@ -68,7 +85,16 @@ def _cases() -> list[tuple[int, int]]:
     return cases
 
 
-def test_fx_mul_q15_on_the_avr_is_exact(fixed_elf: Path, harness_lib: Path) -> None:
+OPS = {
+    "fx_mul_q15": (1, _cases, _exact),
+    "fx_mul32x16": (2, lambda: _mul_cases(False), lambda a, b: _wrap32(a * b)),
+    "fx_mul32x16u": (3, lambda: _mul_cases(True), lambda a, b: _wrap32(a * b)),
+}
+
+
+@pytest.mark.parametrize("name", sorted(OPS))
+def test_fixed_point_on_the_avr_is_exact(fixed_elf: Path, harness_lib: Path, name: str) -> None:
+    op, make_cases, exact = OPS[name]
     syms = _symbols(fixed_elf)
     sim = SimAVR(fixed_elf, lib=harness_lib)
     try:
@@ -82,7 +108,7 @@ def test_fx_mul_q15_on_the_avr_is_exact(fixed_elf: Path, harness_lib: Path) -> N
             v = sum(sim.read(addr + k) << (8 * k) for k in range(4))
             return v - (1 << 32) if v & 0x80000000 else v
 
-        cases = _cases()
+        cases = make_cases()
         bad = []
         for i in range(0, len(cases), BATCH):
             batch = cases[i : i + BATCH]
@@ -90,7 +116,7 @@ def test_fx_mul_q15_on_the_avr_is_exact(fixed_elf: Path, harness_lib: Path) -> N
                 put32(syms["fd_t_a"] + 4 * j, a)
                 put32(syms["fd_t_q"] + 4 * j, q)
             sim.write(syms["fd_t_n"], len(batch))
-            sim.write(syms["fd_t_cmd"], 1)
+            sim.write(syms["fd_t_cmd"], op)
             for _ in range(200):
                 sim.run(5000)
                 if sim.read(syms["fd_t_cmd"]) == 0:
@@ -99,8 +125,8 @@ def test_fx_mul_q15_on_the_avr_is_exact(fixed_elf: Path, harness_lib: Path) -> N
                 pytest.fail("the AVR test program did not finish a batch")
             for j, (a, q) in enumerate(batch):
                 got = get32(syms["fd_t_r"] + 4 * j)
-                if got != _exact(a, q):
-                    bad.append((a, q, got, _exact(a, q)))
+                if got != exact(a, q):
+                    bad.append((a, q, got, exact(a, q)))
         assert not bad, bad[:10]
     finally:
         sim.close()
