@@ -28,6 +28,11 @@ def rad_to_b32(rad: float) -> int:
     return round(rad * B32_PER_RAD) % (1 << 32)
 
 
+def pose_to_core(x_m: float, y_m: float, theta_rad: float) -> tuple[int, int, int]:
+    """A pose in the core's formats: x, y [mm Q10] and heading [binary angle]."""
+    return round(x_m * 1000 * Q10), round(y_m * 1000 * Q10), rad_to_b32(theta_rad)
+
+
 def b32_to_rad(b32: int) -> float:
     """A binary angle (any int, taken modulo 2^32) to radians in [-pi, pi)."""
     v = b32 % (1 << 32)
@@ -104,9 +109,7 @@ class Core:
         self._lib.fd_core_estop(self._ptr)
 
     def set_pose(self, x_m: float, y_m: float, theta_rad: float) -> None:
-        self._lib.fd_core_set_pose(
-            self._ptr, round(x_m * 1000 * Q10), round(y_m * 1000 * Q10), rad_to_b32(theta_rad)
-        )
+        self._lib.fd_core_set_pose(self._ptr, *pose_to_core(x_m, y_m, theta_rad))
 
     def start_trajectory(
         self,
@@ -120,14 +123,11 @@ class Core:
         origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
     ) -> bool:
         """Start a trajectory with its origin at ``origin`` (x [m], y [m], theta [rad])."""
-        x0, y0, th0 = origin
         return bool(
             self._lib.fd_core_start_traj(
                 self._ptr,
                 kind,
-                round(x0 * 1000 * Q10),
-                round(y0 * 1000 * Q10),
-                rad_to_b32(th0),
+                *pose_to_core(*origin),
                 speed_mm_s,
                 radius_mm,
                 length_mm,
@@ -261,14 +261,11 @@ class Trajectory:
         laps: int = 0,
         origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
     ) -> bool:
-        x0, y0, th0 = origin
         return bool(
             self._lib.fd_traj_start(
                 self._st,
                 kind,
-                round(x0 * 1000 * Q10),
-                round(y0 * 1000 * Q10),
-                rad_to_b32(th0),
+                *pose_to_core(*origin),
                 speed_mm_s,
                 radius_mm,
                 length_mm,
