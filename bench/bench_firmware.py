@@ -59,6 +59,13 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="never ARM: the step is odometry, the idle reference and telemetry only",
     )
+    ap.add_argument(
+        "--profile",
+        type=int,
+        metavar="N",
+        default=0,
+        help="also print the N functions that take most of the step's cycles (flat profile)",
+    )
     args = ap.parse_args(argv)
     elf = Path(args.elf)
     sim = SimAVR(elf)
@@ -91,6 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     sim.run(TICK)
     sim.watch_pin("B5")
     sim.edges()
+    if args.profile:
+        sim.profile_start("PORTB", 1 << 5)
     v = [0.0, 0.0]
     alpha = 1 - math.exp(-0.02 / TAU_S)
     tlm = []
@@ -127,7 +136,35 @@ def main(argv: list[str] | None = None) -> int:
     print(f"flash {flash} B (budget 16384), static RAM {ram} B (budget 1024)")
     load, load_max = 100 * mean / TICK, 100 * worst / TICK
     print(f"CPU load of the step at 50 Hz: {load:.2f} % (worst {load_max:.2f} %)")
+    if args.profile:
+        print_profile(elf, sim.profile(), len(widths), args.profile)
     return 0
+
+
+def functions(elf: Path) -> list[tuple[int, int, str]]:
+    """(start, size, demangled name) of the ELF's code symbols, by address."""
+    out = subprocess.run(
+        ["avr-nm", "-C", "-S", "--size-sort", str(elf)], capture_output=True, text=True, check=True
+    ).stdout
+    syms = []
+    for line in out.splitlines():
+        parts = line.split(maxsplit=3)
+        if len(parts) == 4 and parts[2] in "TtWw":
+            syms.append((int(parts[0], 16), int(parts[1], 16), parts[3]))
+    return sorted(syms)
+
+
+def print_profile(elf: Path, prof: dict[int, int], steps: int, top: int) -> None:
+    """Flat profile: cycles a step per function (self time; inlined code counts to its caller)."""
+    syms = functions(elf)
+    per: dict[str, int] = {}
+    for pc, cycles in prof.items():
+        name = next((n for a, z, n in syms if a <= pc < a + z), f"?{pc:#06x}")
+        per[name] = per.get(name, 0) + cycles
+    total = sum(per.values())
+    print(f"profile (self cycles a step, {steps} steps): total {total / steps:.0f}")
+    for name, cycles in sorted(per.items(), key=lambda kv: -kv[1])[:top]:
+        print(f"  {cycles / steps:8.0f}  {100 * cycles / total:5.1f} %  {name[:100]}")
 
 
 if __name__ == "__main__":

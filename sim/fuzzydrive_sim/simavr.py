@@ -167,6 +167,10 @@ _SIGS: dict[str, tuple[object, list[object]]] = {
         [ctypes.c_void_p, ctypes.c_uint16, _u8p, ctypes.c_uint16],
     ),
     "fd_sim_eeprom_size": (ctypes.c_uint16, [ctypes.c_void_p]),
+    "fd_sim_profile": (
+        ctypes.c_int,
+        [ctypes.c_void_p, _u64p, ctypes.c_uint32, ctypes.c_uint16, ctypes.c_uint8],
+    ),
 }
 
 _lib_cache: dict[Path, ctypes.CDLL] = {}
@@ -218,6 +222,7 @@ class SimAVR:
         self._h: int | None = handle
         self.frequency_hz = frequency_hz
         self.elf = path
+        self._prof: ctypes.Array[ctypes.c_uint64] | None = None
 
     # ---- life cycle ----
     def close(self) -> None:
@@ -337,6 +342,26 @@ class SimAVR:
         """Write a data-space byte (registers go through simavr's I/O handlers)."""
         addr = REG[reg] if isinstance(reg, str) else reg
         self._lib.fd_sim_write_mem(self._handle, addr, value & 0xFF)
+
+    # ---- cycle profile ----
+    def profile_start(self, gate_reg: str | int, gate_mask: int, words: int = 16384) -> None:
+        """Count the cycles of every instruction executed while ``gate_reg & gate_mask`` is
+        set, per flash word (``profile()`` reads them). Restarting clears the counts."""
+        addr = REG[gate_reg] if isinstance(gate_reg, str) else gate_reg
+        self._prof = (ctypes.c_uint64 * words)()
+        if self._lib.fd_sim_profile(self._handle, self._prof, words, addr, gate_mask) != 0:
+            self._prof = None
+            raise SimAVRError(self._lib.fd_sim_last_error().decode())
+
+    def profile(self) -> dict[int, int]:
+        """Cycles per instruction byte address since ``profile_start`` (non-zero entries)."""
+        if self._prof is None:
+            return {}
+        return {2 * i: int(c) for i, c in enumerate(self._prof) if c}
+
+    def profile_stop(self) -> None:
+        """Stop counting (the counts stay readable until the next ``profile_start``)."""
+        self._lib.fd_sim_profile(self._handle, None, 0, 0, 0)
 
     def watch_pin(self, pin: str) -> None:
         """Start recording ``pin``'s level changes with their cycle (one pin at a time)."""

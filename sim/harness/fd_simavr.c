@@ -48,6 +48,10 @@ struct fd_sim {
     uint32_t resets;
     uint8_t ext_mask[12], ext_value[12]; /* externally driven pins per port 'A'..'L' */
     void (*core_reset)(avr_t *avr);
+    uint64_t *prof;       /* cycles per flash word while the gate bit is set (NULL: off) */
+    uint32_t prof_words;
+    uint16_t prof_addr;   /* data-space address of the gate register */
+    uint8_t prof_mask;
 };
 
 static char g_error[256];
@@ -301,11 +305,35 @@ int fd_sim_run(fd_sim_t *s, uint64_t cycles) {
     const avr_cycle_count_t end = avr->cycle + cycles;
     int state = avr->state;
     uart_pump(s);
+    if (s->prof) {
+        while (avr->cycle < end) {
+            const uint32_t pc = avr->pc >> 1;
+            const avr_cycle_count_t before = avr->cycle;
+            const int gated = (avr->data[s->prof_addr] & s->prof_mask) != 0;
+            state = avr_run(avr);
+            if (gated && pc < s->prof_words) s->prof[pc] += avr->cycle - before;
+            if (state == cpu_Done || state == cpu_Crashed) break;
+        }
+        return state;
+    }
     while (avr->cycle < end) {
         state = avr_run(avr);
         if (state == cpu_Done || state == cpu_Crashed) break;
     }
     return state;
+}
+
+int fd_sim_profile(fd_sim_t *s, uint64_t *hist, uint32_t words, uint16_t gate_addr,
+                   uint8_t gate_mask) {
+    if (hist && (gate_addr > s->avr->ramend || words == 0)) {
+        set_error("profile: bad gate address 0x%x or empty histogram", gate_addr);
+        return -1;
+    }
+    s->prof = hist;
+    s->prof_words = hist ? words : 0;
+    s->prof_addr = gate_addr;
+    s->prof_mask = gate_mask;
+    return 0;
 }
 
 uint64_t fd_sim_cycle(const fd_sim_t *s) { return s->avr->cycle; }

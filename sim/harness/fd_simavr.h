@@ -47,6 +47,13 @@ void fd_sim_reset(fd_sim_t *s);
 /* Number of watchdog or other resets seen since create (avr_reset calls). */
 uint32_t fd_sim_reset_count(const fd_sim_t *s);
 
+/* Cycle profile: while (data[gate_addr] & gate_mask) != 0 before an instruction, its cycles
+ * (including any interrupt entry it triggers) are added to hist[pc / 2] (flash word index,
+ * words entries; the caller owns the array and keeps it alive). hist NULL turns it off.
+ * Returns 0, or -1 for a bad gate address. */
+int fd_sim_profile(fd_sim_t *s, uint64_t *hist, uint32_t words, uint16_t gate_addr,
+                   uint8_t gate_mask);
+
 /* Program counter [byte address]. Setting it (e.g. to avr-libc's _exit: cli + endless loop)
  * simulates a hung firmware, for watchdog tests. */
 uint32_t fd_sim_pc(const fd_sim_t *s);

@@ -135,3 +135,25 @@ def test_pty_bridge_serves_the_firmware(firmware_elf: Path, harness_lib: Path) -
         sim.close()
     hellos = [m for m in DEFAULT.decode_frames(bytes(got)) if m.name == "HELLO"]
     assert len(hellos) >= 2  # boot + the requested one
+
+
+def test_profile_counts_the_cycles_while_the_gate_bit_is_set(sim: SimAVR) -> None:
+    # The selftest toggles B5 (PORTB bit 5) every tick: the profile gated on it must hold the
+    # cycles of the high intervals, and nothing while the gate is off or after profile_stop.
+    sim.run(320_000 * 2)
+    sim.watch_pin("B5")
+    sim.profile_start("PORTB", 1 << 5)
+    sim.run(320_000 * 8 + 1000)
+    sim.profile_stop()
+    edges = sim.edges()
+    high = sum(b[0] - a[0] for a, b in itertools.pairwise(edges) if a[1] == 1)
+    if edges and edges[-1][1] == 1:
+        high += sim.cycle - edges[-1][0]
+    if edges and edges[0][1] == 0:  # high since before the watch started
+        high += edges[0][0] - (sim.cycle - 320_000 * 8 - 1000)
+    counted = sum(sim.profile().values())
+    assert high > 320_000 * 3
+    assert abs(counted - high) <= 8 * len(edges) + 8  # an instruction either side of an edge
+    sim.run(320_000 * 2)
+    assert sum(sim.profile().values()) == counted
+    assert all(addr % 2 == 0 for addr in sim.profile())
