@@ -2,8 +2,9 @@
 // the ATmega328P with the firmware's flags) on inputs placed in RAM by the simavr test
 // (test_fixed_avr.py), so the AVR-only code paths (inline/naked assembly) are checked against
 // the exact arithmetic. Protocol: the test writes fd_t_n pairs into fd_t_a / fd_t_q, sets
-// fd_t_cmd to the operation (1 fx_mul_q15, 2 fx_mul32x16, 3 fx_mul32x16u) and runs until the
-// program has cleared it; results are in fd_t_r.
+// fd_t_cmd to the operation (1 fx_mul_q15, 2 fx_mul32x16, 3 fx_mul32x16u; 4 fx_muldiv(a, q, c),
+// 5 fx_umuldiv(a, q, c, d) with its overflow flag in fd_t_o) and runs until the program has
+// cleared it; results are in fd_t_r.
 #include <stdint.h>
 
 #include "fixed.h"
@@ -14,6 +15,9 @@ volatile uint8_t fd_t_n;
 int32_t fd_t_a[48];
 int32_t fd_t_q[48];
 int32_t fd_t_r[48];
+int32_t fd_t_c[48];
+int32_t fd_t_d[48];
+uint8_t fd_t_o[48];
 }
 
 int main(void) {
@@ -26,8 +30,15 @@ int main(void) {
                     fd_t_r[i] = fd::fx_mul_q15(fd_t_a[i], fd_t_q[i]);
                 } else if (op == 2) {
                     fd_t_r[i] = fd::fx_mul32x16(fd_t_a[i], (int16_t)fd_t_q[i]);
-                } else {
+                } else if (op == 3) {
                     fd_t_r[i] = fd::fx_mul32x16u(fd_t_a[i], (uint16_t)fd_t_q[i]);
+                } else if (op == 4) {
+                    fd_t_r[i] = fd::fx_muldiv(fd_t_a[i], fd_t_q[i], fd_t_c[i]);
+                } else {
+                    uint8_t o = 0xAA;
+                    fd_t_r[i] = (int32_t)fd::fx_umuldiv((uint32_t)fd_t_a[i], (uint32_t)fd_t_q[i],
+                                                        (uint32_t)fd_t_c[i], (uint32_t)fd_t_d[i], &o);
+                    fd_t_o[i] = o;
                 }
             }
             fd_t_cmd = 0;

@@ -85,8 +85,49 @@ def _cases() -> list[tuple[int, int]]:
     return cases
 
 
+def _u32(v: int) -> int:
+    return v & 0xFFFFFFFF
+
+
+def _umuldiv(n1: int, n2: int, d1: int, d2: int) -> tuple[int, int]:
+    """(low 32 bits of the quotient, overflow flag) as fixed.h documents fx_umuldiv."""
+    n1, n2, d1, d2 = (_u32(v) for v in (n1, n2, d1, d2))
+    d = d1 * d2
+    if d == 0:
+        return -1, 1  # all ones
+    q = ((n1 * n2 + d // 2) & (2**64 - 1)) // d  # the 64-bit sum wraps, as documented
+    return _wrap32(q), int(q > 0x7FFFFFFF)
+
+
+def _muldiv(a: int, b: int, c: int) -> int:
+    q, _ = _umuldiv(abs(a), abs(b), abs(c), 1)
+    neg = ((a < 0) != (b < 0)) != (c < 0)
+    return _wrap32(-q if neg else q)
+
+
+def _div_cases(signed: bool) -> list[tuple[int, ...]]:
+    rng = random.Random(6 + signed)
+    big = [0, 1, 2, 3, 255, 1000, 65535, 65536, 10**6, 2**31 - 1, 2**31, 2**32 - 1]
+    cases: list[tuple[int, ...]] = []
+    if signed:
+        vals = [0, 1, -1, 7, -7, 1000, -1000, 255000, 8388608, 2**31 - 1, -(2**31) + 1]
+        cases += [(a, b, c) for a in vals for b in vals for c in vals if c != 0]
+        for _ in range(1500):
+            cases.append(tuple(rng.randint(-(2**31) + 1, 2**31 - 1) >> rng.randint(0, 30)
+                               for _ in range(3)))  # fmt: skip
+        return [cs for cs in cases if cs[2] != 0]
+    cases += [
+        (a, b, c, d) for a in big[::2] for b in big[1::2] for c in big[::3] for d in big[1::3]
+    ]
+    for _ in range(2500):
+        cases.append(tuple(rng.randint(0, 2**32 - 1) >> rng.randint(0, 31) for _ in range(4)))
+    return cases
+
+
 OPS = {
     "fx_mul_q15": (1, _cases, _exact),
+    "fx_muldiv": (4, lambda: _div_cases(True), _muldiv),
+    "fx_umuldiv": (5, lambda: _div_cases(False), _umuldiv),
     "fx_mul32x16": (2, lambda: _mul_cases(False), lambda a, b: _wrap32(a * b)),
     "fx_mul32x16u": (3, lambda: _mul_cases(True), lambda a, b: _wrap32(a * b)),
 }
@@ -112,21 +153,24 @@ def test_fixed_point_on_the_avr_is_exact(fixed_elf: Path, harness_lib: Path, nam
         bad = []
         for i in range(0, len(cases), BATCH):
             batch = cases[i : i + BATCH]
-            for j, (a, q) in enumerate(batch):
-                put32(syms["fd_t_a"] + 4 * j, a)
-                put32(syms["fd_t_q"] + 4 * j, q)
+            for j, args in enumerate(batch):
+                for arr, v in zip(("fd_t_a", "fd_t_q", "fd_t_c", "fd_t_d"), args, strict=False):
+                    put32(syms[arr] + 4 * j, v)
             sim.write(syms["fd_t_n"], len(batch))
             sim.write(syms["fd_t_cmd"], op)
-            for _ in range(200):
+            for _ in range(2000):
                 sim.run(5000)
                 if sim.read(syms["fd_t_cmd"]) == 0:
                     break
             else:
                 pytest.fail("the AVR test program did not finish a batch")
-            for j, (a, q) in enumerate(batch):
-                got = get32(syms["fd_t_r"] + 4 * j)
-                if got != exact(a, q):
-                    bad.append((a, q, got, exact(a, q)))
+            for j, args in enumerate(batch):
+                got: object = get32(syms["fd_t_r"] + 4 * j)
+                if op == 5:
+                    got = (got, sim.read(syms["fd_t_o"] + j))
+                want = exact(*args)
+                if got != want:
+                    bad.append((args, got, want))
         assert not bad, bad[:10]
     finally:
         sim.close()
