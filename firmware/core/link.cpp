@@ -146,7 +146,24 @@ bool Link::rx_end(LinkFrame* out) {
 }
 
 
-bool Link::send(uint8_t msg_id, const uint8_t* payload, uint8_t len) {
+// One byte into the COBS-encoded ring (frame < 254 bytes: no 0xFF blocks): a zero closes the
+// block, writing its code byte; the position wraps by a compare (no division).
+__attribute__((always_inline)) static inline void cobs_put(uint8_t* buf, uint16_t cap,
+                                                           uint16_t* pos, uint16_t* code_pos,
+                                                           uint8_t* code, uint8_t b) {
+  if (b == 0) {
+    buf[*code_pos] = *code;
+    *code_pos = *pos;
+    *code = 1;
+  } else {
+    buf[*pos] = b;
+    ++*code;
+  }
+  if (++*pos == cap) *pos = 0;
+}
+
+// Out of line: the payload loop takes Y (no frame pointer here).
+__attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload, uint8_t len) {
   const uint8_t seq = tx_seq_++;
   if (len > proto::kMaxPayload) {
     sat_inc(&counters_.dropped_tx);
@@ -169,115 +186,121 @@ bool Link::send(uint8_t msg_id, const uint8_t* payload, uint8_t len) {
   uint16_t pos = tx_head_;
   uint8_t code = 1;
   if (++pos == cap) pos = 0;
-  const uint8_t head[2] = {msg_id, seq};
-  for (uint8_t i = 0; i < 2; ++i) {
-    const uint8_t b = head[i];
-    if (b == 0) {
-      buf[code_pos] = code;
-      code_pos = pos;
-      code = 1;
-    } else {
-      buf[pos] = b;
-      ++code;
-    }
-    if (++pos == cap) pos = 0;
-  }
+  cobs_put(buf, cap, &pos, &code_pos, &code, msg_id);
+  cobs_put(buf, cap, &pos, &code_pos, &code, seq);
 #if defined(__AVR__) && defined(__OPTIMIZE__)  // (-O0 has too few free registers for it)
-  // The payload loop in assembly (gcc 5.4 makes ~48 cycles a byte of the C form below, this is
-  // ~38): the same CRC step (the shift/xor form of crc16_step) and COBS bookkeeping on pointers;
-  // a zero byte closes the block through Z (saved on the stack). Every frame the firmware sends
-  // is CRC-checked and COBS-decoded by the Python codec in the simavr tests.
+  // The payload loop in assembly, ~19 cycles a byte (the C form below is ~48): the CRC step of
+  // crc16_step with the hardware multiplier (y * 16 gives y >> 4 and y << 4, x * 32 gives x >> 3
+  // and x << 5 in r1:r0), COBS on pointers. The code byte is not counted per byte: a block's
+  // code is X - Y at its end, Y = the block's first data byte (its code byte is at Y - 1, written
+  // by st -Y), plus `bias` = cap once X has wrapped past Y. The loop is unrolled twice with the
+  // CRC's two bytes swapping registers (no move per byte); it runs in at most two segments (to the
+  // ring's end, then from its start), so there is no wrap test per byte. Every frame the firmware
+  // sends is CRC-checked and COBS-decoded by the Python codec in the simavr tests, and
+  // tests/firmware/test_link_avr.py checks this path against the C form at every ring position.
   if (len != 0) {
+    const uint16_t to_end = static_cast<uint16_t>(cap - pos);
+    uint8_t n = len;
+    uint8_t n2 = 0;
+    if (len > to_end) {
+      n = static_cast<uint8_t>(to_end);
+      n2 = static_cast<uint8_t>(len - to_end);
+    }
     const uint8_t* src = payload;
     uint8_t* p = buf + pos;
-    uint8_t* cp = buf + code_pos;
-    uint8_t* const end = buf + cap;
-    uint8_t n = len;
+    uint8_t* blk = buf + code_pos + 1;
+    uint8_t lo = static_cast<uint8_t>(crc);
+    uint8_t hi = static_cast<uint8_t>(crc >> 8);
+    // The open block's code byte is before the wrap already (header bytes wrapped): bias = cap.
+    uint8_t bias = pos < code_pos ? static_cast<uint8_t>(cap) : 0;
     uint8_t b;
     uint8_t t;
     __asm__ volatile(
-        "1:\n\t"
+        "1:\n\t"  // A: lo, hi in their own registers
         "ld   %[b], Z+\n\t"
-        "eor  %B[crc], %[b]\n\t"  // x = hi ^ b
-        "mov  %[t], %B[crc]\n\t"
-        "swap %[t]\n\t"
-        "andi %[t], 0x0F\n\t"
-        "eor  %B[crc], %[t]\n\t"  // x ^= x >> 4
-        "mov  %[t], %B[crc]\n\t"
-        "swap %[t]\n\t"
-        "andi %[t], 0xF0\n\t"
-        "eor  %A[crc], %[t]\n\t"  // lo ^= x << 4
-        "mov  %[t], %B[crc]\n\t"
-        "lsr  %[t]\n\t"
-        "lsr  %[t]\n\t"
-        "lsr  %[t]\n\t"
-        "eor  %A[crc], %[t]\n\t"  // lo ^= x >> 3: the new high byte
-        "mov  %[t], %B[crc]\n\t"
-        "swap %[t]\n\t"
-        "lsl  %[t]\n\t"
-        "andi %[t], 0xE0\n\t"
-        "eor  %[t], %B[crc]\n\t"  // (x << 5) ^ x: the new low byte
-        "mov  %B[crc], %A[crc]\n\t"
-        "mov  %A[crc], %[t]\n\t"
+        "st   X+, %[b]\n\t"
+        "eor  %[hi], %[b]\n\t"    // y = hi ^ b
+        "mul  %[hi], %[k16]\n\t"
+        "eor  %[hi], r1\n\t"      // x = y ^ (y >> 4)
+        "mul  %[hi], %[k16]\n\t"
+        "eor  %[lo], r0\n\t"      // lo ^ (x << 4)
+        "mul  %[hi], %[k32]\n\t"
+        "eor  %[lo], r1\n\t"      // ^ (x >> 3): the new high byte
+        "eor  %[hi], r0\n\t"      // x ^ (x << 5): the new low byte
         "tst  %[b]\n\t"
-        "brne 2f\n\t"
-        "push r30\n\t"  // a zero ends the block: its code byte goes to *cp
-        "push r31\n\t"
-        "movw r30, %[cp]\n\t"
-        "st   Z, %[code]\n\t"
-        "pop  r31\n\t"
-        "pop  r30\n\t"
-        "movw %[cp], r26\n\t"
-        "clr  %[code]\n\t"
-        "inc  %[code]\n\t"
-        "rjmp 3f\n\t"
+        "breq 5f\n\t"
         "2:\n\t"
-        "st   X, %[b]\n\t"
-        "inc  %[code]\n\t"
-        "3:\n\t"
-        "adiw r26, 1\n\t"  // ring wrap by a compare
-        "cp   r26, %A[end]\n\t"
-        "cpc  r27, %B[end]\n\t"
-        "brne 4f\n\t"
-        "movw r26, %[start]\n\t"
+        "dec  %[n]\n\t"
+        "breq 7f\n\t"
+        "3:\n\t"  // B: the same with the registers swapped
+        "ld   %[b], Z+\n\t"
+        "st   X+, %[b]\n\t"
+        "eor  %[lo], %[b]\n\t"
+        "mul  %[lo], %[k16]\n\t"
+        "eor  %[lo], r1\n\t"
+        "mul  %[lo], %[k16]\n\t"
+        "eor  %[hi], r0\n\t"
+        "mul  %[lo], %[k32]\n\t"
+        "eor  %[hi], r1\n\t"
+        "eor  %[lo], r0\n\t"
+        "tst  %[b]\n\t"
+        "breq 6f\n\t"
         "4:\n\t"
         "dec  %[n]\n\t"
         "brne 1b\n\t"
-        : [src] "+z"(src), [p] "+x"(p), [cp] "+r"(cp), [crc] "+r"(crc), [code] "+r"(code),
-          [n] "+r"(n), [b] "=&r"(b), [t] "=&d"(t)
-        : [start] "r"(buf), [end] "r"(end)
-        : "memory");
+        "clt\n\t"  // the next byte is an A
+        "rjmp 8f\n\t"
+        "5:\n\t"  // a zero (A) ends the block: code X - Y (+ bias) goes to Y - 1
+        "mov  %[t], r26\n\t"
+        "sub  %[t], r28\n\t"
+        "add  %[t], %[bias]\n\t"
+        "st   -Y, %[t]\n\t"
+        "movw r28, r26\n\t"
+        "clr  %[bias]\n\t"
+        "rjmp 2b\n\t"
+        "6:\n\t"  // the same for a zero in B
+        "mov  %[t], r26\n\t"
+        "sub  %[t], r28\n\t"
+        "add  %[t], %[bias]\n\t"
+        "st   -Y, %[t]\n\t"
+        "movw r28, r26\n\t"
+        "clr  %[bias]\n\t"
+        "rjmp 4b\n\t"
+        "7:\n\t"
+        "set\n\t"  // the next byte is a B
+        "8:\n\t"  // end of a segment: wrap to the ring's start if bytes remain
+        "tst  %[n2]\n\t"
+        "breq 9f\n\t"
+        "movw r26, %[start]\n\t"
+        "add  %[bias], %[caplo]\n\t"
+        "mov  %[n], %[n2]\n\t"
+        "clr  %[n2]\n\t"
+        "brts 3b\n\t"
+        "rjmp 1b\n\t"
+        "9:\n\t"
+        "clr  r1\n\t"
+        : [src] "+z"(src), [p] "+x"(p), [blk] "+y"(blk), [lo] "+r"(lo), [hi] "+r"(hi),
+          [n] "+r"(n), [n2] "+r"(n2), [bias] "+r"(bias), [b] "=&r"(b), [t] "=&r"(t)
+        : [start] "r"(buf), [caplo] "r"(static_cast<uint8_t>(cap)), [k16] "r"(uint8_t{16}),
+          [k32] "r"(uint8_t{32})
+        : "r0", "memory");
+    // len odd: the last step was an A, which leaves the high byte in `lo`.
+    crc = (len & 1u) ? static_cast<uint16_t>(static_cast<uint16_t>(lo) << 8 | hi)
+                     : static_cast<uint16_t>(static_cast<uint16_t>(hi) << 8 | lo);
     pos = static_cast<uint16_t>(p - buf);
-    code_pos = static_cast<uint16_t>(cp - buf);
+    if (pos == cap) pos = 0;
+    code_pos = static_cast<uint16_t>(blk - 1 - buf);
+    code = static_cast<uint8_t>(static_cast<uint8_t>(p - blk) + bias + 1u);
   }
 #else
   for (uint8_t i = 0; i < len; ++i) {
     const uint8_t b = payload[i];
     crc = crc16_step(crc, b);
-    if (b == 0) {
-      buf[code_pos] = code;
-      code_pos = pos;
-      code = 1;
-    } else {
-      buf[pos] = b;
-      ++code;
-    }
-    if (++pos == cap) pos = 0;
+    cobs_put(buf, cap, &pos, &code_pos, &code, b);
   }
 #endif
-  const uint8_t tail[2] = {static_cast<uint8_t>(crc & 0xFFu), static_cast<uint8_t>(crc >> 8)};
-  for (uint8_t i = 0; i < 2; ++i) {
-    const uint8_t b = tail[i];
-    if (b == 0) {
-      buf[code_pos] = code;
-      code_pos = pos;
-      code = 1;
-    } else {
-      buf[pos] = b;
-      ++code;
-    }
-    if (++pos == cap) pos = 0;
-  }
+  cobs_put(buf, cap, &pos, &code_pos, &code, static_cast<uint8_t>(crc & 0xFFu));
+  cobs_put(buf, cap, &pos, &code_pos, &code, static_cast<uint8_t>(crc >> 8));
   buf[code_pos] = code;
   buf[pos] = 0;
   if (++pos == cap) pos = 0;
