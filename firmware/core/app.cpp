@@ -27,12 +27,43 @@ int32_t duty255_to_q15(int32_t v) { return fx_clamp((v * 32768 + 127) / 255, -32
 // milli (duty/255 per mm/s) -> duty_q15 per mm/s in Q8: v / 1000 * 32768 / 255 * 256
 int32_t milli_duty_to_q8(int32_t v) { return fx_muldiv(v, 8388608, 255000); }
 
-int16_t sat16(int32_t v) { return fx_sat16(v); }
+// Telemetry conversions. Each equals the plain form in its comment for every argument
+// (tests/core/test_telemetry_conv.py runs both on the host: exhaustively where the argument has
+// at most 2^20 distinct results, on every boundary and at random elsewhere); they avoid 32-bit
+// shifts, compares and products that the result does not need. k * 1000 wraps modulo 2^32, as
+// the plain form does on both targets.
 int32_t q10_to_mm(int32_t v) { return fx_asr(v + 512, 10); }
-int16_t q10_to_mm16(int32_t v) { return sat16(q10_to_mm(v)); }
-int16_t b32_to_mrad(int32_t b) { return (int16_t)fx_asr(trig_b32_to_rad_q15(b) * 1000 + 16384, 15); }
-uint16_t q12_to_milli(int32_t k) { return (uint16_t)fx_clampi(fx_asr(k * 1000 + 2048, 12), 0, 65535); }
-uint16_t q13_to_milli(int32_t f) { return (uint16_t)fx_clampi(fx_asr(f * 1000 + 4096, 13), 0, 65535); }
+// sat16(q10_to_mm(v)): (v + 512) >> 10 fits 16 bits iff (v + 512) >> 16 is in [-512, 512).
+int16_t q10_to_mm16(int32_t v) {
+    const int32_t x = (int32_t)((uint32_t)v + 512U);
+    const int16_t h = (int16_t)(x >> 16);
+    if (h < -512) return -32768;
+    if (h >= 512) return 32767;
+    return (int16_t)fx_asr(x, 10);
+}
+// (int16_t)((trig_b32_to_rad_q15(b) * 1000 + 16384) >> 15): with s = b >> 12 = 16 t + u
+// (t = b >> 16, u = bits 12..15), trig's round((s * 6434) / 2^15) is
+// (t * 6434 + floor((u * 6434 + 16384) / 16)) >> 11 (a 16 x 16 product), and
+// the rest as written (r * 1000 fits: |r| <= 102944).
+int16_t b32_to_mrad(int32_t b) {
+    const int16_t t = (int16_t)(b >> 16);
+    const uint8_t u = (uint8_t)((uint16_t)b >> 12);
+    const int32_t r = fx_asr((int32_t)t * 6434 + (int32_t)(1024U + (uint16_t)(u * 3217U) / 8U), 11);
+    return (int16_t)fx_asr(fx_mul32x16(r, 1000) + 16384, 15);
+}
+// clamp((k * 1000 + 2048) >> 12, 0, 65535): x >> 12 > 65535 iff x >= 2^28.
+uint16_t q12_to_milli(int32_t k) {
+    const int32_t x = (int32_t)((uint32_t)fx_mul32x16u(k, 1000) + 2048U);
+    if (x < 0) return 0;
+    if ((uint8_t)((uint32_t)x >> 24) >= 16U) return 65535;
+    return (uint16_t)fx_lsr((uint32_t)x, 12);
+}
+// clamp((f * 1000 + 4096) >> 13, 0, 65535) for a Q13 int16: 0 for f <= 0, else
+// (8000 f + 32768) >> 16 (< 2^28, no clamp: 16 x 16 product, the high word).
+uint16_t q13_to_milli(int16_t f) {
+    if (f <= 0) return 0;
+    return (uint16_t)(((uint32_t)(uint16_t)f * 8000U + 32768U) >> 16);
+}
 uint8_t sat8(uint16_t v) { return v > 255U ? 255U : (uint8_t)v; }
 
 void send_ack(App* a, const LinkFrame* f) {
