@@ -309,21 +309,42 @@ __attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload
   return true;
 }
 
+// n bytes from s to d. On the AVR ld/st/sbiw/brne on X, Z and a 16-bit count, 8 cycles a byte
+// (gcc 5.4 makes 11-14 of the C loop once it is inlined into pump_tx); the simavr tests pop
+// every frame through it.
+__attribute__((always_inline)) static inline uint8_t* copy_bytes(uint8_t* d, const uint8_t* s,
+                                                                 uint16_t n) {
+#if defined(__AVR__) && defined(__OPTIMIZE__)
+  if (n != 0) {
+    uint8_t t;
+    __asm__ volatile(
+        "1:\n\t"
+        "ld   %[t], Z+\n\t"
+        "st   X+, %[t]\n\t"
+        "sbiw %[n], 1\n\t"
+        "brne 1b\n\t"
+        : [d] "+x"(d), [s] "+z"(s), [n] "+w"(n), [t] "=&r"(t)
+        :
+        : "memory");
+  }
+#else
+  for (; n != 0; --n) *d++ = *s++;
+#endif
+  return d;
+}
+
 uint16_t Link::tx_pop(uint8_t* buf, uint16_t cap) {
   const uint16_t n = cap < tx_used_ ? cap : tx_used_;
-  // At most two contiguous runs (the ring wraps once); pointer loops, no per-byte wrap test.
+  // At most two contiguous runs (the ring wraps once); no per-byte wrap test.
   uint16_t tail = tx_tail_;
   uint16_t first = static_cast<uint16_t>(tx_cap_ - tail);
   if (first > n) first = n;
-  const uint8_t* src = tx_buf_ + tail;
-  for (uint16_t i = first; i != 0; --i) *buf++ = *src++;
+  buf = copy_bytes(buf, tx_buf_ + tail, first);
   tail = static_cast<uint16_t>(tail + first);
   if (tail == tx_cap_) tail = 0;
   const uint16_t rest = static_cast<uint16_t>(n - first);
-  src = tx_buf_ + tail;
-  for (uint16_t i = rest; i != 0; --i) *buf++ = *src++;
-  tail = static_cast<uint16_t>(tail + rest);
-  tx_tail_ = tail;
+  copy_bytes(buf, tx_buf_ + tail, rest);
+  tx_tail_ = static_cast<uint16_t>(tail + rest);
   tx_used_ = static_cast<uint16_t>(tx_used_ - n);
   return n;
 }
