@@ -175,8 +175,38 @@ __attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload
     return false;
   }
   uint16_t crc = proto::crc_seed(msg_id, fingerprint_);
+#if defined(__AVR__) && defined(__OPTIMIZE__)
+  {  // crc16_step of msg_id, then seq, as in the payload loop below (the second with the CRC's
+     // bytes in swapped registers, so they end in place): 22 cycles instead of ~56.
+    uint8_t lo = static_cast<uint8_t>(crc);
+    uint8_t hi = static_cast<uint8_t>(crc >> 8);
+    __asm__(
+        "eor  %[hi], %[id]\n\t"
+        "mul  %[hi], %[k16]\n\t"
+        "eor  %[hi], r1\n\t"
+        "mul  %[hi], %[k16]\n\t"
+        "eor  %[lo], r0\n\t"
+        "mul  %[hi], %[k32]\n\t"
+        "eor  %[lo], r1\n\t"
+        "eor  %[hi], r0\n\t"
+        "eor  %[lo], %[seq]\n\t"
+        "mul  %[lo], %[k16]\n\t"
+        "eor  %[lo], r1\n\t"
+        "mul  %[lo], %[k16]\n\t"
+        "eor  %[hi], r0\n\t"
+        "mul  %[lo], %[k32]\n\t"
+        "eor  %[hi], r1\n\t"
+        "eor  %[lo], r0\n\t"
+        "clr  r1\n\t"
+        : [lo] "+r"(lo), [hi] "+r"(hi)
+        : [id] "r"(msg_id), [seq] "r"(seq), [k16] "r"(uint8_t{16}), [k32] "r"(uint8_t{32})
+        : "r0");
+    crc = static_cast<uint16_t>(static_cast<uint16_t>(hi) << 8 | lo);
+  }
+#else
   crc = crc16_step(crc, msg_id);
   crc = crc16_step(crc, seq);
+#endif
   // COBS encode (frame < 254 bytes: no 0xFF blocks) into the ring; the code byte of each block
   // is written when the block ends. tx_head_ moves only once the frame is complete. The ring
   // position wraps by a compare (no division); the payload loop also folds the CRC in.
