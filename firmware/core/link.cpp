@@ -223,7 +223,8 @@ __attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload
   // crc16_step with the hardware multiplier (y * 16 gives y >> 4 and y << 4, x * 32 gives x >> 3
   // and x << 5 in r1:r0), COBS on pointers. The code byte is not counted per byte: a block's
   // code is X - Y at its end, Y = the block's first data byte (its code byte is at Y - 1, written
-  // by st -Y), plus `bias` = cap once X has wrapped past Y. The loop is unrolled twice with the
+  // by st -Y); `yv` is Y's low byte, less cap once X has wrapped past Y (so the low bytes'
+  // difference stays the block's length). The loop is unrolled twice with the
   // CRC's two bytes swapping registers (no move per byte); it runs in at most two segments (to the
   // ring's end, then from its start), so there is no wrap test per byte. Every frame the firmware
   // sends is CRC-checked and COBS-decoded by the Python codec in the simavr tests, and
@@ -241,8 +242,9 @@ __attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload
     uint8_t* blk = buf + code_pos + 1;
     uint8_t lo = static_cast<uint8_t>(crc);
     uint8_t hi = static_cast<uint8_t>(crc >> 8);
-    // The open block's code byte is before the wrap already (header bytes wrapped): bias = cap.
-    uint8_t bias = pos < code_pos ? static_cast<uint8_t>(cap) : 0;
+    // The open block's code byte is before the wrap already when the header bytes wrapped.
+    uint8_t yv = static_cast<uint8_t>(reinterpret_cast<uintptr_t>(blk));
+    if (pos < code_pos) yv = static_cast<uint8_t>(yv - static_cast<uint8_t>(cap));
     uint8_t b;
     uint8_t t;
     __asm__ volatile(
@@ -278,31 +280,34 @@ __attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload
         "4:\n\t"
         "dec  %[n]\n\t"
         "brne 1b\n\t"
+        "10:\n\t"
         "clt\n\t"  // the next byte is an A
         "rjmp 8f\n\t"
-        "5:\n\t"  // a zero (A) ends the block: code X - Y (+ bias) goes to Y - 1
+        "5:\n\t"  // a zero (A) ends the block: its code X - Y goes to Y - 1
         "mov  %[t], r26\n\t"
-        "sub  %[t], r28\n\t"
-        "add  %[t], %[bias]\n\t"
+        "sub  %[t], %[yv]\n\t"
         "st   -Y, %[t]\n\t"
         "movw r28, r26\n\t"
-        "clr  %[bias]\n\t"
-        "rjmp 2b\n\t"
+        "mov  %[yv], r26\n\t"
+        "dec  %[n]\n\t"  // the loop's count test, here to save a jump
+        "brne 3b\n\t"
+        "rjmp 7f\n\t"
         "6:\n\t"  // the same for a zero in B
         "mov  %[t], r26\n\t"
-        "sub  %[t], r28\n\t"
-        "add  %[t], %[bias]\n\t"
+        "sub  %[t], %[yv]\n\t"
         "st   -Y, %[t]\n\t"
         "movw r28, r26\n\t"
-        "clr  %[bias]\n\t"
-        "rjmp 4b\n\t"
+        "mov  %[yv], r26\n\t"
+        "dec  %[n]\n\t"
+        "brne 1b\n\t"
+        "rjmp 10b\n\t"
         "7:\n\t"
         "set\n\t"  // the next byte is a B
         "8:\n\t"  // end of a segment: wrap to the ring's start if bytes remain
         "tst  %[n2]\n\t"
         "breq 9f\n\t"
         "movw r26, %[start]\n\t"
-        "add  %[bias], %[caplo]\n\t"
+        "sub  %[yv], %[caplo]\n\t"
         "mov  %[n], %[n2]\n\t"
         "clr  %[n2]\n\t"
         "brts 3b\n\t"
@@ -310,7 +315,7 @@ __attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload
         "9:\n\t"
         "clr  r1\n\t"
         : [src] "+z"(src), [p] "+x"(p), [blk] "+y"(blk), [lo] "+r"(lo), [hi] "+r"(hi),
-          [n] "+r"(n), [n2] "+r"(n2), [bias] "+r"(bias), [b] "=&r"(b), [t] "=&r"(t)
+          [n] "+r"(n), [n2] "+r"(n2), [yv] "+r"(yv), [b] "=&r"(b), [t] "=&r"(t)
         : [start] "r"(buf), [caplo] "r"(static_cast<uint8_t>(cap)), [k16] "r"(uint8_t{16}),
           [k32] "r"(uint8_t{32})
         : "r0", "memory");
@@ -320,7 +325,7 @@ __attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload
     pos = static_cast<uint16_t>(p - buf);
     if (pos == cap) pos = 0;
     code_pos = static_cast<uint16_t>(blk - 1 - buf);
-    code = static_cast<uint8_t>(static_cast<uint8_t>(p - blk) + bias + 1u);
+    code = static_cast<uint8_t>(static_cast<uint8_t>(reinterpret_cast<uintptr_t>(p)) - yv + 1u);
   }
 #else
   for (uint8_t i = 0; i < len; ++i) {
