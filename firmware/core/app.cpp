@@ -55,12 +55,20 @@ int16_t b32_to_mrad(int32_t b) {
     const uint32_t w = (uint32_t)fx_mul32x16(r, 1000) + 16384U;
     return (int16_t)(((uint16_t)(w >> 16) << 1) | ((uint16_t)w >> 15));
 }
-// clamp((k * 1000 + 2048) >> 12, 0, 65535): x >> 12 > 65535 iff x >= 2^28.
+// clamp((k * 1000 + 2048) >> 12, 0, 65535): x >> 12 > 65535 iff x >= 2^28; else the result
+// is bits 12..27 of x, assembled from nibbles (swap/andi on the AVR, no 32-bit shift).
 uint16_t q12_to_milli(int32_t k) {
-    const int32_t x = (int32_t)((uint32_t)fx_mul32x16u(k, 1000) + 2048U);
-    if (x < 0) return 0;
-    if ((uint8_t)((uint32_t)x >> 24) >= 16U) return 65535;
-    return (uint16_t)fx_lsr((uint32_t)x, 12);
+    const uint32_t x = (uint32_t)fx_mul32x16u(k, 1000) + 2048U;
+    const uint8_t b3 = (uint8_t)(x >> 24);
+    if (b3 & 0x80U) return 0;
+    if (b3 >= 16U) return 65535;
+    const uint8_t b2 = (uint8_t)(x >> 16);
+    const uint8_t b1 = (uint8_t)(x >> 8);
+    const uint8_t s2 = (uint8_t)((uint8_t)(b2 << 4) | (uint8_t)(b2 >> 4));  // nibbles swapped
+    const uint8_t s1 = (uint8_t)((uint8_t)(b1 << 4) | (uint8_t)(b1 >> 4));
+    const uint8_t lo = (uint8_t)((s2 & 0xF0U) | (s1 & 0x0FU));
+    const uint8_t hi = (uint8_t)((uint8_t)(b3 << 4) | (s2 & 0x0FU));
+    return (uint16_t)((uint16_t)hi << 8 | lo);
 }
 // clamp((f * 1000 + 4096) >> 13, 0, 65535) for a Q13 int16: 0 for f <= 0, else
 // (8000 f + 32768) >> 16 (< 2^28, no clamp: 16 x 16 product, the high word).
