@@ -161,17 +161,19 @@ struct U64 {
 
 // Exact 32 x 32 -> 64 product from four 16 x 16 partial products.
 U64 umul32(uint32_t a, uint32_t b) {
-    const uint32_t al = a & 0xFFFFU;
-    const uint32_t ah = a >> 16;
-    const uint32_t bl = b & 0xFFFFU;
-    const uint32_t bh = b >> 16;
-    const uint32_t ll = al * bl;
-    const uint32_t lh = al * bh;
-    const uint32_t hl = ah * bl;
+    // 16-bit halves as uint16_t: gcc then emits 16 x 16 -> 32 multiplies (__umulhisi3 on the
+    // AVR, ~20 cycles) instead of 32 x 32 ones.
+    const uint16_t al = (uint16_t)a;
+    const uint16_t ah = (uint16_t)(a >> 16);
+    const uint16_t bl = (uint16_t)b;
+    const uint16_t bh = (uint16_t)(b >> 16);
+    const uint32_t ll = (uint32_t)al * bl;
+    const uint32_t lh = (uint32_t)al * bh;
+    const uint32_t hl = (uint32_t)ah * bl;
     const uint32_t mid = (ll >> 16) + (lh & 0xFFFFU) + (hl & 0xFFFFU);  // < 3 * 2^16
     U64 r;
     r.lo = (ll & 0xFFFFU) | (mid << 16);
-    r.hi = ah * bh + (lh >> 16) + (hl >> 16) + (mid >> 16);
+    r.hi = (uint32_t)ah * bh + (lh >> 16) + (hl >> 16) + (mid >> 16);
     return r;
 }
 
@@ -190,8 +192,8 @@ uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t*
     // floor(n / d) by long division in base 2^32: the high quotient word is n.hi / d when d fits
     // 32 bits (0 when it does not: d > n.hi), the remainder then takes the 32 bits of n.lo one
     // at a time. The former loop over all 64 bits took ~13,500 cycles on the AVR (a PARAM_SET
-    // re-derives a dozen factors: the loop stalled ~9 ms); this is ~1,500, and ~700 when n and
-    // d fit 32 bits (most calls: one libgcc 32 / 32 division).
+    // re-derives a dozen factors: the loop stalled ~9 ms); this is ~4,500 with the products
+    // (~2,400 in the 32-step loop, measured in simavr), less when n and d fit 32 bits.
     uint32_t q_hi = 0;
     uint32_t q_lo = 0;
     if (d.hi == 0) {
