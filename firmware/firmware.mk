@@ -47,7 +47,19 @@ FW_SIM_CFLAGS := -O2 -std=gnu11 -fPIC -shared -Wall -Wextra -Werror \
 	-I/usr/include/simavr -I/usr/include/simavr/parts
 FW_SIM_LIBS   := -lsimavrparts -lsimavr -lutil -lpthread
 
-.PHONY: firmware firmware-elf firmware-sources firmware-flags harness bench-firmware FORCE
+.PHONY: firmware firmware-elf firmware-sources firmware-flags firmware-tools harness harness-tools \
+	bench-firmware FORCE
+
+# The Debian packages each part needs: installed when missing and root (tools/apt-install.sh;
+# `make setup` installs everything in tools/apt-packages.txt), otherwise named with the command.
+FW_APT  := gcc-avr binutils-avr avr-libc
+FW_SIM_APT := gcc libsimavr-dev libsimavrparts1 simavr
+
+firmware-tools:
+	@tools/apt-install.sh $(FW_APT)
+
+harness-tools:
+	@tools/apt-install.sh $(FW_SIM_APT)
 
 # The ELF and HEX without the budget check (tests run the ELF even when it is over budget).
 firmware-elf: $(FW_HEX)
@@ -70,7 +82,7 @@ $(FW_STAMP): FORCE
 	@mkdir -p $(@D)
 	@if [ "$$(cat $@ 2>/dev/null)" != '$(FW_FLAGS_NOW)' ]; then echo '$(FW_FLAGS_NOW)' > $@; fi
 
-$(FW_BUILD)/obj/%.o: %.cpp $(FW_STAMP)
+$(FW_BUILD)/obj/%.o: %.cpp $(FW_STAMP) | firmware-tools
 	@mkdir -p $(@D)
 	$(FW_CXX) $(FW_CXXFLAGS) -MMD -MP -c $< -o $@
 
@@ -84,7 +96,7 @@ $(FW_HEX): $(FW_ELF)
 
 harness: $(FW_SIM_LIB)
 
-$(FW_SIM_LIB): $(FW_SIM_SRCS) $(FW_SIM_HDRS)
+$(FW_SIM_LIB): $(FW_SIM_SRCS) $(FW_SIM_HDRS) | harness-tools
 	@mkdir -p $(@D)
 	$(FW_SIM_CC) $(FW_SIM_CFLAGS) $(FW_SIM_SRCS) -o $@ $(FW_SIM_LIBS)
 

@@ -10,25 +10,7 @@ VENV=${VENV:-.venv}
 # Debian packages, one per line in tools/apt-packages.txt (comments allowed).
 mapfile -t APT_PKGS < <(sed -e 's/#.*//' -e 's/[[:space:]]//g' -e '/^$/d' tools/apt-packages.txt)
 
-missing=()
-for p in "${APT_PKGS[@]}"; do
-    # python3-venv only matters when the interpreter cannot make a venv by itself.
-    if [ "$p" = python3-venv ] && "$PYTHON" -c 'import ensurepip, venv' 2>/dev/null; then
-        continue
-    fi
-    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-        echo "bootstrap: apt-get install ${missing[*]}"
-        apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
-    else
-        echo "bootstrap: missing Debian packages: ${missing[*]}" >&2
-        echo "bootstrap: run as root, or: sudo apt-get install ${missing[*]}" >&2
-        exit 1
-    fi
-fi
+PYTHON="$PYTHON" tools/apt-install.sh "${APT_PKGS[@]}" | sed 's/^/bootstrap: /'
 
 if [ ! -x "$VENV/bin/python" ]; then
     echo "bootstrap: creating $VENV with $($PYTHON --version)"

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import configparser
+import os
 import re
+import shutil
 import subprocess
 
 import pytest
@@ -88,3 +90,29 @@ def test_platformio_flags_match_the_makefile() -> None:
     assert not missing, f"platformio.ini build_flags lack {missing}"
     extra = sorted(f for f in pio if f not in mk)
     assert not extra, f"platformio.ini build_flags have {extra}, firmware.mk does not"
+
+
+def _apt_install(*pkgs: str, user: int | None = None) -> subprocess.CompletedProcess[str]:
+    cmd = [str(ROOT / "tools" / "apt-install.sh"), *pkgs]
+    if user is not None:
+        cmd = ["setpriv", f"--reuid={user}", f"--regid={user}", "--clear-groups", *cmd]
+    return subprocess.run(cmd, capture_output=True, text=True, check=False)
+
+
+def test_toolchain_check_is_quiet_when_the_packages_are_there() -> None:
+    # What `make firmware` / `make harness` run first (firmware/firmware.mk).
+    if shutil.which("dpkg-query") is None:
+        pytest.skip("not a Debian system: apt-install.sh checks nothing")
+    r = _apt_install("gcc-avr", "binutils-avr", "avr-libc")
+    assert (r.returncode, r.stdout, r.stderr) == (0, "", "")
+
+
+def test_toolchain_check_names_missing_packages_without_root() -> None:
+    if shutil.which("dpkg-query") is None:
+        pytest.skip("not a Debian system: apt-install.sh checks nothing")
+    if os.geteuid() == 0 and shutil.which("setpriv") is None:
+        pytest.skip("root without setpriv: the check would install")
+    r = _apt_install("gcc-avr", "fd-no-such-package", user=65534 if os.geteuid() == 0 else None)
+    assert r.returncode == 1
+    assert "missing Debian packages: fd-no-such-package" in r.stderr
+    assert "sudo apt-get install fd-no-such-package" in r.stderr
