@@ -98,6 +98,6 @@ uint8_t motor_build_flags(void) {
 #elif FD_MOTOR_DRIVER == FD_DRIVER_TB6612
     return fd::proto::BuildFlags::kDriverTb6612;
 #else
-    return 0;  // the protocol has no DRV8833 bit (yet)
+    return fd::proto::BuildFlags::kDriverDrv8833;
 #endif
 }

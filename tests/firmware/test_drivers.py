@@ -30,7 +30,7 @@ def test_driver_builds_and_reports(driver: str, driver_elf: Callable[[str], Path
     sim = SimAVR(elf)
     hello = FwLink(sim).boot()
     flags = DEFAULT.enums["BuildFlags"]
-    want = flags["DRIVER_TB6612"] if driver == "TB6612" else 0
+    want = flags["DRIVER_TB6612"] if driver == "TB6612" else flags["DRIVER_DRV8833"]
     assert hello["build_flags"] == want
     assert sim.read("PORTC") & 1 == 1  # STBY / nSLEEP high on A0
     assert sim.read("DDRC") & 1 == 1
