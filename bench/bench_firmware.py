@@ -6,8 +6,9 @@ the direction pins every tick). The step is timed cycle-exactly from the D13 (PB
 firmware raises around it. Prints cycles and microseconds (mean, worst) and avr-size figures.
 
 Run: ``make bench-firmware``, or
-``python bench/bench_firmware.py --elf build/firmware/firmware.elf`` (``--disarmed``: never ARM,
-the step is then odometry, the idle reference and telemetry).
+``python bench/bench_firmware.py --elf build/firmware/firmware.elf`` (``--controller`` and
+``--inner`` select the modes; ``--disarmed``: never ARM, the step is then odometry, the idle
+reference and telemetry; ``--profile N``: the N functions that take most of the step).
 """
 
 from __future__ import annotations
@@ -59,6 +60,14 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="never ARM: the step is odometry, the idle reference and telemetry only",
     )
+    ap.add_argument("--controller", choices=("pid", "flc", "hybrid"), default="hybrid")
+    ap.add_argument("--inner", choices=("pi", "motor_flc"), default="pi", help="inner loop")
+    ap.add_argument(
+        "--offset-y-mm",
+        type=int,
+        default=0,
+        help="start off the path (the paper's run: -220, a 0.22 m initial cross-track error)",
+    )
     ap.add_argument(
         "--profile",
         type=int,
@@ -77,6 +86,12 @@ def main(argv: list[str] | None = None) -> int:
 
     sim.run(TICK * 5)
     dec.feed(sim.uart_read())
+    send(
+        "SET_MODE",
+        controller=int(DEFAULT.enums["ControllerMode"][args.controller.upper()]),
+        inner=int(DEFAULT.enums["InnerLoopMode"][args.inner.upper()]),
+    )
+    sim.run(TICK)
     if not args.disarmed:
         send("ARM")
         sim.run(TICK)
@@ -90,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
         laps=0,
         duration_ms=0,
         offset_x_mm=0,
-        offset_y_mm=0,
+        offset_y_mm=args.offset_y_mm,
         offset_heading_mrad=0,
     )
     sim.quad_config(0, "D2", "D4")
@@ -120,7 +135,11 @@ def main(argv: list[str] | None = None) -> int:
     flash, ram = avr_size(elf)
     last = tlm[-1] if tlm else None
     print(f"firmware: {elf}")
-    what = "disarmed: no ARM" if args.disarmed else "hybrid, circle r=500 mm v=200 mm/s, armed"
+    what = (
+        "disarmed: no ARM"
+        if args.disarmed
+        else f"{args.controller} / {args.inner}, circle r=500 mm v=200 mm/s, armed"
+    )
     print(f"steps timed: {len(widths)} ({what})")
     print(
         f"step time: mean {mean:.0f} cycles = {mean / 16:.1f} us; "
