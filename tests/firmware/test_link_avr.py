@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import binascii
 import random
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -21,9 +22,19 @@ from fuzzydrive_sim.simavr import SimAVR
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-FINGERPRINT = 0x486E  # proto::kSchemaFingerprint16 (the Link's default seed)
-FROZEN = {0x01: 0xFFFF, 0x02: 0xFFFF}  # proto::is_frozen ids -> kFrozenCrcSeed
-MAX_PAYLOAD = 69
+PROTOCOL_H = (ROOT / "firmware/generated/protocol.h").read_text()
+
+
+def _constant(name: str) -> int:
+    m = re.search(rf"constexpr \w+ {name} = (0x[0-9A-Fa-f]+|\d+)u?;", PROTOCOL_H)
+    assert m, name
+    return int(m.group(1), 0)
+
+
+FINGERPRINT = _constant("kSchemaFingerprint16")  # the Link's default seed
+FROZEN_SEED = _constant("kFrozenCrcSeed")
+FROZEN_IDS = {0x01, 0x02}  # proto::is_frozen: HELLO, HELLO_REQUEST
+MAX_PAYLOAD = _constant("kMaxPayload")
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +74,7 @@ def _cobs(data: bytes) -> bytes:
 
 def _frame(msg_id: int, seq: int, payload: bytes) -> bytes:
     body = bytes([msg_id, seq]) + payload
-    crc = binascii.crc_hqx(body, FROZEN.get(msg_id, FINGERPRINT))
+    crc = binascii.crc_hqx(body, FROZEN_SEED if msg_id in FROZEN_IDS else FINGERPRINT)
     return _cobs(body + bytes([crc & 0xFF, crc >> 8])) + b"\x00"
 
 
