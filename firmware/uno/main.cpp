@@ -3,8 +3,7 @@
 //   boot: save reset cause (.init3) -> pins, Timer0 PWM, encoders, UART, Timer1 tick -> core init
 //         (loads parameters from EEPROM, queues HELLO) -> watchdog on.
 //   loop: kick the watchdog; feed received bytes to the core; on a tick, run the step; move the
-//         core's queued frames into the UART ring (right after the step, and on every pass);
-//         sleep (idle) until the next interrupt.
+//         core's queued frames into the UART ring; sleep (idle) until the next interrupt.
 //
 // The step (encoder read, fd::fd_app_step, motor outputs) is timed with Timer1 counts (0.5 us)
 // and D13 is high while it runs, so a logic analyser or the simavr harness can time it exactly.
@@ -70,8 +69,7 @@ void step(uint8_t missed) {
     }
     fd::fd_app_step(enc_l, enc_r, prev, &pwm_l, &pwm_r);
     motor_set(pwm_l, pwm_r);
-    // No TX refill here: the loop's pump_tx runs right after step() returns (and on every pass),
-    // so the queued frame leaves at the same time, with the same bytes, outside the timed step.
+    pump_tx();
     FD_TIMING_PORT &= (uint8_t)~_BV(FD_TIMING_BIT);
     const uint32_t dt = tick_now_counts() - t0;  // wraps correctly in the 256-tick window
     const uint32_t us = dt / 2;                  // 0.5 us per count
