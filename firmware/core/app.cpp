@@ -76,7 +76,10 @@ uint16_t q13_to_milli(int16_t f) {
     if (f <= 0) return 0;
     return (uint16_t)(((uint32_t)(uint16_t)f * 8000U + 32768U) >> 16);
 }
-uint8_t sat8(uint16_t v) { return v > 255U ? 255U : (uint8_t)v; }
+// The link's 32-bit counters into TELEMETRY's u8 and STATUS's u16 fields, saturating (a plain
+// conversion would wrap: 65,536 errors would read 0).
+uint8_t sat8(uint32_t v) { return v > 255U ? 255U : (uint8_t)v; }
+uint16_t sat16u(uint32_t v) { return v > 0xFFFFU ? (uint16_t)0xFFFFU : (uint16_t)v; }
 
 void send_ack(App* a, const LinkFrame* f) {
     proto::Ack m;
@@ -114,10 +117,10 @@ void send_status(App* a) {
     proto::Status m;
     m.uptime_ms = a->ticks * (1000U / kLoopRateHz);
     m.rx_frames = c.rx_frames;
-    m.crc_errors = c.crc_errors;
-    m.framing_errors = c.framing_errors;
-    m.rx_overruns = c.overruns;
-    m.dropped_tx = c.dropped_tx;
+    m.crc_errors = sat16u(c.crc_errors);
+    m.framing_errors = sat16u(c.framing_errors);
+    m.rx_overruns = sat16u(c.overruns);
+    m.dropped_tx = sat16u(c.dropped_tx);
     m.tick_overruns = a->tick_overruns;
     m.tx_free = a->link.tx_free();
     m.tx_capacity = a->link.tx_capacity();
