@@ -1,0 +1,58 @@
+// pid_selftest.cpp: runs the core's PID (firmware/core/pid.cpp, built for the ATmega328P) on
+// configurations, states and inputs placed in RAM by the simavr test (test_pid_avr.py), so the
+// AVR assembly pid_step is checked against the host build of the portable C. Protocol: the test
+// fills the buffers, sets fd_t_cmd and runs until the program has cleared it:
+//   1: pid_config from fd_t_cfg (i_max, out_max, n_milli, rate_hz, gain_shift, in_max)
+//   2: the PidState from fd_t_st (i_q8, d_filt, e_prev, has_prev)
+//   3: fd_t_n steps, inputs fd_t_in[i] (kp, ki, kd, e, de, has_de), outputs fd_t_out[i]
+//      (u, then the state after the step: i_q8, d_filt, e_prev, has_prev)
+#include <stdint.h>
+
+#include "pid.h"
+
+extern "C" {
+volatile uint8_t fd_t_cmd;
+volatile uint8_t fd_t_n;
+int32_t fd_t_cfg[6];
+int32_t fd_t_st[4];
+int32_t fd_t_in[16][6];
+int32_t fd_t_out[16][5];
+}
+
+namespace {
+fd::PidConfig g_cfg;
+fd::PidState g_st;
+}  // namespace
+
+int main(void) {
+    for (;;) {
+        const uint8_t op = fd_t_cmd;
+        if (op == 1) {
+            fd::pid_config(&g_cfg, fd_t_cfg[0], fd_t_cfg[1], (uint32_t)fd_t_cfg[2],
+                           (uint16_t)fd_t_cfg[3], (uint8_t)fd_t_cfg[4], fd_t_cfg[5]);
+            fd_t_cmd = 0;
+        } else if (op == 2) {
+            g_st.i_q8 = fd_t_st[0];
+            g_st.d_filt = fd_t_st[1];
+            g_st.e_prev = fd_t_st[2];
+            g_st.has_prev = (uint8_t)fd_t_st[3];
+            fd_t_cmd = 0;
+        } else if (op == 3) {
+            const uint8_t n = fd_t_n;
+            for (uint8_t i = 0; i < n; ++i) {
+                const int32_t* in = fd_t_in[i];
+                fd::PidGains g;
+                g.kp = in[0];
+                g.ki = in[1];
+                g.kd = in[2];
+                int32_t* out = fd_t_out[i];
+                out[0] = fd::pid_step(&g_st, &g_cfg, &g, in[3], in[4], (uint8_t)in[5]);
+                out[1] = g_st.i_q8;
+                out[2] = g_st.d_filt;
+                out[3] = g_st.e_prev;
+                out[4] = g_st.has_prev;
+            }
+            fd_t_cmd = 0;
+        }
+    }
+}

@@ -1,0 +1,173 @@
+"""The AVR build's pid_step (register-only assembly, firmware/core/pid.cpp) equals the host build
+of the portable C on the same configurations, states and inputs, output and state, step by step.
+
+Configurations cover the firmware's two (outer loop: shift 12, in_max 32768, filtered or not;
+wheel PI: shift 8, in_max 1024, kd 0, backward difference) and random ones (any shift, in_max up
+to 2^31 - 1 so the 32 x 32 fallback runs, N filters, rates); states and inputs are random with
+the clamp edges (+-in_max, +-k_max and one beyond, 0) and saturation of the output and integral.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import random
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from fuzzydrive.native import load
+from fuzzydrive_sim.simavr import SimAVR
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+BATCH = 16
+I32 = (-(2**31), 2**31 - 1)
+
+
+@pytest.fixture(scope="module")
+def pid_elf(tmp_path_factory: pytest.TempPathFactory, harness_lib: Path) -> Path:
+    if shutil.which("avr-g++") is None:
+        pytest.skip("avr-g++ not installed")
+    out = tmp_path_factory.mktemp("pid") / "pid.elf"
+    cmd = [
+        "avr-g++", "-mmcu=atmega328p", "-DF_CPU=16000000L", "-Os", "-std=gnu++14",
+        "-fno-exceptions", "-Wall", "-Wextra", "-Werror", "-mcall-prologues",
+        f"-I{ROOT / 'firmware/core'}", f"-I{ROOT / 'firmware/hal/avr'}",
+        str(HERE / "pid_selftest.cpp"), str(ROOT / "firmware/core/pid.cpp"),
+        str(ROOT / "firmware/core/fixed.cpp"), "-o", str(out),
+    ]  # fmt: skip
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    return out
+
+
+def _symbols(elf: Path) -> dict[str, int]:
+    nm = subprocess.run(["avr-nm", str(elf)], check=True, capture_output=True, text=True).stdout
+    syms = {}
+    for line in nm.splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[2].startswith("fd_t_"):
+            syms[parts[2]] = int(parts[0], 16) & 0xFFFF  # data space: drop the 0x800000 tag
+    return syms
+
+
+def _configs(rng: random.Random) -> list[tuple[int, ...]]:
+    # (i_max, out_max, n_milli, rate_hz, gain_shift, in_max)
+    cfgs: list[tuple[int, ...]] = [
+        (3000, 30000, 0, 50, 12, 32768),  # outer loop, unfiltered
+        (3000, 30000, 20000, 50, 12, 32768),  # outer loop, N = 20 1/s
+        (26214, 26214, 0, 50, 8, 1024),  # wheel PI
+        (32767, 32767, 0, 50, 8, 1024),
+        (0, 0, 0, 50, 0, 1),
+        (0x3FFFFF, 2**31 - 1, 65535, 32, 20, 2**31 - 1),
+        (-5, -5, 1, 1000, 25, 0),  # clamped by pid_config
+        (100000, 100000, 0, 50, 12, 65535),
+        (100000, 100000, 5000, 50, 12, 65536),
+    ]
+    for _ in range(30):
+        cfgs.append(
+            (
+                rng.choice([0, 1, 100, 30000, 0x3FFFFF, rng.randint(0, 0x3FFFFF)]),
+                rng.choice([0, 1, 8000, 32767, 2**31 - 1, rng.randint(0, 2**31 - 1)]),
+                rng.choice([0, 0, 1, 1000, 20000, 65535, 100000, rng.randint(0, 2**32 - 1)]),
+                rng.choice([32, 50, 50, 100, 1000, 65535, rng.randint(0, 65535)]),
+                rng.choice([0, 1, 7, 8, 8, 12, 12, 15, 16, 20, 24]),
+                rng.choice([1, 1024, 32768, 32768, 65535, 65536, 100000, 2**31 - 1])
+                if rng.random() < 0.8
+                else rng.randint(1, 2**31 - 1),
+            )
+        )
+    return cfgs
+
+
+def _value(rng: random.Random, lim: int) -> int:
+    r = rng.random()
+    if r < 0.15:
+        return rng.choice([0, lim, -lim, lim + 1, -lim - 1, 1, -1])
+    if r < 0.75:
+        return rng.randint(-lim - lim // 4 - 1, lim + lim // 4 + 1)
+    return rng.randint(*I32)
+
+
+def _steps(rng: random.Random, cfg: tuple[int, ...], n: int) -> list[tuple[int, ...]]:
+    in_max = max(cfg[5], 1)
+    k_max = (2**31 - 1) // in_max
+    kd_zero = rng.random() < 0.3
+    steps = []
+    for _ in range(n):
+        kd = 0 if kd_zero or rng.random() < 0.1 else _value(rng, k_max)
+        has_de = rng.choice([0, 1])
+        kp, ki = _value(rng, k_max), _value(rng, k_max)
+        steps.append((kp, ki, kd, _value(rng, in_max), _value(rng, in_max), has_de))
+    return [tuple(max(I32[0], min(I32[1], v)) for v in s) for s in steps]
+
+
+def test_pid_step_on_the_avr_equals_the_host_build(pid_elf: Path, harness_lib: Path) -> None:
+    lib = load()
+    cfg_buf = (ctypes.c_uint64 * 8)()
+    st_buf = (ctypes.c_uint64 * 4)()
+    st32 = ctypes.cast(st_buf, ctypes.POINTER(ctypes.c_int32))
+    st8 = ctypes.cast(st_buf, ctypes.POINTER(ctypes.c_uint8))
+    syms = _symbols(pid_elf)
+    sim = SimAVR(pid_elf, lib=harness_lib)
+    rng = random.Random(11)
+    try:
+        sim.run(50000)  # past the start-up code (.bss clearing)
+
+        def put32(addr: int, v: int) -> None:
+            for k in range(4):
+                sim.write(addr + k, (v >> (8 * k)) & 0xFF)
+
+        def get32(addr: int) -> int:
+            v = sum(sim.read(addr + k) << (8 * k) for k in range(4))
+            return v - (1 << 32) if v & 0x80000000 else v
+
+        def run(cmd: int) -> None:
+            sim.write(syms["fd_t_cmd"], cmd)
+            for _ in range(400):
+                sim.run(5000)
+                if sim.read(syms["fd_t_cmd"]) == 0:
+                    return
+            pytest.fail("the AVR test program did not finish")
+
+        bad = []
+        steps_run = 0
+        for cfg in _configs(rng):
+            for j, v in enumerate(cfg):
+                put32(syms["fd_t_cfg"] + 4 * j, v)
+            run(1)
+            lib.fd_pid_config(cfg_buf, *cfg)
+            for rep in range(6):
+                if rep % 2 == 0:  # a fresh random state (else: carry on from the last step)
+                    i_lim = max(0, min(cfg[0], 0x3FFFFF)) * 256
+                    st = (
+                        rng.choice([0, i_lim, -i_lim, rng.randint(-i_lim, i_lim)]),
+                        rng.choice([0, rng.randint(-(2**20), 2**20), rng.randint(*I32)]),
+                        _value(rng, max(cfg[5], 1)),
+                        rng.choice([0, 1]),
+                    )
+                    for j, v in enumerate(st):
+                        put32(syms["fd_t_st"] + 4 * j, v)
+                    run(2)
+                    for j in range(3):
+                        st32[j] = st[j]
+                    st8[12] = st[3]
+                steps = _steps(rng, cfg, BATCH)
+                for i, s in enumerate(steps):
+                    for j, v in enumerate(s):
+                        put32(syms["fd_t_in"] + 24 * i + 4 * j, v)
+                sim.write(syms["fd_t_n"], len(steps))
+                run(3)
+                for i, s in enumerate(steps):
+                    want = [lib.fd_pid_step(st_buf, cfg_buf, *s)]
+                    want += [st32[0], st32[1], st32[2], st8[12]]
+                    got = [get32(syms["fd_t_out"] + 20 * i + 4 * j) for j in range(5)]
+                    got[4] &= 0xFF
+                    steps_run += 1
+                    if got != want:
+                        bad.append((cfg, s, got, want))
+        assert not bad, bad[:5]
+        assert steps_run >= 3000
+    finally:
+        sim.close()
