@@ -47,15 +47,16 @@ int32_t gain_scheduler_lookup(uint8_t output, int32_t u0, int32_t u1) {
 
 namespace {
 
-// One output at a shared cell: the same operations as interp_bilinear.
-__attribute__((always_inline)) inline int32_t cell_lookup(const gt::value_t* t, uint16_t f0, uint16_t f1) {
-    const int32_t a = interp_read(t);
-    const int32_t b = interp_read(t + gt::kGrid1);
-    const int32_t c = interp_read(t + 1U);
-    const int32_t d = interp_read(t + gt::kGrid1 + 1U);
-    const int32_t v0 = interp_lerp(a, b, f0);
-    const int32_t v1 = interp_lerp(c, d, f0);
-    return interp_lerp(v0, v1, f1);
+// One output at a shared cell: the same operations as interp_bilinear, on int16 values (table
+// values and their blends, see interp_lerp16).
+__attribute__((always_inline)) inline int16_t cell_lookup(const gt::value_t* t, uint16_t f0, uint16_t f1) {
+    const int16_t a = (int16_t)interp_read(t);
+    const int16_t b = (int16_t)interp_read(t + gt::kGrid1);
+    const int16_t c = (int16_t)interp_read(t + 1U);
+    const int16_t d = (int16_t)interp_read(t + gt::kGrid1 + 1U);
+    const int16_t v0 = interp_lerp16(a, b, f0);
+    const int16_t v1 = interp_lerp16(c, d, f0);
+    return interp_lerp16(v0, v1, f1);
 }
 
 }  // namespace
@@ -68,7 +69,7 @@ GainFactors gain_scheduler_eval(int32_t e_q15, int32_t de_q15) {
     const uint16_t base = (uint16_t)(a0.cell * (uint16_t)gt::kGrid1 + a1.cell);
     // one loop body for the three outputs (a call per output would pay -mcall-prologues' full
     // register save each time; three inlined copies cost flash)
-    int32_t v[gt::kNumOutputs];
+    int16_t v[gt::kNumOutputs];
     const gt::value_t* t = &gt::kTable[0][base];
     for (uint8_t o = 0; o < gt::kNumOutputs; ++o) {
         v[o] = cell_lookup(t, a0.f, a1.f);

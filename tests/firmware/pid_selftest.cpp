@@ -1,4 +1,5 @@
-// pid_selftest.cpp: runs the core's PID (firmware/core/pid.cpp, built for the ATmega328P) on
+// pid_selftest.cpp: runs the core's PID (firmware/core/pid.cpp, built for the ATmega328P) and the
+// table blend (interp.h) on
 // configurations, states and inputs placed in RAM by the simavr test (test_pid_avr.py), so the
 // AVR assembly pid_step is checked against the host build of the portable C. Protocol: the test
 // fills the buffers, sets fd_t_cmd and runs until the program has cleared it:
@@ -6,8 +7,11 @@
 //   2: the PidState from fd_t_st (i_q8, d_filt, e_prev, has_prev)
 //   3: fd_t_n steps, inputs fd_t_in[i] (kp, ki, kd, e, de, has_de), outputs fd_t_out[i]
 //      (u, then the state after the step: i_q8, d_filt, e_prev, has_prev)
+//   4: fd_t_n blends interp_lerp16(a, b, f) (interp.h), inputs fd_t_in[i] (a, b, f), result in
+//      fd_t_out[i][0]
 #include <stdint.h>
 
+#include "interp.h"
 #include "pid.h"
 
 extern "C" {
@@ -51,6 +55,13 @@ int main(void) {
                 out[2] = g_st.d_filt;
                 out[3] = g_st.e_prev;
                 out[4] = g_st.has_prev;
+            }
+            fd_t_cmd = 0;
+        } else if (op == 4) {
+            const uint8_t n = fd_t_n;
+            for (uint8_t i = 0; i < n; ++i) {
+                const int32_t* in = fd_t_in[i];
+                fd_t_out[i][0] = fd::interp_lerp16((int16_t)in[0], (int16_t)in[1], (uint16_t)in[2]);
             }
             fd_t_cmd = 0;
         }

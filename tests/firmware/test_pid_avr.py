@@ -1,5 +1,6 @@
 """The AVR build's pid_step (register-only assembly, firmware/core/pid.cpp) equals the host build
-of the portable C on the same configurations, states and inputs, output and state, step by step.
+of the portable C on the same configurations, states and inputs, output and state, step by step;
+the AVR table blend interp_lerp16 (firmware/core/interp.h) equals the exact two-product formula.
 
 Configurations cover the firmware's two (outer loop: shift 12, in_max 32768, filtered or not;
 wheel PI: shift 8, in_max 1024, kd 0, backward difference) and random ones (any shift, in_max up
@@ -169,5 +170,48 @@ def test_pid_step_on_the_avr_equals_the_host_build(pid_elf: Path, harness_lib: P
                         bad.append((cfg, s, got, want))
         assert not bad, bad[:5]
         assert steps_run >= 3000
+    finally:
+        sim.close()
+
+
+def _lerp_cases() -> list[tuple[int, int, int]]:
+    rng = random.Random(12)
+    edges_v = [-32768, -32767, -1, 0, 1, 255, 256, 4096, 16384, 32767]
+    edges_f = [0, 1, 2, 255, 256, 16383, 16384, 16385, 32767, 32768]
+    cases = [(a, b, f) for a in edges_v for b in edges_v for f in edges_f]
+    for _ in range(3000):
+        lo, hi = (0, 32767) if rng.random() < 0.5 else (-32768, 32767)
+        cases.append((rng.randint(lo, hi), rng.randint(lo, hi), rng.randint(0, 32768)))
+    return cases
+
+
+def test_lerp16_on_the_avr_is_exact(pid_elf: Path, harness_lib: Path) -> None:
+    syms = _symbols(pid_elf)
+    sim = SimAVR(pid_elf, lib=harness_lib)
+    try:
+        sim.run(50000)
+        cases = _lerp_cases()
+        bad = []
+        for i in range(0, len(cases), BATCH):
+            batch = cases[i : i + BATCH]
+            for j, case in enumerate(batch):
+                for k, v in enumerate(case):
+                    for n in range(4):
+                        sim.write(syms["fd_t_in"] + 24 * j + 4 * k + n, (v >> (8 * n)) & 0xFF)
+            sim.write(syms["fd_t_n"], len(batch))
+            sim.write(syms["fd_t_cmd"], 4)
+            for _ in range(200):
+                sim.run(5000)
+                if sim.read(syms["fd_t_cmd"]) == 0:
+                    break
+            else:
+                pytest.fail("the AVR test program did not finish a batch")
+            for j, (a, b, f) in enumerate(batch):
+                got = sum(sim.read(syms["fd_t_out"] + 20 * j + n) << (8 * n) for n in range(2))
+                got = got - (1 << 16) if got & 0x8000 else got
+                want = (a * (32768 - f) + b * f + 16384) >> 15
+                if got != want:
+                    bad.append((a, b, f, got, want))
+        assert not bad, bad[:10]
     finally:
         sim.close()
