@@ -83,7 +83,7 @@ void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, 
 // registers. Here: A = r25:r22 (accumulator), B = r21:r18 (operand), E = r5:r2 (clamped e),
 // P = r9:r6 (p, then p + d), M = r11:r10:r17:r16 (product scratch), Y = s, Z = c, X = g;
 // the T flag holds has_de != 0. Local subroutines (rcall):
-//   clamp   A = fx_clampi(A, -B, B) (B destroyed): the C clamp's order (v < lo first)
+//   clamp   A = fx_clampi(A, -B, B) for B >= 0 (B destroyed)
 //   clampk  B = c->k_max, then clamp
 //   mulin   A = the low 32 bits of A * B: mul for B in [-65536, 65535] (B's top 16 bits all 0
 //           or all 1), else libgcc's __mulsi3 (not reached by the firmware: |e|, |de| <=
@@ -424,36 +424,32 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "ldd  r19, Z+24\n\t"
         "ldd  r20, Z+25\n\t"
         "ldd  r21, Z+26\n"
-        // ---- clamp: A = A < -B ? -B : (A > B ? B : A)
+        // ---- clamp: A = A < -B ? -B : (A > B ? B : A) for B >= 0 (every limit here: in_max >= 1,
+        // k_max >= 1, out_max >= 0, i_max * 256 >= 0 by pid_config, and the constants). A >= 0
+        // can only exceed B; A < 0 can only be below -B, and then A + B (no overflow: A < 0 <= B)
+        // is negative, and A - (A + B) = -B.
         ".Lpid_clamp:\n\t"
-        "com  r21\n\t"
-        "com  r20\n\t"
-        "com  r19\n\t"
-        "neg  r18\n\t"
-        "sbci r19, 0xFF\n\t"
-        "sbci r20, 0xFF\n\t"
-        "sbci r21, 0xFF\n\t"
-        "cp   r22, r18\n\t"
-        "cpc  r23, r19\n\t"
-        "cpc  r24, r20\n\t"
-        "cpc  r25, r21\n\t"
-        "brlt 2f\n\t"  // A < -B
-        "com  r21\n\t"  // B = -(-B)
-        "com  r20\n\t"
-        "com  r19\n\t"
-        "neg  r18\n\t"
-        "sbci r19, 0xFF\n\t"
-        "sbci r20, 0xFF\n\t"
-        "sbci r21, 0xFF\n\t"
+        "sbrc r25, 7\n\t"
+        "rjmp 1f\n\t"
         "cp   r18, r22\n\t"
         "cpc  r19, r23\n\t"
         "cpc  r20, r24\n\t"
         "cpc  r21, r25\n\t"
-        "brge 1f\n\t"  // A <= B
-        "2:\n\t"
+        "brge 2f\n\t"  // A <= B
         "movw r22, r18\n\t"
         "movw r24, r20\n\t"
+        "ret\n"
         "1:\n\t"
+        "add  r18, r22\n\t"
+        "adc  r19, r23\n\t"
+        "adc  r20, r24\n\t"
+        "adc  r21, r25\n\t"
+        "brpl 2f\n\t"  // A + B >= 0: A >= -B
+        "sub  r22, r18\n\t"
+        "sbc  r23, r19\n\t"
+        "sbc  r24, r20\n\t"
+        "sbc  r25, r21\n"
+        "2:\n\t"
         "ret\n"
 
         // ---- mulin: B's top 16 bits all 0 or all 1 -> mul, else __mulsi3
