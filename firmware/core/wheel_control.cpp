@@ -58,8 +58,12 @@ int32_t wheel_step(WheelState* s, const WheelConfig* c, int32_t rpm_factor_q16,
             (int32_t)((fx_mul32x16(k >> 2, (int16_t)(m_mm - t_mm)) + (1 << 13)) >> 14);
         const int32_t dv_q12 = motor_flc_volts_q12(kMotorFlcCenterRpmQ4 + err_rpm_q4) -
                                kMotorFlcNeutralVoltsQ12;
-        // duty step = gain * dV * (32768 / V_supply): (dv * gain) >> 8 (<= 2^18), * k_q8 >> 8
-        const int32_t step = ((((dv_q12 * c->flc_gain_q8) >> 8) * c->flc_k_q8) + 128) >> 8;
+        // duty step = gain * dV * (32768 / V_supply): (dv * gain) >> 8 (<= 2^18), * k_q8 >> 8.
+        // 32 x 16 products: flc_gain_q8 is in [0, 4096] (its kConv clamp) and flc_k_q8 =
+        // 2048000 / supply_mv in [0, 2048] (app_apply_params, supply_mv >= 1000).
+        const int32_t step =
+            (fx_mul32x16u(fx_mul32x16u(dv_q12, (uint16_t)c->flc_gain_q8) >> 8,
+                          (uint16_t)c->flc_k_q8) + 128) >> 8;
         s->flc_acc_q15 = fx_clampi(s->flc_acc_q15 + step, -c->duty_max_q15, c->duty_max_q15);
         fb = s->flc_acc_q15;
     } else {
