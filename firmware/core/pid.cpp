@@ -81,7 +81,8 @@ void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, 
 // registers (a 24-byte frame, ~120 stack loads and stores a call, -mcall-prologues' full
 // register save) and called asr_gain and libgcc's 32 x 16 products with their fixed
 // registers. Here: A = r25:r22 (accumulator), B = r21:r18 (operand), E = r5:r2 (clamped e),
-// P = r9:r6 (p, then p + d), M = r11:r10:r17:r16 (product scratch), Y = s, Z = c, X = g;
+// P = r9:r6 (p, then p + d), M = r11:r10:r17:r16 (product scratch, and the clamped de while
+// kd is clamped), Y = s, Z = c, X = g;
 // the T flag holds has_de != 0. Local subroutines (rcall):
 //   clamp   A = fx_clampi(A, -B, B) for B >= 0 (B destroyed)
 //   clampk  B = c->k_max, then clamp
@@ -112,7 +113,8 @@ static_assert(offsetof(PidGains, kp) == 0 && offsetof(PidGains, ki) == 4 &&
               "PidGains layout used by the AVR pid_step");
 
 // avr-gcc ABI: s = r25:r24, c = r23:r22, g = r21:r20, e = r19:r16, de = r15:r12, has_de = r10;
-// result r25:r22; r2-r17, r28, r29 saved; r1 zero on return.
+// result r25:r22; r2-r11, r16, r17, r28, r29 saved (r15:r12, de, is only read); r1 zero on
+// return.
 __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const PidConfig* c,
                                                            const PidGains* g, int32_t e,
                                                            int32_t de, uint8_t has_de) {
@@ -133,10 +135,6 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "push r9\n\t"
         "push r10\n\t"
         "push r11\n\t"
-        "push r12\n\t"
-        "push r13\n\t"
-        "push r14\n\t"
-        "push r15\n\t"
         "push r16\n\t"
         "push r17\n\t"
         "push r28\n\t"
@@ -187,13 +185,10 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "tst  r0\n\t"
         "breq 4f\n\t"
         "brts 3f\n\t"
-        // de = has_prev ? (e - e_prev) * rate_hz : 0
-        "clr  r12\n\t"
-        "clr  r13\n\t"
-        "movw r14, r12\n\t"
+        // A = de = has_prev ? (e - e_prev) * rate_hz : 0 (A is 0 here)
         "ldd  r0, Y+12\n\t"
         "tst  r0\n\t"
-        "breq 3f\n\t"
+        "breq 6f\n\t"
         "movw r22, r2\n\t"
         "movw r24, r4\n\t"
         "ldd  r18, Y+8\n\t"
@@ -208,19 +203,19 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "ldd  r19, Z+13\n\t"
         "clr  r21\n\t"  // rate_hz >= 0: bh = 0
         "rcall .Lpid_mul\n\t"
-        "movw r12, r22\n\t"
-        "movw r14, r24\n\t"
+        "rjmp 6f\n"
         "3:\n\t"
-        // de = clamp(de, +-in_max); d_raw = (clamp(kd, +-k_max) * de + half) >> sh
-        "movw r22, r12\n\t"
-        "movw r24, r14\n\t"
+        "movw r22, r12\n\t"  // A = de (the argument, only read: r15:r12 not saved)
+        "movw r24, r14\n"
+        "6:\n\t"
+        // de = clamp(de, +-in_max), kept in M; d_raw = (clamp(kd, +-k_max) * de + half) >> sh
         "ldd  r18, Z+19\n\t"
         "ldd  r19, Z+20\n\t"
         "ldd  r20, Z+21\n\t"
         "ldd  r21, Z+22\n\t"
         "rcall .Lpid_clamp\n\t"
-        "movw r12, r22\n\t"
-        "movw r14, r24\n\t"
+        "movw r16, r22\n\t"
+        "movw r10, r24\n\t"
         "adiw r26, 4\n\t"
         "ld   r22, X+\n\t"
         "ld   r23, X+\n\t"
@@ -228,10 +223,10 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "ld   r25, X+\n\t"
         "sbiw r26, 8\n\t"  // X = &g->ki
         "rcall .Lpid_clampk\n\t"
-        "movw r18, r12\n\t"
-        "movw r20, r14\n\t"
+        "movw r18, r16\n\t"
+        "movw r20, r10\n\t"
         "rcall .Lpid_mulin\n\t"
-        "rcall .Lpid_halfasr\n\t"
+        "rcall .Lpid_halfasr\n"
         "4:\n\t"
         // A = d_raw. e_prev = e, has_prev = 1
         "std  Y+8, r2\n\t"
@@ -402,10 +397,6 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "pop  r28\n\t"
         "pop  r17\n\t"
         "pop  r16\n\t"
-        "pop  r15\n\t"
-        "pop  r14\n\t"
-        "pop  r13\n\t"
-        "pop  r12\n\t"
         "pop  r11\n\t"
         "pop  r10\n\t"
         "pop  r9\n\t"
