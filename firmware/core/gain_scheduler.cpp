@@ -64,8 +64,8 @@ __attribute__((always_inline)) inline int16_t cell_lookup(const gt::value_t* t, 
 GainFactors gain_scheduler_eval(int32_t e_q15, int32_t de_q15) {
     // The cell and its weights are computed once for the three outputs (bit-identical to three
     // gain_scheduler_lookup calls).
-    const InterpAxis a0 = interp_axis(interp_pos_from_signed_q15(e_q15), gt::kGrid0);
-    const InterpAxis a1 = interp_axis(interp_pos_from_signed_q15(de_q15), gt::kGrid1);
+    const InterpAxis a0 = interp_axis_signed_q15(e_q15, gt::kGrid0);
+    const InterpAxis a1 = interp_axis_signed_q15(de_q15, gt::kGrid1);
     const uint16_t base = (uint16_t)(a0.cell * (uint16_t)gt::kGrid1 + a1.cell);
     // one loop body for the three outputs (a call per output would pay -mcall-prologues' full
     // register save each time; three inlined copies cost flash)

@@ -35,6 +35,47 @@ __attribute__((always_inline)) static inline InterpAxis interp_axis(int32_t u, u
     return ax;
 }
 
+// A signed Q15 signal s in [-32768, 32768] (-1..+1) to a lookup position over an input range of
+// [-1, 1]: u = (s + 32768 + 1) >> 1, i.e. round-half-up of (s + 1) / 2 * 32768.
+static inline int32_t interp_pos_from_signed_q15(int32_t s) {
+    if (s < -32768) {
+        s = -32768;
+    } else if (s > 32768) {
+        s = 32768;
+    }
+    return (s + 32769L) >> 1;
+}
+
+// interp_axis(interp_pos_from_signed_q15(s), n), the same cell and weight, for n - 1 = 2^k (the
+// 17-node tables; other n take that general path). s >= 32767 is the top position u = 32768
+// (cell n - 2, weight 32768, interp_axis' last-cell case); otherwise u = (max(s, -32768) +
+// 32769) >> 1 is in [0, 32767]: the sum is in [1, 65535] (16 bits) and interp_axis' clip is a
+// no-op. Then (n - 1) u = 2^k u is a shift: cell = u >> (15 - k) (< 2^k, no last-cell case),
+// f = 2^k u mod 2^15 = (u << k mod 2^16) mod 2^15, in 16-bit operations instead of a product.
+__attribute__((always_inline)) static inline InterpAxis interp_axis_signed_q15(int32_t s, uint8_t n) {
+    const uint8_t m = (uint8_t)(n - 1U);
+    if ((m & (m - 1U)) != 0U || m > 128U) {
+        return interp_axis(interp_pos_from_signed_q15(s), n);
+    }
+    uint8_t k = 0;
+    while ((1U << k) < m) {
+        ++k;  // constant after inlining: n is a compile-time table size
+    }
+    InterpAxis ax;
+    if (s >= 32767) {
+        ax.cell = (uint8_t)(n - 2U);
+        ax.f = 32768U;
+        return ax;
+    }
+    if (s < -32768) {
+        s = -32768;
+    }
+    const uint16_t u = (uint16_t)((uint16_t)((uint16_t)s + 32769U) >> 1);
+    ax.cell = (uint8_t)(u >> (15U - k));
+    ax.f = (uint16_t)((uint16_t)(u << k) & 0x7FFFU);
+    return ax;
+}
+
 // (a * (32768 - f) + b * f + 16384) >> 15 with a, b table values (int16 range) and f in [0, 32768]
 // (each product is at most 2^15 * 2^15 = 2^30 and their sum stays below 2^31 in magnitude).
 // Computed as a + (((b - a) f + 2^14) >> 15), the same value: a (32768 - f) + b f =
@@ -121,17 +162,6 @@ template <typename T>
 int32_t interp_linear(const T* t, uint8_t n0, int32_t u0) {
     const InterpAxis a0 = interp_axis(u0, n0);
     return interp_lerp(interp_read(t + a0.cell), interp_read(t + a0.cell + 1U), a0.f);
-}
-
-// A signed Q15 signal s in [-32768, 32768] (-1..+1) to a lookup position over an input range of
-// [-1, 1]: u = (s + 32768 + 1) >> 1, i.e. round-half-up of (s + 1) / 2 * 32768.
-static inline int32_t interp_pos_from_signed_q15(int32_t s) {
-    if (s < -32768) {
-        s = -32768;
-    } else if (s > 32768) {
-        s = 32768;
-    }
-    return (s + 32769L) >> 1;
 }
 
 }  // namespace fd

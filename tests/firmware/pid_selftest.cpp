@@ -9,8 +9,11 @@
 //      (u, then the state after the step: i_q8, d_filt, e_prev, has_prev)
 //   4: fd_t_n blends interp_lerp16(a, b, f) (interp.h), inputs fd_t_in[i] (a, b, f), result in
 //      fd_t_out[i][0]
+//   5: fd_t_n gain_scheduler_eval(e, de), inputs fd_t_in[i] (e, de), the three factors in
+//      fd_t_out[i][0..2]
 #include <stdint.h>
 
+#include "gain_scheduler.h"
 #include "interp.h"
 #include "pid.h"
 
@@ -62,6 +65,15 @@ int main(void) {
             for (uint8_t i = 0; i < n; ++i) {
                 const int32_t* in = fd_t_in[i];
                 fd_t_out[i][0] = fd::interp_lerp16((int16_t)in[0], (int16_t)in[1], (uint16_t)in[2]);
+            }
+            fd_t_cmd = 0;
+        } else if (op == 5) {
+            const uint8_t n = fd_t_n;
+            for (uint8_t i = 0; i < n; ++i) {
+                const fd::GainFactors gf = fd::gain_scheduler_eval(fd_t_in[i][0], fd_t_in[i][1]);
+                fd_t_out[i][0] = gf.kp_q13;
+                fd_t_out[i][1] = gf.ki_q13;
+                fd_t_out[i][2] = gf.kd_q13;
             }
             fd_t_cmd = 0;
         }

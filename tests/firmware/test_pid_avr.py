@@ -1,6 +1,8 @@
 """The AVR build's pid_step (register-only assembly, firmware/core/pid.cpp) equals the host build
 of the portable C on the same configurations, states and inputs, output and state, step by step;
-the AVR table blend interp_lerp16 (firmware/core/interp.h) equals the exact two-product formula.
+the AVR table blend interp_lerp16 (firmware/core/interp.h) equals the exact two-product formula;
+gain_scheduler_eval on the AVR and on the host equals the Python model of the table lookup
+(fuzzydrive.compiler.fixedpoint) at the positions the signed inputs map to.
 
 Configurations cover the firmware's two (outer loop: shift 12, in_max 32768, filtered or not;
 wheel PI: shift 8, in_max 1024, kd 0, backward difference) and random ones (any shift, in_max up
@@ -16,8 +18,10 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from fuzzydrive.compiler import fixedpoint
 from fuzzydrive.native import load
 from fuzzydrive_sim.simavr import SimAVR
 
@@ -36,7 +40,8 @@ def pid_elf(tmp_path_factory: pytest.TempPathFactory, harness_lib: Path) -> Path
         "avr-g++", "-mmcu=atmega328p", "-DF_CPU=16000000L", "-Os", "-std=gnu++14",
         "-fno-exceptions", "-Wall", "-Wextra", "-Werror", "-mcall-prologues",
         f"-I{ROOT / 'firmware/core'}", f"-I{ROOT / 'firmware/hal/avr'}",
-        str(HERE / "pid_selftest.cpp"), str(ROOT / "firmware/core/pid.cpp"),
+        f"-I{ROOT / 'firmware/generated'}", str(HERE / "pid_selftest.cpp"),
+        str(ROOT / "firmware/core/pid.cpp"), str(ROOT / "firmware/core/gain_scheduler.cpp"),
         str(ROOT / "firmware/core/fixed.cpp"), "-o", str(out),
     ]  # fmt: skip
     subprocess.run(cmd, check=True, capture_output=True, text=True)
@@ -212,6 +217,76 @@ def test_lerp16_on_the_avr_is_exact(pid_elf: Path, harness_lib: Path) -> None:
                 want = (a * (32768 - f) + b * f + 16384) >> 15
                 if got != want:
                     bad.append((a, b, f, got, want))
+        assert not bad, bad[:10]
+    finally:
+        sim.close()
+
+
+def _eval_reference(lib: ctypes.CDLL, e: int, de: int) -> list[int]:
+    """to_q13 of the Python model's bilinear lookup at the mapped positions."""
+    shape = [lib.fd_sched_num_outputs(), lib.fd_sched_grid(0), lib.fd_sched_grid(1)]
+    table = np.array(
+        [
+            [[lib.fd_sched_entry(k, i, j) for j in range(shape[2])] for i in range(shape[1])]
+            for k in range(shape[0])
+        ],
+        dtype=np.int64,
+    )
+    pos = [(max(-32768, min(32768, x)) + 32769) >> 1 for x in (e, de)]
+    out = []
+    for k, raw in enumerate(fixedpoint.lookup(table, pos[0], pos[1])):
+        fb = lib.fd_sched_out_frac_bits(k)
+        v = (raw + (1 << (fb - 14))) >> (fb - 13) if fb > 13 else raw << (13 - fb)
+        out.append(max(0, min(32767, v)))
+    return out
+
+
+def _eval_cases() -> list[tuple[int, int]]:
+    rng = random.Random(13)
+    edges = [-(2**31), -(2**20), -32769, -32768, -32767, -2049, -2048, -2047, -1, 0, 1, 2047,
+             2048, 2049, 32765, 32766, 32767, 32768, 32769, 2**20, 2**31 - 1]  # fmt: skip
+    cases = [(e, de) for e in edges for de in edges]
+    for _ in range(600):
+        cases.append((rng.randint(-33000, 33000), rng.randint(-33000, 33000)))
+    return cases
+
+
+def test_gain_scheduler_eval_on_the_avr_and_host_equals_the_model(
+    pid_elf: Path, harness_lib: Path
+) -> None:
+    lib = load()
+    syms = _symbols(pid_elf)
+    sim = SimAVR(pid_elf, lib=harness_lib)
+    try:
+        sim.run(50000)
+        cases = _eval_cases()
+        bad = []
+        host = (ctypes.c_int16 * 3)()
+        for i in range(0, len(cases), BATCH):
+            batch = cases[i : i + BATCH]
+            for j, case in enumerate(batch):
+                for k, v in enumerate(case):
+                    for n in range(4):
+                        sim.write(syms["fd_t_in"] + 24 * j + 4 * k + n, (v >> (8 * n)) & 0xFF)
+            sim.write(syms["fd_t_n"], len(batch))
+            sim.write(syms["fd_t_cmd"], 5)
+            for _ in range(400):
+                sim.run(5000)
+                if sim.read(syms["fd_t_cmd"]) == 0:
+                    break
+            else:
+                pytest.fail("the AVR test program did not finish a batch")
+            for j, (e, de) in enumerate(batch):
+                got = []
+                for k in range(3):
+                    v = sum(
+                        sim.read(syms["fd_t_out"] + 20 * j + 4 * k + n) << (8 * n) for n in range(2)
+                    )
+                    got.append(v - (1 << 16) if v & 0x8000 else v)
+                lib.fd_sched_eval(e, de, host)
+                want = _eval_reference(lib, e, de)
+                if got != want or list(host) != want:
+                    bad.append((e, de, got, list(host), want))
         assert not bad, bad[:10]
     finally:
         sim.close()
