@@ -14,6 +14,51 @@
 
 namespace fd {
 
+// The low 32 bits of a * b (what the plain 32 x 32 product gives) for b in [-65536, 65535]: a
+// 32 x 17-bit signed product (the call site says why b fits). With b = bl - 2^16 bh (bl = b mod
+// 2^16, bh = 1 for b < 0), a b = a bl - 2^16 a bh mod 2^32: on the AVR seven hardware multiplies
+// for the partial products of a bl below 2^32 and, for b < 0, a's low half subtracted from the
+// top half, inline with free register allocation (the AVR pid_step has the same sequence as a
+// subroutine); plain C elsewhere. tests/firmware/test_pid_avr.py checks it in simavr.
+__attribute__((always_inline)) static inline int32_t pid_mul_lo(int32_t a, int32_t b) {
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+    uint32_t r;
+    __asm__(
+        "mul  %A[a], %A[b]\n\t"  // a0 b0 @0
+        "movw %A[r], r0\n\t"
+        "mul  %C[a], %A[b]\n\t"  // a2 b0 @16
+        "movw %C[r], r0\n\t"
+        "mul  %B[a], %A[b]\n\t"  // a1 b0 @8
+        "add  %B[r], r0\n\t"
+        "adc  %C[r], r1\n\t"
+        "clr  __zero_reg__\n\t"
+        "adc  %D[r], __zero_reg__\n\t"
+        "mul  %A[a], %B[b]\n\t"  // a0 b1 @8
+        "add  %B[r], r0\n\t"
+        "adc  %C[r], r1\n\t"
+        "clr  __zero_reg__\n\t"
+        "adc  %D[r], __zero_reg__\n\t"
+        "mul  %D[a], %A[b]\n\t"  // a3 b0 @24 (low byte)
+        "add  %D[r], r0\n\t"
+        "mul  %C[a], %B[b]\n\t"  // a2 b1 @24 (low byte)
+        "add  %D[r], r0\n\t"
+        "mul  %B[a], %B[b]\n\t"  // a1 b1 @16
+        "add  %C[r], r0\n\t"
+        "adc  %D[r], r1\n\t"
+        "clr  __zero_reg__\n\t"
+        "sbrs %D[b], 7\n\t"
+        "rjmp 1f\n\t"
+        "sub  %C[r], %A[a]\n\t"  // b < 0: - 2^16 a
+        "sbc  %D[r], %B[a]\n"
+        "1:"
+        : [r] "=&r"(r)
+        : [a] "r"(a), [b] "r"(b));
+    return (int32_t)r;
+#else
+    return (int32_t)((uint32_t)a * (uint32_t)b);
+#endif
+}
+
 struct PidGains {  // in Q(PidConfig::gain_shift)
     int32_t kp;
     int32_t ki;

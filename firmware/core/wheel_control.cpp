@@ -36,8 +36,8 @@ int32_t wheel_feedforward_q15(const WheelConfig* c, int32_t target_mm_s_q10) {
     if (v_mm_s == 0) {
         return 0;
     }
-    // |v_mm_s| <= kMaxWheelMmS = 4096: a 32 x 16 product
-    const int32_t back_emf = (fx_mul32x16(c->kv_q8, (int16_t)v_mm_s) + 128) >> 8;
+    // |v_mm_s| <= kMaxWheelMmS = 4096 (b in [-65536, 65535]): the inline 32 x 17-bit product
+    const int32_t back_emf = (pid_mul_lo(c->kv_q8, v_mm_s) + 128) >> 8;
     const int32_t ff = back_emf + (v_mm_s > 0 ? c->deadband_q15 : -c->deadband_q15);
     return fx_clampi(ff, -c->duty_max_q15, c->duty_max_q15);
 }

@@ -11,6 +11,7 @@
 //      fd_t_out[i][0]
 //   5: fd_t_n gain_scheduler_eval(e, de), inputs fd_t_in[i] (e, de), the three factors in
 //      fd_t_out[i][0..2]
+//   6: fd_t_n products pid_mul_lo(a, b) (pid.h), inputs fd_t_in[i] (a, b), result fd_t_out[i][0]
 #include <stdint.h>
 
 #include "gain_scheduler.h"
@@ -65,6 +66,12 @@ int main(void) {
             for (uint8_t i = 0; i < n; ++i) {
                 const int32_t* in = fd_t_in[i];
                 fd_t_out[i][0] = fd::interp_lerp16((int16_t)in[0], (int16_t)in[1], (uint16_t)in[2]);
+            }
+            fd_t_cmd = 0;
+        } else if (op == 6) {
+            const uint8_t n = fd_t_n;
+            for (uint8_t i = 0; i < n; ++i) {
+                fd_t_out[i][0] = fd::pid_mul_lo(fd_t_in[i][0], fd_t_in[i][1]);
             }
             fd_t_cmd = 0;
         } else if (op == 5) {

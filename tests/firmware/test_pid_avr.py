@@ -1,6 +1,7 @@
 """The AVR build's pid_step (register-only assembly, firmware/core/pid.cpp) equals the host build
 of the portable C on the same configurations, states and inputs, output and state, step by step;
-the AVR table blend interp_lerp16 (firmware/core/interp.h) equals the exact two-product formula;
+the AVR table blend interp_lerp16 (firmware/core/interp.h) equals the exact two-product formula
+and pid_mul_lo (firmware/core/pid.h) the low 32 bits of the product;
 gain_scheduler_eval on the AVR and on the host equals the Python model of the table lookup
 (fuzzydrive.compiler.fixedpoint) at the positions the signed inputs map to.
 
@@ -287,6 +288,47 @@ def test_gain_scheduler_eval_on_the_avr_and_host_equals_the_model(
                 want = _eval_reference(lib, e, de)
                 if got != want or list(host) != want:
                     bad.append((e, de, got, list(host), want))
+        assert not bad, bad[:10]
+    finally:
+        sim.close()
+
+
+def _mul_cases() -> list[tuple[int, int]]:
+    rng = random.Random(14)
+    edges_a = [0, 1, -1, 255, -256, 65535, 65536, -65536, 2**31 - 1, -(2**31), 0x12345678]
+    edges_b = [-65536, -65535, -4096, -256, -1, 0, 1, 255, 256, 4096, 32767, 32768, 65535]
+    cases = [(a, b) for a in edges_a for b in edges_b]
+    for _ in range(2000):
+        cases.append((rng.randint(*I32), rng.randint(-65536, 65535)))
+    return cases
+
+
+def test_mul_lo_on_the_avr_is_exact(pid_elf: Path, harness_lib: Path) -> None:
+    syms = _symbols(pid_elf)
+    sim = SimAVR(pid_elf, lib=harness_lib)
+    try:
+        sim.run(50000)
+        cases = _mul_cases()
+        bad = []
+        for i in range(0, len(cases), BATCH):
+            batch = cases[i : i + BATCH]
+            for j, case in enumerate(batch):
+                for k, v in enumerate(case):
+                    for n in range(4):
+                        sim.write(syms["fd_t_in"] + 24 * j + 4 * k + n, (v >> (8 * n)) & 0xFF)
+            sim.write(syms["fd_t_n"], len(batch))
+            sim.write(syms["fd_t_cmd"], 6)
+            for _ in range(200):
+                sim.run(5000)
+                if sim.read(syms["fd_t_cmd"]) == 0:
+                    break
+            else:
+                pytest.fail("the AVR test program did not finish a batch")
+            for j, (a, b) in enumerate(batch):
+                got = sum(sim.read(syms["fd_t_out"] + 20 * j + n) << (8 * n) for n in range(4))
+                want = (a * b) & 0xFFFFFFFF
+                if got != want:
+                    bad.append((a, b, got, want))
         assert not bad, bad[:10]
     finally:
         sim.close()
