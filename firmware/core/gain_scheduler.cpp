@@ -36,6 +36,22 @@ __attribute__((always_inline)) inline int16_t to_q13(int32_t stored, int8_t frac
     return (int16_t)v;
 }
 
+// to_q13 of an int16 value (a blend of the table) for frac_bits >= 13 in 16-bit operations (the
+// others take to_q13): (v + 2^(s-1)) >> s = (v >> s) + bit s-1 of v (v = q 2^s + r with
+// 0 <= r < 2^s: (r + 2^(s-1)) >> s is that bit), in [-2^15 >> s, 2^15 >> s], so only the
+// clamp at 0 can apply for s >= 1; for s = 0 (Q13 already) v <= 32767 and the same holds.
+__attribute__((always_inline)) inline int16_t to_q13_16(int16_t v, int8_t frac_bits) {
+    if (frac_bits < 13 || frac_bits > 28) {
+        return to_q13(v, frac_bits);
+    }
+    const uint8_t s = (uint8_t)(frac_bits - 13);
+    int16_t r = v;
+    if (s > 0U) {
+        r = (int16_t)((v >> s) + ((v >> (s - 1U)) & 1));
+    }
+    return r < 0 ? (int16_t)0 : r;
+}
+
 }  // namespace
 
 int32_t gain_scheduler_lookup(uint8_t output, int32_t u0, int32_t u1) {
@@ -76,9 +92,9 @@ GainFactors gain_scheduler_eval(int32_t e_q15, int32_t de_q15) {
         t += gt::kGrid0 * gt::kGrid1;
     }
     GainFactors g;
-    g.kp_q13 = to_q13(v[gt::kOut_dKp], gt::kOutFracBits[gt::kOut_dKp]);
-    g.ki_q13 = to_q13(v[gt::kOut_dKi], gt::kOutFracBits[gt::kOut_dKi]);
-    g.kd_q13 = to_q13(v[gt::kOut_dKd], gt::kOutFracBits[gt::kOut_dKd]);
+    g.kp_q13 = to_q13_16(v[gt::kOut_dKp], gt::kOutFracBits[gt::kOut_dKp]);
+    g.ki_q13 = to_q13_16(v[gt::kOut_dKi], gt::kOutFracBits[gt::kOut_dKi]);
+    g.kd_q13 = to_q13_16(v[gt::kOut_dKd], gt::kOutFracBits[gt::kOut_dKd]);
     return g;
 }
 
