@@ -46,6 +46,30 @@ static inline int32_t interp_pos_from_signed_q15(int32_t s) {
     return (s + 32769L) >> 1;
 }
 
+// interp_axis(u, n) for u in [0, 32768] (a position already clipped), the same cell and weight:
+// for n - 1 = 2^k (the 17- and 33-node tables; other n take interp_axis) the product (n - 1) u
+// is a shift: cell = u >> (15 - k), f = 2^k u mod 2^15 = (u << k mod 2^16) mod 2^15, in 16-bit
+// operations, and u = 32768 is interp_axis' last-cell case (cell n - 2, weight 32768).
+__attribute__((always_inline)) static inline InterpAxis interp_axis_q15(uint16_t u, uint8_t n) {
+    const uint8_t m = (uint8_t)(n - 1U);
+    if ((m & (m - 1U)) != 0U || m > 128U) {
+        return interp_axis(u, n);
+    }
+    uint8_t k = 0;
+    while ((1U << k) < m) {
+        ++k;  // constant after inlining: n is a compile-time table size
+    }
+    InterpAxis ax;
+    if (u >= 32768U) {
+        ax.cell = (uint8_t)(n - 2U);
+        ax.f = 32768U;
+        return ax;
+    }
+    ax.cell = (uint8_t)(u >> (15U - k));
+    ax.f = (uint16_t)((uint16_t)(u << k) & 0x7FFFU);
+    return ax;
+}
+
 // interp_axis(interp_pos_from_signed_q15(s), n), the same cell and weight, for n - 1 = 2^k (the
 // 17-node tables; other n take that general path). s >= 32767 is the top position u = 32768
 // (cell n - 2, weight 32768, interp_axis' last-cell case); otherwise u = (max(s, -32768) +

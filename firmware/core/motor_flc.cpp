@@ -34,13 +34,17 @@ int32_t motor_flc_pos_q15(int32_t rpm_q4) {
     if (d >= kSpanQ4) {
         return 32768;
     }
-    return (int32_t)(((uint32_t)d * kK + 32768UL) >> 16);
+    // 0 < d < kSpanQ4 < 2^16: a 32 x 16 product (the plain one is a 32 x 32 __mulsi3 on the AVR)
+    return (int32_t)(((uint32_t)fx_mul32x16u((int32_t)kK, (uint16_t)d) + 32768UL) >> 16);
 }
 
 int32_t motor_flc_lookup(int32_t u0) { return interp_linear(&mt::kTable[0][0], mt::kGrid0, u0); }
 
 int32_t motor_flc_volts_q12(int32_t rpm_q4) {
-    const int32_t out = motor_flc_lookup(motor_flc_pos_q15(rpm_q4));
+    // the position is in [0, 32768]: interp_axis_q15 (interp_linear's axis for such u)
+    const InterpAxis a = interp_axis_q15((uint16_t)motor_flc_pos_q15(rpm_q4), mt::kGrid0);
+    const int32_t out =
+        interp_lerp(interp_read(&mt::kTable[0][a.cell]), interp_read(&mt::kTable[0][a.cell + 1U]), a.f);
     const int8_t fb = mt::kOutFracBits[0];
     if (fb >= 12) {
         return out >> (uint8_t)(fb - 12);

@@ -54,8 +54,9 @@ int32_t wheel_step(WheelState* s, const WheelConfig* c, int32_t rpm_factor_q16,
         // k ~ 2^17.8 for an 85 mm wheel, clamped to 2^18: |m - t| <= 2^13 times k/4 fits 31 bits
         const int32_t k = fx_clampi(rpm_factor_q16, 0, INT32_C(1) << 18);
         // |m - t| <= 2 kMaxWheelMmS = 8192: a 32 x 16 product
+        // (>> 14 by byte moves: a plain 32-bit >> 14 is a 14-step loop on the AVR)
         const int32_t err_rpm_q4 =
-            (int32_t)((fx_mul32x16(k >> 2, (int16_t)(m_mm - t_mm)) + (1 << 13)) >> 14);
+            fx_asr(fx_mul32x16(k >> 2, (int16_t)(m_mm - t_mm)) + (1 << 13), 14);
         const int32_t dv_q12 = motor_flc_volts_q12(kMotorFlcCenterRpmQ4 + err_rpm_q4) -
                                kMotorFlcNeutralVoltsQ12;
         // duty step = gain * dV * (32768 / V_supply): (dv * gain) >> 8 (<= 2^18), * k_q8 >> 8.

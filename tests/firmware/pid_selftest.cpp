@@ -12,10 +12,12 @@
 //   5: fd_t_n gain_scheduler_eval(e, de), inputs fd_t_in[i] (e, de), the three factors in
 //      fd_t_out[i][0..2]
 //   6: fd_t_n products pid_mul_lo(a, b) (pid.h), inputs fd_t_in[i] (a, b), result fd_t_out[i][0]
+//   7: fd_t_n motor_flc_volts_q12(rpm_q4), inputs fd_t_in[i][0], result fd_t_out[i][0]
 #include <stdint.h>
 
 #include "gain_scheduler.h"
 #include "interp.h"
+#include "motor_flc.h"
 #include "pid.h"
 
 extern "C" {
@@ -72,6 +74,12 @@ int main(void) {
             const uint8_t n = fd_t_n;
             for (uint8_t i = 0; i < n; ++i) {
                 fd_t_out[i][0] = fd::pid_mul_lo(fd_t_in[i][0], fd_t_in[i][1]);
+            }
+            fd_t_cmd = 0;
+        } else if (op == 7) {
+            const uint8_t n = fd_t_n;
+            for (uint8_t i = 0; i < n; ++i) {
+                fd_t_out[i][0] = fd::motor_flc_volts_q12(fd_t_in[i][0]);
             }
             fd_t_cmd = 0;
         } else if (op == 5) {

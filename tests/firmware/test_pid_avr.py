@@ -3,7 +3,8 @@ of the portable C on the same configurations, states and inputs, output and stat
 the AVR table blend interp_lerp16 (firmware/core/interp.h) equals the exact two-product formula
 and pid_mul_lo (firmware/core/pid.h) the low 32 bits of the product;
 gain_scheduler_eval on the AVR and on the host equals the Python model of the table lookup
-(fuzzydrive.compiler.fixedpoint) at the positions the signed inputs map to.
+(fuzzydrive.compiler.fixedpoint) at the positions the signed inputs map to, and so does
+motor_flc_volts_q12 (the motor FLC's surface) at the position of its RPM input.
 
 Configurations cover the firmware's two (outer loop: shift 12, in_max 32768, filtered or not;
 wheel PI: shift 8, in_max 1024, kd 0, backward difference) and random ones (any shift, in_max up
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import ctypes
 import random
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -43,7 +45,8 @@ def pid_elf(tmp_path_factory: pytest.TempPathFactory, harness_lib: Path) -> Path
         f"-I{ROOT / 'firmware/core'}", f"-I{ROOT / 'firmware/hal/avr'}",
         f"-I{ROOT / 'firmware/generated'}", str(HERE / "pid_selftest.cpp"),
         str(ROOT / "firmware/core/pid.cpp"), str(ROOT / "firmware/core/gain_scheduler.cpp"),
-        str(ROOT / "firmware/core/fixed.cpp"), "-o", str(out),
+        str(ROOT / "firmware/core/motor_flc.cpp"), str(ROOT / "firmware/core/fixed.cpp"),
+        "-o", str(out),
     ]  # fmt: skip
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     return out
@@ -329,6 +332,62 @@ def test_mul_lo_on_the_avr_is_exact(pid_elf: Path, harness_lib: Path) -> None:
                 want = (a * b) & 0xFFFFFFFF
                 if got != want:
                     bad.append((a, b, got, want))
+        assert not bad, bad[:10]
+    finally:
+        sim.close()
+
+
+def _volts_reference(rpm_q4: int, table: np.ndarray, span: int) -> int:
+    """motor_flc_pos_q15 (rpm 0..300 in Q4: min 0, span 4800) then the Python lookup model."""
+    d = rpm_q4
+    k = (1 << 31) // span
+    pos = 0 if d <= 0 else 32768 if d >= span else (d * k + 32768) >> 16
+    raw = fixedpoint.lookup(table, pos)[0]
+    return raw >> (_motor_frac_bits() - 12)
+
+
+def _motor_frac_bits() -> int:
+    header = (ROOT / "firmware/generated/motor_table.h").read_text()
+    m = re.search(r"kOutFracBits\[kNumOutputs\] = \{(\d+)\}", header)
+    assert m is not None
+    return int(m.group(1))
+
+
+def test_motor_flc_volts_on_the_avr_and_host_equals_the_model(
+    pid_elf: Path, harness_lib: Path
+) -> None:
+    lib = load()
+    table = np.array([[lib.fd_motor_entry(i) for i in range(lib.fd_motor_grid())]], dtype=np.int64)
+    span = 300 * 16
+    assert lib.fd_motor_pos_q15(span) == 32768 and lib.fd_motor_pos_q15(span // 2) == 16384
+    syms = _symbols(pid_elf)
+    sim = SimAVR(pid_elf, lib=harness_lib)
+    try:
+        sim.run(50000)
+        nodes = [(i * span) // 32 + o for i in range(33) for o in (-1, 0, 1)]
+        cases = [-(2**31), -1000, -1, 0, 1, span - 1, span, span + 1, 2**31 - 1, *nodes]
+        cases += list(range(-20, span + 20, 7))
+        bad = []
+        for i in range(0, len(cases), BATCH):
+            batch = cases[i : i + BATCH]
+            for j, v in enumerate(batch):
+                for n in range(4):
+                    sim.write(syms["fd_t_in"] + 24 * j + n, (v >> (8 * n)) & 0xFF)
+            sim.write(syms["fd_t_n"], len(batch))
+            sim.write(syms["fd_t_cmd"], 7)
+            for _ in range(200):
+                sim.run(5000)
+                if sim.read(syms["fd_t_cmd"]) == 0:
+                    break
+            else:
+                pytest.fail("the AVR test program did not finish a batch")
+            for j, rpm in enumerate(batch):
+                got = sum(sim.read(syms["fd_t_out"] + 20 * j + n) << (8 * n) for n in range(4))
+                got = got - (1 << 32) if got & 0x80000000 else got
+                want = _volts_reference(rpm, table, span)
+                host = lib.fd_motor_volts_q12(rpm)
+                if got != want or host != want:
+                    bad.append((rpm, got, host, want))
         assert not bad, bad[:10]
     finally:
         sim.close()
