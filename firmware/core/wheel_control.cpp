@@ -36,8 +36,8 @@ int32_t wheel_feedforward_q15(const WheelConfig* c, int32_t target_mm_s_q10) {
     if (v_mm_s == 0) {
         return 0;
     }
-    // |v_mm_s| <= kMaxWheelMmS = 4096: a 32 x 16 product
-    const int32_t back_emf = (fx_mul32x16(c->kv_q8, (int16_t)v_mm_s) + 128) >> 8;
+    // |v_mm_s| <= kMaxWheelMmS = 4096 (b in [-65536, 65535]): the inline 32 x 17-bit product
+    const int32_t back_emf = (pid_mul_lo(c->kv_q8, v_mm_s) + 128) >> 8;
     const int32_t ff = back_emf + (v_mm_s > 0 ? c->deadband_q15 : -c->deadband_q15);
     return fx_clampi(ff, -c->duty_max_q15, c->duty_max_q15);
 }
@@ -54,12 +54,17 @@ int32_t wheel_step(WheelState* s, const WheelConfig* c, int32_t rpm_factor_q16,
         // k ~ 2^17.8 for an 85 mm wheel, clamped to 2^18: |m - t| <= 2^13 times k/4 fits 31 bits
         const int32_t k = fx_clampi(rpm_factor_q16, 0, INT32_C(1) << 18);
         // |m - t| <= 2 kMaxWheelMmS = 8192: a 32 x 16 product
+        // (>> 14 by byte moves: a plain 32-bit >> 14 is a 14-step loop on the AVR)
         const int32_t err_rpm_q4 =
-            (int32_t)((fx_mul32x16(k >> 2, (int16_t)(m_mm - t_mm)) + (1 << 13)) >> 14);
+            fx_asr(fx_mul32x16(k >> 2, (int16_t)(m_mm - t_mm)) + (1 << 13), 14);
         const int32_t dv_q12 = motor_flc_volts_q12(kMotorFlcCenterRpmQ4 + err_rpm_q4) -
                                kMotorFlcNeutralVoltsQ12;
-        // duty step = gain * dV * (32768 / V_supply): (dv * gain) >> 8 (<= 2^18), * k_q8 >> 8
-        const int32_t step = ((((dv_q12 * c->flc_gain_q8) >> 8) * c->flc_k_q8) + 128) >> 8;
+        // duty step = gain * dV * (32768 / V_supply): (dv * gain) >> 8 (<= 2^18), * k_q8 >> 8.
+        // 32 x 16 products: flc_gain_q8 is in [0, 4096] (its kConv clamp) and flc_k_q8 =
+        // 2048000 / supply_mv in [0, 2048] (app_apply_params, supply_mv >= 1000).
+        const int32_t step =
+            (fx_mul32x16u(fx_mul32x16u(dv_q12, (uint16_t)c->flc_gain_q8) >> 8,
+                          (uint16_t)c->flc_k_q8) + 128) >> 8;
         s->flc_acc_q15 = fx_clampi(s->flc_acc_q15 + step, -c->duty_max_q15, c->duty_max_q15);
         fb = s->flc_acc_q15;
     } else {

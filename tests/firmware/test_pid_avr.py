@@ -1,0 +1,393 @@
+"""The AVR build's pid_step (register-only assembly, firmware/core/pid.cpp) equals the host build
+of the portable C on the same configurations, states and inputs, output and state, step by step;
+the AVR table blend interp_lerp16 (firmware/core/interp.h) equals the exact two-product formula
+and pid_mul_lo (firmware/core/pid.h) the low 32 bits of the product;
+gain_scheduler_eval on the AVR and on the host equals the Python model of the table lookup
+(fuzzydrive.compiler.fixedpoint) at the positions the signed inputs map to, and so does
+motor_flc_volts_q12 (the motor FLC's surface) at the position of its RPM input.
+
+Configurations cover the firmware's two (outer loop: shift 12, in_max 32768, filtered or not;
+wheel PI: shift 8, in_max 1024, kd 0, backward difference) and random ones (any shift, in_max up
+to 2^31 - 1 so the 32 x 32 fallback runs, N filters, rates); states and inputs are random with
+the clamp edges (+-in_max, +-k_max and one beyond, 0) and saturation of the output and integral.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import random
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fuzzydrive.compiler import fixedpoint
+from fuzzydrive.native import load
+from fuzzydrive_sim.simavr import SimAVR
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+BATCH = 16
+I32 = (-(2**31), 2**31 - 1)
+
+
+@pytest.fixture(scope="module")
+def pid_elf(tmp_path_factory: pytest.TempPathFactory, harness_lib: Path) -> Path:
+    if shutil.which("avr-g++") is None:
+        pytest.skip("avr-g++ not installed")
+    out = tmp_path_factory.mktemp("pid") / "pid.elf"
+    cmd = [
+        "avr-g++", "-mmcu=atmega328p", "-DF_CPU=16000000L", "-Os", "-std=gnu++14",
+        "-fno-exceptions", "-Wall", "-Wextra", "-Werror", "-mcall-prologues",
+        f"-I{ROOT / 'firmware/core'}", f"-I{ROOT / 'firmware/hal/avr'}",
+        f"-I{ROOT / 'firmware/generated'}", str(HERE / "pid_selftest.cpp"),
+        str(ROOT / "firmware/core/pid.cpp"), str(ROOT / "firmware/core/gain_scheduler.cpp"),
+        str(ROOT / "firmware/core/motor_flc.cpp"), str(ROOT / "firmware/core/fixed.cpp"),
+        "-o", str(out),
+    ]  # fmt: skip
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    return out
+
+
+def _symbols(elf: Path) -> dict[str, int]:
+    nm = subprocess.run(["avr-nm", str(elf)], check=True, capture_output=True, text=True).stdout
+    syms = {}
+    for line in nm.splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[2].startswith("fd_t_"):
+            syms[parts[2]] = int(parts[0], 16) & 0xFFFF  # data space: drop the 0x800000 tag
+    return syms
+
+
+def _configs(rng: random.Random) -> list[tuple[int, ...]]:
+    # (i_max, out_max, n_milli, rate_hz, gain_shift, in_max)
+    cfgs: list[tuple[int, ...]] = [
+        (3000, 30000, 0, 50, 12, 32768),  # outer loop, unfiltered
+        (3000, 30000, 20000, 50, 12, 32768),  # outer loop, N = 20 1/s
+        (26214, 26214, 0, 50, 8, 1024),  # wheel PI
+        (32767, 32767, 0, 50, 8, 1024),
+        (0, 0, 0, 50, 0, 1),
+        (0x3FFFFF, 2**31 - 1, 65535, 32, 20, 2**31 - 1),
+        (-5, -5, 1, 1000, 25, 0),  # clamped by pid_config
+        (100000, 100000, 0, 50, 12, 65535),
+        (100000, 100000, 5000, 50, 12, 65536),
+    ]
+    for _ in range(30):
+        cfgs.append(
+            (
+                rng.choice([0, 1, 100, 30000, 0x3FFFFF, rng.randint(0, 0x3FFFFF)]),
+                rng.choice([0, 1, 8000, 32767, 2**31 - 1, rng.randint(0, 2**31 - 1)]),
+                rng.choice([0, 0, 1, 1000, 20000, 65535, 100000, rng.randint(0, 2**32 - 1)]),
+                rng.choice([32, 50, 50, 100, 1000, 65535, rng.randint(0, 65535)]),
+                rng.choice([0, 1, 7, 8, 8, 12, 12, 15, 16, 20, 24]),
+                rng.choice([1, 1024, 32768, 32768, 65535, 65536, 100000, 2**31 - 1])
+                if rng.random() < 0.8
+                else rng.randint(1, 2**31 - 1),
+            )
+        )
+    return cfgs
+
+
+def _value(rng: random.Random, lim: int) -> int:
+    r = rng.random()
+    if r < 0.15:
+        return rng.choice([0, lim, -lim, lim + 1, -lim - 1, 1, -1])
+    if r < 0.75:
+        return rng.randint(-lim - lim // 4 - 1, lim + lim // 4 + 1)
+    return rng.randint(*I32)
+
+
+def _steps(rng: random.Random, cfg: tuple[int, ...], n: int) -> list[tuple[int, ...]]:
+    in_max = max(cfg[5], 1)
+    k_max = (2**31 - 1) // in_max
+    kd_zero = rng.random() < 0.3
+    steps = []
+    for _ in range(n):
+        kd = 0 if kd_zero or rng.random() < 0.1 else _value(rng, k_max)
+        has_de = rng.choice([0, 1])
+        kp, ki = _value(rng, k_max), _value(rng, k_max)
+        steps.append((kp, ki, kd, _value(rng, in_max), _value(rng, in_max), has_de))
+    return [tuple(max(I32[0], min(I32[1], v)) for v in s) for s in steps]
+
+
+def test_pid_step_on_the_avr_equals_the_host_build(pid_elf: Path, harness_lib: Path) -> None:
+    lib = load()
+    cfg_buf = (ctypes.c_uint64 * 8)()
+    st_buf = (ctypes.c_uint64 * 4)()
+    st32 = ctypes.cast(st_buf, ctypes.POINTER(ctypes.c_int32))
+    st8 = ctypes.cast(st_buf, ctypes.POINTER(ctypes.c_uint8))
+    syms = _symbols(pid_elf)
+    sim = SimAVR(pid_elf, lib=harness_lib)
+    rng = random.Random(11)
+    try:
+        sim.run(50000)  # past the start-up code (.bss clearing)
+
+        def put32(addr: int, v: int) -> None:
+            for k in range(4):
+                sim.write(addr + k, (v >> (8 * k)) & 0xFF)
+
+        def get32(addr: int) -> int:
+            v = sum(sim.read(addr + k) << (8 * k) for k in range(4))
+            return v - (1 << 32) if v & 0x80000000 else v
+
+        def run(cmd: int) -> None:
+            sim.write(syms["fd_t_cmd"], cmd)
+            for _ in range(400):
+                sim.run(5000)
+                if sim.read(syms["fd_t_cmd"]) == 0:
+                    return
+            pytest.fail("the AVR test program did not finish")
+
+        bad = []
+        steps_run = 0
+        for cfg in _configs(rng):
+            for j, v in enumerate(cfg):
+                put32(syms["fd_t_cfg"] + 4 * j, v)
+            run(1)
+            lib.fd_pid_config(cfg_buf, *cfg)
+            for rep in range(6):
+                if rep % 2 == 0:  # a fresh random state (else: carry on from the last step)
+                    i_lim = max(0, min(cfg[0], 0x3FFFFF)) * 256
+                    st = (
+                        rng.choice([0, i_lim, -i_lim, rng.randint(-i_lim, i_lim)]),
+                        rng.choice([0, rng.randint(-(2**20), 2**20), rng.randint(*I32)]),
+                        _value(rng, max(cfg[5], 1)),
+                        rng.choice([0, 1]),
+                    )
+                    for j, v in enumerate(st):
+                        put32(syms["fd_t_st"] + 4 * j, v)
+                    run(2)
+                    for j in range(3):
+                        st32[j] = st[j]
+                    st8[12] = st[3]
+                steps = _steps(rng, cfg, BATCH)
+                for i, s in enumerate(steps):
+                    for j, v in enumerate(s):
+                        put32(syms["fd_t_in"] + 24 * i + 4 * j, v)
+                sim.write(syms["fd_t_n"], len(steps))
+                run(3)
+                for i, s in enumerate(steps):
+                    want = [lib.fd_pid_step(st_buf, cfg_buf, *s)]
+                    want += [st32[0], st32[1], st32[2], st8[12]]
+                    got = [get32(syms["fd_t_out"] + 20 * i + 4 * j) for j in range(5)]
+                    got[4] &= 0xFF
+                    steps_run += 1
+                    if got != want:
+                        bad.append((cfg, s, got, want))
+        assert not bad, bad[:5]
+        assert steps_run >= 3000
+    finally:
+        sim.close()
+
+
+def _lerp_cases() -> list[tuple[int, int, int]]:
+    rng = random.Random(12)
+    edges_v = [-32768, -32767, -1, 0, 1, 255, 256, 4096, 16384, 32767]
+    edges_f = [0, 1, 2, 255, 256, 16383, 16384, 16385, 32767, 32768]
+    cases = [(a, b, f) for a in edges_v for b in edges_v for f in edges_f]
+    for _ in range(3000):
+        lo, hi = (0, 32767) if rng.random() < 0.5 else (-32768, 32767)
+        cases.append((rng.randint(lo, hi), rng.randint(lo, hi), rng.randint(0, 32768)))
+    return cases
+
+
+def test_lerp16_on_the_avr_is_exact(pid_elf: Path, harness_lib: Path) -> None:
+    syms = _symbols(pid_elf)
+    sim = SimAVR(pid_elf, lib=harness_lib)
+    try:
+        sim.run(50000)
+        cases = _lerp_cases()
+        bad = []
+        for i in range(0, len(cases), BATCH):
+            batch = cases[i : i + BATCH]
+            for j, case in enumerate(batch):
+                for k, v in enumerate(case):
+                    for n in range(4):
+                        sim.write(syms["fd_t_in"] + 24 * j + 4 * k + n, (v >> (8 * n)) & 0xFF)
+            sim.write(syms["fd_t_n"], len(batch))
+            sim.write(syms["fd_t_cmd"], 4)
+            for _ in range(200):
+                sim.run(5000)
+                if sim.read(syms["fd_t_cmd"]) == 0:
+                    break
+            else:
+                pytest.fail("the AVR test program did not finish a batch")
+            for j, (a, b, f) in enumerate(batch):
+                got = sum(sim.read(syms["fd_t_out"] + 20 * j + n) << (8 * n) for n in range(2))
+                got = got - (1 << 16) if got & 0x8000 else got
+                want = (a * (32768 - f) + b * f + 16384) >> 15
+                if got != want:
+                    bad.append((a, b, f, got, want))
+        assert not bad, bad[:10]
+    finally:
+        sim.close()
+
+
+def _eval_reference(lib: ctypes.CDLL, e: int, de: int) -> list[int]:
+    """to_q13 of the Python model's bilinear lookup at the mapped positions."""
+    shape = [lib.fd_sched_num_outputs(), lib.fd_sched_grid(0), lib.fd_sched_grid(1)]
+    table = np.array(
+        [
+            [[lib.fd_sched_entry(k, i, j) for j in range(shape[2])] for i in range(shape[1])]
+            for k in range(shape[0])
+        ],
+        dtype=np.int64,
+    )
+    pos = [(max(-32768, min(32768, x)) + 32769) >> 1 for x in (e, de)]
+    out = []
+    for k, raw in enumerate(fixedpoint.lookup(table, pos[0], pos[1])):
+        fb = lib.fd_sched_out_frac_bits(k)
+        v = (raw + (1 << (fb - 14))) >> (fb - 13) if fb > 13 else raw << (13 - fb)
+        out.append(max(0, min(32767, v)))
+    return out
+
+
+def _eval_cases() -> list[tuple[int, int]]:
+    rng = random.Random(13)
+    edges = [-(2**31), -(2**20), -32769, -32768, -32767, -2049, -2048, -2047, -1, 0, 1, 2047,
+             2048, 2049, 32765, 32766, 32767, 32768, 32769, 2**20, 2**31 - 1]  # fmt: skip
+    cases = [(e, de) for e in edges for de in edges]
+    for _ in range(600):
+        cases.append((rng.randint(-33000, 33000), rng.randint(-33000, 33000)))
+    return cases
+
+
+def test_gain_scheduler_eval_on_the_avr_and_host_equals_the_model(
+    pid_elf: Path, harness_lib: Path
+) -> None:
+    lib = load()
+    syms = _symbols(pid_elf)
+    sim = SimAVR(pid_elf, lib=harness_lib)
+    try:
+        sim.run(50000)
+        cases = _eval_cases()
+        bad = []
+        host = (ctypes.c_int16 * 3)()
+        for i in range(0, len(cases), BATCH):
+            batch = cases[i : i + BATCH]
+            for j, case in enumerate(batch):
+                for k, v in enumerate(case):
+                    for n in range(4):
+                        sim.write(syms["fd_t_in"] + 24 * j + 4 * k + n, (v >> (8 * n)) & 0xFF)
+            sim.write(syms["fd_t_n"], len(batch))
+            sim.write(syms["fd_t_cmd"], 5)
+            for _ in range(400):
+                sim.run(5000)
+                if sim.read(syms["fd_t_cmd"]) == 0:
+                    break
+            else:
+                pytest.fail("the AVR test program did not finish a batch")
+            for j, (e, de) in enumerate(batch):
+                got = []
+                for k in range(3):
+                    v = sum(
+                        sim.read(syms["fd_t_out"] + 20 * j + 4 * k + n) << (8 * n) for n in range(2)
+                    )
+                    got.append(v - (1 << 16) if v & 0x8000 else v)
+                lib.fd_sched_eval(e, de, host)
+                want = _eval_reference(lib, e, de)
+                if got != want or list(host) != want:
+                    bad.append((e, de, got, list(host), want))
+        assert not bad, bad[:10]
+    finally:
+        sim.close()
+
+
+def _mul_cases() -> list[tuple[int, int]]:
+    rng = random.Random(14)
+    edges_a = [0, 1, -1, 255, -256, 65535, 65536, -65536, 2**31 - 1, -(2**31), 0x12345678]
+    edges_b = [-65536, -65535, -4096, -256, -1, 0, 1, 255, 256, 4096, 32767, 32768, 65535]
+    cases = [(a, b) for a in edges_a for b in edges_b]
+    for _ in range(2000):
+        cases.append((rng.randint(*I32), rng.randint(-65536, 65535)))
+    return cases
+
+
+def test_mul_lo_on_the_avr_is_exact(pid_elf: Path, harness_lib: Path) -> None:
+    syms = _symbols(pid_elf)
+    sim = SimAVR(pid_elf, lib=harness_lib)
+    try:
+        sim.run(50000)
+        cases = _mul_cases()
+        bad = []
+        for i in range(0, len(cases), BATCH):
+            batch = cases[i : i + BATCH]
+            for j, case in enumerate(batch):
+                for k, v in enumerate(case):
+                    for n in range(4):
+                        sim.write(syms["fd_t_in"] + 24 * j + 4 * k + n, (v >> (8 * n)) & 0xFF)
+            sim.write(syms["fd_t_n"], len(batch))
+            sim.write(syms["fd_t_cmd"], 6)
+            for _ in range(200):
+                sim.run(5000)
+                if sim.read(syms["fd_t_cmd"]) == 0:
+                    break
+            else:
+                pytest.fail("the AVR test program did not finish a batch")
+            for j, (a, b) in enumerate(batch):
+                got = sum(sim.read(syms["fd_t_out"] + 20 * j + n) << (8 * n) for n in range(4))
+                want = (a * b) & 0xFFFFFFFF
+                if got != want:
+                    bad.append((a, b, got, want))
+        assert not bad, bad[:10]
+    finally:
+        sim.close()
+
+
+def _volts_reference(rpm_q4: int, table: np.ndarray, span: int) -> int:
+    """motor_flc_pos_q15 (rpm 0..300 in Q4: min 0, span 4800) then the Python lookup model."""
+    d = rpm_q4
+    k = (1 << 31) // span
+    pos = 0 if d <= 0 else 32768 if d >= span else (d * k + 32768) >> 16
+    raw = fixedpoint.lookup(table, pos)[0]
+    return raw >> (_motor_frac_bits() - 12)
+
+
+def _motor_frac_bits() -> int:
+    header = (ROOT / "firmware/generated/motor_table.h").read_text()
+    m = re.search(r"kOutFracBits\[kNumOutputs\] = \{(\d+)\}", header)
+    assert m is not None
+    return int(m.group(1))
+
+
+def test_motor_flc_volts_on_the_avr_and_host_equals_the_model(
+    pid_elf: Path, harness_lib: Path
+) -> None:
+    lib = load()
+    table = np.array([[lib.fd_motor_entry(i) for i in range(lib.fd_motor_grid())]], dtype=np.int64)
+    span = 300 * 16
+    assert lib.fd_motor_pos_q15(span) == 32768 and lib.fd_motor_pos_q15(span // 2) == 16384
+    syms = _symbols(pid_elf)
+    sim = SimAVR(pid_elf, lib=harness_lib)
+    try:
+        sim.run(50000)
+        nodes = [(i * span) // 32 + o for i in range(33) for o in (-1, 0, 1)]
+        cases = [-(2**31), -1000, -1, 0, 1, span - 1, span, span + 1, 2**31 - 1, *nodes]
+        cases += list(range(-20, span + 20, 7))
+        bad = []
+        for i in range(0, len(cases), BATCH):
+            batch = cases[i : i + BATCH]
+            for j, v in enumerate(batch):
+                for n in range(4):
+                    sim.write(syms["fd_t_in"] + 24 * j + n, (v >> (8 * n)) & 0xFF)
+            sim.write(syms["fd_t_n"], len(batch))
+            sim.write(syms["fd_t_cmd"], 7)
+            for _ in range(200):
+                sim.run(5000)
+                if sim.read(syms["fd_t_cmd"]) == 0:
+                    break
+            else:
+                pytest.fail("the AVR test program did not finish a batch")
+            for j, rpm in enumerate(batch):
+                got = sum(sim.read(syms["fd_t_out"] + 20 * j + n) << (8 * n) for n in range(4))
+                got = got - (1 << 32) if got & 0x80000000 else got
+                want = _volts_reference(rpm, table, span)
+                host = lib.fd_motor_volts_q12(rpm)
+                if got != want or host != want:
+                    bad.append((rpm, got, host, want))
+        assert not bad, bad[:10]
+    finally:
+        sim.close()
