@@ -427,9 +427,20 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
     send_ack(a, f);
 }
 
-App g_app;
+// The static instance is constructed by fd_app_init, not by a static constructor: the Link's
+// constructor as a dynamic initialiser of a global cost 174 B (its zero stores repeat what .bss
+// already holds) plus libgcc's constructor loop. Storage is zero-filled .bss, as a global App's.
+struct InPlace {};
+alignas(App) uint8_t g_app_mem[sizeof(App)];
+inline App* g_app() { return reinterpret_cast<App*>(g_app_mem); }
 
 }  // namespace
+}  // namespace fd
+
+// Placement form with a private tag (no <new> on avr-libc; not the reserved standard form).
+inline void* operator new(size_t, void* p, fd::InPlace) noexcept { return p; }
+
+namespace fd {
 
 namespace {
 
@@ -699,13 +710,15 @@ void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16
 
 uint16_t app_take_tx(App* a, uint8_t* buf, uint16_t cap) { return a->link.tx_pop(buf, cap); }
 
-void fd_app_init(const AppInit* init) { app_init(&g_app, init); }
-void fd_app_feed(const uint8_t* data, uint16_t len) { app_feed(&g_app, data, len); }
+// Default-initialisation: only the Link constructor runs (its ring pointer, capacity and
+// fingerprint); app_init sets the rest. A second call re-runs it with the same values.
+void fd_app_init(const AppInit* init) { app_init(new (g_app_mem, InPlace()) App, init); }
+void fd_app_feed(const uint8_t* data, uint16_t len) { app_feed(g_app(), data, len); }
 void fd_app_step(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
                  int16_t* pwm_r) {
-    app_step(&g_app, enc_l, enc_r, prev_exec_us, pwm_l, pwm_r);
+    app_step(g_app(), enc_l, enc_r, prev_exec_us, pwm_l, pwm_r);
 }
-uint16_t fd_app_take_tx(uint8_t* buf, uint16_t cap) { return app_take_tx(&g_app, buf, cap); }
-App* fd_app_instance() { return &g_app; }
+uint16_t fd_app_take_tx(uint8_t* buf, uint16_t cap) { return app_take_tx(g_app(), buf, cap); }
+App* fd_app_instance() { return g_app(); }
 
 }  // namespace fd
