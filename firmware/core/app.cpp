@@ -117,10 +117,27 @@ void send_status(App* a) {
     proto::Status m;
     m.uptime_ms = a->ticks * (1000U / kLoopRateHz);
     m.rx_frames = c.rx_frames;
-    m.crc_errors = sat16u(c.crc_errors);
-    m.framing_errors = sat16u(c.framing_errors);
-    m.rx_overruns = sat16u(c.overruns);
-    m.dropped_tx = sat16u(c.dropped_tx);
+    // crc_errors, framing_errors, overruns, dropped_tx -> the four consecutive u16 fields, by
+    // one loop (four inlined 32-bit compares cost ~90 B more); little-endian bytes.
+    static_assert(offsetof(LinkCounters, framing_errors) == offsetof(LinkCounters, crc_errors) + 4 &&
+                      offsetof(LinkCounters, overruns) == offsetof(LinkCounters, crc_errors) + 8 &&
+                      offsetof(LinkCounters, dropped_tx) == offsetof(LinkCounters, crc_errors) + 12,
+                  "LinkCounters layout");
+    static_assert(offsetof(proto::Status, framing_errors) == offsetof(proto::Status, crc_errors) + 2 &&
+                      offsetof(proto::Status, rx_overruns) == offsetof(proto::Status, crc_errors) + 4 &&
+                      offsetof(proto::Status, dropped_tx) == offsetof(proto::Status, crc_errors) + 6,
+                  "Status layout");
+    const uint8_t* src = reinterpret_cast<const uint8_t*>(&c) + offsetof(LinkCounters, crc_errors);
+    uint8_t* dst = reinterpret_cast<uint8_t*>(&m) + offsetof(proto::Status, crc_errors);
+    for (uint8_t i = 0; i < 4; ++i) {
+        uint32_t n;
+        __builtin_memcpy(&n, src, 4);
+        const uint16_t v = sat16u(n);
+        dst[0] = (uint8_t)v;
+        dst[1] = (uint8_t)(v >> 8);
+        src += 4;
+        dst += 2;
+    }
     m.tick_overruns = a->tick_overruns;
     m.tx_free = a->link.tx_free();
     m.tx_capacity = a->link.tx_capacity();
@@ -271,6 +288,16 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
         send_nack(a, f, NackCode::kBadLength);
         return;
     }
+    // PARAM_SAVE, PARAM_LOAD and PARAM_RESET are refused while armed (the EEPROM write blocks,
+    // a new configuration would jump the running controller): one check for the three.
+    static_assert((uint8_t)MsgId::kParamLoad == (uint8_t)MsgId::kParamSave + 1 &&
+                      (uint8_t)MsgId::kParamReset == (uint8_t)MsgId::kParamSave + 2,
+                  "PARAM_SAVE, PARAM_LOAD, PARAM_RESET are consecutive ids");
+    if ((uint8_t)(f->msg_id - (uint8_t)MsgId::kParamSave) < 3U &&
+        safety_motors_enabled(&a->safety)) {
+        send_nack(a, f, NackCode::kBusy);
+        return;
+    }
     switch (id) {
         case MsgId::kHelloRequest:
             send_hello(a);
@@ -387,20 +414,12 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             return;
         }
         case MsgId::kParamSave:
-            if (safety_motors_enabled(&a->safety)) {
-                send_nack(a, f, NackCode::kBusy);
-                return;
-            }
             if (!params_save(&a->params)) {
                 send_nack(a, f, NackCode::kEepromError);
                 return;
             }
             break;
         case MsgId::kParamLoad:
-            if (safety_motors_enabled(&a->safety)) {
-                send_nack(a, f, NackCode::kBusy);
-                return;
-            }
             if (!params_load(&a->params)) {
                 send_nack(a, f, NackCode::kEepromError);
                 return;
@@ -413,10 +432,6 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             }
             break;
         case MsgId::kParamReset:
-            if (safety_motors_enabled(&a->safety)) {
-                send_nack(a, f, NackCode::kBusy);
-                return;
-            }
             params_defaults(&a->params);
             app_apply_params(a);
             break;

@@ -25,9 +25,11 @@ int32_t get_i32(const uint8_t* b) {
                      ((uint32_t)b[3] << 24));
 }
 
+// index < kCount (from params_index). The two bounds straight from PROGMEM: params_info's
+// 14-B copy through the stack cost more than the compares.
 uint8_t in_range(uint8_t index, int32_t v) {
-    const params::ParamInfo info = params_info(index);
-    return v >= info.min && v <= info.max;
+    const params::ParamInfo* row = &params::kTable[index];
+    return v >= fd_pgm_read_i32(&row->min) && v <= fd_pgm_read_i32(&row->max);
 }
 
 }  // namespace
@@ -67,7 +69,7 @@ int16_t params_index(uint8_t id) {
 
 void params_defaults(ParamStore* p) {
     for (uint8_t i = 0; i < params::kCount; ++i) {
-        p->values[i] = params_info(i).def;
+        p->values[i] = fd_pgm_read_i32(&params::kTable[i].def);
     }
     p->source = (uint8_t)proto::ParamSource::kDefaults;
 }
@@ -101,7 +103,7 @@ uint16_t params_serialize(const ParamStore* p, uint8_t* buf, uint16_t cap) {
     buf[3] = params::kCount;
     uint16_t n = 4;
     for (uint8_t i = 0; i < params::kCount; ++i) {
-        buf[n] = params_info(i).id;
+        buf[n] = fd_pgm_read_u8(&params::kTable[i].id);
         put_i32(buf + n + 1, p->values[i]);
         n = (uint16_t)(n + 5U);
     }
@@ -149,24 +151,9 @@ uint8_t params_load(ParamStore* p) {
 uint8_t params_save(const ParamStore* p) {
     uint8_t buf[kParamsBlockMax];
     const uint16_t n = params_serialize(p, buf, kParamsBlockMax);
-    if (n == 0 || !hal_eeprom_write(kParamsEepromAddr, buf, n)) {
-        return 0;
-    }
-    // Verify in small chunks (stack is precious on the Uno).
-    uint8_t check[16];
-    for (uint16_t off = 0; off < n; off = (uint16_t)(off + sizeof(check))) {
-        const uint16_t left = (uint16_t)(n - off);
-        const uint16_t k = left < (uint16_t)sizeof(check) ? left : (uint16_t)sizeof(check);
-        if (!hal_eeprom_read((uint16_t)(kParamsEepromAddr + off), check, k)) {
-            return 0;
-        }
-        for (uint16_t i = 0; i < k; ++i) {
-            if (check[i] != buf[off + i]) {
-                return 0;
-            }
-        }
-    }
-    return 1;
+    // hal_eeprom_write verifies what it wrote (hal_eeprom.h: 0 on a write/verify error; the Uno
+    // HAL reads every byte back, the host's is a memcpy): a second read-back here cost ~100 B.
+    return n != 0 && hal_eeprom_write(kParamsEepromAddr, buf, n);
 }
 
 }  // namespace fd
