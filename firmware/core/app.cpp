@@ -81,7 +81,7 @@ uint16_t q13_to_milli(int16_t f) {
 uint8_t sat8(uint32_t v) { return v > 255U ? 255U : (uint8_t)v; }
 uint16_t sat16u(uint32_t v) { return v > 0xFFFFU ? (uint16_t)0xFFFFU : (uint16_t)v; }
 
-void send_ack(App* a, const LinkFrame* f) {
+__attribute__((noinline)) void send_ack(App* a, const LinkFrame* f) {
     proto::Ack m;
     m.msg_id = f->msg_id;
     m.seq = f->seq;
@@ -150,14 +150,16 @@ void send_status(App* a) {
 }
 
 void send_param_value(App* a, uint8_t id) {
+    // id is known (the callers checked): the row's words straight from PROGMEM into the message
+    // (params_info's copy through the stack, inlined here, cost ~90 B).
     const int16_t idx = params_index(id);
-    const params::ParamInfo info = params_info((uint8_t)idx);
+    const params::ParamInfo* row = params_row((uint8_t)idx);
     proto::ParamValue m;
     m.id = id;
     m.value = a->params.values[idx];
-    m.min_value = info.min;
-    m.max_value = info.max;
-    m.default_value = info.def;
+    m.min_value = fd_pgm_read_i32(&row->min);
+    m.max_value = fd_pgm_read_i32(&row->max);
+    m.default_value = fd_pgm_read_i32(&row->def);
     a->link.send_msg(m);
 }
 
@@ -613,17 +615,11 @@ void app_init(App* a, const AppInit* init) {
     controller_reset(&a->ctrl);
     a->ref = traj_step(&a->traj);
     a->traj.ticks = 0;
-    a->ticks = 0;
-    a->traj_end_tick = 0;
-    a->exec_us = 0;
-    a->exec_max_us = 0;
-    a->tick_overruns = 0;
-    a->pwm_l = 0;
-    a->pwm_r = 0;
-    a->traj_state = (uint8_t)proto::TrajectoryState::kIdle;
-    a->tlm_flags = 0;
-    a->tlm_count = 0;
-    a->last_nack = 0;
+    // ticks ... build_flags (the App's tail) to 0 in one loop (a store per field cost ~80 B):
+    // traj_state kIdle, host_timeout_ticks until app_apply_params below sets it.
+    static_assert((uint8_t)proto::TrajectoryState::kIdle == 0, "kIdle is 0");
+    uint8_t* const tail = reinterpret_cast<uint8_t*>(&a->ticks);
+    fx_zero(tail, (uint16_t)(reinterpret_cast<uint8_t*>(a + 1) - tail));
     a->reset_cause = init ? init->reset_cause : 0;
     a->build_flags = init ? init->build_flags : 0;
     a->hello_flags = (init && init->simulator) ? (uint8_t)proto::HelloFlags::kSimulator : 0;

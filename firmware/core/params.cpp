@@ -48,6 +48,8 @@ params::ParamInfo params_info(uint8_t index) {
     return r;
 }
 
+const params::ParamInfo* params_row(uint8_t index) { return &params::kTable[index]; }
+
 namespace {
 // index_of (the generated switch, for compile-time use) agrees with the table's id column.
 constexpr bool index_of_matches_table(uint8_t i) {

@@ -35,6 +35,10 @@ struct ParamStore {
 
 // Table row by index (reads PROGMEM on the AVR).
 params::ParamInfo params_info(uint8_t index);
+// The row itself (index < kCount), a PROGMEM address on the AVR: read it with fd_pgm_read_*.
+// params::kTable has internal linkage (protocol.h), so taking its address in another file
+// would link a second 434-B copy of it.
+const params::ParamInfo* params_row(uint8_t index);
 int16_t params_index(uint8_t id);
 
 void params_defaults(ParamStore* p);
