@@ -373,8 +373,9 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
                 send_nack(a, f, NackCode::kOutOfRange);
                 return;
             }
+            // A new twist clears the integrators; traj_twist_command starts it (traj_start_twist)
+            // when none runs (one inlined start instead of two; the two states are independent).
             if (a->traj.kind != kTrajTwist) {
-                traj_start_twist(&a->traj);
                 controller_clear_integrators(&a->ctrl);
             }
             traj_twist_command(&a->traj, m.v_mm_s, m.omega_mrad_s);

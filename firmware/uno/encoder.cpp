@@ -69,8 +69,7 @@ void encoder_init(void) {
     const uint8_t pins = FD_ENC_PIN;
     g_left.state = left_state(pins);
     g_right.state = right_state(pins);
-    g_left.count = 0;
-    g_right.count = 0;
+    // The counts start at 0 from .bss (encoder_init runs once, at boot, before sei): no stores.
     EICRA = _BV(ISC00) | _BV(ISC10);  // INT0, INT1 on any logical change
     EIFR = _BV(INTF0) | _BV(INTF1);
     EIMSK = _BV(INT0) | _BV(INT1);
