@@ -393,14 +393,16 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
         }
         case MsgId::kParamSet: {
             const proto::ParamSet m = payload_as<proto::ParamSet>(f);
-            const int32_t old = params_get(&a->params, m.id);
-            const uint8_t old_source = a->params.source;
-            const uint8_t r = params_set(&a->params, m.id, m.value);
-            if (r == kParamBadId) {
+            // The id is checked once here (params_get would look it up again).
+            const int16_t idx = params_index(m.id);
+            if (idx < 0) {
                 send_nack(a, f, NackCode::kBadParamId);
                 return;
             }
-            if (r == kParamOutOfRange) {
+            const int32_t old = a->params.values[idx];
+            const uint8_t old_source = a->params.source;
+            const uint8_t r = params_set(&a->params, m.id, m.value);
+            if (r != kParamOk) {  // kParamOutOfRange (the id is known)
                 send_nack(a, f, NackCode::kOutOfRange);
                 return;
             }
