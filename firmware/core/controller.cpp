@@ -70,7 +70,8 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         s->err = tracking_errors(odo->x_mm_q10, odo->y_mm_q10, odo->theta_b32, ref->x_mm_q10,
                                  ref->y_mm_q10, ref->theta_b32, c->alpha_mm_per_rad);
         // de_y = v_r sin(e_theta) - omega e_x  (kinematic, not differenced odometry)
-        const int32_t vr_sin = fx_mul_q15(ref->v_mm_s_q10, trig_sin_q15((uint32_t)s->err.eth_b32));
+        const SinCos eth = trig_sincos_q15((uint32_t)s->err.eth_b32);
+        const int32_t vr_sin = fx_mul_q15(ref->v_mm_s_q10, eth.s);
         const int32_t ex_mm = fx_clampi(fx_asr(s->err.ex_mm_q10, 10), -2000, 2000);
         const int32_t om = fx_clampi(odo->omega_rad_s_q15, -(INT32_C(1) << 18), INT32_C(1) << 18);
         // rad/s Q15 * mm -> mm/s Q10; |ex_mm| <= 2000: a 32 x 16 product
@@ -93,7 +94,7 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         w += s->omega_fb_q15;
         // v = v_r cos(e_theta) + k_x e_x, with e_x in mm Q4 (|.| <= 2^14) times k_x Q12
         const int32_t ex_q4 = fx_clampi(fx_asr(s->err.ex_mm_q10, 6), -16000, 16000);
-        v = fx_mul_q15(ref->v_mm_s_q10, trig_cos_q15((uint32_t)s->err.eth_b32)) +
+        v = fx_mul_q15(ref->v_mm_s_q10, eth.c) +
             fx_asr(fx_mul32x16(c->kx_q12, (int16_t)ex_q4) + 32, 6);  // |ex_q4| <= 16000
     } else {
         // Velocity reference only (idle or streamed twist): no pose loop, no integral.

@@ -105,8 +105,9 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
                          fx_asr(fx_mul32x16(h4, 273) + 16384, 15);
 
     const uint32_t mid = s->theta_b32 + (uint32_t)half;
-    const int32_t cx = fx_asr(fx_mul32x16u(trig_cos_q15(mid), (uint16_t)sinc) + 16384, 15);
-    const int32_t cy = fx_asr(fx_mul32x16u(trig_sin_q15(mid), (uint16_t)sinc) + 16384, 15);
+    const SinCos sc = trig_sincos_q15(mid);
+    const int32_t cx = fx_asr(fx_mul32x16u(sc.c, (uint16_t)sinc) + 16384, 15);
+    const int32_t cy = fx_asr(fx_mul32x16u(sc.s, (uint16_t)sinc) + 16384, 15);
     s->x_mm_q10 += fx_mul_q15(s_q10, cx);
     s->y_mm_q10 += fx_mul_q15(s_q10, cy);
     s->theta_b32 += dth;

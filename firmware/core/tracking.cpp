@@ -12,8 +12,9 @@ TrackErr tracking_errors(int32_t x_mm_q10, int32_t y_mm_q10, uint32_t theta_b32,
     const int32_t lim = INT32_C(1000000) * 1024;
     const int32_t dx = fx_clampi(xr_mm_q10 - x_mm_q10, -lim, lim);
     const int32_t dy = fx_clampi(yr_mm_q10 - y_mm_q10, -lim, lim);
-    const int32_t c = trig_cos_q15(theta_b32);
-    const int32_t s = trig_sin_q15(theta_b32);
+    const SinCos sc = trig_sincos_q15(theta_b32);
+    const int32_t c = sc.c;
+    const int32_t s = sc.s;
     TrackErr e;
     e.ex_mm_q10 = fx_mul_q15(dx, c) + fx_mul_q15(dy, s);
     e.ey_mm_q10 = fx_mul_q15(dy, c) - fx_mul_q15(dx, s);

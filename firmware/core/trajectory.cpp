@@ -15,8 +15,9 @@ __attribute__((noinline)) void set_origin(TrajState* t, int32_t x0, int32_t y0, 
     t->x0_mm_q10 = x0;
     t->y0_mm_q10 = y0;
     t->theta0_b32 = th0;
-    t->cos0_q15 = trig_cos_q15(th0);  // once per start, not per tick
-    t->sin0_q15 = trig_sin_q15(th0);
+    const SinCos sc = trig_sincos_q15(th0);  // once per start, not per tick
+    t->cos0_q15 = sc.c;
+    t->sin0_q15 = sc.s;
 }
 
 // origin + rot(theta0) * (lx, ly)
@@ -181,8 +182,9 @@ TrajRef traj_step(TrajState* t) {
         }
         case kTrajCircle:
         case kTrajEight: {
-            const int32_t sn = trig_sin_q15(t->phase_b32);
-            const int32_t cs = trig_cos_q15(t->phase_b32);
+            const SinCos sc = trig_sincos_q15(t->phase_b32);
+            const int32_t sn = sc.s;
+            const int32_t cs = sc.c;
             const int32_t lx = fx_mul_q15(t->radius_mm_q10, sn);
             const int32_t ly = fx_mul_q15(t->radius_mm_q10, 32768 - cs);
             place(t, lx, t->dir > 0 ? ly : -ly, &r);

@@ -4,12 +4,12 @@
 #include "fd_pgm.h"
 #include "fixed.h"
 
-namespace fd {
-
-namespace {
-
 // kSinQ15[i] = round(32768 * sin(i * (pi/2) / 128)), i = 0..128 (python3: see docs/control-law.md).
-const uint16_t kSinQ15[129] FD_PROGMEM = {
+// C linkage: the AVR trig_sincos_q15 (assembly) reads it by name. Increasing, and consecutive
+// entries differ by 2 ... 402 (< 2^9): the interpolation's difference fits 9 bits.
+extern "C" {
+extern const uint16_t fd_sin_q15_tab[129];
+__attribute__((used)) const uint16_t fd_sin_q15_tab[129] FD_PROGMEM = {
     0, 402, 804, 1206, 1608, 2009, 2411, 2811, 3212, 3612, 4011, 4410,
     4808, 5205, 5602, 5998, 6393, 6787, 7180, 7571, 7962, 8351, 8740, 9127,
     9512, 9896, 10279, 10660, 11039, 11417, 11793, 12167, 12540, 12910, 13279, 13646,
@@ -22,6 +22,11 @@ const uint16_t kSinQ15[129] FD_PROGMEM = {
     31786, 31881, 31972, 32058, 32138, 32214, 32286, 32352, 32413, 32470, 32522, 32568,
     32610, 32647, 32679, 32706, 32729, 32746, 32758, 32766, 32768,
 };
+}
+
+namespace fd {
+
+namespace {
 
 // kAtanB32[i] = round(atan(2^-i) / (2 pi) * 2^32): CORDIC micro-rotation angles in binary angle.
 const uint32_t kAtanB32[24] FD_PROGMEM = {
@@ -33,6 +38,127 @@ const uint32_t kAtanB32[24] FD_PROGMEM = {
 
 }  // namespace
 
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// sin and cos of one angle together, the values of the portable trig_sin_q15 below (cos(a) =
+// sin(a + 2^30): the same r = a mod 2^30, mirrored for the one of the two that the portable
+// form mirrors), register-only (no -mcall-prologues save, no table read twice for a quadrant
+// shuffle). avr-gcc ABI: angle in r25:r22; the 8-byte struct is returned in r25:r18 (s =
+// r21:r18, c = r25:r22); only call-clobbered registers, r1 zero on return. The local routine 5:
+// takes the bytes 1..3 of r in [0, 2^30] in r23 r24 r25 and returns the magnitude
+// t0 + ((t1 - t0) frac + 2^14) >> 15 in r25:r24 (32768 for r = 2^30), clobbering r0 r1 r22 r23
+// r26 r27 r30 r31: idx = r >> 23 = byte 3 << 1 | bit 23, frac = (r >> 8) & 0x7FFF; the product
+// d frac < 2^24 (d < 2^9: its high byte is 0 or 1) needs no byte 0 (nothing is added there).
+// tests/firmware/test_trig_avr.py checks it in simavr against the host's portable form.
+__attribute__((naked, noinline)) SinCos trig_sincos_q15(uint32_t angle_b32) {
+    (void)angle_b32;
+    __asm__ volatile(
+        "mov  r18, r25\n\t"   // T = top byte (quadrant in bits 7, 6)
+        "andi r25, 0x3F\n\t"  // m = a mod 2^30 = r25:r22
+        "clr  r26\n\t"        // n = 2^30 - m: bytes 1..3 in r19 r20 r21
+        "clr  r19\n\t"
+        "clr  r20\n\t"
+        "ldi  r21, 0x40\n\t"
+        "sub  r26, r22\n\t"
+        "sbc  r19, r23\n\t"
+        "sbc  r20, r24\n\t"
+        "sbc  r21, r25\n\t"
+        "sbrs r18, 6\n\t"     // quadrant 1 or 3: sin takes n, cos takes m (else the reverse)
+        "rjmp 1f\n\t"
+        "mov  r26, r23\n\t"
+        "mov  r23, r19\n\t"
+        "mov  r19, r26\n\t"
+        "movw r30, r24\n\t"
+        "movw r24, r20\n\t"
+        "movw r20, r30\n\t"
+        "1:\n\t"
+        "rcall 5f\n\t"        // sin magnitude -> r25:r24
+        "movw r30, r24\n\t"
+        "mov  r23, r19\n\t"   // cos input
+        "movw r24, r20\n\t"
+        "movw r20, r30\n\t"   // sin magnitude -> r21:r20
+        "rcall 5f\n\t"        // cos magnitude -> r25:r24
+        "mov  r26, r18\n\t"   // T
+        "movw r18, r20\n\t"   // s = +magnitude
+        "clr  r20\n\t"
+        "clr  r21\n\t"
+        "sbrs r26, 7\n\t"     // sin < 0 in quadrants 2, 3
+        "rjmp 2f\n\t"
+        "com  r21\n\t"
+        "com  r20\n\t"
+        "com  r19\n\t"
+        "neg  r18\n\t"
+        "sbci r19, 0xFF\n\t"
+        "sbci r20, 0xFF\n\t"
+        "sbci r21, 0xFF\n\t"
+        "2:\n\t"
+        "movw r22, r24\n\t"   // c = +magnitude
+        "clr  r24\n\t"
+        "clr  r25\n\t"
+        "mov  r27, r26\n\t"   // cos < 0 in quadrants 1, 2: bit 7 xor bit 6
+        "lsl  r27\n\t"
+        "eor  r27, r26\n\t"
+        "sbrs r27, 7\n\t"
+        "ret\n\t"
+        "com  r25\n\t"
+        "com  r24\n\t"
+        "com  r23\n\t"
+        "neg  r22\n\t"
+        "sbci r23, 0xFF\n\t"
+        "sbci r24, 0xFF\n\t"
+        "sbci r25, 0xFF\n\t"
+        "ret\n\t"
+        // magnitude of sin for r in [0, 2^30], bytes 1..3 in r23 r24 r25
+        "5:\n\t"
+        "lsl  r24\n\t"        // C = bit 23
+        "rol  r25\n\t"        // idx = r >> 23 (0..128)
+        "lsr  r24\n\t"        // frac = r24:r23 (15 bits)
+        "cpi  r25, 128\n\t"
+        "brne 6f\n\t"
+        "ldi  r24, 0\n\t"     // r = 2^30: 32768
+        "ldi  r25, 0x80\n\t"
+        "ret\n\t"
+        "6:\n\t"
+        "mov  r30, r25\n\t"   // Z = &table[idx] (2 idx <= 254)
+        "lsl  r30\n\t"
+        "clr  r31\n\t"
+        "subi r30, lo8(-(fd_sin_q15_tab))\n\t"
+        "sbci r31, hi8(-(fd_sin_q15_tab))\n\t"
+        "lpm  r22, Z+\n\t"    // t0 = r26:r22
+        "lpm  r26, Z+\n\t"
+        "lpm  r27, Z+\n\t"    // t1 = r0:r27
+        "lpm  r0, Z\n\t"
+        "sub  r27, r22\n\t"   // d = t1 - t0 = r31:r27, r31 in {0, 1}
+        "sbc  r0, r26\n\t"
+        "mov  r31, r0\n\t"
+        "mul  r27, r23\n\t"   // dL fracL: only its high byte (P1) is kept
+        "mov  r30, r1\n\t"
+        "clr  r25\n\t"        // P2
+        "mul  r27, r24\n\t"   // dL fracH @1
+        "add  r30, r0\n\t"
+        "adc  r25, r1\n\t"
+        "sbrs r31, 0\n\t"
+        "rjmp 7f\n\t"
+        "add  r30, r23\n\t"   // dH = 1: + frac @1
+        "adc  r25, r24\n\t"
+        "7:\n\t"
+        "clr  r1\n\t"
+        "ldi  r27, 0x40\n\t"  // + 2^14 (bit 6 of P1); d frac + 2^14 < 2^24
+        "add  r30, r27\n\t"
+        "adc  r25, r1\n\t"
+        "lsl  r30\n\t"        // >> 15: P2:P1 << 1, keep the high 9 bits
+        "rol  r25\n\t"
+        "rol  r1\n\t"
+        "add  r22, r25\n\t"   // t0 + that
+        "adc  r26, r1\n\t"
+        "clr  r1\n\t"
+        "mov  r24, r22\n\t"
+        "mov  r25, r26\n\t"
+        "ret\n\t");
+}
+
+int32_t trig_sin_q15(uint32_t angle_b32) { return trig_sincos_q15(angle_b32).s; }
+int32_t trig_cos_q15(uint32_t angle_b32) { return trig_sincos_q15(angle_b32).c; }
+#else
 int32_t trig_sin_q15(uint32_t angle_b32) {
     // Byte-wise extraction (no 32-bit shifts by 30/23, which loop on the AVR):
     // quadrant = angle >> 30, idx = r >> 23 = (r >> 16) >> 7, frac = (r >> 8) & 0x7FFF.
@@ -47,8 +173,8 @@ int32_t trig_sin_q15(uint32_t angle_b32) {
     if (idx >= 128U) {
         v = 32768;
     } else {
-        const int16_t t0 = (int16_t)fd_pgm_read_u16(&kSinQ15[idx]);
-        const int16_t t1 = (int16_t)fd_pgm_read_u16(&kSinQ15[idx + 1U]);
+        const int16_t t0 = (int16_t)fd_pgm_read_u16(&fd_sin_q15_tab[idx]);
+        const int16_t t1 = (int16_t)fd_pgm_read_u16(&fd_sin_q15_tab[idx + 1U]);
         // Q15 position inside the segment; t1 - t0 <= 402: a 16 x 16 product
         const int16_t frac = (int16_t)((uint16_t)(r >> 8) & 0x7FFFU);
         v = t0 + fx_asr(fx_mul16((int16_t)(t1 - t0), frac) + 16384, 15);
@@ -57,6 +183,14 @@ int32_t trig_sin_q15(uint32_t angle_b32) {
 }
 
 int32_t trig_cos_q15(uint32_t angle_b32) { return trig_sin_q15(angle_b32 + 0x40000000UL); }
+
+SinCos trig_sincos_q15(uint32_t angle_b32) {
+    SinCos r;
+    r.s = trig_sin_q15(angle_b32);
+    r.c = trig_cos_q15(angle_b32);
+    return r;
+}
+#endif
 
 uint32_t trig_atan2_b32(int32_t y, int32_t x) {
     if (x == 0 && y == 0) {
