@@ -8,10 +8,11 @@ namespace fd {
 
 namespace {
 
-// K_base (Q12, <= 2^15) times a factor (Q13, <= 2^15): the product fits 31 bits.
-// Out of line: three calls a step, -124 B for ~70 cycles. f_q13 is int16_t: a 32 x 16 product.
+// K_base (Q12, in [0, 32767]: app_apply_params' clamp) times a factor (Q13, int16_t): a 16 x 16
+// product (exact, so the same as the 32 x 32 one); a leaf without register saves.
+// Out of line: three calls a step, -124 B for ~70 cycles.
 __attribute__((noinline)) int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
-    return fx_asr(fx_mul32x16(k_q12, f_q13) + 4096, 13);
+    return fx_asr(fx_mul16((int16_t)k_q12, f_q13) + 4096, 13);
 }
 
 int32_t rate_limit(int32_t prev, int32_t next, int32_t step) {

@@ -31,24 +31,23 @@ static_assert(sizeof(int32_t) == 4 && sizeof(int16_t) == 2, "fixed-width integer
 #endif
 
 // floor(x / 2^n), n a compile-time constant in [0, 31] (always inlined; the branches fold).
+// n = q + r (q a multiple of 8, r < 8). For q in {8, 16} and r >= 5: (x >> q) << (8 - r) >> 8,
+// i.e. byte moves, 8 - r <= 3 single-bit left steps and byte moves again (floor(floor(x / 2^q)
+// 2^(8-r) / 2^8) = floor(x / 2^n); |x >> q| < 2^23, so the left steps cannot overflow). The
+// former form or-ed in the dropped byte shifted right by r, which avr-gcc 5.4 compiled as a
+// 16-bit loop of r steps (~5 cycles a step). Otherwise byte moves and r single-bit steps.
 __attribute__((always_inline)) static inline int32_t fx_asr(int32_t x, uint8_t n) {
 #if FD_BYTE_SHIFTS
     const uint8_t r = n & 7U;
     const uint8_t q = (uint8_t)(n & 24U);
-    if (r >= 5U && q < 24U) {
-        // shift right by the next multiple of 8, then left by 8 - r, filling in the top bits of
-        // the byte that went out: y = (x >> (q + 8)) * 2^(8-r) + (byte (q/8) of x) >> r
-        int32_t y = x >> (uint8_t)(q + 8U);
-        uint8_t lo = (uint8_t)((uint32_t)x >> q);
-        FD_OPAQUE(y);
-        uint32_t u = (uint32_t)y;
+    if (r >= 5U && (q == 8U || q == 16U)) {
+        uint32_t u = (uint32_t)(x >> q);
         for (uint8_t i = r; i < 8U; ++i) {
-            u <<= 1;
             FD_OPAQUE(u);
+            u <<= 1;
         }
-        FD_OPAQUE(lo);
-        lo = (uint8_t)(lo >> r);
-        return (int32_t)(u | (uint32_t)lo);
+        FD_OPAQUE(u);
+        return (int32_t)u >> 8;
     }
     int32_t y = x >> q;
     for (uint8_t i = 0; i < r; ++i) {
@@ -61,22 +60,19 @@ __attribute__((always_inline)) static inline int32_t fx_asr(int32_t x, uint8_t n
 #endif
 }
 
-// Logical shift of an unsigned value, same technique.
+// Logical shift of an unsigned value, same technique (x >> q < 2^24 for q >= 8).
 __attribute__((always_inline)) static inline uint32_t fx_lsr(uint32_t x, uint8_t n) {
 #if FD_BYTE_SHIFTS
     const uint8_t r = n & 7U;
     const uint8_t q = (uint8_t)(n & 24U);
-    if (r >= 5U && q < 24U) {
-        uint32_t u = x >> (uint8_t)(q + 8U);
-        uint8_t lo = (uint8_t)(x >> q);
-        FD_OPAQUE(u);
+    if (r >= 5U && (q == 8U || q == 16U)) {
+        uint32_t u = x >> q;
         for (uint8_t i = r; i < 8U; ++i) {
-            u <<= 1;
             FD_OPAQUE(u);
+            u <<= 1;
         }
-        FD_OPAQUE(lo);
-        lo = (uint8_t)(lo >> r);
-        return u | (uint32_t)lo;
+        FD_OPAQUE(u);
+        return u >> 8;
     }
     uint32_t y = x >> q;
     for (uint8_t i = 0; i < r; ++i) {
@@ -147,6 +143,78 @@ __attribute__((always_inline)) static inline int32_t fx_mulsu16(int16_t a, uint1
     return r;
 #else
     return (int32_t)a * (int32_t)b;
+#endif
+}
+
+// unsigned 16 x 16 -> 32 (exact): the four hardware multiplies inline (avr-gcc calls
+// __umulhisi3 for these once an operand has been 32 bits wide).
+__attribute__((always_inline)) static inline uint32_t fx_mulu16(uint16_t a, uint16_t b) {
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+    uint32_t r;
+    uint8_t z;
+    __asm__(
+        "clr  %[z]\n\t"
+        "mul  %B[a], %B[b]\n\t"
+        "movw %C[r], r0\n\t"
+        "mul  %A[a], %A[b]\n\t"
+        "movw %A[r], r0\n\t"
+        "mul  %B[a], %A[b]\n\t"
+        "add  %B[r], r0\n\t"
+        "adc  %C[r], r1\n\t"
+        "adc  %D[r], %[z]\n\t"
+        "mul  %B[b], %A[a]\n\t"
+        "add  %B[r], r0\n\t"
+        "adc  %C[r], r1\n\t"
+        "adc  %D[r], %[z]\n\t"
+        "clr  __zero_reg__"
+        : [r] "=&r"(r), [z] "=&r"(z)
+        : [a] "r"(a), [b] "r"(b));
+    return r;
+#else
+    return (uint32_t)a * (uint32_t)b;
+#endif
+}
+
+// 32 x 8 products: the low 32 bits of a * b for an 8-bit signed b, as the 32 x 32 product gives
+// for any a (on the AVR: |b| times the four bytes of a, four hardware multiplies, then the sign;
+// the product mod 2^32 of a and -|b| is the negated product mod 2^32). ~20 cycles inline
+// against ~50 for a __mulshisi3 call.
+__attribute__((always_inline)) static inline int32_t fx_mul32x8(int32_t a, int8_t b) {
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+    int32_t r;
+    uint8_t m;
+    uint8_t z;
+    __asm__(
+        "mov  %[m], %[b]\n\t"
+        "sbrc %[b], 7\n\t"
+        "neg  %[m]\n\t"      // |b| (0x80 -> 128 unsigned)
+        "clr  %[z]\n\t"
+        "mul  %A[a], %[m]\n\t"
+        "movw %A[r], r0\n\t"
+        "mul  %C[a], %[m]\n\t"
+        "movw %C[r], r0\n\t"
+        "mul  %B[a], %[m]\n\t"
+        "add  %B[r], r0\n\t"
+        "adc  %C[r], r1\n\t"
+        "adc  %D[r], %[z]\n\t"
+        "mul  %D[a], %[m]\n\t"
+        "add  %D[r], r0\n\t"
+        "clr  __zero_reg__\n\t"
+        "sbrs %[b], 7\n\t"
+        "rjmp 1f\n\t"
+        "com  %D[r]\n\t"
+        "com  %C[r]\n\t"
+        "com  %B[r]\n\t"
+        "neg  %A[r]\n\t"
+        "sbci %B[r], 0xFF\n\t"
+        "sbci %C[r], 0xFF\n\t"
+        "sbci %D[r], 0xFF\n\t"
+        "1:"
+        : [r] "=&d"(r), [m] "=&r"(m), [z] "=&r"(z)
+        : [a] "r"(a), [b] "r"(b));
+    return r;
+#else
+    return (int32_t)((uint32_t)a * (uint32_t)(int32_t)b);
 #endif
 }
 

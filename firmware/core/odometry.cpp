@@ -20,6 +20,15 @@ int32_t clamp_delta(int32_t now, int32_t prev, uint8_t* fault) {
     return d;
 }
 
+// v u for v a sin/cos value in [-32768, 32768] and u <= 32768 (sinc): exact (|v u| <= 2^30);
+// v = 32768 (exactly 1.0) does not fit int16, the rest is one signed x unsigned 16 x 16 product.
+__attribute__((always_inline)) inline int32_t mul_sc_sinc(int32_t v, uint16_t u) {
+    if (v == 32768) {
+        return (int32_t)((uint32_t)u << 15);
+    }
+    return fx_mulsu16((int16_t)v, u);
+}
+
 }  // namespace
 
 uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t counts_per_rev,
@@ -83,31 +92,33 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
     s->enc_prev_l = enc_l;
     s->enc_prev_r = enc_r;
 
-    // |dl|, |dr| <= kOdometryMaxCountsPerTick = 64 (clamp_delta): 32 x 16 products, the same
-    // low 32 bits as the 32 x 32 ones (fx_mul32x16)
-    const int32_t sl_q20 = fx_mul32x16(c->mm_q20_per_count_l, (int16_t)dl);
-    const int32_t sr_q20 = fx_mul32x16(c->mm_q20_per_count_r, (int16_t)dr);
+    // |dl|, |dr| <= kOdometryMaxCountsPerTick = 64 (clamp_delta): 32 x 8 products, the same
+    // low 32 bits as the 32 x 32 ones (fx_mul32x8)
+    static_assert(kOdometryMaxCountsPerTick <= 127, "count deltas are int8_t");
+    const int32_t sl_q20 = fx_mul32x8(c->mm_q20_per_count_l, (int8_t)dl);
+    const int32_t sr_q20 = fx_mul32x8(c->mm_q20_per_count_r, (int8_t)dr);
     const int32_t sl_q10 = fx_asr(sl_q20 + 512, 10);
     const int32_t sr_q10 = fx_asr(sr_q20 + 512, 10);
     const int32_t s_q10 = fx_asr(sl_q20 + sr_q20 + 1024, 11);  // mean travel
-    const uint32_t dth = (uint32_t)fx_mul32x16(c->b32_per_count_r, (int16_t)dr) -
-                         (uint32_t)fx_mul32x16(c->b32_per_count_l, (int16_t)dl);
+    const uint32_t dth = (uint32_t)fx_mul32x8(c->b32_per_count_r, (int8_t)dr) -
+                         (uint32_t)fx_mul32x8(c->b32_per_count_l, (int8_t)dl);
     const int32_t half = (int32_t)dth >> 1;
 
     // sinc(h) = sin(h)/h ~ 1 - h^2/6 + h^4/120 (error < 2e-4 at |h| = 1 rad, < 1e-9 at 0.05 rad)
     const int32_t h = fx_clampi(trig_b32_to_rad_q15(half), -32768, 32768);
-    // 32 x 16 products: |h| <= 2^15, 0 <= h2, h4 <= 2^15 (fit 16 bits unsigned), and
-    // 27307 <= sinc <= 32768 (unsigned 16 bits)
+    // 16 x 16 products: |h| <= 2^15, so 0 <= h2, h4 <= 2^15 (h^2 <= 2^30: fit 16 bits
+    // unsigned), and 27307 <= sinc <= 32768 (unsigned 16 bits); the products are exact
+    // (< 2^31), so the same as the 32 x 32 ones.
     const uint16_t ah = (uint16_t)(h < 0 ? -h : h);
-    const int32_t h2 = fx_asr(fx_mul32x16u(ah, ah), 15);
-    const int32_t h4 = fx_asr(fx_mul32x16u(h2, (uint16_t)h2), 15);
-    const int32_t sinc = 32768 - fx_asr(fx_mul32x16(h2, 5461) + 16384, 15) +
-                         fx_asr(fx_mul32x16(h4, 273) + 16384, 15);
+    const uint16_t h2 = (uint16_t)fx_lsr(fx_mulu16(ah, ah), 15);
+    const uint16_t h4 = (uint16_t)fx_lsr(fx_mulu16(h2, h2), 15);
+    const int32_t sinc = 32768 - (int32_t)fx_lsr(fx_mulu16(h2, 5461) + 16384U, 15) +
+                         (int32_t)fx_lsr(fx_mulu16(h4, 273) + 16384U, 15);
 
     const uint32_t mid = s->theta_b32 + (uint32_t)half;
     const SinCos sc = trig_sincos_q15(mid);
-    const int32_t cx = fx_asr(fx_mul32x16u(sc.c, (uint16_t)sinc) + 16384, 15);
-    const int32_t cy = fx_asr(fx_mul32x16u(sc.s, (uint16_t)sinc) + 16384, 15);
+    const int32_t cx = fx_asr(mul_sc_sinc(sc.c, (uint16_t)sinc) + 16384, 15);
+    const int32_t cy = fx_asr(mul_sc_sinc(sc.s, (uint16_t)sinc) + 16384, 15);
     s->x_mm_q10 += fx_mul_q15(s_q10, cx);
     s->y_mm_q10 += fx_mul_q15(s_q10, cy);
     s->theta_b32 += dth;

@@ -186,7 +186,10 @@ TrajRef traj_step(TrajState* t) {
             const int32_t sn = sc.s;
             const int32_t cs = sc.c;
             const int32_t lx = fx_mul_q15(t->radius_mm_q10, sn);
-            const int32_t ly = fx_mul_q15(t->radius_mm_q10, 32768 - cs);
+            // R (32768 - cs) / 2^15 = R - R cs / 2^15 with R exact: the rounding is that of
+            // -R cs alone, so R + round(-R cs / 2^15) is the same value in one fx_mul_q15 call
+            // (|-cs| <= 2^15) instead of two (fx_mul_q15 splits q >= 2^15 the same way).
+            const int32_t ly = t->radius_mm_q10 + fx_mul_q15(t->radius_mm_q10, -cs);
             place(t, lx, t->dir > 0 ? ly : -ly, &r);
             r.theta_b32 = t->dir > 0 ? t->theta0_b32 + t->phase_b32 : t->theta0_b32 - t->phase_b32;
             r.has_pose = 1;

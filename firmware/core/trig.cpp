@@ -278,7 +278,9 @@ int32_t trig_b32_to_rad_q15(int32_t angle_b32) {
     // (b32 >> 12) * 6434 needs up to 34 bits: fx_mul_q15 gives the exact round((b32 >> 12) * 6434
     // / 2^15) in 32-bit arithmetic. (The former "(b32 >> 12) * 6434L" was 64-bit on the host but
     // overflowed 32-bit long on the AVR for |angle| > ~2 rad.)
-    return fx_mul_q15(fx_asr(angle_b32, 12), 6434);
+    // round((b32 >> 12) 6434 / 2^15) = floor((2 (t 3217 + 2^13)) / 2^15) = (t 3217 + 2^13) >> 14
+    // with t = b32 >> 12 (|t| <= 2^19, so |t 3217| < 1.7e9 < 2^31): one 32 x 16 product.
+    return fx_asr(fx_mul32x16(fx_asr(angle_b32, 12), 3217) + 8192, 14);
 }
 
 uint32_t trig_rad_q15_to_b32(int32_t rad_q15) {

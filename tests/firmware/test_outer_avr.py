@@ -1,10 +1,12 @@
-"""The core's sin/cos as compiled for the AVR (simavr) equal the host build's portable C.
+"""The outer loop's AVR-only arithmetic (simavr) equals the host build's C / the exact values.
 
 trig_sincos_q15 has an AVR-only assembly form (firmware/core/trig.cpp) that the AVR's
 trig_sin_q15 / trig_cos_q15 also use; the host build keeps the portable table interpolation.
 Both must give the same value for every angle, so host and AVR stay bit-identical: every table
 segment (its ends and its middle, in all four quadrants, with the low bytes that the mirror
-borrows from) and random angles are compared.
+borrows from) and random angles are compared. fx_mul32x8 / fx_mulu16 (fixed.h, inline assembly
+on the AVR) must give the low 32 bits of the product / the exact product;
+trig_b32_to_rad_q15 must equal the host's value.
 """
 
 from __future__ import annotations
@@ -25,15 +27,15 @@ BATCH = 48
 
 
 @pytest.fixture(scope="module")
-def trig_elf(tmp_path_factory: pytest.TempPathFactory, harness_lib: Path) -> Path:
+def outer_elf(tmp_path_factory: pytest.TempPathFactory, harness_lib: Path) -> Path:
     if shutil.which("avr-g++") is None:
         pytest.skip("avr-g++ not installed")
-    out = tmp_path_factory.mktemp("trig") / "trig.elf"
+    out = tmp_path_factory.mktemp("outer") / "outer.elf"
     cmd = [
         "avr-g++", "-mmcu=atmega328p", "-DF_CPU=16000000L", "-Os", "-std=gnu++14",
         "-fno-exceptions", "-Wall", "-Wextra", "-Werror", "-mcall-prologues",
         f"-I{ROOT / 'firmware/core'}", f"-I{ROOT / 'firmware/hal/avr'}",
-        str(HERE / "trig_selftest.cpp"), str(ROOT / "firmware/core/trig.cpp"),
+        str(HERE / "outer_selftest.cpp"), str(ROOT / "firmware/core/trig.cpp"),
         str(ROOT / "firmware/core/fixed.cpp"), "-o", str(out),
     ]  # fmt: skip
     subprocess.run(cmd, check=True, capture_output=True, text=True)
@@ -63,11 +65,56 @@ def _angles() -> list[int]:
     return angles
 
 
-@pytest.mark.parametrize("op", [1, 2], ids=["trig_sincos_q15", "trig_sin_cos_q15"])
-def test_sin_cos_on_the_avr_equal_the_host(trig_elf: Path, harness_lib: Path, op: int) -> None:
-    lib = native.load()
-    syms = _symbols(trig_elf)
-    sim = SimAVR(trig_elf, lib=harness_lib)
+def _wrap32(r: int) -> int:
+    r &= 0xFFFFFFFF
+    return r - (1 << 32) if r & 0x80000000 else r
+
+
+def _mul_cases(lo: int, hi: int, seed: int) -> list[tuple[int, int]]:
+    rng = random.Random(seed)
+    edges_a = [0, 1, 2, 255, 256, 0x7FFF, 0x8000, 0xFFFF, 0x10000, 0x7FFFFFFF, 0x80000000,
+               0xFFFFFFFF, 0x12345678, 0xEDCBA988, 0x00FFFFFF, 0xFF000001]  # fmt: skip
+    edges_b = [lo, hi, 0, 1, -1, 2, -2, 63, 64, -64, 127, -127, 255, 256, 0x7FFF, 0x8000, 0xFFFF]
+    cases = [(a, b) for a in edges_a for b in edges_b if lo <= b <= hi]
+    cases += [(rng.randrange(1 << 32), rng.randint(lo, hi)) for _ in range(3000)]
+    return cases
+
+
+def _ops() -> dict[str, tuple[int, list[tuple[int, int]], object]]:
+    angles = [(a, 0) for a in _angles()]
+    rad = angles[::3] + [(e & 0xFFFFFFFF, 0) for e in (-1, -4096, -4097, 4095, 2**31 - 1, -(2**31))]
+
+    def sincos(a: int, b: int) -> tuple[int, int]:
+        lib = native.load()  # the host build's portable C
+        return lib.fd_trig_sin_q15(a), lib.fd_trig_cos_q15(a)
+
+    def mul32x8(a: int, b: int) -> tuple[int, int]:
+        return _wrap32(a * b), 0
+
+    def mulu16(a: int, b: int) -> tuple[int, int]:
+        return _wrap32((a & 0xFFFF) * (b & 0xFFFF)), 0
+
+    def to_rad(a: int, b: int) -> tuple[int, int]:
+        # the definition: round((b32 >> 12) * 6434 / 2^15) half up (fx_mul_q15), b32 signed
+        return ((_wrap32(a) >> 12) * 6434 + (1 << 14)) >> 15, 0
+
+    return {
+        "trig_sincos_q15": (1, angles, sincos),
+        "trig_sin_cos_q15": (2, angles, sincos),
+        "fx_mul32x8": (3, _mul_cases(-128, 127, 11), mul32x8),
+        "fx_mulu16": (4, _mul_cases(0, 0xFFFF, 12), mulu16),
+        "trig_b32_to_rad_q15": (5, rad, to_rad),
+    }
+
+
+OPS = _ops()
+
+
+@pytest.mark.parametrize("name", sorted(OPS))
+def test_outer_math_on_the_avr_is_exact(outer_elf: Path, harness_lib: Path, name: str) -> None:
+    op, cases, want_of = OPS[name]
+    syms = _symbols(outer_elf)
+    sim = SimAVR(outer_elf, lib=harness_lib)
     try:
         sim.run(50000)  # past the start-up code (.bss clearing)
 
@@ -79,12 +126,12 @@ def test_sin_cos_on_the_avr_equal_the_host(trig_elf: Path, harness_lib: Path, op
             v = sum(sim.read(addr + k) << (8 * k) for k in range(4))
             return v - (1 << 32) if v & 0x80000000 else v
 
-        angles = _angles()
         bad = []
-        for i in range(0, len(angles), BATCH):
-            batch = angles[i : i + BATCH]
-            for j, a in enumerate(batch):
+        for i in range(0, len(cases), BATCH):
+            batch = cases[i : i + BATCH]
+            for j, (a, b) in enumerate(batch):
                 put32(syms["fd_t_a"] + 4 * j, a)
+                put32(syms["fd_t_b"] + 4 * j, b)
             sim.write(syms["fd_t_n"], len(batch))
             sim.write(syms["fd_t_cmd"], op)
             for _ in range(200):
@@ -93,11 +140,11 @@ def test_sin_cos_on_the_avr_equal_the_host(trig_elf: Path, harness_lib: Path, op
                     break
             else:
                 pytest.fail("the AVR test program did not finish a batch")
-            for j, a in enumerate(batch):
-                want = (lib.fd_trig_sin_q15(a), lib.fd_trig_cos_q15(a))
+            for j, (a, b) in enumerate(batch):
+                want = want_of(a, b)  # type: ignore[operator]
                 got = (get32(syms["fd_t_s"] + 4 * j), get32(syms["fd_t_c"] + 4 * j))
                 if got != want:
-                    bad.append((a, got, want))
+                    bad.append((a, b, got, want))
         assert not bad, bad[:10]
     finally:
         sim.close()
