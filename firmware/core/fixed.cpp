@@ -71,8 +71,29 @@ __attribute__((naked, noinline)) int32_t fx_mul_q15(int32_t a, int32_t q) {
         "brne 1f\n\t"
         "tst  r18\n\t"
         "brne 1f\n\t"
-        "8:\n\t"
-        "jmp  fd_mul_q15_rest\n\t"  // |q| >= 2^15
+        "8:\n\t"                    // |q| >= 2^15: q = +-2^15 (sin, cos = +-1) give +-a exactly
+        "tst  r18\n\t"
+        "brne 9f\n\t"
+        "cpi  r19, 0x80\n\t"
+        "brne 9f\n\t"
+        "cp   r20, r1\n\t"
+        "cpc  r21, r1\n\t"
+        "breq 7f\n\t"               // q = 2^15: a
+        "mov  r26, r20\n\t"
+        "and  r26, r21\n\t"
+        "cpi  r26, 0xFF\n\t"
+        "brne 9f\n\t"
+        "com  r25\n\t"              // q = -2^15: -a
+        "com  r24\n\t"
+        "com  r23\n\t"
+        "neg  r22\n\t"
+        "sbci r23, 0xFF\n\t"
+        "sbci r24, 0xFF\n\t"
+        "sbci r25, 0xFF\n\t"
+        "7:\n\t"
+        "ret\n\t"
+        "9:\n\t"
+        "jmp  fd_mul_q15_rest\n\t"  // other |q| >= 2^15
         "1:\n\t"
         "movw r20, r18\n\t"  // Q1:Q0 = r21:r20
         "mov  r18, r24\n\t"  // A2

@@ -241,23 +241,102 @@ uint32_t trig_atan2_b32(int32_t y, int32_t x) {
     return angle;
 }
 
-uint16_t trig_sqrt_u32(uint32_t v) {
-    uint32_t res = 0;
-    uint32_t bit = 1UL << 30;
-    while (bit > v) {
-        bit >>= 2;
-    }
-    while (bit != 0) {
-        if (v >= res + bit) {
-            v -= res + bit;
-            res = (res >> 1) + bit;
-        } else {
-            res >>= 1;
-        }
-        bit >>= 2;
-    }
-    return (uint16_t)res;  // floor(sqrt(v)) <= 65535
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// The portable algorithm below in registers (a leaf without saves; inlined C spilled the loop's
+// values to the stack): when v < 2^16 the root is the 8-bit stage on v itself (< 256). Stage
+// one: X = v >> 16 (or v), h = the largest 8-bit t with t^2 <= X (8 x 8 products). Stage two:
+// r = h:l, the largest l with (256 h + l)^2 <= v, the square from three 8 x 8 products
+// (h^2 2^16 + 2 h l 2^8 + l^2). avr-gcc ABI: v in r25:r22, root in r25:r24; r16 saved (a zero).
+// tests/firmware/test_outer_avr.py checks it in simavr against the exact floor(sqrt(v)).
+__attribute__((naked, noinline)) uint16_t trig_sqrt_u32(uint32_t v) {
+    (void)v;
+    __asm__ volatile(
+        "movw r26, r24\n\t"  // X = v >> 16
+        "clr  r21\n\t"
+        "cp   r24, r1\n\t"
+        "cpc  r25, r1\n\t"
+        "brne 1f\n\t"
+        "movw r26, r22\n\t"  // v < 2^16: X = v, the root is stage one's
+        "inc  r21\n\t"
+        "1:\n\t"
+        "clr  r20\n\t"       // h
+        "ldi  r19, 0x80\n\t" // trial bit
+        "2:\n\t"
+        "mov  r18, r20\n\t"
+        "or   r18, r19\n\t"
+        "mul  r18, r18\n\t"
+        "cp   r26, r0\n\t"
+        "cpc  r27, r1\n\t"
+        "brlo 3f\n\t"
+        "mov  r20, r18\n\t"
+        "3:\n\t"
+        "lsr  r19\n\t"
+        "brne 2b\n\t"
+        "clr  r1\n\t"
+        "tst  r21\n\t"
+        "breq 4f\n\t"
+        "mov  r24, r20\n\t"
+        "clr  r25\n\t"
+        "ret\n\t"
+        "4:\n\t"
+        "push r16\n\t"
+        "clr  r16\n\t"
+        "mov  r31, r20\n\t"  // tH = h
+        "clr  r30\n\t"       // l
+        "ldi  r19, 0x80\n\t"
+        "5:\n\t"
+        "mov  r18, r30\n\t"  // tL = l | bit
+        "or   r18, r19\n\t"
+        "mul  r31, r31\n\t"  // tH^2 @2
+        "movw r26, r0\n\t"
+        "mul  r18, r18\n\t"  // tL^2 @0
+        "movw r20, r0\n\t"
+        "mul  r31, r18\n\t"  // 2 tH tL @1
+        "add  r21, r0\n\t"
+        "adc  r26, r1\n\t"
+        "adc  r27, r16\n\t"
+        "add  r21, r0\n\t"
+        "adc  r26, r1\n\t"
+        "adc  r27, r16\n\t"
+        "cp   r22, r20\n\t"  // v >= t^2 ?
+        "cpc  r23, r21\n\t"
+        "cpc  r24, r26\n\t"
+        "cpc  r25, r27\n\t"
+        "brlo 6f\n\t"
+        "mov  r30, r18\n\t"
+        "6:\n\t"
+        "lsr  r19\n\t"
+        "brne 5b\n\t"
+        "clr  r1\n\t"
+        "pop  r16\n\t"
+        "mov  r24, r30\n\t"
+        "mov  r25, r31\n\t"
+        "ret\n\t");
 }
+#else
+uint16_t trig_sqrt_u32(uint32_t v) {
+    // The root r = floor(sqrt(v)) < 2^16 bit by bit from the top, a bit kept when the square of
+    // the trial value is <= v (so r is the largest value with r^2 <= v). Its high byte is
+    // floor(sqrt(floor(v / 2^16))) (floor(sqrt(floor(x))) = floor(sqrt(x))): 8 x 8 products
+    // against the high half of v; the low byte 16 x 16 products against v. No 32-bit shift loop.
+    const uint16_t vh = (uint16_t)(v >> 16);
+    uint8_t h = 0;
+    for (uint8_t bit = 0x80U; bit != 0; bit = (uint8_t)(bit >> 1)) {
+        const uint8_t t = (uint8_t)(h | bit);
+        if ((uint16_t)((uint16_t)t * t) <= vh) {
+            h = t;
+        }
+    }
+    uint16_t r = (uint16_t)((uint16_t)h << 8);
+    for (uint8_t bit = 0x80U; bit != 0; bit = (uint8_t)(bit >> 1)) {
+        const uint16_t t = (uint16_t)(r | bit);
+        if (fx_mulu16(t, t) <= v) {
+            r = t;
+        }
+    }
+    return r;
+}
+#endif
 
 uint32_t trig_hypot(int32_t a, int32_t b) {
     uint32_t ua = (uint32_t)(a < 0 ? -a : a);
@@ -269,7 +348,10 @@ uint32_t trig_hypot(int32_t a, int32_t b) {
         ub = (ub + 1U) >> 1;
         ++shift;
     }
-    return (uint32_t)trig_sqrt_u32(ua * ua + ub * ub) << shift;
+    // ua, ub <= 46340 < 2^16: 16 x 16 products (exact)
+    return (uint32_t)trig_sqrt_u32(fx_mulu16((uint16_t)ua, (uint16_t)ua) +
+                                   fx_mulu16((uint16_t)ub, (uint16_t)ub))
+           << shift;
 }
 
 int32_t trig_b32_to_rad_q15(int32_t angle_b32) {

@@ -8,6 +8,7 @@
 //   3 fx_mul32x8(a, (int8_t)b)  -> s
 //   4 fx_mulu16((uint16_t)a, (uint16_t)b) -> s
 //   5 trig_b32_to_rad_q15(a)    -> s
+//   6 trig_sqrt_u32(a)          -> s
 #include <stdint.h>
 
 #include "fixed.h"
@@ -43,8 +44,10 @@ int main(void) {
                     s = fd::fx_mul32x8((int32_t)a, (int8_t)b);
                 } else if (op == 4) {
                     s = (int32_t)fd::fx_mulu16((uint16_t)a, (uint16_t)b);
-                } else {
+                } else if (op == 5) {
                     s = fd::trig_b32_to_rad_q15((int32_t)a);
+                } else {
+                    s = fd::trig_sqrt_u32(a);
                 }
                 fd_t_s[i] = s;
                 fd_t_c[i] = c;

@@ -11,6 +11,7 @@ trig_b32_to_rad_q15 must equal the host's value.
 
 from __future__ import annotations
 
+import math
 import random
 import shutil
 import subprocess
@@ -98,7 +99,21 @@ def _ops() -> dict[str, tuple[int, list[tuple[int, int]], object]]:
         # the definition: round((b32 >> 12) * 6434 / 2^15) half up (fx_mul_q15), b32 signed
         return ((_wrap32(a) >> 12) * 6434 + (1 << 14)) >> 15, 0
 
+    rng = random.Random(13)
+    roots = [0, 1, 2, 255, 256, 257, 4095, 4096, 65535] + [
+        rng.randrange(1 << 16) for _ in range(400)
+    ]
+    sq = [r * r + d for r in roots for d in (-1, 0, 1) if 0 <= r * r + d < (1 << 32)]
+    sq += [(1 << 32) - 1, (1 << 16) - 1, 1 << 16, (1 << 16) + 1]
+    sq += [rng.randrange(1 << 32) for _ in range(1500)] + [
+        rng.randrange(1 << 16) for _ in range(500)
+    ]
+
+    def isqrt(a: int, b: int) -> tuple[int, int]:
+        return math.isqrt(a), 0
+
     return {
+        "trig_sqrt_u32": (6, [(v, 0) for v in sq], isqrt),
         "trig_sincos_q15": (1, angles, sincos),
         "trig_sin_cos_q15": (2, angles, sincos),
         "fx_mul32x8": (3, _mul_cases(-128, 127, 11), mul32x8),
