@@ -48,7 +48,7 @@ const uint32_t kAtanB32[24] FD_PROGMEM = {
 // t0 + ((t1 - t0) frac + 2^14) >> 15 in r25:r24 (32768 for r = 2^30), clobbering r0 r1 r22 r23
 // r26 r27 r30 r31: idx = r >> 23 = byte 3 << 1 | bit 23, frac = (r >> 8) & 0x7FFF; the product
 // d frac < 2^24 (d < 2^9: its high byte is 0 or 1) needs no byte 0 (nothing is added there).
-// tests/firmware/test_trig_avr.py checks it in simavr against the host's portable form.
+// tests/firmware/test_outer_avr.py checks it in simavr against the host's portable form.
 __attribute__((naked, noinline)) SinCos trig_sincos_q15(uint32_t angle_b32) {
     (void)angle_b32;
     __asm__ volatile(
@@ -354,6 +354,72 @@ uint32_t trig_hypot(int32_t a, int32_t b) {
            << shift;
 }
 
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// The value of the portable form below: t = b32 >> 12 (bytes 1..3 shifted right by 4: |t| <
+// 2^19), P = t 3217 mod 2^32 (six 8 x 8 partial products, the top byte of t signed: |P| < 2^31
+// so the low 32 bits are the product), (P + 2^13) >> 14 = bytes 1..3 of P + 2^13 (sign-extended)
+// shifted left by 2, taking bytes 2..4. avr-gcc ABI: angle in r25:r22, result r25:r22; only
+// call-clobbered registers, r1 zero on return. tests/firmware/test_outer_avr.py checks it in
+// simavr against the definition round((b32 >> 12) 6434 / 2^15).
+__attribute__((naked, noinline)) int32_t trig_b32_to_rad_q15(int32_t angle_b32) {
+    (void)angle_b32;
+    __asm__ volatile(
+        "asr  r25\n\t"       // t = r25:r24:r23 >> 4 (T2 T1 T0)
+        "ror  r24\n\t"
+        "ror  r23\n\t"
+        "asr  r25\n\t"
+        "ror  r24\n\t"
+        "ror  r23\n\t"
+        "asr  r25\n\t"
+        "ror  r24\n\t"
+        "ror  r23\n\t"
+        "asr  r25\n\t"
+        "ror  r24\n\t"
+        "ror  r23\n\t"
+        "mov  r21, r25\n\t"  // T2 (mulsu takes r16..r23)
+        "ldi  r18, 0x91\n\t" // 3217 = 0x0C91 (K1 K0)
+        "ldi  r19, 0x0C\n\t"
+        "clr  r22\n\t"       // zero
+        "mul  r23, r18\n\t"  // T0 K0 @0 -> P1 (P0 is not needed: nothing else lands there)
+        "mov  r20, r1\n\t"
+        "mul  r24, r19\n\t"  // T1 K1 @2 -> P2 P3
+        "movw r26, r0\n\t"
+        "mul  r23, r19\n\t"  // T0 K1 @1
+        "add  r20, r0\n\t"
+        "adc  r26, r1\n\t"
+        "adc  r27, r22\n\t"
+        "mul  r24, r18\n\t"  // T1 K0 @1
+        "add  r20, r0\n\t"
+        "adc  r26, r1\n\t"
+        "adc  r27, r22\n\t"
+        "mulsu r21, r18\n\t" // T2 K0 @2 (signed; above byte 3 dropped)
+        "add  r26, r0\n\t"
+        "adc  r27, r1\n\t"
+        "mulsu r21, r19\n\t" // T2 K1 @3
+        "add  r27, r0\n\t"
+        "clr  r1\n\t"
+        "subi r20, 0xE0\n\t" // + 2^13 = 0x20 at P1
+        "sbci r26, 0xFF\n\t"
+        "sbci r27, 0xFF\n\t"
+        "mov  r24, r27\n\t"  // S = sign of P
+        "lsl  r24\n\t"
+        "sbc  r24, r24\n\t"
+        "lsl  r20\n\t"       // (P3 P2 P1, S) << 2
+        "rol  r26\n\t"
+        "rol  r27\n\t"
+        "rol  r24\n\t"
+        "lsl  r20\n\t"
+        "rol  r26\n\t"
+        "rol  r27\n\t"
+        "rol  r24\n\t"
+        "mov  r22, r26\n\t"  // result = S P3 P2 (sign-extended)
+        "mov  r23, r27\n\t"
+        "mov  r25, r24\n\t"
+        "lsl  r25\n\t"
+        "sbc  r25, r25\n\t"
+        "ret\n\t");
+}
+#else
 int32_t trig_b32_to_rad_q15(int32_t angle_b32) {
     // rad = b32 * 2 pi / 2^32; in Q15: b32 * pi / 2^16 = (b32 >> 12) * (pi * 2^11) >> 15 ... done
     // in two steps to keep 32-bit products: (b32 >> 12) has |.| <= 2^19, pi*2^11 = 6434 (13 bits).
@@ -364,6 +430,7 @@ int32_t trig_b32_to_rad_q15(int32_t angle_b32) {
     // with t = b32 >> 12 (|t| <= 2^19, so |t 3217| < 1.7e9 < 2^31): one 32 x 16 product.
     return fx_asr(fx_mul32x16(fx_asr(angle_b32, 12), 3217) + 8192, 14);
 }
+#endif
 
 uint32_t trig_rad_q15_to_b32(int32_t rad_q15) {
     // b32 = rad_q15 * 2^17 / (2 pi) = rad_q15 * 20860.757. The integer part is multiplied modulo
