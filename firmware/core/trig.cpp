@@ -42,15 +42,14 @@ const uint32_t kAtanB32[24] FD_PROGMEM = {
 // sin and cos of one angle together, the values of the portable trig_sin_q15 below (cos(a) =
 // sin(a + 2^30): the same r = a mod 2^30, mirrored for the one of the two that the portable
 // form mirrors), register-only (no -mcall-prologues save, no table read twice for a quadrant
-// shuffle). avr-gcc ABI: angle in r25:r22; the 8-byte struct is returned in r25:r18 (s =
-// r21:r18, c = r25:r22); only call-clobbered registers, r1 zero on return. The local routine 5:
+// shuffle). Called by trig_sincos_q15 (trig.h) from inline assembly: angle in r25:r22, s out
+// in r21:r18, c in r25:r22; clobbers r0 r26 r27 r30 r31 besides, r1 zero on return. The local routine 5:
 // takes the bytes 1..3 of r in [0, 2^30] in r23 r24 r25 and returns the magnitude
 // t0 + ((t1 - t0) frac + 2^14) >> 15 in r25:r24 (32768 for r = 2^30), clobbering r0 r1 r22 r23
 // r26 r27 r30 r31: idx = r >> 23 = byte 3 << 1 | bit 23, frac = (r >> 8) & 0x7FFF; the product
 // d frac < 2^24 (d < 2^9: its high byte is 0 or 1) needs no byte 0 (nothing is added there).
 // tests/firmware/test_outer_avr.py checks it in simavr against the host's portable form.
-__attribute__((naked, noinline)) SinCos trig_sincos_q15(uint32_t angle_b32) {
-    (void)angle_b32;
+extern "C" __attribute__((naked, noinline, used)) void fd_trig_sincos_q15_asm() {
     __asm__ volatile(
         "mov  r18, r25\n\t"   // T = top byte (quadrant in bits 7, 6)
         "andi r25, 0x3F\n\t"  // m = a mod 2^30 = r25:r22
