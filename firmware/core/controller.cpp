@@ -1,6 +1,8 @@
 // controller.cpp: see controller.h.
 #include "controller.h"
 
+#include <stddef.h>
+
 #include "fixed.h"
 #include "trig.h"
 
@@ -13,6 +15,13 @@ namespace {
 // Out of line: three calls a step, -124 B for ~70 cycles.
 __attribute__((noinline)) int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
     return fx_asr(fx_mul16((int16_t)k_q12, f_q13) + 4096, 13);
+}
+
+// fx_norm_q15 for a (max, k) pair stored together (e_max, its k; e'_max, its k): one pointer
+// argument instead of three 32-bit ones (the third goes in call-saved r14..r17, so the call
+// pushed and popped eight registers). The same value as fx_norm_q15(x, mk[0], mk[1]).
+__attribute__((noinline)) int32_t norm_q15(int32_t x, const int32_t* mk) {
+    return fx_norm_q15i(x, mk[0], mk[1]);
 }
 
 int32_t rate_limit(int32_t prev, int32_t next, int32_t step) {
@@ -77,8 +86,14 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         const int32_t om = fx_clampi(odo->omega_rad_s_q15, -(INT32_C(1) << 18), INT32_C(1) << 18);
         // rad/s Q15 * mm -> mm/s Q10; |ex_mm| <= 2000: a 32 x 16 product
         const int32_t om_ex = fx_asr(fx_mul32x16(om, (int16_t)ex_mm), 5);
-        s->e_q15 = fx_norm_q15(s->err.ey_mm_q10, c->e_max_mm_q10, c->e_norm_k);
-        s->de_q15 = fx_norm_q15(vr_sin - om_ex, c->de_max_mm_s_q10, c->de_norm_k);
+        static_assert(offsetof(ControllerConfig, e_norm_k) ==
+                          offsetof(ControllerConfig, e_max_mm_q10) + sizeof(int32_t),
+                      "e_max, its k adjacent");
+        static_assert(offsetof(ControllerConfig, de_norm_k) ==
+                          offsetof(ControllerConfig, de_max_mm_s_q10) + sizeof(int32_t),
+                      "e'_max, its k adjacent");
+        s->e_q15 = norm_q15(s->err.ey_mm_q10, &c->e_max_mm_q10);
+        s->de_q15 = norm_q15(vr_sin - om_ex, &c->de_max_mm_s_q10);
 
         const uint8_t mode = c->mode;
         s->k = controller_gains(c, mode, s->e_q15, s->de_q15, &s->gf);

@@ -166,13 +166,7 @@ int32_t fx_mul_q15(int32_t a, int32_t q) {
 }
 #endif
 
-int32_t fx_norm_q15(int32_t x, int32_t max, int32_t k) {
-    const int32_t c = fx_clampi(x, -max, max);
-    // |c| <= max and k = floor(2^30 / max): when max < 2^15, c fits 16 bits signed, else k <=
-    // 2^15 fits 16 bits unsigned; either way a 32 x 16 product (exact: |c k| <= 2^30).
-    const int32_t ck = max < 32768 ? fx_mul32x16(k, (int16_t)c) : fx_mul32x16u(c, (uint16_t)k);
-    return fx_clampi(fx_asr(ck + INT32_C(16384), 15), -32768, 32768);
-}
+int32_t fx_norm_q15(int32_t x, int32_t max, int32_t k) { return fx_norm_q15i(x, max, k); }
 
 int32_t fx_norm_k(int32_t max) { return (int32_t)((UINT32_C(1) << 30) / (uint32_t)max); }
 

@@ -268,6 +268,15 @@ int32_t fx_mul_q15(int32_t a, int32_t q);
 // Saturating normalisation to Q15: sat(x / max) with k = floor(2^30 / max) precomputed,
 // result in [-32768, 32768]. Requires 0 < max < 2^30.
 int32_t fx_norm_q15(int32_t x, int32_t max, int32_t k);
+// The same inlined (for a caller's own out-of-line wrapper).
+__attribute__((always_inline)) static inline int32_t fx_norm_q15i(int32_t x, int32_t max,
+                                                                  int32_t k) {
+    const int32_t c = fx_clampi(x, -max, max);
+    // |c| <= max and k = floor(2^30 / max): when max < 2^15, c fits 16 bits signed, else k <=
+    // 2^15 fits 16 bits unsigned; either way a 32 x 16 product (exact: |c k| <= 2^30).
+    const int32_t ck = max < 32768 ? fx_mul32x16(k, (int16_t)c) : fx_mul32x16u(c, (uint16_t)k);
+    return fx_clampi(fx_asr(ck + INT32_C(16384), 15), -32768, 32768);
+}
 
 // k for fx_norm_q15.
 int32_t fx_norm_k(int32_t max);
