@@ -48,8 +48,9 @@ extern "C" __attribute__((noinline, used)) int32_t fd_mul_q15_rest(int32_t a, in
 }
 
 #if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-// floor((a q + 2^14) / 2^15) mod 2^32, the value of mul_q15_small for every int32 a when
-// |q| < 2^15 (else a jump to fd_mul_q15_rest): the exact 48-bit product from eight 8 x 8
+// floor((a q + 2^14) / 2^15) mod 2^32 for every int32 a when q in [-2^15, 2^15) (the value of
+// mul_q15_small / fd_mul_q15_rest; q = 2^15 returns a, other q jump to fd_mul_q15_rest): the
+// exact 48-bit product from eight 8 x 8
 // hardware multiplies (AVR201's signed partial products, sign-extended with sbc), rounded and
 // shifted. Only call-clobbered registers, so no register save at all (the C form paid a
 // 10-register push/pop on every call). avr-gcc ABI: a = r25:r22, q = r21:r18, result r25:r22,
@@ -59,39 +60,24 @@ __attribute__((naked, noinline)) int32_t fx_mul_q15(int32_t a, int32_t q) {
     (void)a;
     (void)q;
     __asm__ volatile(
-        // |q| < 2^15: bytes 3, 2 of q are the sign extension of byte 1, and q != -2^15
+        // q in [-2^15, 2^15): bytes 3, 2 of q are the sign extension of byte 1 (the product
+        // below is exact for every 16-bit q, -2^15 included; the C form's |q| < 2^15 split only
+        // bounds its 16 x 16 partial products)
         "mov  r26, r19\n\t"
         "lsl  r26\n\t"
         "sbc  r26, r26\n\t"
         "cp   r20, r26\n\t"
-        "brne 8f\n\t"
-        "cp   r21, r26\n\t"
-        "brne 8f\n\t"
-        "cpi  r19, 0x80\n\t"
-        "brne 1f\n\t"
-        "tst  r18\n\t"
-        "brne 1f\n\t"
-        "8:\n\t"                    // |q| >= 2^15: q = +-2^15 (sin, cos = +-1) give +-a exactly
+        "cpc  r21, r26\n\t"
+        "breq 1f\n\t"
+        // else: q = 2^15 (sin, cos = 1) gives a exactly; other q the C split
         "tst  r18\n\t"
         "brne 9f\n\t"
         "cpi  r19, 0x80\n\t"
         "brne 9f\n\t"
         "cp   r20, r1\n\t"
         "cpc  r21, r1\n\t"
-        "breq 7f\n\t"               // q = 2^15: a
-        "mov  r26, r20\n\t"
-        "and  r26, r21\n\t"
-        "cpi  r26, 0xFF\n\t"
         "brne 9f\n\t"
-        "com  r25\n\t"              // q = -2^15: -a
-        "com  r24\n\t"
-        "com  r23\n\t"
-        "neg  r22\n\t"
-        "sbci r23, 0xFF\n\t"
-        "sbci r24, 0xFF\n\t"
-        "sbci r25, 0xFF\n\t"
-        "7:\n\t"
-        "ret\n\t"
+        "ret\n\t"                   // q = 2^15: a
         "9:\n\t"
         "jmp  fd_mul_q15_rest\n\t"  // other |q| >= 2^15
         "1:\n\t"
