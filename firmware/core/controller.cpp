@@ -110,8 +110,10 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         w += s->omega_fb_q15;
         // v = v_r cos(e_theta) + k_x e_x, with e_x in mm Q4 (|.| <= 2^14) times k_x Q12
         const int32_t ex_q4 = fx_clampi(fx_asr(s->err.ex_mm_q10, 6), -16000, 16000);
+        // |ex_q4| <= 16000 and k_x in [0, 65535] (app_apply_params' clamp): a 16 x 16 product,
+        // exact (< 2^30), so the same as the 32 x 32 one
         v = fx_mul_q15(ref->v_mm_s_q10, eth.c) +
-            fx_asr(fx_mul32x16(c->kx_q12, (int16_t)ex_q4) + 32, 6);  // |ex_q4| <= 16000
+            fx_asr(fx_mulsu16((int16_t)ex_q4, (uint16_t)c->kx_q12) + 32, 6);
     } else {
         // Velocity reference only (idle or streamed twist): no pose loop, no integral.
         pid_reset(&s->outer);
