@@ -618,10 +618,12 @@ void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16
         const int32_t w_prev = a->ctrl.omega_cmd_rad_s_q15;
         controller_step(&a->ctrl, &a->ctrl_cfg, &a->ref, &a->odo, &dl, &dr);
         const ControllerConfig& c = a->ctrl_cfg;
-        if (dl >= c.wheel.duty_max_q15 || dl <= -c.wheel.duty_max_q15) {
+        // duty_max in [0, 32767] (the kPwmLimit conversion's clamp): 16-bit compares
+        const int16_t dmax = (int16_t)c.wheel.duty_max_q15;
+        if (dl >= dmax || dl <= -dmax) {
             flags |= proto::TelemetryFlags::kPwmSatLeft;
         }
-        if (dr >= c.wheel.duty_max_q15 || dr <= -c.wheel.duty_max_q15) {
+        if (dr >= dmax || dr <= -dmax) {
             flags |= proto::TelemetryFlags::kPwmSatRight;
         }
         if (fx_abs(pid_integral(&a->ctrl.outer)) >= c.outer.i_max && c.outer.i_max > 0) {
