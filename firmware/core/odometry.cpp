@@ -110,15 +110,21 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
     // unsigned), and 27307 <= sinc <= 32768 (unsigned 16 bits); the products are exact
     // (< 2^31), so the same as the 32 x 32 ones.
     const uint16_t ah = (uint16_t)(h < 0 ? -h : h);
-    const uint16_t h2 = (uint16_t)fx_lsr(fx_mulu16(ah, ah), 15);
-    const uint16_t h4 = (uint16_t)fx_lsr(fx_mulu16(h2, h2), 15);
-    const int32_t sinc = 32768 - (int32_t)fx_lsr(fx_mulu16(h2, 5461) + 16384U, 15) +
-                         (int32_t)fx_lsr(fx_mulu16(h4, 273) + 16384U, 15);
-
     const uint32_t mid = s->theta_b32 + (uint32_t)half;
     const SinCos sc = trig_sincos_q15(mid);
-    const int32_t cx = fx_asr(mul_sc_sinc(sc.c, (uint16_t)sinc) + 16384, 15);
-    const int32_t cy = fx_asr(mul_sc_sinc(sc.s, (uint16_t)sinc) + 16384, 15);
+    int32_t cx = sc.c;
+    int32_t cy = sc.s;
+    // ah <= 181 (|dtheta| < 0.011 rad a tick, any slow turn): ah^2 < 2^15, so h2 = h4 = 0,
+    // sinc = 32768 - (2^14 >> 15) + (2^14 >> 15) = 32768 exactly and (v 2^15 + 2^14) >> 15 = v:
+    // cx, cy are cos, sin themselves (the series below gives the same values).
+    if (ah > 181U) {
+        const uint16_t h2 = (uint16_t)fx_lsr(fx_mulu16(ah, ah), 15);
+        const uint16_t h4 = (uint16_t)fx_lsr(fx_mulu16(h2, h2), 15);
+        const int32_t sinc = 32768 - (int32_t)fx_lsr(fx_mulu16(h2, 5461) + 16384U, 15) +
+                             (int32_t)fx_lsr(fx_mulu16(h4, 273) + 16384U, 15);
+        cx = fx_asr(mul_sc_sinc(sc.c, (uint16_t)sinc) + 16384, 15);
+        cy = fx_asr(mul_sc_sinc(sc.s, (uint16_t)sinc) + 16384, 15);
+    }
     s->x_mm_q10 += fx_mul_q15(s_q10, cx);
     s->y_mm_q10 += fx_mul_q15(s_q10, cy);
     s->theta_b32 += dth;
