@@ -27,13 +27,59 @@ int32_t duty255_to_q15(int32_t v) { return fx_clamp((v * 32768 + 127) / 255, -32
 // milli (duty/255 per mm/s) -> duty_q15 per mm/s in Q8: v / 1000 * 32768 / 255 * 256
 int32_t milli_duty_to_q8(int32_t v) { return fx_muldiv(v, 8388608, 255000); }
 
-int16_t sat16(int32_t v) { return fx_sat16(v); }
+// Telemetry conversions. Each equals the plain form in its comment for every argument
+// (tests/core/test_telemetry_conv.py runs both on the host: exhaustively where the argument has
+// at most 2^20 distinct results, on every boundary and at random elsewhere); they avoid 32-bit
+// shifts, compares and products that the result does not need. k * 1000 wraps modulo 2^32, as
+// the plain form does on both targets.
 int32_t q10_to_mm(int32_t v) { return fx_asr(v + 512, 10); }
-int16_t q10_to_mm16(int32_t v) { return sat16(q10_to_mm(v)); }
-int16_t b32_to_mrad(int32_t b) { return (int16_t)fx_asr(trig_b32_to_rad_q15(b) * 1000 + 16384, 15); }
-uint16_t q12_to_milli(int32_t k) { return (uint16_t)fx_clampi(fx_asr(k * 1000 + 2048, 12), 0, 65535); }
-uint16_t q13_to_milli(int32_t f) { return (uint16_t)fx_clampi(fx_asr(f * 1000 + 4096, 13), 0, 65535); }
-uint8_t sat8(uint16_t v) { return v > 255U ? 255U : (uint8_t)v; }
+// sat16(q10_to_mm(v)): (v + 512) >> 10 fits 16 bits iff (v + 512) >> 16 is in [-512, 512).
+int16_t q10_to_mm16(int32_t v) {
+    const int32_t x = (int32_t)((uint32_t)v + 512U);
+    const int16_t h = (int16_t)(x >> 16);
+    if (h < -512) return -32768;
+    if (h >= 512) return 32767;
+    return (int16_t)fx_asr(x, 10);
+}
+// (int16_t)((trig_b32_to_rad_q15(b) * 1000 + 16384) >> 15): with s = b >> 12 = 16 t + u
+// (t = b >> 16, u = bits 12..15), trig's round((s * 6434) / 2^15) is
+// r = (t * 6434 + floor((u * 6434 + 16384) / 16)) >> 11, a 16 x 16 product; 1024 + 402 u in
+// place of that floor (1024 + floor(u * 3217 / 8)) changes r for some b but the result for none
+// (the test is exhaustive). Then (r * 1000 + 16384) >> 15 as written (|r| <= 102944), of which
+// only the low 16 bits (bits 15..30 of the sum) are kept.
+int16_t b32_to_mrad(int32_t b) {
+    int16_t t = (int16_t)(b >> 16);
+    FD_OPAQUE(t);  // a 16 x 16 product (gcc would multiply the sign-extended 32-bit value)
+    const uint8_t u = (uint8_t)((uint16_t)b >> 12);
+    const int32_t r = fx_asr((int32_t)t * 6434 + (int32_t)(1024U + (uint16_t)u * 402U), 11);
+    const uint32_t w = (uint32_t)fx_mul32x16(r, 1000) + 16384U;
+    return (int16_t)(((uint16_t)(w >> 16) << 1) | ((uint16_t)w >> 15));
+}
+// clamp((k * 1000 + 2048) >> 12, 0, 65535): x >> 12 > 65535 iff x >= 2^28; else the result
+// is bits 12..27 of x, assembled from nibbles (swap/andi on the AVR, no 32-bit shift).
+uint16_t q12_to_milli(int32_t k) {
+    const uint32_t x = (uint32_t)fx_mul32x16u(k, 1000) + 2048U;
+    const uint8_t b3 = (uint8_t)(x >> 24);
+    if (b3 & 0x80U) return 0;
+    if (b3 >= 16U) return 65535;
+    const uint8_t b2 = (uint8_t)(x >> 16);
+    const uint8_t b1 = (uint8_t)(x >> 8);
+    const uint8_t s2 = (uint8_t)((uint8_t)(b2 << 4) | (uint8_t)(b2 >> 4));  // nibbles swapped
+    const uint8_t s1 = (uint8_t)((uint8_t)(b1 << 4) | (uint8_t)(b1 >> 4));
+    const uint8_t lo = (uint8_t)((s2 & 0xF0U) | (s1 & 0x0FU));
+    const uint8_t hi = (uint8_t)((uint8_t)(b3 << 4) | (s2 & 0x0FU));
+    return (uint16_t)((uint16_t)hi << 8 | lo);
+}
+// clamp((f * 1000 + 4096) >> 13, 0, 65535) for a Q13 int16: 0 for f <= 0, else
+// (8000 f + 32768) >> 16 (< 2^28, no clamp: 16 x 16 product, the high word).
+uint16_t q13_to_milli(int16_t f) {
+    if (f <= 0) return 0;
+    return (uint16_t)(((uint32_t)(uint16_t)f * 8000U + 32768U) >> 16);
+}
+// The link's 32-bit counters into TELEMETRY's u8 and STATUS's u16 fields, saturating (a plain
+// conversion would wrap: 65,536 errors would read 0).
+uint8_t sat8(uint32_t v) { return v > 255U ? 255U : (uint8_t)v; }
+uint16_t sat16u(uint32_t v) { return v > 0xFFFFU ? (uint16_t)0xFFFFU : (uint16_t)v; }
 
 void send_ack(App* a, const LinkFrame* f) {
     proto::Ack m;
@@ -71,10 +117,10 @@ void send_status(App* a) {
     proto::Status m;
     m.uptime_ms = a->ticks * (1000U / kLoopRateHz);
     m.rx_frames = c.rx_frames;
-    m.crc_errors = c.crc_errors;
-    m.framing_errors = c.framing_errors;
-    m.rx_overruns = c.overruns;
-    m.dropped_tx = c.dropped_tx;
+    m.crc_errors = sat16u(c.crc_errors);
+    m.framing_errors = sat16u(c.framing_errors);
+    m.rx_overruns = sat16u(c.overruns);
+    m.dropped_tx = sat16u(c.dropped_tx);
     m.tick_overruns = a->tick_overruns;
     m.tx_free = a->link.tx_free();
     m.tx_capacity = a->link.tx_capacity();

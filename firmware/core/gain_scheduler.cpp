@@ -36,6 +36,22 @@ __attribute__((always_inline)) inline int16_t to_q13(int32_t stored, int8_t frac
     return (int16_t)v;
 }
 
+// to_q13 of an int16 value (a blend of the table) for frac_bits >= 13 in 16-bit operations (the
+// others take to_q13): (v + 2^(s-1)) >> s = (v >> s) + bit s-1 of v (v = q 2^s + r with
+// 0 <= r < 2^s: (r + 2^(s-1)) >> s is that bit), in [-2^15 >> s, 2^15 >> s], so only the
+// clamp at 0 can apply for s >= 1; for s = 0 (Q13 already) v <= 32767 and the same holds.
+__attribute__((always_inline)) inline int16_t to_q13_16(int16_t v, int8_t frac_bits) {
+    if (frac_bits < 13 || frac_bits > 28) {
+        return to_q13(v, frac_bits);
+    }
+    const uint8_t s = (uint8_t)(frac_bits - 13);
+    int16_t r = v;
+    if (s > 0U) {
+        r = (int16_t)((v >> s) + ((v >> (s - 1U)) & 1));
+    }
+    return r < 0 ? (int16_t)0 : r;
+}
+
 }  // namespace
 
 int32_t gain_scheduler_lookup(uint8_t output, int32_t u0, int32_t u1) {
@@ -47,15 +63,16 @@ int32_t gain_scheduler_lookup(uint8_t output, int32_t u0, int32_t u1) {
 
 namespace {
 
-// One output at a shared cell: the same operations as interp_bilinear.
-__attribute__((always_inline)) inline int32_t cell_lookup(const gt::value_t* t, uint16_t f0, uint16_t f1) {
-    const int32_t a = interp_read(t);
-    const int32_t b = interp_read(t + gt::kGrid1);
-    const int32_t c = interp_read(t + 1U);
-    const int32_t d = interp_read(t + gt::kGrid1 + 1U);
-    const int32_t v0 = interp_lerp(a, b, f0);
-    const int32_t v1 = interp_lerp(c, d, f0);
-    return interp_lerp(v0, v1, f1);
+// One output at a shared cell: the same operations as interp_bilinear, on int16 values (table
+// values and their blends, see interp_lerp16).
+__attribute__((always_inline)) inline int16_t cell_lookup(const gt::value_t* t, uint16_t f0, uint16_t f1) {
+    const int16_t a = (int16_t)interp_read(t);
+    const int16_t b = (int16_t)interp_read(t + gt::kGrid1);
+    const int16_t c = (int16_t)interp_read(t + 1U);
+    const int16_t d = (int16_t)interp_read(t + gt::kGrid1 + 1U);
+    const int16_t v0 = interp_lerp16(a, b, f0);
+    const int16_t v1 = interp_lerp16(c, d, f0);
+    return interp_lerp16(v0, v1, f1);
 }
 
 }  // namespace
@@ -63,21 +80,21 @@ __attribute__((always_inline)) inline int32_t cell_lookup(const gt::value_t* t, 
 GainFactors gain_scheduler_eval(int32_t e_q15, int32_t de_q15) {
     // The cell and its weights are computed once for the three outputs (bit-identical to three
     // gain_scheduler_lookup calls).
-    const InterpAxis a0 = interp_axis(interp_pos_from_signed_q15(e_q15), gt::kGrid0);
-    const InterpAxis a1 = interp_axis(interp_pos_from_signed_q15(de_q15), gt::kGrid1);
+    const InterpAxis a0 = interp_axis_signed_q15(e_q15, gt::kGrid0);
+    const InterpAxis a1 = interp_axis_signed_q15(de_q15, gt::kGrid1);
     const uint16_t base = (uint16_t)(a0.cell * (uint16_t)gt::kGrid1 + a1.cell);
     // one loop body for the three outputs (a call per output would pay -mcall-prologues' full
     // register save each time; three inlined copies cost flash)
-    int32_t v[gt::kNumOutputs];
+    int16_t v[gt::kNumOutputs];
     const gt::value_t* t = &gt::kTable[0][base];
     for (uint8_t o = 0; o < gt::kNumOutputs; ++o) {
         v[o] = cell_lookup(t, a0.f, a1.f);
         t += gt::kGrid0 * gt::kGrid1;
     }
     GainFactors g;
-    g.kp_q13 = to_q13(v[gt::kOut_dKp], gt::kOutFracBits[gt::kOut_dKp]);
-    g.ki_q13 = to_q13(v[gt::kOut_dKi], gt::kOutFracBits[gt::kOut_dKi]);
-    g.kd_q13 = to_q13(v[gt::kOut_dKd], gt::kOutFracBits[gt::kOut_dKd]);
+    g.kp_q13 = to_q13_16(v[gt::kOut_dKp], gt::kOutFracBits[gt::kOut_dKp]);
+    g.ki_q13 = to_q13_16(v[gt::kOut_dKi], gt::kOutFracBits[gt::kOut_dKi]);
+    g.kd_q13 = to_q13_16(v[gt::kOut_dKd], gt::kOutFracBits[gt::kOut_dKd]);
     return g;
 }
 
