@@ -11,10 +11,9 @@ namespace fd {
 namespace {
 
 // K_base (Q12, in [0, 32767]: app_apply_params' clamp) times a factor (Q13, int16_t): a 16 x 16
-// product (exact, so the same as the 32 x 32 one); a leaf without register saves.
-// Out of line: three calls a step, -124 B for ~70 cycles.
-__attribute__((noinline)) int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
-    return fx_asr(fx_mul16((int16_t)k_q12, f_q13) + 4096, 13);
+// product (exact, so the same as the 32 x 32 one): fx_mul16_q13, on the AVR a register-only leaf.
+inline int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
+    return fx_mul16_q13((int16_t)k_q12, f_q13);
 }
 
 // fx_norm_q15 for a (max, k) pair stored together (e_max, its k; e'_max, its k): one pointer

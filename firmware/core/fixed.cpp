@@ -156,6 +156,61 @@ int32_t fx_norm_q15(int32_t x, int32_t max, int32_t k) { return fx_norm_q15i(x, 
 
 int32_t fx_norm_k(int32_t max) { return (int32_t)((UINT32_C(1) << 30) / (uint32_t)max); }
 
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// The value of the C form below: P = a b from four 8 x 8 products (AVR201's signed partial
+// products; byte 0 is not needed, nothing else lands there), P + 2^12 = byte 1 + 0x10, then
+// >> 13 = bytes 1..3 (and the sign) shifted left by 3, taking bytes 2..4. avr-gcc ABI: a =
+// r25:r24, b = r23:r22, result r25:r22; only call-clobbered registers, r1 zero on return.
+// tests/firmware/test_outer_avr.py checks it in simavr against the exact value.
+__attribute__((naked, noinline)) int32_t fx_mul16_q13(int16_t a, int16_t b) {
+    (void)a;
+    (void)b;
+    __asm__ volatile(
+        "movw r20, r24\n\t"  // a = r21:r20 (mulsu takes r16..r23)
+        "clr  r26\n\t"       // zero
+        "muls r21, r23\n\t"  // aH bH @2 -> P2 P3
+        "movw r18, r0\n\t"
+        "mul  r20, r22\n\t"  // aL bL @0: its high byte is P1
+        "mov  r27, r1\n\t"
+        "mulsu r21, r22\n\t" // aH bL @1 (signed: extend into P3)
+        "sbc  r19, r26\n\t"
+        "add  r27, r0\n\t"
+        "adc  r18, r1\n\t"
+        "adc  r19, r26\n\t"
+        "mulsu r23, r20\n\t" // bH aL @1
+        "sbc  r19, r26\n\t"
+        "add  r27, r0\n\t"
+        "adc  r18, r1\n\t"
+        "adc  r19, r26\n\t"
+        "clr  r1\n\t"
+        "subi r27, 0xF0\n\t" // + 2^12 = 0x10 at P1
+        "sbci r18, 0xFF\n\t"
+        "sbci r19, 0xFF\n\t"
+        "mov  r25, r19\n\t"  // S = sign of P
+        "lsl  r25\n\t"
+        "sbc  r25, r25\n\t"
+        "lsl  r27\n\t"       // (S P3 P2 P1) << 3
+        "rol  r18\n\t"
+        "rol  r19\n\t"
+        "rol  r25\n\t"
+        "lsl  r27\n\t"
+        "rol  r18\n\t"
+        "rol  r19\n\t"
+        "rol  r25\n\t"
+        "lsl  r27\n\t"
+        "rol  r18\n\t"
+        "rol  r19\n\t"
+        "rol  r25\n\t"
+        "movw r22, r18\n\t"  // result = S P3 P2 (sign-extended)
+        "mov  r24, r25\n\t"
+        "lsl  r25\n\t"
+        "sbc  r25, r25\n\t"
+        "ret\n\t");
+}
+#else
+int32_t fx_mul16_q13(int16_t a, int16_t b) { return fx_asr(fx_mul16(a, b) + 4096, 13); }
+#endif
+
 namespace {
 
 struct U64 {

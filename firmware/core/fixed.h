@@ -281,6 +281,10 @@ __attribute__((always_inline)) static inline int32_t fx_norm_q15i(int32_t x, int
 // k for fx_norm_q15.
 int32_t fx_norm_k(int32_t max);
 
+// floor((a b + 2^12) / 2^13): a Q12 gain times a Q13 factor, rounded (exact 16 x 16 product).
+// On the AVR a register-only leaf (fixed.cpp).
+int32_t fx_mul16_q13(int16_t a, int16_t b);
+
 // floor((n1 n2 + floor(d1 d2 / 2)) / (d1 d2)): round half up of n1 n2 / (d1 d2) with exact
 // 64-bit intermediates held in two 32-bit words (no int64_t, so no libgcc __muldi3/__divdi3 on
 // the AVR: one small shift-subtract loop). For configuration-time conversions only (never per

@@ -9,6 +9,7 @@
 //   4 fx_mulu16((uint16_t)a, (uint16_t)b) -> s
 //   5 trig_b32_to_rad_q15(a)    -> s
 //   6 trig_sqrt_u32(a)          -> s
+//   7 fx_mul16_q13((int16_t)a, (int16_t)b) -> s
 #include <stdint.h>
 
 #include "fixed.h"
@@ -46,8 +47,10 @@ int main(void) {
                     s = (int32_t)fd::fx_mulu16((uint16_t)a, (uint16_t)b);
                 } else if (op == 5) {
                     s = fd::trig_b32_to_rad_q15((int32_t)a);
-                } else {
+                } else if (op == 6) {
                     s = fd::trig_sqrt_u32(a);
+                } else {
+                    s = fd::fx_mul16_q13((int16_t)a, (int16_t)b);
                 }
                 fd_t_s[i] = s;
                 fd_t_c[i] = c;

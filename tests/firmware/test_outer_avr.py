@@ -112,7 +112,13 @@ def _ops() -> dict[str, tuple[int, list[tuple[int, int]], object]]:
     def isqrt(a: int, b: int) -> tuple[int, int]:
         return math.isqrt(a), 0
 
+    def q13(a: int, b: int) -> tuple[int, int]:
+        sa = (a & 0xFFFF) - ((a & 0x8000) << 1)
+        sb = (b & 0xFFFF) - ((b & 0x8000) << 1)
+        return (sa * sb + (1 << 12)) >> 13, 0
+
     return {
+        "fx_mul16_q13": (7, _mul_cases(-32768, 32767, 14), q13),
         "trig_sqrt_u32": (6, [(v, 0) for v in sq], isqrt),
         "trig_sincos_q15": (1, angles, sincos),
         "trig_sin_cos_q15": (2, angles, sincos),
