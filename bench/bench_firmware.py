@@ -130,6 +130,25 @@ def main(argv: list[str] | None = None) -> int:
     if len(widths) < 1000 and args.ticks >= 1000:
         print(f"only {len(widths)} steps timed", file=sys.stderr)
         return 1
+    # The run measured what it says, or nothing: a firmware from another schema (or one that
+    # refused a command) would otherwise be timed idle, and the figures would look good.
+    if len(tlm) < len(widths) // 2:
+        print(f"only {len(tlm)} TELEMETRY frames for {len(widths)} steps", file=sys.stderr)
+        return 1
+    want = {
+        "state": "DISARMED" if args.disarmed else "ARMED",
+        "controller": args.controller.upper(),
+        "inner": args.inner.upper(),
+        "traj_kind": "CIRCLE",
+        "traj_state": "RUNNING",
+    }
+    if args.disarmed:
+        want.pop("traj_kind")
+        want.pop("traj_state")
+    got = {k: getattr(tlm[-1][k], "name", tlm[-1][k]) for k in want}
+    if got != want:
+        print(f"the firmware is not in the benchmarked state: {got}, want {want}", file=sys.stderr)
+        return 1
     mean = sum(widths) / len(widths)
     worst = max(widths)
     flash, ram = avr_size(elf)
