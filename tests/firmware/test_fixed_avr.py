@@ -10,42 +10,18 @@ of the product, as the plain 32x32 multiply they replace.
 from __future__ import annotations
 
 import random
-import shutil
-import subprocess
 from pathlib import Path
 
 import pytest
 
-from fuzzydrive_sim.simavr import SimAVR
+from .avrprog import AvrProgram, build
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
 BATCH = 48
 
 
 @pytest.fixture(scope="module")
 def fixed_elf(tmp_path_factory: pytest.TempPathFactory, harness_lib: Path) -> Path:
-    if shutil.which("avr-g++") is None:
-        pytest.skip("avr-g++ not installed")
-    out = tmp_path_factory.mktemp("fixed") / "fixed.elf"
-    cmd = [
-        "avr-g++", "-mmcu=atmega328p", "-DF_CPU=16000000L", "-Os", "-std=gnu++14",
-        "-fno-exceptions", "-Wall", "-Wextra", "-Werror", "-mcall-prologues",
-        f"-I{ROOT / 'firmware/core'}", f"-I{ROOT / 'firmware/hal/avr'}",
-        str(HERE / "fixed_selftest.cpp"), str(ROOT / "firmware/core/fixed.cpp"), "-o", str(out),
-    ]  # fmt: skip
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
-    return out
-
-
-def _symbols(elf: Path) -> dict[str, int]:
-    nm = subprocess.run(["avr-nm", str(elf)], check=True, capture_output=True, text=True).stdout
-    syms = {}
-    for line in nm.splitlines():
-        parts = line.split()
-        if len(parts) == 3 and parts[2].startswith("fd_t_"):
-            syms[parts[2]] = int(parts[0], 16) & 0xFFFF  # data space: drop the 0x800000 tag
-    return syms
+    return build(tmp_path_factory, "fixed_selftest.cpp", ["fixed.cpp"])
 
 
 def _wrap32(r: int) -> int:
@@ -136,41 +112,17 @@ OPS = {
 @pytest.mark.parametrize("name", sorted(OPS))
 def test_fixed_point_on_the_avr_is_exact(fixed_elf: Path, harness_lib: Path, name: str) -> None:
     op, make_cases, exact = OPS[name]
-    syms = _symbols(fixed_elf)
-    sim = SimAVR(fixed_elf, lib=harness_lib)
-    try:
-        sim.run(50000)  # past the start-up code (.bss clearing)
+    cases = make_cases()
 
-        def put32(addr: int, v: int) -> None:
-            for k in range(4):
-                sim.write(addr + k, (v >> (8 * k)) & 0xFF)
+    def write(j: int, args: tuple[int, ...]) -> None:
+        for arr, v in zip(("fd_t_a", "fd_t_q", "fd_t_c", "fd_t_d"), args, strict=False):
+            prog.put(arr, v, offset=4 * j)
 
-        def get32(addr: int) -> int:
-            v = sum(sim.read(addr + k) << (8 * k) for k in range(4))
-            return v - (1 << 32) if v & 0x80000000 else v
+    def read(j: int, args: tuple[int, ...]) -> object:
+        r = prog.get("fd_t_r", offset=4 * j)
+        return (r, prog.get("fd_t_o", size=1, offset=j, signed=False)) if op == 5 else r
 
-        cases = make_cases()
-        bad = []
-        for i in range(0, len(cases), BATCH):
-            batch = cases[i : i + BATCH]
-            for j, args in enumerate(batch):
-                for arr, v in zip(("fd_t_a", "fd_t_q", "fd_t_c", "fd_t_d"), args, strict=False):
-                    put32(syms[arr] + 4 * j, v)
-            sim.write(syms["fd_t_n"], len(batch))
-            sim.write(syms["fd_t_cmd"], op)
-            for _ in range(2000):
-                sim.run(5000)
-                if sim.read(syms["fd_t_cmd"]) == 0:
-                    break
-            else:
-                pytest.fail("the AVR test program did not finish a batch")
-            for j, args in enumerate(batch):
-                got: object = get32(syms["fd_t_r"] + 4 * j)
-                if op == 5:
-                    got = (got, sim.read(syms["fd_t_o"] + j))
-                want = exact(*args)
-                if got != want:
-                    bad.append((args, got, want))
-        assert not bad, bad[:10]
-    finally:
-        sim.close()
+    with AvrProgram(fixed_elf, harness_lib) as prog:
+        got = prog.map(op, cases, BATCH, write, read)
+    bad = [(args, g, exact(*args)) for args, g in zip(cases, got, strict=True) if g != exact(*args)]
+    assert not bad, bad[:10]

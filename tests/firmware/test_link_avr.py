@@ -12,16 +12,12 @@ from __future__ import annotations
 import binascii
 import random
 import re
-import shutil
-import subprocess
 from pathlib import Path
 
 import pytest
 
-from fuzzydrive_sim.simavr import SimAVR
+from .avrprog import ROOT, AvrProgram, build
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
 PROTOCOL_H = (ROOT / "firmware/generated/protocol.h").read_text()
 
 
@@ -39,29 +35,7 @@ MAX_PAYLOAD = _constant("kMaxPayload")
 
 @pytest.fixture(scope="module")
 def link_elf(tmp_path_factory: pytest.TempPathFactory, harness_lib: Path) -> Path:
-    if shutil.which("avr-g++") is None:
-        pytest.skip("avr-g++ not installed")
-    out = tmp_path_factory.mktemp("link") / "link.elf"
-    cmd = [
-        "avr-g++", "-mmcu=atmega328p", "-DF_CPU=16000000L", "-Os", "-std=gnu++14",
-        "-fno-exceptions", "-fno-threadsafe-statics", "-Wall", "-Wextra", "-Werror",
-        "-mcall-prologues", "-mrelax",
-        f"-I{ROOT / 'firmware/core'}", f"-I{ROOT / 'firmware/generated'}",
-        f"-I{ROOT / 'firmware/hal/avr'}",
-        str(HERE / "link_selftest.cpp"), str(ROOT / "firmware/core/link.cpp"), "-o", str(out),
-    ]  # fmt: skip
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
-    return out
-
-
-def _symbols(elf: Path) -> dict[str, int]:
-    nm = subprocess.run(["avr-nm", str(elf)], check=True, capture_output=True, text=True).stdout
-    syms = {}
-    for line in nm.splitlines():
-        parts = line.split()
-        if len(parts) == 3 and parts[2].startswith("fd_t_"):
-            syms[parts[2]] = int(parts[0], 16) & 0xFFFF  # data space: drop the 0x800000 tag
-    return syms
+    return build(tmp_path_factory, "link_selftest.cpp", ["link.cpp"], ["-mrelax"])
 
 
 def _cobs(data: bytes) -> bytes:
@@ -88,41 +62,28 @@ def _payloads() -> list[bytes]:
 
 
 def test_link_send_on_the_avr_gives_the_reference_frame(link_elf: Path, harness_lib: Path) -> None:
-    syms = _symbols(link_elf)
-    sim = SimAVR(link_elf, lib=harness_lib)
     rng = random.Random(12)
-    try:
-        sim.run(50000)  # past the start-up code (.bss clearing)
-        cases = []
-        payloads = _payloads()
-        for cap in (75, 128, 200):
-            for start in range(cap):
-                p = payloads[rng.randrange(len(payloads))]
+    cases = []
+    payloads = _payloads()
+    for cap in (75, 128, 200):
+        for start in range(cap):
+            p = payloads[rng.randrange(len(payloads))]
+            cases.append((cap, start, p))
+        for p in payloads[:6]:  # the extremes at the wrap-sensitive offsets
+            for start in (0, 1, cap - 1, cap - 2, cap - 3, cap - 4, cap - 5):
                 cases.append((cap, start, p))
-            for p in payloads[:6]:  # the extremes at the wrap-sensitive offsets
-                for start in (0, 1, cap - 1, cap - 2, cap - 3, cap - 4, cap - 5):
-                    cases.append((cap, start, p))
-        bad = []
+    bad = []
+    with AvrProgram(link_elf, harness_lib) as prog:
         for cap, start, payload in cases:
             msg_id = rng.choice((0x42, 0x40, 0x01))
             seq = rng.choice((0, 1, 255, rng.randrange(256)))
-            for k, v in enumerate(payload):
-                sim.write(syms["fd_t_payload"] + k, v)
+            prog.put_bytes("fd_t_payload", payload)
             for name, v in (("len", len(payload)), ("msg_id", msg_id), ("seq", seq),
                             ("cap", cap), ("start", start)):  # fmt: skip
-                sim.write(syms[f"fd_t_{name}"], v)
-            sim.write(syms["fd_t_cmd"], 1)
-            for _ in range(100):
-                sim.run(5000)
-                if sim.read(syms["fd_t_cmd"]) == 0:
-                    break
-            else:
-                pytest.fail("the AVR test program did not finish a frame")
-            n = sim.read(syms["fd_t_out_len"])
-            got = bytes(sim.read(syms["fd_t_out"] + k) for k in range(n))
+                prog.put(f"fd_t_{name}", v, size=1)
+            prog.command(1)
+            got = prog.get_bytes("fd_t_out", prog.get("fd_t_out_len", size=1, signed=False))
             want = _frame(msg_id, seq, payload)
             if got != want:
                 bad.append((cap, start, msg_id, seq, payload.hex(), got.hex(), want.hex()))
-        assert not bad, (len(bad), bad[:3])
-    finally:
-        sim.close()
+    assert not bad, (len(bad), bad[:3])

@@ -13,44 +13,20 @@ from __future__ import annotations
 
 import math
 import random
-import shutil
-import subprocess
 from pathlib import Path
 
 import pytest
 
 from fuzzydrive import native
-from fuzzydrive_sim.simavr import SimAVR
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
+from .avrprog import AvrProgram, build
+
 BATCH = 48
 
 
 @pytest.fixture(scope="module")
 def outer_elf(tmp_path_factory: pytest.TempPathFactory, harness_lib: Path) -> Path:
-    if shutil.which("avr-g++") is None:
-        pytest.skip("avr-g++ not installed")
-    out = tmp_path_factory.mktemp("outer") / "outer.elf"
-    cmd = [
-        "avr-g++", "-mmcu=atmega328p", "-DF_CPU=16000000L", "-Os", "-std=gnu++14",
-        "-fno-exceptions", "-Wall", "-Wextra", "-Werror", "-mcall-prologues",
-        f"-I{ROOT / 'firmware/core'}", f"-I{ROOT / 'firmware/hal/avr'}",
-        str(HERE / "outer_selftest.cpp"), str(ROOT / "firmware/core/trig.cpp"),
-        str(ROOT / "firmware/core/fixed.cpp"), "-o", str(out),
-    ]  # fmt: skip
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
-    return out
-
-
-def _symbols(elf: Path) -> dict[str, int]:
-    nm = subprocess.run(["avr-nm", str(elf)], check=True, capture_output=True, text=True).stdout
-    syms = {}
-    for line in nm.splitlines():
-        parts = line.split()
-        if len(parts) == 3 and parts[2].startswith("fd_t_"):
-            syms[parts[2]] = int(parts[0], 16) & 0xFFFF  # data space: drop the 0x800000 tag
-    return syms
+    return build(tmp_path_factory, "outer_selftest.cpp", ["trig.cpp", "fixed.cpp"])
 
 
 def _angles() -> list[int]:
@@ -134,38 +110,16 @@ OPS = _ops()
 @pytest.mark.parametrize("name", sorted(OPS))
 def test_outer_math_on_the_avr_is_exact(outer_elf: Path, harness_lib: Path, name: str) -> None:
     op, cases, want_of = OPS[name]
-    syms = _symbols(outer_elf)
-    sim = SimAVR(outer_elf, lib=harness_lib)
-    try:
-        sim.run(50000)  # past the start-up code (.bss clearing)
 
-        def put32(addr: int, v: int) -> None:
-            for k in range(4):
-                sim.write(addr + k, (v >> (8 * k)) & 0xFF)
+    def write(j: int, case: tuple[int, int]) -> None:
+        prog.put("fd_t_a", case[0], offset=4 * j)
+        prog.put("fd_t_b", case[1], offset=4 * j)
 
-        def get32(addr: int) -> int:
-            v = sum(sim.read(addr + k) << (8 * k) for k in range(4))
-            return v - (1 << 32) if v & 0x80000000 else v
+    def read(j: int, case: tuple[int, int]) -> tuple[int, int]:
+        return prog.get("fd_t_s", offset=4 * j), prog.get("fd_t_c", offset=4 * j)
 
-        bad = []
-        for i in range(0, len(cases), BATCH):
-            batch = cases[i : i + BATCH]
-            for j, (a, b) in enumerate(batch):
-                put32(syms["fd_t_a"] + 4 * j, a)
-                put32(syms["fd_t_b"] + 4 * j, b)
-            sim.write(syms["fd_t_n"], len(batch))
-            sim.write(syms["fd_t_cmd"], op)
-            for _ in range(200):
-                sim.run(5000)
-                if sim.read(syms["fd_t_cmd"]) == 0:
-                    break
-            else:
-                pytest.fail("the AVR test program did not finish a batch")
-            for j, (a, b) in enumerate(batch):
-                want = want_of(a, b)  # type: ignore[operator]
-                got = (get32(syms["fd_t_s"] + 4 * j), get32(syms["fd_t_c"] + 4 * j))
-                if got != want:
-                    bad.append((a, b, got, want))
-        assert not bad, bad[:10]
-    finally:
-        sim.close()
+    with AvrProgram(outer_elf, harness_lib) as prog:
+        got = prog.map(op, cases, BATCH, write, read)
+    wants = [want_of(a, b) for a, b in cases]  # type: ignore[operator]
+    bad = [(c, g, w) for c, g, w in zip(cases, got, wants, strict=True) if g != w]
+    assert not bad, bad[:10]

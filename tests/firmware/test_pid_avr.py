@@ -17,8 +17,6 @@ from __future__ import annotations
 import ctypes
 import random
 import re
-import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -26,40 +24,27 @@ import pytest
 
 from fuzzydrive.compiler import fixedpoint
 from fuzzydrive.native import load
-from fuzzydrive_sim.simavr import SimAVR
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
+from .avrprog import ROOT, AvrProgram, build
+
 BATCH = 16
 I32 = (-(2**31), 2**31 - 1)
+IN_STRIDE, OUT_STRIDE = 24, 20  # fd_t_in[i]: six int32; fd_t_out[i]: five int32
 
 
 @pytest.fixture(scope="module")
 def pid_elf(tmp_path_factory: pytest.TempPathFactory, harness_lib: Path) -> Path:
-    if shutil.which("avr-g++") is None:
-        pytest.skip("avr-g++ not installed")
-    out = tmp_path_factory.mktemp("pid") / "pid.elf"
-    cmd = [
-        "avr-g++", "-mmcu=atmega328p", "-DF_CPU=16000000L", "-Os", "-std=gnu++14",
-        "-fno-exceptions", "-Wall", "-Wextra", "-Werror", "-mcall-prologues",
-        f"-I{ROOT / 'firmware/core'}", f"-I{ROOT / 'firmware/hal/avr'}",
-        f"-I{ROOT / 'firmware/generated'}", str(HERE / "pid_selftest.cpp"),
-        str(ROOT / "firmware/core/pid.cpp"), str(ROOT / "firmware/core/gain_scheduler.cpp"),
-        str(ROOT / "firmware/core/motor_flc.cpp"), str(ROOT / "firmware/core/fixed.cpp"),
-        "-o", str(out),
-    ]  # fmt: skip
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
-    return out
+    sources = ["pid.cpp", "gain_scheduler.cpp", "motor_flc.cpp", "fixed.cpp"]
+    return build(tmp_path_factory, "pid_selftest.cpp", sources)
 
 
-def _symbols(elf: Path) -> dict[str, int]:
-    nm = subprocess.run(["avr-nm", str(elf)], check=True, capture_output=True, text=True).stdout
-    syms = {}
-    for line in nm.splitlines():
-        parts = line.split()
-        if len(parts) == 3 and parts[2].startswith("fd_t_"):
-            syms[parts[2]] = int(parts[0], 16) & 0xFFFF  # data space: drop the 0x800000 tag
-    return syms
+def _put_case(prog: AvrProgram, j: int, case: tuple[int, ...]) -> None:
+    for k, v in enumerate(case):
+        prog.put("fd_t_in", v, offset=IN_STRIDE * j + 4 * k)
+
+
+def _out(prog: AvrProgram, j: int, k: int = 0, size: int = 4) -> int:
+    return prog.get("fd_t_out", size=size, offset=OUT_STRIDE * j + 4 * k)
 
 
 def _configs(rng: random.Random) -> list[tuple[int, ...]]:
@@ -119,34 +104,14 @@ def test_pid_step_on_the_avr_equals_the_host_build(pid_elf: Path, harness_lib: P
     st_buf = (ctypes.c_uint64 * 4)()
     st32 = ctypes.cast(st_buf, ctypes.POINTER(ctypes.c_int32))
     st8 = ctypes.cast(st_buf, ctypes.POINTER(ctypes.c_uint8))
-    syms = _symbols(pid_elf)
-    sim = SimAVR(pid_elf, lib=harness_lib)
     rng = random.Random(11)
-    try:
-        sim.run(50000)  # past the start-up code (.bss clearing)
-
-        def put32(addr: int, v: int) -> None:
-            for k in range(4):
-                sim.write(addr + k, (v >> (8 * k)) & 0xFF)
-
-        def get32(addr: int) -> int:
-            v = sum(sim.read(addr + k) << (8 * k) for k in range(4))
-            return v - (1 << 32) if v & 0x80000000 else v
-
-        def run(cmd: int) -> None:
-            sim.write(syms["fd_t_cmd"], cmd)
-            for _ in range(400):
-                sim.run(5000)
-                if sim.read(syms["fd_t_cmd"]) == 0:
-                    return
-            pytest.fail("the AVR test program did not finish")
-
-        bad = []
-        steps_run = 0
+    bad = []
+    steps_run = 0
+    with AvrProgram(pid_elf, harness_lib) as prog:
         for cfg in _configs(rng):
             for j, v in enumerate(cfg):
-                put32(syms["fd_t_cfg"] + 4 * j, v)
-            run(1)
+                prog.put("fd_t_cfg", v, offset=4 * j)
+            prog.command(1)
             lib.fd_pid_config(cfg_buf, *cfg)
             for rep in range(6):
                 if rep % 2 == 0:  # a fresh random state (else: carry on from the last step)
@@ -158,29 +123,23 @@ def test_pid_step_on_the_avr_equals_the_host_build(pid_elf: Path, harness_lib: P
                         rng.choice([0, 1]),
                     )
                     for j, v in enumerate(st):
-                        put32(syms["fd_t_st"] + 4 * j, v)
-                    run(2)
+                        prog.put("fd_t_st", v, offset=4 * j)
+                    prog.command(2)
                     for j in range(3):
                         st32[j] = st[j]
                     st8[12] = st[3]
                 steps = _steps(rng, cfg, BATCH)
-                for i, s in enumerate(steps):
-                    for j, v in enumerate(s):
-                        put32(syms["fd_t_in"] + 24 * i + 4 * j, v)
-                sim.write(syms["fd_t_n"], len(steps))
-                run(3)
-                for i, s in enumerate(steps):
+                got = prog.map(3, steps, BATCH, lambda j, c: _put_case(prog, j, c),
+                               lambda j, c: [_out(prog, j, k) for k in range(5)])  # fmt: skip
+                for s, g in zip(steps, got, strict=True):
                     want = [lib.fd_pid_step(st_buf, cfg_buf, *s)]
                     want += [st32[0], st32[1], st32[2], st8[12]]
-                    got = [get32(syms["fd_t_out"] + 20 * i + 4 * j) for j in range(5)]
-                    got[4] &= 0xFF
+                    g[4] &= 0xFF
                     steps_run += 1
-                    if got != want:
-                        bad.append((cfg, s, got, want))
-        assert not bad, bad[:5]
-        assert steps_run >= 3000
-    finally:
-        sim.close()
+                    if g != want:
+                        bad.append((cfg, s, g, want))
+    assert not bad, bad[:5]
+    assert steps_run >= 3000
 
 
 def _lerp_cases() -> list[tuple[int, int, int]]:
@@ -195,35 +154,13 @@ def _lerp_cases() -> list[tuple[int, int, int]]:
 
 
 def test_lerp16_on_the_avr_is_exact(pid_elf: Path, harness_lib: Path) -> None:
-    syms = _symbols(pid_elf)
-    sim = SimAVR(pid_elf, lib=harness_lib)
-    try:
-        sim.run(50000)
-        cases = _lerp_cases()
-        bad = []
-        for i in range(0, len(cases), BATCH):
-            batch = cases[i : i + BATCH]
-            for j, case in enumerate(batch):
-                for k, v in enumerate(case):
-                    for n in range(4):
-                        sim.write(syms["fd_t_in"] + 24 * j + 4 * k + n, (v >> (8 * n)) & 0xFF)
-            sim.write(syms["fd_t_n"], len(batch))
-            sim.write(syms["fd_t_cmd"], 4)
-            for _ in range(200):
-                sim.run(5000)
-                if sim.read(syms["fd_t_cmd"]) == 0:
-                    break
-            else:
-                pytest.fail("the AVR test program did not finish a batch")
-            for j, (a, b, f) in enumerate(batch):
-                got = sum(sim.read(syms["fd_t_out"] + 20 * j + n) << (8 * n) for n in range(2))
-                got = got - (1 << 16) if got & 0x8000 else got
-                want = (a * (32768 - f) + b * f + 16384) >> 15
-                if got != want:
-                    bad.append((a, b, f, got, want))
-        assert not bad, bad[:10]
-    finally:
-        sim.close()
+    cases = _lerp_cases()
+    with AvrProgram(pid_elf, harness_lib) as prog:
+        got = prog.map(4, cases, BATCH, lambda j, c: _put_case(prog, j, c),
+                       lambda j, c: _out(prog, j, size=2))  # fmt: skip
+    want = [(a * (32768 - f) + b * f + 16384) >> 15 for a, b, f in cases]
+    bad = [(c, g, w) for c, g, w in zip(cases, got, want, strict=True) if g != w]
+    assert not bad, bad[:10]
 
 
 def _eval_reference(lib: ctypes.CDLL, e: int, de: int) -> list[int]:
@@ -259,41 +196,18 @@ def test_gain_scheduler_eval_on_the_avr_and_host_equals_the_model(
     pid_elf: Path, harness_lib: Path
 ) -> None:
     lib = load()
-    syms = _symbols(pid_elf)
-    sim = SimAVR(pid_elf, lib=harness_lib)
-    try:
-        sim.run(50000)
-        cases = _eval_cases()
-        bad = []
-        host = (ctypes.c_int16 * 3)()
-        for i in range(0, len(cases), BATCH):
-            batch = cases[i : i + BATCH]
-            for j, case in enumerate(batch):
-                for k, v in enumerate(case):
-                    for n in range(4):
-                        sim.write(syms["fd_t_in"] + 24 * j + 4 * k + n, (v >> (8 * n)) & 0xFF)
-            sim.write(syms["fd_t_n"], len(batch))
-            sim.write(syms["fd_t_cmd"], 5)
-            for _ in range(400):
-                sim.run(5000)
-                if sim.read(syms["fd_t_cmd"]) == 0:
-                    break
-            else:
-                pytest.fail("the AVR test program did not finish a batch")
-            for j, (e, de) in enumerate(batch):
-                got = []
-                for k in range(3):
-                    v = sum(
-                        sim.read(syms["fd_t_out"] + 20 * j + 4 * k + n) << (8 * n) for n in range(2)
-                    )
-                    got.append(v - (1 << 16) if v & 0x8000 else v)
-                lib.fd_sched_eval(e, de, host)
-                want = _eval_reference(lib, e, de)
-                if got != want or list(host) != want:
-                    bad.append((e, de, got, list(host), want))
-        assert not bad, bad[:10]
-    finally:
-        sim.close()
+    cases = _eval_cases()
+    with AvrProgram(pid_elf, harness_lib) as prog:
+        got = prog.map(5, cases, BATCH, lambda j, c: _put_case(prog, j, c),
+                       lambda j, c: [_out(prog, j, k, size=2) for k in range(3)])  # fmt: skip
+    host = (ctypes.c_int16 * 3)()
+    bad = []
+    for (e, de), g in zip(cases, got, strict=True):
+        lib.fd_sched_eval(e, de, host)
+        want = _eval_reference(lib, e, de)
+        if g != want or list(host) != want:
+            bad.append((e, de, g, list(host), want))
+    assert not bad, bad[:10]
 
 
 def _mul_cases() -> list[tuple[int, int]]:
@@ -307,34 +221,12 @@ def _mul_cases() -> list[tuple[int, int]]:
 
 
 def test_mul_lo_on_the_avr_is_exact(pid_elf: Path, harness_lib: Path) -> None:
-    syms = _symbols(pid_elf)
-    sim = SimAVR(pid_elf, lib=harness_lib)
-    try:
-        sim.run(50000)
-        cases = _mul_cases()
-        bad = []
-        for i in range(0, len(cases), BATCH):
-            batch = cases[i : i + BATCH]
-            for j, case in enumerate(batch):
-                for k, v in enumerate(case):
-                    for n in range(4):
-                        sim.write(syms["fd_t_in"] + 24 * j + 4 * k + n, (v >> (8 * n)) & 0xFF)
-            sim.write(syms["fd_t_n"], len(batch))
-            sim.write(syms["fd_t_cmd"], 6)
-            for _ in range(200):
-                sim.run(5000)
-                if sim.read(syms["fd_t_cmd"]) == 0:
-                    break
-            else:
-                pytest.fail("the AVR test program did not finish a batch")
-            for j, (a, b) in enumerate(batch):
-                got = sum(sim.read(syms["fd_t_out"] + 20 * j + n) << (8 * n) for n in range(4))
-                want = (a * b) & 0xFFFFFFFF
-                if got != want:
-                    bad.append((a, b, got, want))
-        assert not bad, bad[:10]
-    finally:
-        sim.close()
+    cases = _mul_cases()
+    with AvrProgram(pid_elf, harness_lib) as prog:
+        got = prog.map(6, cases, BATCH, lambda j, c: _put_case(prog, j, c),
+                       lambda j, c: _out(prog, j) & 0xFFFFFFFF)  # fmt: skip
+    bad = [(c, g) for c, g in zip(cases, got, strict=True) if g != (c[0] * c[1]) & 0xFFFFFFFF]
+    assert not bad, bad[:10]
 
 
 def _volts_reference(rpm_q4: int, table: np.ndarray, span: int) -> int:
@@ -360,34 +252,16 @@ def test_motor_flc_volts_on_the_avr_and_host_equals_the_model(
     table = np.array([[lib.fd_motor_entry(i) for i in range(lib.fd_motor_grid())]], dtype=np.int64)
     span = 300 * 16
     assert lib.fd_motor_pos_q15(span) == 32768 and lib.fd_motor_pos_q15(span // 2) == 16384
-    syms = _symbols(pid_elf)
-    sim = SimAVR(pid_elf, lib=harness_lib)
-    try:
-        sim.run(50000)
-        nodes = [(i * span) // 32 + o for i in range(33) for o in (-1, 0, 1)]
-        cases = [-(2**31), -1000, -1, 0, 1, span - 1, span, span + 1, 2**31 - 1, *nodes]
-        cases += list(range(-20, span + 20, 7))
-        bad = []
-        for i in range(0, len(cases), BATCH):
-            batch = cases[i : i + BATCH]
-            for j, v in enumerate(batch):
-                for n in range(4):
-                    sim.write(syms["fd_t_in"] + 24 * j + n, (v >> (8 * n)) & 0xFF)
-            sim.write(syms["fd_t_n"], len(batch))
-            sim.write(syms["fd_t_cmd"], 7)
-            for _ in range(200):
-                sim.run(5000)
-                if sim.read(syms["fd_t_cmd"]) == 0:
-                    break
-            else:
-                pytest.fail("the AVR test program did not finish a batch")
-            for j, rpm in enumerate(batch):
-                got = sum(sim.read(syms["fd_t_out"] + 20 * j + n) << (8 * n) for n in range(4))
-                got = got - (1 << 32) if got & 0x80000000 else got
-                want = _volts_reference(rpm, table, span)
-                host = lib.fd_motor_volts_q12(rpm)
-                if got != want or host != want:
-                    bad.append((rpm, got, host, want))
-        assert not bad, bad[:10]
-    finally:
-        sim.close()
+    nodes = [(i * span) // 32 + o for i in range(33) for o in (-1, 0, 1)]
+    cases = [-(2**31), -1000, -1, 0, 1, span - 1, span, span + 1, 2**31 - 1, *nodes]
+    cases += list(range(-20, span + 20, 7))
+    with AvrProgram(pid_elf, harness_lib) as prog:
+        got = prog.map(7, cases, BATCH, lambda j, c: _put_case(prog, j, (c,)),
+                       lambda j, c: _out(prog, j))  # fmt: skip
+    bad = []
+    for rpm, g in zip(cases, got, strict=True):
+        want = _volts_reference(rpm, table, span)
+        host = lib.fd_motor_volts_q12(rpm)
+        if g != want or host != want:
+            bad.append((rpm, g, host, want))
+    assert not bad, bad[:10]
