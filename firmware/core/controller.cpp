@@ -1,6 +1,8 @@
 // controller.cpp: see controller.h.
 #include "controller.h"
 
+#include <stddef.h>
+
 #include "fixed.h"
 #include "trig.h"
 
@@ -8,10 +10,17 @@ namespace fd {
 
 namespace {
 
-// K_base (Q12, <= 2^15) times a factor (Q13, <= 2^15): the product fits 31 bits.
-// Out of line: three calls a step, -124 B for ~70 cycles. f_q13 is int16_t: a 32 x 16 product.
-__attribute__((noinline)) int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
-    return fx_asr(fx_mul32x16(k_q12, f_q13) + 4096, 13);
+// K_base (Q12, in [0, 32767]: app_apply_params' clamp) times a factor (Q13, int16_t): a 16 x 16
+// product (exact, so the same as the 32 x 32 one): fx_mul16_q13, on the AVR a register-only leaf.
+inline int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
+    return fx_mul16_q13((int16_t)k_q12, f_q13);
+}
+
+// fx_norm_q15 for a (max, k) pair stored together (e_max, its k; e'_max, its k): one pointer
+// argument instead of three 32-bit ones (the third goes in call-saved r14..r17, so the call
+// pushed and popped eight registers). The same value as fx_norm_q15(x, mk[0], mk[1]).
+__attribute__((noinline)) int32_t norm_q15(int32_t x, const int32_t* mk) {
+    return fx_norm_q15i(x, mk[0], mk[1]);
 }
 
 int32_t rate_limit(int32_t prev, int32_t next, int32_t step) {
@@ -70,13 +79,20 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         s->err = tracking_errors(odo->x_mm_q10, odo->y_mm_q10, odo->theta_b32, ref->x_mm_q10,
                                  ref->y_mm_q10, ref->theta_b32, c->alpha_mm_per_rad);
         // de_y = v_r sin(e_theta) - omega e_x  (kinematic, not differenced odometry)
-        const int32_t vr_sin = fx_mul_q15(ref->v_mm_s_q10, trig_sin_q15((uint32_t)s->err.eth_b32));
+        const SinCos eth = trig_sincos_q15((uint32_t)s->err.eth_b32);
+        const int32_t vr_sin = fx_mul_q15(ref->v_mm_s_q10, eth.s);
         const int32_t ex_mm = fx_clampi(fx_asr(s->err.ex_mm_q10, 10), -2000, 2000);
         const int32_t om = fx_clampi(odo->omega_rad_s_q15, -(INT32_C(1) << 18), INT32_C(1) << 18);
         // rad/s Q15 * mm -> mm/s Q10; |ex_mm| <= 2000: a 32 x 16 product
         const int32_t om_ex = fx_asr(fx_mul32x16(om, (int16_t)ex_mm), 5);
-        s->e_q15 = fx_norm_q15(s->err.ey_mm_q10, c->e_max_mm_q10, c->e_norm_k);
-        s->de_q15 = fx_norm_q15(vr_sin - om_ex, c->de_max_mm_s_q10, c->de_norm_k);
+        static_assert(offsetof(ControllerConfig, e_norm_k) ==
+                          offsetof(ControllerConfig, e_max_mm_q10) + sizeof(int32_t),
+                      "e_max, its k adjacent");
+        static_assert(offsetof(ControllerConfig, de_norm_k) ==
+                          offsetof(ControllerConfig, de_max_mm_s_q10) + sizeof(int32_t),
+                      "e'_max, its k adjacent");
+        s->e_q15 = norm_q15(s->err.ey_mm_q10, &c->e_max_mm_q10);
+        s->de_q15 = norm_q15(vr_sin - om_ex, &c->de_max_mm_s_q10);
 
         const uint8_t mode = c->mode;
         s->k = controller_gains(c, mode, s->e_q15, s->de_q15, &s->gf);
@@ -93,8 +109,10 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         w += s->omega_fb_q15;
         // v = v_r cos(e_theta) + k_x e_x, with e_x in mm Q4 (|.| <= 2^14) times k_x Q12
         const int32_t ex_q4 = fx_clampi(fx_asr(s->err.ex_mm_q10, 6), -16000, 16000);
-        v = fx_mul_q15(ref->v_mm_s_q10, trig_cos_q15((uint32_t)s->err.eth_b32)) +
-            fx_asr(fx_mul32x16(c->kx_q12, (int16_t)ex_q4) + 32, 6);  // |ex_q4| <= 16000
+        // |ex_q4| <= 16000 and k_x in [0, 65535] (app_apply_params' clamp): a 16 x 16 product,
+        // exact (< 2^30), so the same as the 32 x 32 one
+        v = fx_mul_q15(ref->v_mm_s_q10, eth.c) +
+            fx_asr(fx_mulsu16((int16_t)ex_q4, (uint16_t)c->kx_q12) + 32, 6);
     } else {
         // Velocity reference only (idle or streamed twist): no pose loop, no integral.
         pid_reset(&s->outer);

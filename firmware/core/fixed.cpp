@@ -48,8 +48,9 @@ extern "C" __attribute__((noinline, used)) int32_t fd_mul_q15_rest(int32_t a, in
 }
 
 #if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-// floor((a q + 2^14) / 2^15) mod 2^32, the value of mul_q15_small for every int32 a when
-// |q| < 2^15 (else a jump to fd_mul_q15_rest): the exact 48-bit product from eight 8 x 8
+// floor((a q + 2^14) / 2^15) mod 2^32 for every int32 a when q in [-2^15, 2^15) (the value of
+// mul_q15_small / fd_mul_q15_rest; q = 2^15 returns a, other q jump to fd_mul_q15_rest): the
+// exact 48-bit product from eight 8 x 8
 // hardware multiplies (AVR201's signed partial products, sign-extended with sbc), rounded and
 // shifted. Only call-clobbered registers, so no register save at all (the C form paid a
 // 10-register push/pop on every call). avr-gcc ABI: a = r25:r22, q = r21:r18, result r25:r22,
@@ -59,20 +60,26 @@ __attribute__((naked, noinline)) int32_t fx_mul_q15(int32_t a, int32_t q) {
     (void)a;
     (void)q;
     __asm__ volatile(
-        // |q| < 2^15: bytes 3, 2 of q are the sign extension of byte 1, and q != -2^15
+        // q in [-2^15, 2^15): bytes 3, 2 of q are the sign extension of byte 1 (the product
+        // below is exact for every 16-bit q, -2^15 included; the C form's |q| < 2^15 split only
+        // bounds its 16 x 16 partial products)
         "mov  r26, r19\n\t"
         "lsl  r26\n\t"
         "sbc  r26, r26\n\t"
         "cp   r20, r26\n\t"
-        "brne 8f\n\t"
-        "cp   r21, r26\n\t"
-        "brne 8f\n\t"
-        "cpi  r19, 0x80\n\t"
-        "brne 1f\n\t"
+        "cpc  r21, r26\n\t"
+        "breq 1f\n\t"
+        // else: q = 2^15 (sin, cos = 1) gives a exactly; other q the C split
         "tst  r18\n\t"
-        "brne 1f\n\t"
-        "8:\n\t"
-        "jmp  fd_mul_q15_rest\n\t"  // |q| >= 2^15
+        "brne 9f\n\t"
+        "cpi  r19, 0x80\n\t"
+        "brne 9f\n\t"
+        "cp   r20, r1\n\t"
+        "cpc  r21, r1\n\t"
+        "brne 9f\n\t"
+        "ret\n\t"                   // q = 2^15: a
+        "9:\n\t"
+        "jmp  fd_mul_q15_rest\n\t"  // other |q| >= 2^15
         "1:\n\t"
         "movw r20, r18\n\t"  // Q1:Q0 = r21:r20
         "mov  r18, r24\n\t"  // A2
@@ -145,12 +152,64 @@ int32_t fx_mul_q15(int32_t a, int32_t q) {
 }
 #endif
 
-int32_t fx_norm_q15(int32_t x, int32_t max, int32_t k) {
-    const int32_t c = fx_clampi(x, -max, max);
-    return fx_clampi(fx_asr(c * k + INT32_C(16384), 15), -32768, 32768);
-}
+int32_t fx_norm_q15(int32_t x, int32_t max, int32_t k) { return fx_norm_q15i(x, max, k); }
 
 int32_t fx_norm_k(int32_t max) { return (int32_t)((UINT32_C(1) << 30) / (uint32_t)max); }
+
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// The value of the C form below: P = a b from four 8 x 8 products (AVR201's signed partial
+// products; byte 0 is not needed, nothing else lands there), P + 2^12 = byte 1 + 0x10, then
+// >> 13 = bytes 1..3 (and the sign) shifted left by 3, taking bytes 2..4. avr-gcc ABI: a =
+// r25:r24, b = r23:r22, result r25:r22; only call-clobbered registers, r1 zero on return.
+// tests/firmware/test_outer_avr.py checks it in simavr against the exact value.
+__attribute__((naked, noinline)) int32_t fx_mul16_q13(int16_t a, int16_t b) {
+    (void)a;
+    (void)b;
+    __asm__ volatile(
+        "movw r20, r24\n\t"  // a = r21:r20 (mulsu takes r16..r23)
+        "clr  r26\n\t"       // zero
+        "muls r21, r23\n\t"  // aH bH @2 -> P2 P3
+        "movw r18, r0\n\t"
+        "mul  r20, r22\n\t"  // aL bL @0: its high byte is P1
+        "mov  r27, r1\n\t"
+        "mulsu r21, r22\n\t" // aH bL @1 (signed: extend into P3)
+        "sbc  r19, r26\n\t"
+        "add  r27, r0\n\t"
+        "adc  r18, r1\n\t"
+        "adc  r19, r26\n\t"
+        "mulsu r23, r20\n\t" // bH aL @1
+        "sbc  r19, r26\n\t"
+        "add  r27, r0\n\t"
+        "adc  r18, r1\n\t"
+        "adc  r19, r26\n\t"
+        "clr  r1\n\t"
+        "subi r27, 0xF0\n\t" // + 2^12 = 0x10 at P1
+        "sbci r18, 0xFF\n\t"
+        "sbci r19, 0xFF\n\t"
+        "mov  r25, r19\n\t"  // S = sign of P
+        "lsl  r25\n\t"
+        "sbc  r25, r25\n\t"
+        "lsl  r27\n\t"       // (S P3 P2 P1) << 3
+        "rol  r18\n\t"
+        "rol  r19\n\t"
+        "rol  r25\n\t"
+        "lsl  r27\n\t"
+        "rol  r18\n\t"
+        "rol  r19\n\t"
+        "rol  r25\n\t"
+        "lsl  r27\n\t"
+        "rol  r18\n\t"
+        "rol  r19\n\t"
+        "rol  r25\n\t"
+        "movw r22, r18\n\t"  // result = S P3 P2 (sign-extended)
+        "mov  r24, r25\n\t"
+        "lsl  r25\n\t"
+        "sbc  r25, r25\n\t"
+        "ret\n\t");
+}
+#else
+int32_t fx_mul16_q13(int16_t a, int16_t b) { return fx_asr(fx_mul16(a, b) + 4096, 13); }
+#endif
 
 namespace {
 

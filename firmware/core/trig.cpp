@@ -4,12 +4,12 @@
 #include "fd_pgm.h"
 #include "fixed.h"
 
-namespace fd {
-
-namespace {
-
 // kSinQ15[i] = round(32768 * sin(i * (pi/2) / 128)), i = 0..128 (python3: see docs/control-law.md).
-const uint16_t kSinQ15[129] FD_PROGMEM = {
+// C linkage: the AVR trig_sincos_q15 (assembly) reads it by name. Increasing, and consecutive
+// entries differ by 2 ... 402 (< 2^9): the interpolation's difference fits 9 bits.
+extern "C" {
+extern const uint16_t fd_sin_q15_tab[129];
+__attribute__((used)) const uint16_t fd_sin_q15_tab[129] FD_PROGMEM = {
     0, 402, 804, 1206, 1608, 2009, 2411, 2811, 3212, 3612, 4011, 4410,
     4808, 5205, 5602, 5998, 6393, 6787, 7180, 7571, 7962, 8351, 8740, 9127,
     9512, 9896, 10279, 10660, 11039, 11417, 11793, 12167, 12540, 12910, 13279, 13646,
@@ -22,6 +22,11 @@ const uint16_t kSinQ15[129] FD_PROGMEM = {
     31786, 31881, 31972, 32058, 32138, 32214, 32286, 32352, 32413, 32470, 32522, 32568,
     32610, 32647, 32679, 32706, 32729, 32746, 32758, 32766, 32768,
 };
+}
+
+namespace fd {
+
+namespace {
 
 // kAtanB32[i] = round(atan(2^-i) / (2 pi) * 2^32): CORDIC micro-rotation angles in binary angle.
 const uint32_t kAtanB32[24] FD_PROGMEM = {
@@ -33,6 +38,126 @@ const uint32_t kAtanB32[24] FD_PROGMEM = {
 
 }  // namespace
 
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// sin and cos of one angle together, the values of the portable trig_sin_q15 below (cos(a) =
+// sin(a + 2^30): the same r = a mod 2^30, mirrored for the one of the two that the portable
+// form mirrors), register-only (no -mcall-prologues save, no table read twice for a quadrant
+// shuffle). Called by trig_sincos_q15 (trig.h) from inline assembly: angle in r25:r22, s out
+// in r21:r18, c in r25:r22; clobbers r0 r26 r27 r30 r31 besides, r1 zero on return. The local routine 5:
+// takes the bytes 1..3 of r in [0, 2^30] in r23 r24 r25 and returns the magnitude
+// t0 + ((t1 - t0) frac + 2^14) >> 15 in r25:r24 (32768 for r = 2^30), clobbering r0 r1 r22 r23
+// r26 r27 r30 r31: idx = r >> 23 = byte 3 << 1 | bit 23, frac = (r >> 8) & 0x7FFF; the product
+// d frac < 2^24 (d < 2^9: its high byte is 0 or 1) needs no byte 0 (nothing is added there).
+// tests/firmware/test_outer_avr.py checks it in simavr against the host's portable form.
+extern "C" __attribute__((naked, noinline, used)) void fd_trig_sincos_q15_asm() {
+    __asm__ volatile(
+        "mov  r18, r25\n\t"   // T = top byte (quadrant in bits 7, 6)
+        "andi r25, 0x3F\n\t"  // m = a mod 2^30 = r25:r22
+        "clr  r26\n\t"        // n = 2^30 - m: bytes 1..3 in r19 r20 r21
+        "clr  r19\n\t"
+        "clr  r20\n\t"
+        "ldi  r21, 0x40\n\t"
+        "sub  r26, r22\n\t"
+        "sbc  r19, r23\n\t"
+        "sbc  r20, r24\n\t"
+        "sbc  r21, r25\n\t"
+        "sbrs r18, 6\n\t"     // quadrant 1 or 3: sin takes n, cos takes m (else the reverse)
+        "rjmp 1f\n\t"
+        "mov  r26, r23\n\t"
+        "mov  r23, r19\n\t"
+        "mov  r19, r26\n\t"
+        "movw r30, r24\n\t"
+        "movw r24, r20\n\t"
+        "movw r20, r30\n\t"
+        "1:\n\t"
+        "rcall 5f\n\t"        // sin magnitude -> r25:r24
+        "movw r30, r24\n\t"
+        "mov  r23, r19\n\t"   // cos input
+        "movw r24, r20\n\t"
+        "movw r20, r30\n\t"   // sin magnitude -> r21:r20
+        "rcall 5f\n\t"        // cos magnitude -> r25:r24
+        "mov  r26, r18\n\t"   // T
+        "movw r18, r20\n\t"   // s = +magnitude
+        "clr  r20\n\t"
+        "clr  r21\n\t"
+        "sbrs r26, 7\n\t"     // sin < 0 in quadrants 2, 3
+        "rjmp 2f\n\t"
+        "com  r21\n\t"
+        "com  r20\n\t"
+        "com  r19\n\t"
+        "neg  r18\n\t"
+        "sbci r19, 0xFF\n\t"
+        "sbci r20, 0xFF\n\t"
+        "sbci r21, 0xFF\n\t"
+        "2:\n\t"
+        "movw r22, r24\n\t"   // c = +magnitude
+        "clr  r24\n\t"
+        "clr  r25\n\t"
+        "mov  r27, r26\n\t"   // cos < 0 in quadrants 1, 2: bit 7 xor bit 6
+        "lsl  r27\n\t"
+        "eor  r27, r26\n\t"
+        "sbrs r27, 7\n\t"
+        "ret\n\t"
+        "com  r25\n\t"
+        "com  r24\n\t"
+        "com  r23\n\t"
+        "neg  r22\n\t"
+        "sbci r23, 0xFF\n\t"
+        "sbci r24, 0xFF\n\t"
+        "sbci r25, 0xFF\n\t"
+        "ret\n\t"
+        // magnitude of sin for r in [0, 2^30], bytes 1..3 in r23 r24 r25
+        "5:\n\t"
+        "lsl  r24\n\t"        // C = bit 23
+        "rol  r25\n\t"        // idx = r >> 23 (0..128)
+        "lsr  r24\n\t"        // frac = r24:r23 (15 bits)
+        "cpi  r25, 128\n\t"
+        "brne 6f\n\t"
+        "ldi  r24, 0\n\t"     // r = 2^30: 32768
+        "ldi  r25, 0x80\n\t"
+        "ret\n\t"
+        "6:\n\t"
+        "mov  r30, r25\n\t"   // Z = &table[idx] (2 idx <= 254)
+        "lsl  r30\n\t"
+        "clr  r31\n\t"
+        "subi r30, lo8(-(fd_sin_q15_tab))\n\t"
+        "sbci r31, hi8(-(fd_sin_q15_tab))\n\t"
+        "lpm  r22, Z+\n\t"    // t0 = r26:r22
+        "lpm  r26, Z+\n\t"
+        "lpm  r27, Z+\n\t"    // t1 = r0:r27
+        "lpm  r0, Z\n\t"
+        "sub  r27, r22\n\t"   // d = t1 - t0 = r31:r27, r31 in {0, 1}
+        "sbc  r0, r26\n\t"
+        "mov  r31, r0\n\t"
+        "mul  r27, r23\n\t"   // dL fracL: only its high byte (P1) is kept
+        "mov  r30, r1\n\t"
+        "clr  r25\n\t"        // P2
+        "mul  r27, r24\n\t"   // dL fracH @1
+        "add  r30, r0\n\t"
+        "adc  r25, r1\n\t"
+        "sbrs r31, 0\n\t"
+        "rjmp 7f\n\t"
+        "add  r30, r23\n\t"   // dH = 1: + frac @1
+        "adc  r25, r24\n\t"
+        "7:\n\t"
+        "clr  r1\n\t"
+        "ldi  r27, 0x40\n\t"  // + 2^14 (bit 6 of P1); d frac + 2^14 < 2^24
+        "add  r30, r27\n\t"
+        "adc  r25, r1\n\t"
+        "lsl  r30\n\t"        // >> 15: P2:P1 << 1, keep the high 9 bits
+        "rol  r25\n\t"
+        "rol  r1\n\t"
+        "add  r22, r25\n\t"   // t0 + that
+        "adc  r26, r1\n\t"
+        "clr  r1\n\t"
+        "mov  r24, r22\n\t"
+        "mov  r25, r26\n\t"
+        "ret\n\t");
+}
+
+int32_t trig_sin_q15(uint32_t angle_b32) { return trig_sincos_q15(angle_b32).s; }
+int32_t trig_cos_q15(uint32_t angle_b32) { return trig_sincos_q15(angle_b32).c; }
+#else
 int32_t trig_sin_q15(uint32_t angle_b32) {
     // Byte-wise extraction (no 32-bit shifts by 30/23, which loop on the AVR):
     // quadrant = angle >> 30, idx = r >> 23 = (r >> 16) >> 7, frac = (r >> 8) & 0x7FFF.
@@ -47,8 +172,8 @@ int32_t trig_sin_q15(uint32_t angle_b32) {
     if (idx >= 128U) {
         v = 32768;
     } else {
-        const int16_t t0 = (int16_t)fd_pgm_read_u16(&kSinQ15[idx]);
-        const int16_t t1 = (int16_t)fd_pgm_read_u16(&kSinQ15[idx + 1U]);
+        const int16_t t0 = (int16_t)fd_pgm_read_u16(&fd_sin_q15_tab[idx]);
+        const int16_t t1 = (int16_t)fd_pgm_read_u16(&fd_sin_q15_tab[idx + 1U]);
         // Q15 position inside the segment; t1 - t0 <= 402: a 16 x 16 product
         const int16_t frac = (int16_t)((uint16_t)(r >> 8) & 0x7FFFU);
         v = t0 + fx_asr(fx_mul16((int16_t)(t1 - t0), frac) + 16384, 15);
@@ -57,6 +182,14 @@ int32_t trig_sin_q15(uint32_t angle_b32) {
 }
 
 int32_t trig_cos_q15(uint32_t angle_b32) { return trig_sin_q15(angle_b32 + 0x40000000UL); }
+
+SinCos trig_sincos_q15(uint32_t angle_b32) {
+    SinCos r;
+    r.s = trig_sin_q15(angle_b32);
+    r.c = trig_cos_q15(angle_b32);
+    return r;
+}
+#endif
 
 uint32_t trig_atan2_b32(int32_t y, int32_t x) {
     if (x == 0 && y == 0) {
@@ -107,23 +240,102 @@ uint32_t trig_atan2_b32(int32_t y, int32_t x) {
     return angle;
 }
 
-uint16_t trig_sqrt_u32(uint32_t v) {
-    uint32_t res = 0;
-    uint32_t bit = 1UL << 30;
-    while (bit > v) {
-        bit >>= 2;
-    }
-    while (bit != 0) {
-        if (v >= res + bit) {
-            v -= res + bit;
-            res = (res >> 1) + bit;
-        } else {
-            res >>= 1;
-        }
-        bit >>= 2;
-    }
-    return (uint16_t)res;  // floor(sqrt(v)) <= 65535
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// The portable algorithm below in registers (a leaf without saves; inlined C spilled the loop's
+// values to the stack): when v < 2^16 the root is the 8-bit stage on v itself (< 256). Stage
+// one: X = v >> 16 (or v), h = the largest 8-bit t with t^2 <= X (8 x 8 products). Stage two:
+// r = h:l, the largest l with (256 h + l)^2 <= v, the square from three 8 x 8 products
+// (h^2 2^16 + 2 h l 2^8 + l^2). avr-gcc ABI: v in r25:r22, root in r25:r24; r16 saved (a zero).
+// tests/firmware/test_outer_avr.py checks it in simavr against the exact floor(sqrt(v)).
+__attribute__((naked, noinline)) uint16_t trig_sqrt_u32(uint32_t v) {
+    (void)v;
+    __asm__ volatile(
+        "movw r26, r24\n\t"  // X = v >> 16
+        "clr  r21\n\t"
+        "cp   r24, r1\n\t"
+        "cpc  r25, r1\n\t"
+        "brne 1f\n\t"
+        "movw r26, r22\n\t"  // v < 2^16: X = v, the root is stage one's
+        "inc  r21\n\t"
+        "1:\n\t"
+        "clr  r20\n\t"       // h
+        "ldi  r19, 0x80\n\t" // trial bit
+        "2:\n\t"
+        "mov  r18, r20\n\t"
+        "or   r18, r19\n\t"
+        "mul  r18, r18\n\t"
+        "cp   r26, r0\n\t"
+        "cpc  r27, r1\n\t"
+        "brlo 3f\n\t"
+        "mov  r20, r18\n\t"
+        "3:\n\t"
+        "lsr  r19\n\t"
+        "brne 2b\n\t"
+        "clr  r1\n\t"
+        "tst  r21\n\t"
+        "breq 4f\n\t"
+        "mov  r24, r20\n\t"
+        "clr  r25\n\t"
+        "ret\n\t"
+        "4:\n\t"
+        "push r16\n\t"
+        "clr  r16\n\t"
+        "mov  r31, r20\n\t"  // tH = h
+        "clr  r30\n\t"       // l
+        "ldi  r19, 0x80\n\t"
+        "5:\n\t"
+        "mov  r18, r30\n\t"  // tL = l | bit
+        "or   r18, r19\n\t"
+        "mul  r31, r31\n\t"  // tH^2 @2
+        "movw r26, r0\n\t"
+        "mul  r18, r18\n\t"  // tL^2 @0
+        "movw r20, r0\n\t"
+        "mul  r31, r18\n\t"  // 2 tH tL @1
+        "add  r21, r0\n\t"
+        "adc  r26, r1\n\t"
+        "adc  r27, r16\n\t"
+        "add  r21, r0\n\t"
+        "adc  r26, r1\n\t"
+        "adc  r27, r16\n\t"
+        "cp   r22, r20\n\t"  // v >= t^2 ?
+        "cpc  r23, r21\n\t"
+        "cpc  r24, r26\n\t"
+        "cpc  r25, r27\n\t"
+        "brlo 6f\n\t"
+        "mov  r30, r18\n\t"
+        "6:\n\t"
+        "lsr  r19\n\t"
+        "brne 5b\n\t"
+        "clr  r1\n\t"
+        "pop  r16\n\t"
+        "mov  r24, r30\n\t"
+        "mov  r25, r31\n\t"
+        "ret\n\t");
 }
+#else
+uint16_t trig_sqrt_u32(uint32_t v) {
+    // The root r = floor(sqrt(v)) < 2^16 bit by bit from the top, a bit kept when the square of
+    // the trial value is <= v (so r is the largest value with r^2 <= v). Its high byte is
+    // floor(sqrt(floor(v / 2^16))) (floor(sqrt(floor(x))) = floor(sqrt(x))): 8 x 8 products
+    // against the high half of v; the low byte 16 x 16 products against v. No 32-bit shift loop.
+    const uint16_t vh = (uint16_t)(v >> 16);
+    uint8_t h = 0;
+    for (uint8_t bit = 0x80U; bit != 0; bit = (uint8_t)(bit >> 1)) {
+        const uint8_t t = (uint8_t)(h | bit);
+        if ((uint16_t)((uint16_t)t * t) <= vh) {
+            h = t;
+        }
+    }
+    uint16_t r = (uint16_t)((uint16_t)h << 8);
+    for (uint8_t bit = 0x80U; bit != 0; bit = (uint8_t)(bit >> 1)) {
+        const uint16_t t = (uint16_t)(r | bit);
+        if (fx_mulu16(t, t) <= v) {
+            r = t;
+        }
+    }
+    return r;
+}
+#endif
 
 uint32_t trig_hypot(int32_t a, int32_t b) {
     uint32_t ua = (uint32_t)(a < 0 ? -a : a);
@@ -135,17 +347,89 @@ uint32_t trig_hypot(int32_t a, int32_t b) {
         ub = (ub + 1U) >> 1;
         ++shift;
     }
-    return (uint32_t)trig_sqrt_u32(ua * ua + ub * ub) << shift;
+    // ua, ub <= 46340 < 2^16: 16 x 16 products (exact)
+    return (uint32_t)trig_sqrt_u32(fx_mulu16((uint16_t)ua, (uint16_t)ua) +
+                                   fx_mulu16((uint16_t)ub, (uint16_t)ub))
+           << shift;
 }
 
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// The value of the portable form below: t = b32 >> 12 (bytes 1..3 shifted right by 4: |t| <
+// 2^19), P = t 3217 mod 2^32 (six 8 x 8 partial products, the top byte of t signed: |P| < 2^31
+// so the low 32 bits are the product), (P + 2^13) >> 14 = bytes 1..3 of P + 2^13 (sign-extended)
+// shifted left by 2, taking bytes 2..4. avr-gcc ABI: angle in r25:r22, result r25:r22; only
+// call-clobbered registers, r1 zero on return. tests/firmware/test_outer_avr.py checks it in
+// simavr against the definition round((b32 >> 12) 6434 / 2^15).
+__attribute__((naked, noinline)) int32_t trig_b32_to_rad_q15(int32_t angle_b32) {
+    (void)angle_b32;
+    __asm__ volatile(
+        "asr  r25\n\t"       // t = r25:r24:r23 >> 4 (T2 T1 T0)
+        "ror  r24\n\t"
+        "ror  r23\n\t"
+        "asr  r25\n\t"
+        "ror  r24\n\t"
+        "ror  r23\n\t"
+        "asr  r25\n\t"
+        "ror  r24\n\t"
+        "ror  r23\n\t"
+        "asr  r25\n\t"
+        "ror  r24\n\t"
+        "ror  r23\n\t"
+        "mov  r21, r25\n\t"  // T2 (mulsu takes r16..r23)
+        "ldi  r18, 0x91\n\t" // 3217 = 0x0C91 (K1 K0)
+        "ldi  r19, 0x0C\n\t"
+        "clr  r22\n\t"       // zero
+        "mul  r23, r18\n\t"  // T0 K0 @0 -> P1 (P0 is not needed: nothing else lands there)
+        "mov  r20, r1\n\t"
+        "mul  r24, r19\n\t"  // T1 K1 @2 -> P2 P3
+        "movw r26, r0\n\t"
+        "mul  r23, r19\n\t"  // T0 K1 @1
+        "add  r20, r0\n\t"
+        "adc  r26, r1\n\t"
+        "adc  r27, r22\n\t"
+        "mul  r24, r18\n\t"  // T1 K0 @1
+        "add  r20, r0\n\t"
+        "adc  r26, r1\n\t"
+        "adc  r27, r22\n\t"
+        "mulsu r21, r18\n\t" // T2 K0 @2 (signed; above byte 3 dropped)
+        "add  r26, r0\n\t"
+        "adc  r27, r1\n\t"
+        "mulsu r21, r19\n\t" // T2 K1 @3
+        "add  r27, r0\n\t"
+        "clr  r1\n\t"
+        "subi r20, 0xE0\n\t" // + 2^13 = 0x20 at P1
+        "sbci r26, 0xFF\n\t"
+        "sbci r27, 0xFF\n\t"
+        "mov  r24, r27\n\t"  // S = sign of P
+        "lsl  r24\n\t"
+        "sbc  r24, r24\n\t"
+        "lsl  r20\n\t"       // (P3 P2 P1, S) << 2
+        "rol  r26\n\t"
+        "rol  r27\n\t"
+        "rol  r24\n\t"
+        "lsl  r20\n\t"
+        "rol  r26\n\t"
+        "rol  r27\n\t"
+        "rol  r24\n\t"
+        "mov  r22, r26\n\t"  // result = S P3 P2 (sign-extended)
+        "mov  r23, r27\n\t"
+        "mov  r25, r24\n\t"
+        "lsl  r25\n\t"
+        "sbc  r25, r25\n\t"
+        "ret\n\t");
+}
+#else
 int32_t trig_b32_to_rad_q15(int32_t angle_b32) {
     // rad = b32 * 2 pi / 2^32; in Q15: b32 * pi / 2^16 = (b32 >> 12) * (pi * 2^11) >> 15 ... done
     // in two steps to keep 32-bit products: (b32 >> 12) has |.| <= 2^19, pi*2^11 = 6434 (13 bits).
     // (b32 >> 12) * 6434 needs up to 34 bits: fx_mul_q15 gives the exact round((b32 >> 12) * 6434
     // / 2^15) in 32-bit arithmetic. (The former "(b32 >> 12) * 6434L" was 64-bit on the host but
     // overflowed 32-bit long on the AVR for |angle| > ~2 rad.)
-    return fx_mul_q15(fx_asr(angle_b32, 12), 6434);
+    // round((b32 >> 12) 6434 / 2^15) = floor((2 (t 3217 + 2^13)) / 2^15) = (t 3217 + 2^13) >> 14
+    // with t = b32 >> 12 (|t| <= 2^19, so |t 3217| < 1.7e9 < 2^31): one 32 x 16 product.
+    return fx_asr(fx_mul32x16(fx_asr(angle_b32, 12), 3217) + 8192, 14);
 }
+#endif
 
 uint32_t trig_rad_q15_to_b32(int32_t rad_q15) {
     // b32 = rad_q15 * 2^17 / (2 pi) = rad_q15 * 20860.757. The integer part is multiplied modulo
