@@ -476,9 +476,34 @@ enum ConvKind : uint8_t {
     kCvMilliDutyQ8,  // clamp(milli_duty_to_q8(v))
 };
 
-struct ParamConv {
+// The clamp ranges, shared by the rows (10 distinct pairs for 17 rows: 8 B each once instead
+// of per row, -39 B of table).
+enum ConvRange : uint8_t {
+    kRg0To32767 = 0,
+    kRg0To65535,
+    kRg1To100000,
+    kRg0To8000,
+    kRg0To1000000,
+    kRg0To4000,
+    kRg0To100000,
+    kRgAll,
+    kRg0To65536,
+    kRg0To4096,
+};
+
+struct ConvBounds {
     int32_t lo;
     int32_t hi;
+};
+
+const ConvBounds kConvBounds[] FD_PROGMEM = {
+    {0, 32767}, {0, 65535}, {1, 100000}, {0, 8000},     {0, 1000000},
+    {0, 4000},  {0, 100000}, {INT32_MIN, INT32_MAX}, {0, INT32_C(1) << 16}, {0, 4096},
+};
+static_assert(sizeof kConvBounds / sizeof kConvBounds[0] == kRg0To4096 + 1, "one row a range");
+
+struct ParamConv {
+    uint8_t range;   // ConvRange
     uint8_t index;   // parameter table index
     uint8_t kind;    // ConvKind
     uint8_t offset;  // int32_t field in ControllerConfig
@@ -486,39 +511,40 @@ struct ParamConv {
 
 constexpr uint8_t pidx(ParamId id) { return (uint8_t)params::index_of((uint8_t)id); }
 
-#define FD_CONV(id, kind, field, lo, hi) \
-    { lo, hi, pidx(ParamId::id), kind, (uint8_t)offsetof(ControllerConfig, field) }
+#define FD_CONV(id, kind, field, range) \
+    { range, pidx(ParamId::id), kind, (uint8_t)offsetof(ControllerConfig, field) }
 
 static_assert(sizeof(ControllerConfig) < 256, "ParamConv offsets are 8 bits");
 
 const ParamConv kConv[] FD_PROGMEM = {
     // Base gains up to 8.0 (parameter range): the scheduled product (factor <= 2) is clamped
     // by the PID to its k_max (16.0).
-    FD_CONV(kKpBase, kCvMilliQ12, kp_base_q12, 0, 32767),
-    FD_CONV(kKiBase, kCvMilliQ12, ki_base_q12, 0, 32767),
-    FD_CONV(kKdBase, kCvMilliQ12, kd_base_q12, 0, 32767),
-    FD_CONV(kKxAlong, kCvMilliQ12, kx_q12, 0, 65535),
-    FD_CONV(kEMax, kCvX1024, e_max_mm_q10, 1, 100000),
-    FD_CONV(kEdotMax, kCvX1024, de_max_mm_s_q10, 1, 100000),
-    FD_CONV(kOmegaMax, kCvMradQ15, omega_max_q15, 0, 8000),
-    FD_CONV(kOmegaRateMax, kCvMradQ15, domega_max_q15, 0, 1000000),  // per s; per tick below
-    FD_CONV(kVMax, kCvX1024, v_max_mm_s_q10, 0, 4000),
-    FD_CONV(kAccelMax, kCvX1024, dv_max_mm_s_q10, 0, 100000),  // per s; per tick below
-    FD_CONV(kAlphaE, kCvRaw, alpha_mm_per_rad, INT32_MIN, INT32_MAX),
-    FD_CONV(kPwmLimit, kCvDuty255, wheel.duty_max_q15, 0, 32767),
-    FD_CONV(kFfDeadband, kCvDuty255, wheel.deadband_q15, 0, 32767),  // <= duty_max below
-    FD_CONV(kFfBemfGain, kCvMilliDutyQ8, wheel.kv_q8, 0, INT32_C(1) << 16),
-    FD_CONV(kWheelKp, kCvMilliDutyQ8, wheel.g.kp, INT32_MIN, INT32_MAX),
-    FD_CONV(kWheelKi, kCvMilliDutyQ8, wheel.g.ki, INT32_MIN, INT32_MAX),
-    FD_CONV(kMotorFlcGain, kCvMilliQ8, wheel.flc_gain_q8, 0, 4096),
+    FD_CONV(kKpBase, kCvMilliQ12, kp_base_q12, kRg0To32767),
+    FD_CONV(kKiBase, kCvMilliQ12, ki_base_q12, kRg0To32767),
+    FD_CONV(kKdBase, kCvMilliQ12, kd_base_q12, kRg0To32767),
+    FD_CONV(kKxAlong, kCvMilliQ12, kx_q12, kRg0To65535),
+    FD_CONV(kEMax, kCvX1024, e_max_mm_q10, kRg1To100000),
+    FD_CONV(kEdotMax, kCvX1024, de_max_mm_s_q10, kRg1To100000),
+    FD_CONV(kOmegaMax, kCvMradQ15, omega_max_q15, kRg0To8000),
+    FD_CONV(kOmegaRateMax, kCvMradQ15, domega_max_q15, kRg0To1000000),  // per s; per tick below
+    FD_CONV(kVMax, kCvX1024, v_max_mm_s_q10, kRg0To4000),
+    FD_CONV(kAccelMax, kCvX1024, dv_max_mm_s_q10, kRg0To100000),  // per s; per tick below
+    FD_CONV(kAlphaE, kCvRaw, alpha_mm_per_rad, kRgAll),
+    FD_CONV(kPwmLimit, kCvDuty255, wheel.duty_max_q15, kRg0To32767),
+    FD_CONV(kFfDeadband, kCvDuty255, wheel.deadband_q15, kRg0To32767),  // <= duty_max below
+    FD_CONV(kFfBemfGain, kCvMilliDutyQ8, wheel.kv_q8, kRg0To65536),
+    FD_CONV(kWheelKp, kCvMilliDutyQ8, wheel.g.kp, kRgAll),
+    FD_CONV(kWheelKi, kCvMilliDutyQ8, wheel.g.ki, kRgAll),
+    FD_CONV(kMotorFlcGain, kCvMilliQ8, wheel.flc_gain_q8, kRg0To4096),
 };
 
 #undef FD_CONV
 
 int32_t convert(const ParamConv* row, int32_t v) {
     const uint8_t kind = fd_pgm_read_u8(&row->kind);
-    const int32_t lo = fd_pgm_read_i32(&row->lo);
-    const int32_t hi = fd_pgm_read_i32(&row->hi);
+    const ConvBounds* b = &kConvBounds[fd_pgm_read_u8(&row->range)];
+    const int32_t lo = fd_pgm_read_i32(&b->lo);
+    const int32_t hi = fd_pgm_read_i32(&b->hi);
     switch (kind) {
         case kCvX1024:
             return fx_clamp(v, lo, hi) * 1024;
