@@ -225,8 +225,9 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
     }
     // The path's origin: the current pose shifted by the offset, given in the robot frame.
     const uint32_t th = a->odo.theta_b32;
-    const int32_t c = trig_cos_q15(th);
-    const int32_t s = trig_sin_q15(th);
+    const SinCos sc = trig_sincos_q15(th);  // the values of trig_cos_q15 / trig_sin_q15
+    const int32_t c = sc.c;
+    const int32_t s = sc.s;
     const int32_t ox = (int32_t)m.offset_x_mm * 1024;  // mm Q10, |ox| < 2^25
     const int32_t oy = (int32_t)m.offset_y_mm * 1024;
     const int32_t x0 = a->odo.x_mm_q10 + fx_mul_q15(ox, c) - fx_mul_q15(oy, s);
