@@ -301,6 +301,8 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
         send_nack(a, f, NackCode::kBusy);
         return;
     }
+    // ARM, DISARM and CLEAR_FAULT refused by the safety state machine share one NACK site.
+    uint8_t bad_state = 0;
     switch (id) {
         case MsgId::kHelloRequest:
             send_hello(a);
@@ -309,28 +311,25 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             send_status(a);
             return;
         case MsgId::kArm:
-            if (!safety_arm(&a->safety)) {
-                send_nack(a, f, NackCode::kBadState);
-                return;
-            }
+            bad_state = !safety_arm(&a->safety);
             break;
         case MsgId::kDisarm:
-            if (!safety_disarm(&a->safety)) {
-                send_nack(a, f, NackCode::kBadState);
-                return;
+            if (safety_disarm(&a->safety)) {
+                stop_motion(a, (uint8_t)proto::TrajectoryState::kAborted);
+            } else {
+                bad_state = 1;
             }
-            stop_motion(a, (uint8_t)proto::TrajectoryState::kAborted);
             break;
         case MsgId::kEstop:
             safety_estop(&a->safety);
             stop_motion(a, (uint8_t)proto::TrajectoryState::kAborted);
             break;
         case MsgId::kClearFault:
-            if (!safety_clear_fault(&a->safety)) {
-                send_nack(a, f, NackCode::kBadState);
-                return;
+            if (safety_clear_fault(&a->safety)) {
+                a->odo.fault = 0;
+            } else {
+                bad_state = 1;
             }
-            a->odo.fault = 0;
             break;
         case MsgId::kSetMode: {
             const proto::SetMode m = payload_as<proto::SetMode>(f);
@@ -444,6 +443,10 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
         default:
             send_nack(a, f, NackCode::kUnknownMessage);
             return;
+    }
+    if (bad_state) {
+        send_nack(a, f, NackCode::kBadState);
+        return;
     }
     send_ack(a, f);
 }
