@@ -78,7 +78,8 @@ void fd_app_feed(const uint8_t* data, uint16_t len);
 void fd_app_step(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
                  int16_t* pwm_r);
 uint16_t fd_app_take_tx(uint8_t* buf, uint16_t cap);
-// The static instance itself (HAL diagnostics, on-target benchmarks).
+// The static instance itself (HAL diagnostics, on-target benchmarks). It is constructed by
+// fd_app_init (no static constructor): use it only after that.
 App* fd_app_instance();
 
 }  // namespace fd
