@@ -24,7 +24,8 @@ ROOT = HERE.parents[1]
 CORE = ROOT / "firmware" / "core"
 # The firmware's flags that shape the code (firmware/firmware.mk), without LTO and sections.
 FLAGS = ("-mmcu=atmega328p", "-DF_CPU=16000000L", "-Os", "-std=gnu++14", "-fno-exceptions",
-         "-fno-threadsafe-statics", "-Wall", "-Wextra", "-Werror", "-mcall-prologues")  # fmt: skip
+         "-fno-threadsafe-statics", "-Wall", "-Wextra", "-Werror", "-mcall-prologues",
+         "-mstrict-X")  # fmt: skip
 INCLUDES = (CORE, ROOT / "firmware" / "hal" / "avr", ROOT / "firmware" / "generated")
 
 C = TypeVar("C")
