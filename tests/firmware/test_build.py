@@ -93,10 +93,16 @@ def test_platformio_flags_match_the_makefile() -> None:
 
 
 def _apt_install(*pkgs: str, user: int | None = None) -> subprocess.CompletedProcess[str]:
-    cmd = [str(ROOT / "tools" / "apt-install.sh"), *pkgs]
-    if user is not None:
-        cmd = ["setpriv", f"--reuid={user}", f"--regid={user}", "--clear-groups", *cmd]
-    return subprocess.run(cmd, capture_output=True, text=True, check=False)
+    script = ROOT / "tools" / "apt-install.sh"
+    if user is None:
+        return subprocess.run([str(script), *pkgs], capture_output=True, text=True, check=False)
+    # As another user the script comes on stdin: the checkout may not be readable by that user
+    # (a clone in a 0700 mktemp directory).
+    cmd = ["setpriv", f"--reuid={user}", f"--regid={user}", "--clear-groups", "bash", "-s", "--"]
+    cmd += list(pkgs)
+    return subprocess.run(
+        cmd, input=script.read_text(), capture_output=True, text=True, check=False, cwd="/"
+    )
 
 
 def test_toolchain_check_is_quiet_when_the_packages_are_there() -> None:
