@@ -70,34 +70,18 @@ __attribute__((always_inline)) static inline InterpAxis interp_axis_q15(uint16_t
     return ax;
 }
 
-// interp_axis(interp_pos_from_signed_q15(s), n), the same cell and weight, for n - 1 = 2^k (the
-// 17-node tables; other n take that general path). s >= 32767 is the top position u = 32768
-// (cell n - 2, weight 32768, interp_axis' last-cell case); otherwise u = (max(s, -32768) +
-// 32769) >> 1 is in [0, 32767]: the sum is in [1, 65535] (16 bits) and interp_axis' clip is a
-// no-op. Then (n - 1) u = 2^k u is a shift: cell = u >> (15 - k) (< 2^k, no last-cell case),
-// f = 2^k u mod 2^15 = (u << k mod 2^16) mod 2^15, in 16-bit operations instead of a product.
+// interp_axis(interp_pos_from_signed_q15(s), n), the same cell and weight: the position in 16-bit
+// operations, then interp_axis_q15. s >= 32767 is the top position u = 32768; otherwise
+// u = (max(s, -32768) + 32769) >> 1 is in [0, 32767] (the sum is in [1, 65535], 16 bits) and
+// interp_axis' clip is a no-op.
 __attribute__((always_inline)) static inline InterpAxis interp_axis_signed_q15(int32_t s, uint8_t n) {
-    const uint8_t m = (uint8_t)(n - 1U);
-    if ((m & (m - 1U)) != 0U || m > 128U) {
-        return interp_axis(interp_pos_from_signed_q15(s), n);
-    }
-    uint8_t k = 0;
-    while ((1U << k) < m) {
-        ++k;  // constant after inlining: n is a compile-time table size
-    }
-    InterpAxis ax;
     if (s >= 32767) {
-        ax.cell = (uint8_t)(n - 2U);
-        ax.f = 32768U;
-        return ax;
+        return interp_axis_q15(32768U, n);
     }
     if (s < -32768) {
         s = -32768;
     }
-    const uint16_t u = (uint16_t)((uint16_t)((uint16_t)s + 32769U) >> 1);
-    ax.cell = (uint8_t)(u >> (15U - k));
-    ax.f = (uint16_t)((uint16_t)(u << k) & 0x7FFFU);
-    return ax;
+    return interp_axis_q15((uint16_t)((uint16_t)((uint16_t)s + 32769U) >> 1), n);
 }
 
 // (a * (32768 - f) + b * f + 16384) >> 15 with a, b table values (int16 range) and f in [0, 32768]
