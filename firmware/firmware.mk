@@ -104,7 +104,9 @@ $(FW_SIM_LIB): $(FW_SIM_SRCS) $(FW_SIM_HDRS) | harness-tools
 
 FW_PY ?= $(if $(wildcard .venv/bin/python),.venv/bin/python,python3)
 
-bench-firmware: firmware harness
+# On the ELF whatever its size (the bench prints flash and RAM against the budgets; `make firmware`
+# is the gate): over budget the figures are still wanted.
+bench-firmware: firmware-elf harness
 	$(FW_PY) bench/bench_firmware.py --elf $(FW_ELF)
 
 FORCE:

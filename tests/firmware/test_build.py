@@ -122,3 +122,10 @@ def test_toolchain_check_names_missing_packages_without_root() -> None:
     assert r.returncode == 1
     assert "missing Debian packages: fd-no-such-package" in r.stderr
     assert "sudo apt-get install fd-no-such-package" in r.stderr
+
+
+def test_bench_firmware_runs_whatever_the_flash_size() -> None:
+    # The README's command for the step-time figures; it must not stop at the budget gate.
+    out = make("bench-firmware").stdout
+    assert re.search(r"step time: mean \d+ cycles", out), out
+    assert re.search(r"flash \d+ B \(budget 16384\)", out), out
