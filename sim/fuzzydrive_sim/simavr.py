@@ -215,7 +215,7 @@ class SimAVR:
         self._lib = _load(lib)
         path = Path(elf)
         if not path.is_file():
-            raise SimAVRError(f"{path}: no such ELF (run `make firmware`)")
+            raise SimAVRError(f"{path}: no such ELF (run `make firmware-elf`)")
         handle = self._lib.fd_sim_create(str(path).encode(), frequency_hz)
         if not handle:
             raise SimAVRError(self._lib.fd_sim_last_error().decode())

@@ -123,7 +123,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--elf",
         default="build/firmware/firmware.elf",
-        help="firmware ELF (default: %(default)s; `make firmware`)",
+        help="firmware ELF (default: %(default)s; `make firmware-elf`)",
     )
     p.add_argument("--link", metavar="PATH", help="also create PATH as a symlink to the pty")
     p.add_argument(

@@ -47,7 +47,7 @@ def add_parser(sub: Any) -> None:
         type=Path,
         default=DEFAULT_HEX,
         metavar="FILE.hex",
-        help=f"Intel-hex image (default {DEFAULT_HEX}, built by `make firmware`)",
+        help=f"Intel-hex image (default {DEFAULT_HEX}, built by `make firmware-elf`)",
     )
     p.add_argument(
         "--baud", type=int, default=115200, help="bootloader baud rate (default 115200: Optiboot)"
@@ -76,7 +76,7 @@ def command(avrdude: str, port: str, hex_path: Path, baud: int) -> list[str]:
 
 def main(args: argparse.Namespace) -> int:
     if not args.hex.is_file():
-        raise CliError(f"{args.hex} not found: run `make firmware` first (or give --hex)")
+        raise CliError(f"{args.hex} not found: run `make firmware-elf` first (or give --hex)")
     exe = shutil.which(args.avrdude)
     if exe is None and not args.dry_run:
         raise CliError(
