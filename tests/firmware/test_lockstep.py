@@ -15,7 +15,7 @@ large errors, saturation, every controller and inner mode, and the gain table of
 from __future__ import annotations
 
 import random
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from fuzzydrive.native.core import Core
 from fuzzydrive.protocol import DEFAULT, Message
@@ -90,7 +90,6 @@ class Wheel:
     edges: int = 0  # net x4 edges, as the firmware counts them
     v: float = 0.0  # edges per tick
     carry: float = 0.0
-    history: list[int] = field(default_factory=list)
 
 
 def drive(sim: SimAVR, wheel: Wheel, n: int) -> None:
@@ -113,10 +112,6 @@ def run_to_step_end(sim: SimAVR) -> None:
         if edges and edges[-1][1] == 0:
             assert len(edges) <= 2, "more than one step ran"
             return
-
-
-def decode(dec: object, data: bytes) -> list[Message]:
-    return list(dec.feed(data))  # type: ignore[attr-defined]
 
 
 def comparable(msgs: list[Message]) -> list[tuple[str, dict[str, object]]]:
@@ -143,8 +138,8 @@ def test_avr_and_host_core_send_identical_messages(sim: SimAVR) -> None:
     for tick in range(TICKS):
         run_to_step_end(sim)  # the AVR's step `tick` has run, with the counts injected before it
         pwm = host.step(*(w.edges >> REPORT_SHIFT for w in wheels))
-        host_msgs += decode(host_dec, host.take_tx())
-        avr_msgs += decode(avr_dec, sim.uart_read())
+        host_msgs += host_dec.feed(host.take_tx())
+        avr_msgs += avr_dec.feed(sim.uart_read())
         # A first-order wheel (tau ~ 4 ticks) on the commanded PWM, a dead band, a disturbance.
         for i, w in enumerate(wheels):
             target = 0.0 if abs(pwm[i]) < 15 else pwm[i] * 0.32
@@ -161,10 +156,10 @@ def test_avr_and_host_core_send_identical_messages(sim: SimAVR) -> None:
             seq = (seq + 1) & 0xFF
             sim.uart_write(frame)
             host.feed(frame)
-            host_msgs += decode(host_dec, host.take_tx())  # drained as the UART would
+            host_msgs += host_dec.feed(host.take_tx())  # drained as the UART would
     sim.run(150_000)  # the UART finishes sending (the next step is > 250,000 cycles later)
     assert not sim.edges()
-    avr_msgs += decode(avr_dec, sim.uart_read())
+    avr_msgs += avr_dec.feed(sim.uart_read())
 
     a, h = comparable(avr_msgs), comparable(host_msgs)
     tlm = [f for n, f in h if n == "TELEMETRY"]
