@@ -165,11 +165,17 @@ int32_t interp_bilinear(const T* t, uint8_t n0, uint8_t n1, int32_t u0, int32_t 
     return interp_lerp(v0, v1, a1.f);
 }
 
-// 1-D lookup in t[0..n0-1].
+// 1-D lookup in t[0..n0-1] at a position u0 already in [0, 32768] (16-bit axis arithmetic).
+template <typename T>
+int32_t interp_linear_q15(const T* t, uint8_t n0, uint16_t u0) {
+    const InterpAxis a0 = interp_axis_q15(u0, n0);
+    return interp_lerp(interp_read(t + a0.cell), interp_read(t + a0.cell + 1U), a0.f);
+}
+
+// 1-D lookup in t[0..n0-1]; u0 is clipped to [0, 32768] first.
 template <typename T>
 int32_t interp_linear(const T* t, uint8_t n0, int32_t u0) {
-    const InterpAxis a0 = interp_axis(u0, n0);
-    return interp_lerp(interp_read(t + a0.cell), interp_read(t + a0.cell + 1U), a0.f);
+    return interp_linear_q15(t, n0, (uint16_t)(u0 < 0 ? 0 : u0 > 32768 ? 32768 : u0));
 }
 
 }  // namespace fd

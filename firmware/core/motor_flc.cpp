@@ -41,10 +41,9 @@ int32_t motor_flc_pos_q15(int32_t rpm_q4) {
 int32_t motor_flc_lookup(int32_t u0) { return interp_linear(&mt::kTable[0][0], mt::kGrid0, u0); }
 
 int32_t motor_flc_volts_q12(int32_t rpm_q4) {
-    // the position is in [0, 32768]: interp_axis_q15 (interp_linear's axis for such u)
-    const InterpAxis a = interp_axis_q15((uint16_t)motor_flc_pos_q15(rpm_q4), mt::kGrid0);
+    // the position is in [0, 32768] (motor_flc_pos_q15): no clip needed
     const int32_t out =
-        interp_lerp(interp_read(&mt::kTable[0][a.cell]), interp_read(&mt::kTable[0][a.cell + 1U]), a.f);
+        interp_linear_q15(&mt::kTable[0][0], mt::kGrid0, (uint16_t)motor_flc_pos_q15(rpm_q4));
     const int8_t fb = mt::kOutFracBits[0];
     if (fb >= 12) {
         return out >> (uint8_t)(fb - 12);
