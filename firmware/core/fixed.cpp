@@ -252,7 +252,10 @@ uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t*
     // 32 bits (0 when it does not: d > n.hi), the remainder then takes the 32 bits of n.lo one
     // at a time. The former loop over all 64 bits took ~13,500 cycles on the AVR (a PARAM_SET
     // re-derives a dozen factors: the loop stalled ~9 ms); this is ~4,500 with the products
-    // (~2,400 in the 32-step loop, measured in simavr), less when n and d fit 32 bits.
+    // (~2,400 in the 32-step loop, measured in simavr), less when n and d fit 32 bits. Two
+    // loops on purpose: with a 32-bit divisor the remainder fits 32 bits and the loop is about
+    // twice as fast as the 64-bit one, which one loop for both cases would use (7,400 cycles a
+    // call, -112 B, measured).
     uint32_t q_hi = 0;
     uint32_t q_lo = 0;
     if (d.hi == 0) {
