@@ -35,17 +35,6 @@ __attribute__((always_inline)) static inline InterpAxis interp_axis(int32_t u, u
     return ax;
 }
 
-// A signed Q15 signal s in [-32768, 32768] (-1..+1) to a lookup position over an input range of
-// [-1, 1]: u = (s + 32768 + 1) >> 1, i.e. round-half-up of (s + 1) / 2 * 32768.
-static inline int32_t interp_pos_from_signed_q15(int32_t s) {
-    if (s < -32768) {
-        s = -32768;
-    } else if (s > 32768) {
-        s = 32768;
-    }
-    return (s + 32769L) >> 1;
-}
-
 // interp_axis(u, n) for u in [0, 32768] (a position already clipped), the same cell and weight:
 // for n - 1 = 2^k (the 17- and 33-node tables; other n take interp_axis) the product (n - 1) u
 // is a shift: cell = u >> (15 - k), f = 2^k u mod 2^15 = (u << k mod 2^16) mod 2^15, in 16-bit
@@ -70,8 +59,10 @@ __attribute__((always_inline)) static inline InterpAxis interp_axis_q15(uint16_t
     return ax;
 }
 
-// interp_axis(interp_pos_from_signed_q15(s), n), the same cell and weight: the position in 16-bit
-// operations, then interp_axis_q15. s >= 32767 is the top position u = 32768; otherwise
+// The axis of a signed Q15 signal s (-1..+1, clipped to [-32768, 32768]) over an input range of
+// [-1, 1]: the position u = (s + 32768 + 1) >> 1, i.e. round-half-up of (s + 1) / 2 * 32768, in
+// 16-bit operations, then interp_axis_q15.
+// s >= 32767 is the top position u = 32768; otherwise
 // u = (max(s, -32768) + 32769) >> 1 is in [0, 32767] (the sum is in [1, 65535], 16 bits) and
 // interp_axis' clip is a no-op.
 __attribute__((always_inline)) static inline InterpAxis interp_axis_signed_q15(int32_t s, uint8_t n) {
