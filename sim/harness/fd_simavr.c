@@ -300,11 +300,19 @@ void fd_sim_destroy(fd_sim_t *s) {
     free(s);
 }
 
-int fd_sim_run(fd_sim_t *s, uint64_t cycles) {
+/* A no-op timer at the end of a run: a sleeping core fast-forwards to its next timer event, so
+ * without it run(n) could end thousands of cycles late (at the next UART byte or PWM event) and
+ * inputs set between runs would be late by as much. */
+static avr_cycle_count_t run_end_timer(avr_t *avr, avr_cycle_count_t when, void *param) {
+    (void)avr;
+    (void)when;
+    (void)param;
+    return 0;
+}
+
+static int run_until(fd_sim_t *s, avr_cycle_count_t end) {
     avr_t *avr = s->avr;
-    const avr_cycle_count_t end = avr->cycle + cycles;
     int state = avr->state;
-    uart_pump(s);
     if (s->prof) {
         while (avr->cycle < end) {
             const uint32_t pc = avr->pc >> 1;
@@ -320,6 +328,15 @@ int fd_sim_run(fd_sim_t *s, uint64_t cycles) {
         state = avr_run(avr);
         if (state == cpu_Done || state == cpu_Crashed) break;
     }
+    return state;
+}
+
+int fd_sim_run(fd_sim_t *s, uint64_t cycles) {
+    avr_t *avr = s->avr;
+    uart_pump(s);
+    if (cycles != 0) avr_cycle_timer_register(avr, cycles, run_end_timer, s);
+    const int state = run_until(s, avr->cycle + cycles);
+    avr_cycle_timer_cancel(avr, run_end_timer, s);
     return state;
 }
 

@@ -36,7 +36,8 @@ fd_sim_t *fd_sim_create(const char *elf_path, uint32_t freq_hz);
 void fd_sim_destroy(fd_sim_t *s);
 const char *fd_sim_last_error(void);
 
-/* Run until at least `cycles` more cycles have elapsed or the CPU stops (done/crashed).
+/* Run until `cycles` more cycles have elapsed (at most one instruction more: a sleeping core's
+ * fast-forward stops at the end of the run instead of skipping past it) or the CPU stops.
  * Returns the CPU state. */
 int fd_sim_run(fd_sim_t *s, uint64_t cycles);
 uint64_t fd_sim_cycle(const fd_sim_t *s);

@@ -157,9 +157,14 @@ def test_avr_and_host_core_send_identical_messages(sim: SimAVR) -> None:
             sim.uart_write(frame)
             host.feed(frame)
             host_msgs += host_dec.feed(host.take_tx())  # drained as the UART would
-    sim.run(150_000)  # the UART finishes sending (the next step is > 250,000 cycles later)
-    assert not sim.edges()
-    avr_msgs += avr_dec.feed(sim.uart_read())
+    # The UART finishes sending (simavr's takes ~3,000 cycles a byte), before the next step.
+    for _ in range(60):
+        sim.run(5000)
+        avr_msgs += avr_dec.feed(sim.uart_read())
+        late = sim.edges()
+        assert not late, "the next step began before the UART had sent the last telemetry"
+        if len(avr_msgs) >= len(host_msgs):
+            break
 
     a, h = comparable(avr_msgs), comparable(host_msgs)
     tlm = [f for n, f in h if n == "TELEMETRY"]
