@@ -455,10 +455,12 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
 // constructor as a dynamic initialiser of a global cost 174 B (its zero stores repeat what .bss
 // already holds) plus libgcc's constructor loop. Storage is zero-filled .bss, as a global App's.
 struct InPlace {};
-alignas(App) uint8_t g_app_mem[sizeof(App)];
-inline App* g_app() { return reinterpret_cast<App*>(g_app_mem); }
+inline App* g_app() { return fd_app_static(); }
 
 }  // namespace
+
+alignas(App) uint8_t g_app_mem[sizeof(App)];
+
 }  // namespace fd
 
 // Placement form with a private tag (no <new> on avr-libc; not the reserved standard form).
@@ -764,7 +766,6 @@ void fd_app_step(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* p
                  int16_t* pwm_r) {
     app_step(g_app(), enc_l, enc_r, prev_exec_us, pwm_l, pwm_r);
 }
-uint16_t fd_app_take_tx(uint8_t* buf, uint16_t cap) { return app_take_tx(g_app(), buf, cap); }
 App* fd_app_instance() { return g_app(); }
 
 }  // namespace fd

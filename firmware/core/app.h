@@ -17,8 +17,9 @@ namespace fd {
 
 constexpr uint16_t kLoopRateHz = 50;
 constexpr uint16_t kLoopPeriodUs = 20000;
-// TX ring: one TELEMETRY (75 B on the wire) plus replies (ACK 8 B, PARAM_VALUE 23 B); the HAL
-// drains it into its UART ring every loop pass. Override with -DFD_APP_TX_CAPACITY=n.
+// TX ring: one TELEMETRY (75 B on the wire) plus replies (ACK 8 B, PARAM_VALUE 23 B). The HAL
+// sends straight from it (the Uno's UART ISR: fd_app_static()->link.tx_pop_byte; the host
+// builds: app_take_tx). Override with -DFD_APP_TX_CAPACITY=n (75..255).
 #ifndef FD_APP_TX_CAPACITY
 #define FD_APP_TX_CAPACITY 128
 #endif
@@ -77,9 +78,13 @@ void fd_app_init(const AppInit* init);
 void fd_app_feed(const uint8_t* data, uint16_t len);
 void fd_app_step(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
                  int16_t* pwm_r);
-uint16_t fd_app_take_tx(uint8_t* buf, uint16_t cap);
 // The static instance itself (HAL diagnostics, on-target benchmarks). It is constructed by
 // fd_app_init (no static constructor): use it only after that.
 App* fd_app_instance();
+
+// Its storage, declared here so that a HAL's ISR reaches the instance at a link-time address
+// (the Uno's UART ISR drains link's TX ring through fd_app_static(): no call, no pointer load).
+alignas(App) extern uint8_t g_app_mem[sizeof(App)];
+inline App* fd_app_static() { return reinterpret_cast<App*>(g_app_mem); }
 
 }  // namespace fd

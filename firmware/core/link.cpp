@@ -35,7 +35,9 @@ uint16_t crc16(const uint8_t* data, size_t len, uint16_t crc) {
 }
 
 Link::Link(uint8_t* tx_buf, uint16_t tx_capacity, uint16_t fingerprint)
-    : tx_buf_(tx_buf), tx_cap_(tx_capacity), fingerprint_(fingerprint) {
+    : tx_buf_(tx_buf),
+      tx_cap_(tx_capacity < kMaxTxCapacity ? tx_capacity : kMaxTxCapacity),
+      fingerprint_(fingerprint) {
   reset();
 }
 
@@ -43,9 +45,12 @@ void Link::reset() {
   rx_restart();
   rx_pending_ = false;
   pending_len_ = 0;
+  // Only before a consumer in another context starts (the Uno's UART ISR is enabled after
+  // app_init): both sides' positions and counts are written here.
   tx_head_ = 0;
+  tx_wr_ = 0;
   tx_tail_ = 0;
-  tx_used_ = 0;
+  tx_rd_ = 0;
   tx_seq_ = 0;
   counters_.rx_frames = 0;
   counters_.crc_errors = 0;
@@ -339,8 +344,11 @@ __attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload
   buf[code_pos] = code;
   buf[pos] = 0;
   if (++pos == cap) pos = 0;
-  tx_head_ = pos;
-  tx_used_ = static_cast<uint16_t>(tx_used_ + need);
+  tx_head_ = static_cast<uint8_t>(pos);
+  // Publish the frame: every byte of it is in the ring before the count moves (a consumer in
+  // another context reads only below tx_wr_).
+  __asm__ __volatile__("" ::: "memory");
+  tx_wr_ = static_cast<uint8_t>(tx_wr_ + need);
   return true;
 }
 
@@ -369,7 +377,9 @@ __attribute__((always_inline)) static inline uint8_t* copy_bytes(uint8_t* d, con
 }
 
 uint16_t Link::tx_pop(uint8_t* buf, uint16_t cap) {
-  const uint16_t n = cap < tx_used_ ? cap : tx_used_;
+  const uint8_t rd = tx_rd_;
+  const uint16_t used = static_cast<uint8_t>(tx_wr_ - rd);
+  const uint16_t n = cap < used ? cap : used;
   // At most two contiguous runs (the ring wraps once); no per-byte wrap test.
   uint16_t tail = tx_tail_;
   uint16_t first = static_cast<uint16_t>(tx_cap_ - tail);
@@ -379,8 +389,9 @@ uint16_t Link::tx_pop(uint8_t* buf, uint16_t cap) {
   if (tail == tx_cap_) tail = 0;
   const uint16_t rest = static_cast<uint16_t>(n - first);
   copy_bytes(buf, tx_buf_ + tail, rest);
-  tx_tail_ = static_cast<uint16_t>(tail + rest);
-  tx_used_ = static_cast<uint16_t>(tx_used_ - n);
+  tx_tail_ = static_cast<uint8_t>(tail + rest);
+  __asm__ __volatile__("" ::: "memory");  // the bytes are copied before the slots are freed
+  tx_rd_ = static_cast<uint8_t>(rd + n);
   return n;
 }
 

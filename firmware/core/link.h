@@ -37,14 +37,21 @@ struct LinkCounters {
 
 /// Framing layer: incremental COBS decode with CRC check on RX; COBS encode into a TX ring on TX.
 ///
-/// All calls from one context (the main loop); the HAL moves bytes with tx_pop() into its UART
-/// (e.g. as much as the UART's own buffer has room for). No heap, never blocks, never sends a
-/// partial frame. RX capacity is proto::kMaxFrame; the TX ring is caller-provided static storage
-/// (see LinkBuffers). Frames are [msg_id][seq][payload][crc16 LE], COBS-encoded, 0x00-terminated.
+/// All calls from one context (the main loop), except that the TX ring may be drained from
+/// another one (the UART's data-register-empty ISR on the Uno: tx_pop_byte()) while the main
+/// loop sends. The ring is single-producer, single-consumer: send() writes the bytes, then
+/// publishes them by advancing its own byte count tx_wr_; the consumer (tx_pop / tx_pop_byte)
+/// reads a byte before advancing its own count tx_rd_. Each side writes only its own position and
+/// count, the counts are 8 bits (one AVR store), and used = tx_wr_ - tx_rd_ mod 256 (the
+/// capacity is at most 255), so neither side disables interrupts. The consumer only ever sees
+/// whole frames. No heap, never blocks, never sends a partial frame. RX capacity is
+/// proto::kMaxFrame; the TX ring is caller-provided static storage (see LinkBuffers). Frames are
+/// [msg_id][seq][payload][crc16 LE], COBS-encoded, 0x00-terminated.
 class Link {
  public:
   /// @param tx_buf static storage for the TX ring, @p tx_capacity bytes (>= proto::kMaxWireFrame
-  ///        to be able to send every message; 192-256 on the Uno).
+  ///        to be able to send every message; 128 on the Uno; at most kMaxTxCapacity, larger
+  ///        values are clamped to it).
   /// @param fingerprint CRC seed of non-frozen messages (tests use another to emulate a peer
   ///        built from a different definition).
   Link(uint8_t* tx_buf, uint16_t tx_capacity,
@@ -77,12 +84,15 @@ class Link {
     return send(T::kId, proto::detail::bytes_of(msg), T::kSize);
   }
 
+  /// The largest TX ring: the byte counts are 8 bits.
+  static constexpr uint16_t kMaxTxCapacity = 255;
+
   /// Bytes waiting in the TX ring.
-  uint16_t tx_available() const { return tx_used_; }
+  uint16_t tx_available() const { return static_cast<uint8_t>(tx_wr_ - tx_rd_); }
   /// Free bytes in the TX ring.
-  uint16_t tx_free() const { return static_cast<uint16_t>(tx_cap_ - tx_used_); }
+  uint16_t tx_free() const { return static_cast<uint16_t>(tx_cap_ - tx_available()); }
   uint16_t tx_capacity() const { return tx_cap_; }
-  /// Move up to @p cap queued bytes into @p buf; returns how many.
+  /// Move up to @p cap queued bytes into @p buf; returns how many (the consumer side).
   uint16_t tx_pop(uint8_t* buf, uint16_t cap);
 
   /// Next TX sequence number (tests; the core has no need to set it).
@@ -94,6 +104,21 @@ class Link {
   /// Wire bytes of a frame with a @p len byte payload (COBS overhead and delimiter included).
   static uint16_t wire_size(uint8_t len) {
     return static_cast<uint16_t>(len + proto::kFrameOverhead + 2u);
+  }
+
+ protected:
+  // One queued byte from the ring at buf (tx_buf_) of cap (tx_cap_) bytes, for a consumer in
+  // another context; false when the ring is empty. LinkBuffers passes its own storage and size,
+  // link-time constants, so an ISR loads no pointer.
+  __attribute__((always_inline)) bool pop_byte(const uint8_t* buf, uint8_t cap, uint8_t* out) {
+    const uint8_t rd = tx_rd_;
+    if (rd == tx_wr_) return false;
+    uint8_t t = tx_tail_;
+    *out = buf[t];
+    if (++t == cap) t = 0;
+    tx_tail_ = t;
+    tx_rd_ = static_cast<uint8_t>(rd + 1u);  // after the read: the producer may reuse the slot
+    return true;
   }
 
  private:
@@ -111,25 +136,33 @@ class Link {
   bool rx_pending_;    // a valid frame waits for poll()
   uint8_t pending_len_;  // its decoded length
 
-  // TX ring.
+  // TX ring (see the class comment for who writes what).
   uint8_t* tx_buf_;
-  uint16_t tx_cap_;
-  uint16_t tx_head_;  // next write position
-  uint16_t tx_tail_;  // next read position
-  uint16_t tx_used_;
+  uint16_t tx_cap_;             // <= kMaxTxCapacity
+  uint8_t tx_head_;             // next write position (producer)
+  volatile uint8_t tx_wr_;      // bytes written, mod 256 (producer)
+  uint8_t tx_tail_;             // next read position (consumer)
+  volatile uint8_t tx_rd_;      // bytes read, mod 256 (consumer)
   uint8_t tx_seq_;
 
   uint16_t fingerprint_;
   LinkCounters counters_;
 };
 
-/// A Link with its TX ring as a member: `static fd::LinkBuffers<256> link;`.
+/// A Link with its TX ring as a member: `static fd::LinkBuffers<128> link;`.
 template <uint16_t TxCapacity>
 class LinkBuffers : public Link {
  public:
   static_assert(TxCapacity >= proto::kMaxWireFrame, "TX ring smaller than the largest frame");
+  static_assert(TxCapacity <= Link::kMaxTxCapacity, "TX ring larger than 8-bit counts allow");
   explicit LinkBuffers(uint16_t fingerprint = proto::kSchemaFingerprint16)
       : Link(storage_, TxCapacity, fingerprint) {}
+
+  /// One queued byte, for a consumer in another context (the Uno's UART ISR): false when
+  /// the ring is empty. May run while the main loop is inside send().
+  __attribute__((always_inline)) bool tx_pop_byte(uint8_t* out) {
+    return pop_byte(storage_, static_cast<uint8_t>(TxCapacity), out);
+  }
 
  private:
   uint8_t storage_[TxCapacity];

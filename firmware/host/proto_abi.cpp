@@ -34,9 +34,9 @@ struct fd_proto_info_t {
 
 namespace {
 
-constexpr uint16_t kAbiTxCapacity = 1024;
+constexpr uint16_t kAbiTxCapacity = fd::Link::kMaxTxCapacity;
 uint8_t g_tx[kAbiTxCapacity];
-fd::Link g_link(g_tx, 256);
+fd::Link g_link(g_tx, kAbiTxCapacity);
 
 uint8_t g_scratch_tx[kAbiTxCapacity];
 
@@ -152,7 +152,7 @@ uint32_t fd_proto_fuzz_feed(const uint8_t* bytes, size_t len, fd_proto_counters*
 
 // ---- one persistent link, to test TX ring behaviour and poll() ----
 
-/// Recreate the persistent link with a TX ring of `tx_capacity` (<= 1024) bytes and a CRC
+/// Recreate the persistent link with a TX ring of `tx_capacity` (<= 255, fd::Link::kMaxTxCapacity) bytes and a CRC
 /// fingerprint. Returns 0, or -1 if the capacity is too large.
 int fd_proto_link_reset(uint16_t tx_capacity, uint16_t fingerprint) {
   if (tx_capacity > kAbiTxCapacity) return -1;

@@ -51,14 +51,11 @@
 #ifndef FD_BAUD
 #define FD_BAUD 115200UL  // U2X mode: UBRR = 16, actual 117647 baud (+2.1 %, as the Arduino core)
 #endif
-// UART rings [bytes], powers of two in 16..128. RX: 64 B last 5.6 ms at 115200 baud, far longer
-// than one step. TX is refilled from the core's frame ring (192 B) on every loop pass (each
-// UDRE interrupt wakes the loop); 32 B keep the line busy through a 2.8 ms step.
+// UART RX ring [bytes], a power of two in 16..128: 64 B last 5.6 ms at 115200 baud, far longer
+// than one step. There is no UART TX ring: the UDRE interrupt sends straight from the core's
+// frame ring (FD_APP_TX_CAPACITY, 128 B), so a frame is copied once, by the framing itself.
 #ifndef FD_UART_RX_SIZE
 #define FD_UART_RX_SIZE 64
-#endif
-#ifndef FD_UART_TX_SIZE
-#define FD_UART_TX_SIZE 32
 #endif
 
 // ---- Watchdog --------------------------------------------------------------------------------
@@ -93,9 +90,6 @@
 #endif
 #if (FD_UART_RX_SIZE & (FD_UART_RX_SIZE - 1)) || FD_UART_RX_SIZE > 128 || FD_UART_RX_SIZE < 16
 #error "FD_UART_RX_SIZE must be a power of two in 16..128"
-#endif
-#if (FD_UART_TX_SIZE & (FD_UART_TX_SIZE - 1)) || FD_UART_TX_SIZE > 128 || FD_UART_TX_SIZE < 16
-#error "FD_UART_TX_SIZE must be a power of two in 16..128"
 #endif
 #if F_CPU != 16000000L
 #error "the Uno firmware assumes a 16 MHz clock (UBRR, Timer1 TOP, exec-time units)"

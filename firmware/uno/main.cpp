@@ -2,8 +2,9 @@
 //
 //   boot: save reset cause (.init3) -> pins, Timer0 PWM, encoders, UART, Timer1 tick -> core init
 //         (loads parameters from EEPROM, queues HELLO) -> watchdog on.
-//   loop: kick the watchdog; feed received bytes to the core; on a tick, run the step; move the
-//         core's queued frames into the UART ring; sleep (idle) until the next interrupt.
+//   loop: kick the watchdog; feed received bytes to the core; on a tick, run the step; start
+//         the UART's UDRE interrupt when the core queued frames (it sends them straight from the
+//         core's frame ring); sleep (idle) until the next interrupt.
 //
 // The step (encoder read, fd::fd_app_step, motor outputs) is timed with Timer1 counts (0.5 us)
 // and D13 is high while it runs, so a logic analyser or the simavr harness can time it exactly.
@@ -36,23 +37,6 @@ void feed_rx(void) {
     }
 }
 
-// The core's frame ring -> the UART ring, copied once, straight into the ring's free span
-// (at most two spans: the ring wraps once).
-void pump_tx(void) {
-    for (uint8_t pass = 0; pass < 2; ++pass) {
-        uint8_t room;
-        uint8_t* const span = uart_tx_span(&room);
-        if (room == 0) {
-            return;
-        }
-        const uint8_t n = (uint8_t)fd::fd_app_take_tx(span, room);
-        uart_tx_commit(n);
-        if (n < room) {
-            return;  // the core has nothing more
-        }
-    }
-}
-
 void step(uint8_t missed) {
     const uint32_t t0 = tick_now_counts();
     FD_TIMING_PORT |= _BV(FD_TIMING_BIT);
@@ -69,7 +53,7 @@ void step(uint8_t missed) {
     }
     fd::fd_app_step(enc_l, enc_r, prev, &pwm_l, &pwm_r);
     motor_set(pwm_l, pwm_r);
-    pump_tx();
+    uart_tx_kick();  // the telemetry frame goes out from the core's ring, byte by byte
     FD_TIMING_PORT &= (uint8_t)~_BV(FD_TIMING_BIT);
     const uint32_t dt = tick_now_counts() - t0;  // wraps correctly in the 256-tick window
     const uint32_t us = dt / 2;                  // 0.5 us per count
@@ -90,8 +74,7 @@ int main(void) {
 
     // A frame delimiter first: a host that saw half a frame before this reset drops it now
     // instead of merging it with HELLO (back-to-back delimiters are idle on the link).
-    const uint8_t delim = 0;
-    uart_write(&delim, 1);
+    uart_put_now(0);
 
     fd::AppInit init;
     init.reset_cause = reset_cause();
@@ -107,7 +90,7 @@ int main(void) {
         if (tick_take(&missed)) {
             step(missed);
         }
-        pump_tx();
+        uart_tx_kick();  // replies to what feed_rx fed
         // Sleep until the next interrupt unless one already left work: check with interrupts
         // off, then sei + sleep (the instruction after sei runs before any interrupt).
         cli();

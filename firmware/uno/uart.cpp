@@ -1,27 +1,24 @@
-// uart.cpp: USART0 rings. The RX ISR stores one byte; the UDRE ISR sends one byte and disables
-// itself when the ring is empty. Indices are uint8_t (atomic on the AVR); each side writes only
-// its own index, so neither the main loop nor the ISRs need to disable interrupts.
+// uart.cpp: USART0. The RX ISR stores one byte in the RX ring; the UDRE ISR sends one byte of
+// the core's frame ring (Link::tx_pop_byte) and disables itself when that is empty. Indices and
+// counts are uint8_t (atomic on the AVR); each side writes only its own, so neither the main loop
+// nor the ISRs need to disable interrupts.
 #include "uart.h"
 
 #include <avr/interrupt.h>
 #include <avr/io.h>
 
+#include "app.h"
 #include "config.h"
 #include "pins.h"
 
 namespace {
 
 constexpr uint8_t kRxMask = FD_UART_RX_SIZE - 1;
-constexpr uint8_t kTxMask = FD_UART_TX_SIZE - 1;
 
 uint8_t rx_buf[FD_UART_RX_SIZE];
 volatile uint8_t rx_head;  // written by the ISR
 volatile uint8_t rx_tail;  // written by the main loop
 volatile uint16_t rx_lost;
-
-uint8_t tx_buf[FD_UART_TX_SIZE];
-volatile uint8_t tx_head;  // written by the main loop
-volatile uint8_t tx_tail;  // written by the ISR
 
 }  // namespace
 
@@ -46,41 +43,14 @@ uint8_t uart_read(uint8_t* buf, uint8_t cap) {
     return n;
 }
 
-uint8_t uart_tx_free(void) {
-    return (uint8_t)(kTxMask - ((uint8_t)(tx_head - tx_tail) & kTxMask));
-}
+void uart_put_now(uint8_t b) { UDR0 = b; }
 
-uint8_t uart_write(const uint8_t* data, uint8_t len) {
-    uint8_t head = tx_head;
-    const uint8_t room = uart_tx_free();
-    const uint8_t n = len < room ? len : room;
-    for (uint8_t i = 0; i < n; ++i) {
-        tx_buf[head] = data[i];
-        head = (uint8_t)((head + 1) & kTxMask);
-    }
-    tx_head = head;
-    // tx_head is published before this read-modify-write, so the UDRE ISR cannot find the ring
-    // empty and clear UDRIE0 in between.
-    if (n) {
+void uart_tx_kick(void) {
+    // After the frames were published (Link::send advanced its count): the ISR cannot find the
+    // ring empty and clear UDRIE0 between this test and the read-modify-write.
+    if (fd::fd_app_static()->link.tx_available() != 0) {
         UCSR0B |= _BV(UDRIE0);
     }
-    return n;
-}
-
-uint8_t* uart_tx_span(uint8_t* room) {
-    const uint8_t head = tx_head;
-    const uint8_t free_total = uart_tx_free();
-    const uint8_t to_end = (uint8_t)(FD_UART_TX_SIZE - head);
-    *room = free_total < to_end ? free_total : to_end;
-    return &tx_buf[head];
-}
-
-void uart_tx_commit(uint8_t n) {
-    if (n == 0) {
-        return;
-    }
-    tx_head = (uint8_t)((tx_head + n) & kTxMask);
-    UCSR0B |= _BV(UDRIE0);  // after publishing tx_head (see uart_write)
 }
 
 uint16_t uart_rx_overflows(void) {
@@ -108,14 +78,15 @@ ISR(FD_UART_RX_VECT) {
     rx_head = next;
 }
 
+// The core's ring is at a link-time address (fd_app_static) with a constant size: the same
+// loads as a ring of the UART's own.
 ISR(FD_UART_UDRE_VECT) {
-    const uint8_t tail = tx_tail;
-    if (tail == tx_head) {
+    uint8_t b;
+    if (fd::fd_app_static()->link.tx_pop_byte(&b)) {
+        UDR0 = b;
+    } else {
         UCSR0B &= (uint8_t)~_BV(UDRIE0);
-        return;
     }
-    UDR0 = tx_buf[tail];
-    tx_tail = (uint8_t)((tail + 1) & kTxMask);
 }
 
 uint8_t uart_rx_pending(void) { return rx_head != rx_tail; }

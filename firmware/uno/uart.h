@@ -1,21 +1,17 @@
-// uart.h: USART0 at FD_BAUD with interrupt-driven RX and TX rings. Never blocks: uart_write
-// takes what fits and returns how many bytes it took.
+// uart.h: USART0 at FD_BAUD. RX: interrupt-driven ring. TX: the UDRE interrupt sends straight
+// from the core's frame ring (fd::App::link); nothing here blocks.
 #pragma once
 #include <stdint.h>
 
 void uart_init(void);
 // Bytes received and not yet read; read up to cap of them.
 uint8_t uart_read(uint8_t* buf, uint8_t cap);
-// Free room in the TX ring [bytes].
-uint8_t uart_tx_free(void);
-// Queue up to len bytes (returns how many were queued) and start the UDRE interrupt.
-uint8_t uart_write(const uint8_t* data, uint8_t len);
-// Contiguous free room at the TX ring's head: *room bytes may be written at the returned
-// pointer, then published with uart_tx_commit (lets the caller fill the ring without a bounce
-// buffer). *room is 0 when the ring is full.
-uint8_t* uart_tx_span(uint8_t* room);
-// Publish n bytes written into the span and start the UDRE interrupt.
-void uart_tx_commit(uint8_t n);
+// One byte straight into the data register, for boot before the core exists (the register is
+// empty then: nothing else has been sent since uart_init).
+void uart_put_now(uint8_t b);
+// Start the UDRE interrupt when the core's frame ring holds bytes (call after the core queued
+// frames: after a step, after feeding received bytes). Needs fd_app_init first.
+void uart_tx_kick(void);
 // Bytes lost because the RX ring was full (saturates at 0xFFFF).
 uint16_t uart_rx_overflows(void);
 // Nonzero when received bytes wait to be read.

@@ -19,7 +19,7 @@ DOC = ROOT / "docs" / "protocol.md"
 COMPILE_PROBE = """
 #include "protocol.h"
 #include "link.h"
-static fd::LinkBuffers<256> g_link;
+static fd::LinkBuffers<255> g_link;  // fd::Link::kMaxTxCapacity
 int main() {
   fd::proto::Ack ack = {1, 2};
   fd::proto::Telemetry t = fd::proto::Telemetry();

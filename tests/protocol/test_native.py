@@ -87,7 +87,7 @@ def test_schema_mismatch_is_rejected_by_cpp(lib: ProtoLib, codec: Codec) -> None
     c = lib.fuzz_feed(twist + hello_req)
     assert (c["rx_frames"], c["crc_errors"], c["typed_ok"]) == (1, 1, 1)
     # A link built with the other fingerprint accepts it.
-    assert lib.link_reset(256, other.schema.fingerprint16) == 0
+    assert lib.link_reset(255, other.schema.fingerprint16) == 0
     assert lib.link_feed(twist) == [(0x18, 1, 4)]
 
 
@@ -117,8 +117,30 @@ def test_link_tx_drops_whole_frames_and_counts(lib: ProtoLib, codec: Codec) -> N
     assert not lib.link_send(tele.id, bytes(200))  # payload above kMaxPayload
 
 
+def test_link_tx_ring_full_to_the_byte(lib: ProtoLib, codec: Codec) -> None:
+    # The ring's byte counts are 8 bits: the capacity is at most 255, and a ring holding exactly
+    # its capacity (used = capacity, free = 0) is full, not empty.
+    assert lib.link_reset(256, codec.schema.fingerprint16) == -1
+    tele = codec.schema.message("TELEMETRY")
+    wire_size = codec.wire_size("TELEMETRY")
+    for capacity in (2 * wire_size, 3 * wire_size, 255):
+        assert lib.link_reset(capacity, codec.schema.fingerprint16) == 0
+        for rnd in range(3):  # around the ring at different phases
+            n = capacity // wire_size
+            assert all(lib.link_send(tele.id, bytes([rnd]) * tele.size) for _ in range(n))
+            assert not lib.link_send(tele.id, bytes(tele.size))
+            assert lib.link_tx_available() == n * wire_size
+            out = lib.link_tx_pop(1000)
+            assert len(out) == n * wire_size and lib.link_tx_available() == 0
+            msgs = codec.decoder().feed(out)
+            assert [m.name for m in msgs] == ["TELEMETRY"] * n
+            if rnd == 0:  # shift the phase by a short frame
+                assert lib.link_send(codec.schema.message("ARM").id, b"")
+                assert len(lib.link_tx_pop(1000)) == codec.wire_size("ARM")
+
+
 def test_link_rx_poll_and_overrun(lib: ProtoLib, codec: Codec) -> None:
-    assert lib.link_reset(256, codec.schema.fingerprint16) == 0
+    assert lib.link_reset(255, codec.schema.fingerprint16) == 0
     arm = codec.encode_frame("ARM", 5)
     assert lib.link_feed(arm + arm) == [(0x11, 5, 0), (0x11, 5, 0)]
     lib.link_feed_no_poll(arm + arm)  # the first frame is never collected
