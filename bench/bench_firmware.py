@@ -8,7 +8,8 @@ firmware raises around it. Prints cycles and microseconds (mean, worst) and avr-
 Run: ``make bench-firmware``, or
 ``python bench/bench_firmware.py --elf build/firmware/firmware.elf`` (``--controller`` and
 ``--inner`` select the modes; ``--disarmed``: never ARM, the step is then odometry, the idle
-reference and telemetry; ``--profile N``: the N functions that take most of the step).
+reference and telemetry; ``--profile N``: the N functions that take most of the step;
+``--all-modes``: every controller and inner mode, on the path and from -220 mm, and the worst).
 """
 
 from __future__ import annotations
@@ -18,9 +19,11 @@ import itertools
 import math
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from fuzzydrive.protocol import DEFAULT
+from fuzzydrive.protocol.codec import Message
 from fuzzydrive_sim.simavr import SimAVR
 
 F_CPU = 16_000_000
@@ -51,6 +54,127 @@ def avr_size(elf: Path) -> tuple[int, int]:
     return text + data, data + bss
 
 
+@dataclass(frozen=True)
+class Run:
+    controller: str = "hybrid"
+    inner: str = "pi"
+    offset_y_mm: int = 0
+    disarmed: bool = False
+    ticks: int = 1500
+    profile: bool = False
+
+
+@dataclass
+class Result:
+    widths: list[int]  # D13 pulse widths [cycles], one per step
+    tlm: list[Message]
+    prof: dict[int, int]
+
+    @property
+    def mean(self) -> float:
+        return sum(self.widths) / len(self.widths)
+
+    @property
+    def worst(self) -> int:
+        return max(self.widths)
+
+
+class BenchError(RuntimeError):
+    pass
+
+
+def measure(elf: Path, run: Run) -> Result:
+    """Boot the ELF, set the modes, arm (unless disarmed), start the circle and time the steps."""
+    sim = SimAVR(elf)
+    dec = DEFAULT.decoder()
+    seq = itertools.count()
+
+    def send(name: str, **f: int) -> None:
+        sim.uart_write(DEFAULT.encode_frame(name, next(seq) & 0xFF, **f))
+
+    sim.run(TICK * 5)
+    dec.feed(sim.uart_read())
+    send(
+        "SET_MODE",
+        controller=int(DEFAULT.enums["ControllerMode"][run.controller.upper()]),
+        inner=int(DEFAULT.enums["InnerLoopMode"][run.inner.upper()]),
+    )
+    sim.run(TICK)
+    if not run.disarmed:
+        send("ARM")
+        sim.run(TICK)
+    send(
+        "START_TRAJECTORY",
+        kind=int(DEFAULT.enums["TrajectoryKind"]["CIRCLE"]),
+        speed_mm_s=200,
+        radius_mm=500,
+        length_mm=0,
+        direction=1,
+        laps=0,
+        duration_ms=0,
+        offset_x_mm=0,
+        offset_y_mm=run.offset_y_mm,
+        offset_heading_mrad=0,
+    )
+    sim.quad_config(0, "D2", "D4")
+    sim.quad_config(1, "D3", "D7")
+    sim.run(TICK)
+    sim.watch_pin("B5")
+    sim.edges()
+    if run.profile:
+        sim.profile_start("PORTB", 1 << 5)
+    v = [0.0, 0.0]
+    alpha = 1 - math.exp(-0.02 / TAU_S)
+    tlm: list[Message] = []
+    for _ in range(run.ticks):
+        d = (duty(sim, "OCR0A", 7, 0), duty(sim, "OCR0B", 5, 2))
+        for i in (0, 1):
+            v[i] += alpha * (wheel_target(d[i]) - v[i])
+            sim.quad_rate(i, v[i] / (math.pi * WHEEL_MM) * EDGES_PER_REV)
+        sim.run(TICK)
+        tlm += [m for m in dec.feed(sim.uart_read()) if m.name == "TELEMETRY"]
+    edges = sim.edges()
+    widths = [b[0] - a[0] for a, b in itertools.pairwise(edges) if a[1] == 1 and b[1] == 0]
+    if not widths or (len(widths) < 1000 and run.ticks >= 1000):
+        raise BenchError(f"only {len(widths)} steps timed")
+    # The run measured what it says, or nothing: a firmware from another schema (or one that
+    # refused a command) would otherwise be timed idle, and the figures would look good.
+    if len(tlm) < len(widths) // 2:
+        raise BenchError(f"only {len(tlm)} TELEMETRY frames for {len(widths)} steps")
+    want = {
+        "state": "DISARMED" if run.disarmed else "ARMED",
+        "controller": run.controller.upper(),
+        "inner": run.inner.upper(),
+        "traj_kind": "CIRCLE",
+        "traj_state": "RUNNING",
+    }
+    if run.disarmed:
+        want.pop("traj_kind")
+        want.pop("traj_state")
+    got = {k: getattr(tlm[-1][k], "name", tlm[-1][k]) for k in want}
+    if got != want:
+        raise BenchError(f"the firmware is not in the benchmarked state: {got}, want {want}")
+    return Result(widths, tlm, sim.profile() if run.profile else {})
+
+
+def all_modes(elf: Path, ticks: int) -> int:
+    """Every controller and inner mode, on the path and from the paper's 0.22 m offset."""
+    print(f"firmware: {elf}; circle r=500 mm v=200 mm/s, armed, {ticks} ticks each")
+    print(f"{'controller / inner':<20} {'start':<12} {'mean':>8} {'worst':>8}  [cycles]")
+    worst: tuple[int, str] = (0, "")
+    for controller, inner, offset in itertools.product(
+        ("pid", "flc", "hybrid"), ("pi", "motor_flc"), (0, -220)
+    ):
+        r = measure(elf, Run(controller, inner, offset, ticks=ticks))
+        start = "on the path" if offset == 0 else f"{offset} mm"
+        print(f"{controller + ' / ' + inner:<20} {start:<12} {r.mean:>8.0f} {r.worst:>8}")
+        worst = max(worst, (r.worst, f"{controller} / {inner}, {start}"))
+    print(f"worst over all modes: {worst[0]} cycles = {worst[0] / 16:.1f} us ({worst[1]})")
+    flash, ram = avr_size(elf)
+    print(f"flash {flash} B (budget 16384), static RAM {ram} B (budget 1024)")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--elf", default="build/firmware/firmware.elf")
@@ -75,107 +199,53 @@ def main(argv: list[str] | None = None) -> int:
         default=0,
         help="also print the N functions that take most of the step's cycles (flat profile)",
     )
+    ap.add_argument(
+        "--all-modes",
+        action="store_true",
+        help="time every controller / inner mode, on the path and from -220 mm (12 runs)",
+    )
     args = ap.parse_args(argv)
     elf = Path(args.elf)
-    sim = SimAVR(elf)
-    dec = DEFAULT.decoder()
-    seq = itertools.count()
-
-    def send(name: str, **f: int) -> None:
-        sim.uart_write(DEFAULT.encode_frame(name, next(seq) & 0xFF, **f))
-
-    sim.run(TICK * 5)
-    dec.feed(sim.uart_read())
-    send(
-        "SET_MODE",
-        controller=int(DEFAULT.enums["ControllerMode"][args.controller.upper()]),
-        inner=int(DEFAULT.enums["InnerLoopMode"][args.inner.upper()]),
-    )
-    sim.run(TICK)
-    if not args.disarmed:
-        send("ARM")
-        sim.run(TICK)
-    send(
-        "START_TRAJECTORY",
-        kind=int(DEFAULT.enums["TrajectoryKind"]["CIRCLE"]),
-        speed_mm_s=200,
-        radius_mm=500,
-        length_mm=0,
-        direction=1,
-        laps=0,
-        duration_ms=0,
-        offset_x_mm=0,
-        offset_y_mm=args.offset_y_mm,
-        offset_heading_mrad=0,
-    )
-    sim.quad_config(0, "D2", "D4")
-    sim.quad_config(1, "D3", "D7")
-    sim.run(TICK)
-    sim.watch_pin("B5")
-    sim.edges()
-    if args.profile:
-        sim.profile_start("PORTB", 1 << 5)
-    v = [0.0, 0.0]
-    alpha = 1 - math.exp(-0.02 / TAU_S)
-    tlm = []
-    for _ in range(args.ticks):
-        d = (duty(sim, "OCR0A", 7, 0), duty(sim, "OCR0B", 5, 2))
-        for i in (0, 1):
-            v[i] += alpha * (wheel_target(d[i]) - v[i])
-            sim.quad_rate(i, v[i] / (math.pi * WHEEL_MM) * EDGES_PER_REV)
-        sim.run(TICK)
-        tlm += [m for m in dec.feed(sim.uart_read()) if m.name == "TELEMETRY"]
-    edges = sim.edges()
-    widths = [b[0] - a[0] for a, b in itertools.pairwise(edges) if a[1] == 1 and b[1] == 0]
-    if len(widths) < 1000 and args.ticks >= 1000:
-        print(f"only {len(widths)} steps timed", file=sys.stderr)
+    try:
+        if args.all_modes:
+            return all_modes(elf, args.ticks)
+        run = Run(
+            args.controller,
+            args.inner,
+            args.offset_y_mm,
+            args.disarmed,
+            args.ticks,
+            args.profile > 0,
+        )
+        r = measure(elf, run)
+    except BenchError as exc:
+        print(exc, file=sys.stderr)
         return 1
-    # The run measured what it says, or nothing: a firmware from another schema (or one that
-    # refused a command) would otherwise be timed idle, and the figures would look good.
-    if len(tlm) < len(widths) // 2:
-        print(f"only {len(tlm)} TELEMETRY frames for {len(widths)} steps", file=sys.stderr)
-        return 1
-    want = {
-        "state": "DISARMED" if args.disarmed else "ARMED",
-        "controller": args.controller.upper(),
-        "inner": args.inner.upper(),
-        "traj_kind": "CIRCLE",
-        "traj_state": "RUNNING",
-    }
-    if args.disarmed:
-        want.pop("traj_kind")
-        want.pop("traj_state")
-    got = {k: getattr(tlm[-1][k], "name", tlm[-1][k]) for k in want}
-    if got != want:
-        print(f"the firmware is not in the benchmarked state: {got}, want {want}", file=sys.stderr)
-        return 1
-    mean = sum(widths) / len(widths)
-    worst = max(widths)
+    mean, worst, tlm = r.mean, r.worst, r.tlm
     flash, ram = avr_size(elf)
-    last = tlm[-1] if tlm else None
+    last = tlm[-1]
     print(f"firmware: {elf}")
     what = (
         "disarmed: no ARM"
         if args.disarmed
         else f"{args.controller} / {args.inner}, circle r=500 mm v=200 mm/s, armed"
     )
-    print(f"steps timed: {len(widths)} ({what})")
+    print(f"steps timed: {len(r.widths)} ({what})")
     print(
         f"step time: mean {mean:.0f} cycles = {mean / 16:.1f} us; "
         f"worst {worst} cycles = {worst / 16:.1f} us (target <= 250 us)"
     )
-    if last is not None:
-        err = [math.hypot(m["e_x_mm"], m["e_y_mm"]) for m in tlm[len(tlm) // 2 :]]
-        print(
-            f"telemetry exec_us {last['exec_us']}, exec_max_us {last['exec_max_us']}; "
-            f"state {last['state'].name if hasattr(last['state'], 'name') else last['state']}; "
-            f"mean |e| (2nd half) {sum(err) / len(err):.1f} mm; frames {len(tlm)}"
-        )
+    err = [math.hypot(m["e_x_mm"], m["e_y_mm"]) for m in tlm[len(tlm) // 2 :]]
+    print(
+        f"telemetry exec_us {last['exec_us']}, exec_max_us {last['exec_max_us']}; "
+        f"state {last['state'].name if hasattr(last['state'], 'name') else last['state']}; "
+        f"mean |e| (2nd half) {sum(err) / len(err):.1f} mm; frames {len(tlm)}"
+    )
     print(f"flash {flash} B (budget 16384), static RAM {ram} B (budget 1024)")
     load, load_max = 100 * mean / TICK, 100 * worst / TICK
     print(f"CPU load of the step at 50 Hz: {load:.2f} % (worst {load_max:.2f} %)")
     if args.profile:
-        print_profile(elf, sim.profile(), len(widths), args.profile)
+        print_profile(elf, r.prof, len(r.widths), args.profile)
     return 0
 
 

@@ -7,6 +7,8 @@ import os
 import re
 import shutil
 import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -129,3 +131,19 @@ def test_bench_firmware_runs_whatever_the_flash_size() -> None:
     out = make("bench-firmware").stdout
     assert re.search(r"step time: mean \d+ cycles", out), out
     assert re.search(r"flash \d+ B \(budget 16384\)", out), out
+
+
+def test_bench_firmware_all_modes_table(firmware_elf: Path) -> None:
+    # The docs' table of every mode comes from one command; short runs keep it from rotting.
+    bench = ROOT / "bench" / "bench_firmware.py"
+    cmd = [sys.executable, str(bench), "--elf", str(firmware_elf), "--all-modes", "--ticks", "60"]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+    rows = re.findall(r"^(\w+) / (\w+) +(on the path|-220 mm) +(\d+) +(\d+)$", out, re.M)
+    assert {(c, i, s) for c, i, s, _, _ in rows} == {
+        (c, i, s)
+        for c in ("pid", "flc", "hybrid")
+        for i in ("pi", "motor_flc")
+        for s in ("on the path", "-220 mm")
+    }
+    worst = max(int(w) for *_, w in rows)
+    assert re.search(rf"^worst over all modes: {worst} cycles", out, re.M), out
