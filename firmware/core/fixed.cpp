@@ -213,6 +213,155 @@ int32_t fx_mul16_q13(int16_t a, int16_t b) { return fx_asr(fx_mul16(a, b) + 4096
 
 namespace {
 
+uint32_t uabs(int32_t v) { return v < 0 ? 0U - (uint32_t)v : (uint32_t)v; }
+
+}  // namespace
+
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// The value of the C form below, as one register-only block: both products by AVR200's
+// shift-add (32 steps, ~520 cycles each), n += floor(d / 2), then a 64-step restoring division
+// of the 64-bit n by the 64-bit d (~2,150 cycles; d = 0 gives all ones, as the C form): 3,000 to
+// 3,600 cycles a call (gcc's code for the C form: 4,200 typically, 6,400 at worst) in 262 B
+// instead of 1,100 (gcc keeps few of the C form's 64-bit values in registers). N =
+// r9:r2 (the dividend, then the quotient), R = r17:r10 (remainder), D = r31:r30:r27:r26:r25:r22;
+// the multiply takes r21:r18 times r25:r22 into r31:r30:r27:r26:r25:r22 and counts in r1
+// (zero again at its end). tests/firmware/test_fixed_avr.py checks it in simavr against the
+// exact value.
+uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t* ovf) {
+    register uint32_t q asm("r22") = n1;
+    register uint32_t b asm("r18") = n2;
+    register uint32_t c asm("r14") = d1;
+    register uint32_t d asm("r10") = d2;
+    register uint8_t hi asm("r26");  // nonzero when the quotient does not fit 31 bits
+    __asm__ volatile(
+        "rcall 1f\n\t"        // N = n1 n2
+        "movw r2, r22\n\t"
+        "movw r4, r24\n\t"
+        "movw r6, r26\n\t"
+        "movw r8, r30\n\t"
+        "movw r18, r14\n\t"
+        "movw r20, r16\n\t"
+        "movw r22, r10\n\t"
+        "movw r24, r12\n\t"
+        "rcall 1f\n\t"        // D = d1 d2
+        "movw r10, r22\n\t"   // N += D >> 1 (R as the scratch)
+        "movw r12, r24\n\t"
+        "movw r14, r26\n\t"
+        "movw r16, r30\n\t"
+        "lsr  r17\n\t"
+        "ror  r16\n\t"
+        "ror  r15\n\t"
+        "ror  r14\n\t"
+        "ror  r13\n\t"
+        "ror  r12\n\t"
+        "ror  r11\n\t"
+        "ror  r10\n\t"
+        "add  r2, r10\n\t"
+        "adc  r3, r11\n\t"
+        "adc  r4, r12\n\t"
+        "adc  r5, r13\n\t"
+        "adc  r6, r14\n\t"
+        "adc  r7, r15\n\t"
+        "adc  r8, r16\n\t"
+        "adc  r9, r17\n\t"    // the 64-bit sum wraps, as the C form's
+        "clr  r10\n\t"        // R = 0
+        "clr  r11\n\t"
+        "movw r12, r10\n\t"
+        "movw r14, r10\n\t"
+        "movw r16, r10\n\t"
+        "ldi  r18, 64\n\t"
+        "2:\n\t"
+        "lsl  r2\n\t"         // R:N <<= 1
+        "rol  r3\n\t"
+        "rol  r4\n\t"
+        "rol  r5\n\t"
+        "rol  r6\n\t"
+        "rol  r7\n\t"
+        "rol  r8\n\t"
+        "rol  r9\n\t"
+        "rol  r10\n\t"
+        "rol  r11\n\t"
+        "rol  r12\n\t"
+        "rol  r13\n\t"
+        "rol  r14\n\t"
+        "rol  r15\n\t"
+        "rol  r16\n\t"
+        "rol  r17\n\t"
+        "brcs 3f\n\t"         // 2R + bit >= 2^64 > D: subtract (mod 2^64 the true value)
+        "cp   r10, r22\n\t"
+        "cpc  r11, r23\n\t"
+        "cpc  r12, r24\n\t"
+        "cpc  r13, r25\n\t"
+        "cpc  r14, r26\n\t"
+        "cpc  r15, r27\n\t"
+        "cpc  r16, r30\n\t"
+        "cpc  r17, r31\n\t"
+        "brcs 4f\n\t"         // R < D
+        "3:\n\t"
+        "sub  r10, r22\n\t"
+        "sbc  r11, r23\n\t"
+        "sbc  r12, r24\n\t"
+        "sbc  r13, r25\n\t"
+        "sbc  r14, r26\n\t"
+        "sbc  r15, r27\n\t"
+        "sbc  r16, r30\n\t"
+        "sbc  r17, r31\n\t"
+        "inc  r2\n\t"         // quotient bit (bit 0 is 0 after the shift)
+        "4:\n\t"
+        "dec  r18\n\t"
+        "brne 2b\n\t"
+        "movw r22, r2\n\t"    // the low word of the quotient
+        "movw r24, r4\n\t"
+        "mov  r26, r6\n\t"    // hi = q_hi bytes | bit 31
+        "or   r26, r7\n\t"
+        "or   r26, r8\n\t"
+        "or   r26, r9\n\t"
+        "mov  r27, r25\n\t"
+        "andi r27, 0x80\n\t"
+        "or   r26, r27\n\t"
+        "rjmp 9f\n\t"
+        // r31:r30:r27:r26:r25:r22 = r21:r18 * r25:r22 (AVR200 mpy32u: the multiplier shifts
+        // out of the low word as the product's low half shifts in)
+        "1:\n\t"
+        "ldi  r30, 32\n\t"
+        "mov  r1, r30\n\t"
+        "clr  r26\n\t"
+        "clr  r27\n\t"
+        "movw r30, r26\n\t"
+        "lsr  r25\n\t"
+        "ror  r24\n\t"
+        "ror  r23\n\t"
+        "ror  r22\n\t"
+        "5:\n\t"
+        "brcc 6f\n\t"
+        "add  r26, r18\n\t"
+        "adc  r27, r19\n\t"
+        "adc  r30, r20\n\t"
+        "adc  r31, r21\n\t"
+        "6:\n\t"
+        "ror  r31\n\t"
+        "ror  r30\n\t"
+        "ror  r27\n\t"
+        "ror  r26\n\t"
+        "ror  r25\n\t"
+        "ror  r24\n\t"
+        "ror  r23\n\t"
+        "ror  r22\n\t"
+        "dec  r1\n\t"
+        "brne 5b\n\t"
+        "ret\n\t"
+        "9:\n\t"
+        : "+r"(q), "+r"(b), "+r"(c), "+r"(d), "=r"(hi)
+        :
+        : "r2", "r3", "r4", "r5", "r6", "r7", "r8", "r9", "r27", "r30", "r31");
+    if (ovf) {
+        *ovf = hi != 0 ? 1 : 0;
+    }
+    return q;
+}
+#else
+namespace {
+
 struct U64 {
     uint32_t hi;
     uint32_t lo;
@@ -236,8 +385,6 @@ U64 umul32(uint32_t a, uint32_t b) {
     return r;
 }
 
-uint32_t uabs(int32_t v) { return v < 0 ? 0U - (uint32_t)v : (uint32_t)v; }
-
 }  // namespace
 
 uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t* ovf) {
@@ -250,12 +397,8 @@ uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t*
     n.lo = lo;
     // floor(n / d) by long division in base 2^32: the high quotient word is n.hi / d when d fits
     // 32 bits (0 when it does not: d > n.hi), the remainder then takes the 32 bits of n.lo one
-    // at a time. The former loop over all 64 bits took ~13,500 cycles on the AVR (a PARAM_SET
-    // re-derives a dozen factors: the loop stalled ~9 ms); this is ~4,500 with the products
-    // (~2,400 in the 32-step loop, measured in simavr), less when n and d fit 32 bits. Two
-    // loops on purpose: with a 32-bit divisor the remainder fits 32 bits and the loop is about
-    // twice as fast as the 64-bit one, which one loop for both cases would use (7,400 cycles a
-    // call, -112 B, measured).
+    // at a time. Two loops on purpose: with a 32-bit divisor the remainder fits 32 bits and the
+    // loop is about twice as fast as the 64-bit one. (The AVR build uses the assembly above.)
     uint32_t q_hi = 0;
     uint32_t q_lo = 0;
     if (d.hi == 0) {
@@ -301,6 +444,7 @@ uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t*
     }
     return q_lo;
 }
+#endif
 
 int32_t fx_muldiv(int32_t a, int32_t b, int32_t c) {
     const bool neg = ((a < 0) != (b < 0)) != (c < 0);  // sign of a * b / c (q = 0 when a b = 0)

@@ -3,8 +3,10 @@
 // (test_fixed_avr.py), so the AVR-only code paths (inline/naked assembly) are checked against
 // the exact arithmetic. Protocol: the test writes fd_t_n pairs into fd_t_a / fd_t_q, sets
 // fd_t_cmd to the operation (1 fx_mul_q15, 2 fx_mul32x16, 3 fx_mul32x16u; 4 fx_muldiv(a, q, c),
-// 5 fx_umuldiv(a, q, c, d) with its overflow flag in fd_t_o) and runs until the program has
-// cleared it; results are in fd_t_r.
+// 5 fx_umuldiv(a, q, c, d) with its overflow flag in fd_t_o and its duration in CPU cycles in
+// fd_t_cy, by Timer1 at the CPU clock) and runs until the program has cleared it; results are
+// in fd_t_r.
+#include <avr/io.h>
 #include <stdint.h>
 
 #include "fixed.h"
@@ -18,9 +20,12 @@ int32_t fd_t_r[48];
 int32_t fd_t_c[48];
 int32_t fd_t_d[48];
 uint8_t fd_t_o[48];
+uint16_t fd_t_cy[48];
 }
 
 int main(void) {
+    TCCR1A = 0;
+    TCCR1B = _BV(CS10);  // Timer1 counts CPU cycles
     for (;;) {
         const uint8_t op = fd_t_cmd;
         if (op != 0) {
@@ -36,8 +41,14 @@ int main(void) {
                     fd_t_r[i] = fd::fx_muldiv(fd_t_a[i], fd_t_q[i], fd_t_c[i]);
                 } else {
                     uint8_t o = 0xAA;
-                    fd_t_r[i] = (int32_t)fd::fx_umuldiv((uint32_t)fd_t_a[i], (uint32_t)fd_t_q[i],
-                                                        (uint32_t)fd_t_c[i], (uint32_t)fd_t_d[i], &o);
+                    const uint32_t a = (uint32_t)fd_t_a[i];
+                    const uint32_t q = (uint32_t)fd_t_q[i];
+                    const uint32_t c = (uint32_t)fd_t_c[i];
+                    const uint32_t d = (uint32_t)fd_t_d[i];
+                    const uint16_t t0 = TCNT1;
+                    const uint32_t r = fd::fx_umuldiv(a, q, c, d, &o);
+                    fd_t_cy[i] = (uint16_t)(TCNT1 - t0);
+                    fd_t_r[i] = (int32_t)r;
                     fd_t_o[i] = o;
                 }
             }

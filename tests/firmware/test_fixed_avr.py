@@ -4,7 +4,8 @@ fx_mul_q15 has an AVR-only assembly fast path (firmware/core/fixed.cpp); the hos
 Both must give round-half-up(a q / 2^15) (floor of (a q + 2^14) / 2^15) for the documented
 range |a| < 2^30, |q| <= 2^16, so host and AVR stay bit-identical. fx_mul32x16 / fx_mul32x16u
 (firmware/core/fixed.h) call libgcc's 16x32 routines on the AVR and must give the low 32 bits
-of the product, as the plain 32x32 multiply they replace.
+of the product, as the plain 32x32 multiply they replace. fx_umuldiv is assembly on the AVR (C
+on the host): the exact rounded quotient and overflow flag, and few enough cycles a call.
 """
 
 from __future__ import annotations
@@ -95,6 +96,10 @@ def _div_cases(signed: bool) -> list[tuple[int, ...]]:
     cases += [
         (a, b, c, d) for a in big[::2] for b in big[1::2] for c in big[::3] for d in big[1::3]
     ]
+    # divisors of 2^63 and more (the remainder's shift carries out on the AVR), sums that wrap
+    m = 2**32 - 1
+    cases += [(a, b, c, d) for a in (m, m - 1, 2**31) for b in (m, 3) for c in (m, 2**31 + 1)
+              for d in (m, m - 2, 2**31)]  # fmt: skip
     for _ in range(2500):
         cases.append(tuple(rng.randint(0, 2**32 - 1) >> rng.randint(0, 31) for _ in range(4)))
     return cases
@@ -126,3 +131,24 @@ def test_fixed_point_on_the_avr_is_exact(fixed_elf: Path, harness_lib: Path, nam
         got = prog.map(op, cases, BATCH, write, read)
     bad = [(args, g, exact(*args)) for args, g in zip(cases, got, strict=True) if g != exact(*args)]
     assert not bad, bad[:10]
+
+
+# A PARAM_SET re-derives the configuration with ~20 fx_umuldiv calls between two 50 Hz steps:
+# each must stay short (the AVR form takes 3,000 to 3,600 cycles whatever the arguments).
+UMULDIV_MAX_CYCLES = 4500
+
+
+def test_umuldiv_cycles_on_the_avr(fixed_elf: Path, harness_lib: Path) -> None:
+    cases = _div_cases(False)
+
+    def write(j: int, args: tuple[int, ...]) -> None:
+        for arr, v in zip(("fd_t_a", "fd_t_q", "fd_t_c", "fd_t_d"), args, strict=True):
+            prog.put(arr, v, offset=4 * j)
+
+    def read(j: int, args: tuple[int, ...]) -> int:
+        return prog.get("fd_t_cy", size=2, offset=2 * j, signed=False)
+
+    with AvrProgram(fixed_elf, harness_lib) as prog:
+        cycles = prog.map(5, cases, BATCH, write, read)
+    worst = max(cycles)
+    assert worst <= UMULDIV_MAX_CYCLES, (worst, cases[cycles.index(worst)])
