@@ -218,6 +218,7 @@ __attribute__((noinline)) void send_telemetry(App* a) {
 
 __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTrajectory& m,
                                                    proto::NackCode* code) {
+    FD_OPAQUE(a);  // field access through the pointer (ldd/std), not lds/sts: -48 B on the AVR
     *code = proto::NackCode::kOutOfRange;
     if (m.speed_mm_s < -2000 || m.speed_mm_s > 2000 || m.direction < -1 || m.direction > 1 ||
         m.offset_heading_mrad < -3142 || m.offset_heading_mrad > 3142) {
@@ -610,6 +611,12 @@ void controller_configure(App* a) {
     w->flc_k_q8 = (int32_t)(INT32_C(2048000) / mv);
 }
 
+// A wheel's rpm factor from the diameter and its correction (ppm off 1e6), out of line: the
+// left and right copies inlined cost 42 B more on the AVR.
+__attribute__((noinline)) int32_t rpm_factor(int32_t diam, int32_t corr) {
+    return wheel_rpm_factor(fx_muldiv(diam, 1000000 + corr, 1000000));
+}
+
 }  // namespace
 
 uint8_t app_apply_params(App* a) {
@@ -625,10 +632,8 @@ uint8_t app_apply_params(App* a) {
     }
     controller_configure(a);
     ControllerConfig* c = &a->ctrl_cfg;
-    c->rpm_q4_per_mm_s_q16_l =
-        wheel_rpm_factor(fx_muldiv(diam, 1000000 + cl, 1000000));
-    c->rpm_q4_per_mm_s_q16_r =
-        wheel_rpm_factor(fx_muldiv(diam, 1000000 + cr, 1000000));
+    c->rpm_q4_per_mm_s_q16_l = rpm_factor(diam, cl);
+    c->rpm_q4_per_mm_s_q16_r = rpm_factor(diam, cr);
     traj_config_twist(&a->traj, (uint16_t)P<ParamId::kTwistTimeout>(a), P<ParamId::kAccelMax>(a),
                       P<ParamId::kOmegaRateMax>(a) > 0 ? P<ParamId::kOmegaRateMax>(a) : 1000000,
                       kLoopRateHz);
