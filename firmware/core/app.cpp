@@ -81,6 +81,11 @@ uint16_t q13_to_milli(int16_t f) {
 uint8_t sat8(uint32_t v) { return v > 255U ? 255U : (uint8_t)v; }
 uint16_t sat16u(uint32_t v) { return v > 0xFFFFU ? (uint16_t)0xFFFFU : (uint16_t)v; }
 
+// ms -> ticks, rounded up (the product wraps modulo 2^32): out of line, two callers.
+__attribute__((noinline)) uint32_t ms_to_ticks(uint32_t ms) {
+    return (ms * kLoopRateHz + 999U) / 1000U;
+}
+
 __attribute__((noinline)) void send_ack(App* a, const LinkFrame* f) {
     proto::Ack m;
     m.msg_id = f->msg_id;
@@ -262,8 +267,7 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
             return 0;
     }
     controller_clear_integrators(&a->ctrl);
-    a->traj_end_tick =
-        m.duration_ms ? a->ticks + (m.duration_ms * kLoopRateHz + 999U) / 1000U : 0;
+    a->traj_end_tick = m.duration_ms ? a->ticks + ms_to_ticks(m.duration_ms) : 0;
     a->traj_state = (uint8_t)proto::TrajectoryState::kRunning;
     return 1;
 }
@@ -637,8 +641,7 @@ uint8_t app_apply_params(App* a) {
     traj_config_twist(&a->traj, (uint16_t)P<ParamId::kTwistTimeout>(a), P<ParamId::kAccelMax>(a),
                       P<ParamId::kOmegaRateMax>(a) > 0 ? P<ParamId::kOmegaRateMax>(a) : 1000000,
                       kLoopRateHz);
-    a->host_timeout_ticks =
-        (uint16_t)(((uint32_t)P<ParamId::kHostTimeout>(a) * kLoopRateHz + 999U) / 1000U);
+    a->host_timeout_ticks = (uint16_t)ms_to_ticks((uint32_t)P<ParamId::kHostTimeout>(a));
     return 1;
 }
 
