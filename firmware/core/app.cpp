@@ -22,11 +22,6 @@ int32_t P(const App* a) {
     return a->params.values[kIndex];
 }
 
-// duty/255 or gain per duty/255 -> Q15 duty units
-int32_t duty255_to_q15(int32_t v) { return fx_clamp((v * 32768 + 127) / 255, -32767, 32767); }
-// milli (duty/255 per mm/s) -> duty_q15 per mm/s in Q8: v / 1000 * 32768 / 255 * 256
-int32_t milli_duty_to_q8(int32_t v) { return fx_muldiv(v, 8388608, 255000); }
-
 // Telemetry conversions. Each equals the plain form in its comment for every argument
 // (tests/core/test_telemetry_conv.py runs both on the host: exhaustively where the argument has
 // at most 2^20 distinct results, on every boundary and at random elsewhere); they avoid 32-bit
@@ -475,26 +470,44 @@ namespace {
 
 // Parameter -> configuration field conversions, one PROGMEM row per field and one loop
 // (instead of per-field code: each lds/convert/clamp/sts sequence cost 60-80 B on the AVR).
+// Every row is clamp(fx_muldiv(v, mul, div), lo, hi): round(v mul / div) half away from zero,
+// a (mul, div) pair per kind, instead of a code path per kind (-72 B on the AVR). Each equals
+// the conversion it replaced for every v whose result fits 31 bits (all parameter values):
+//   clamp(v, a, b) * 1024 and traj_mrad_s_to_q15(clamp(v, a, b)): monotonic, so the clamp
+//     moves to the result, with the bounds converted (a * 1024, b * 1024, ...);
+//   (v * 4096 + 500) / 1000, (v * 256 + 500) / 1000, (v * 32768 + 127) / 255 (then +-32767):
+//     the same floor for v >= 0; for v < 0 both results are <= 0, which the rows' lo = 0 makes
+//     0 (the duty rows' [0, 32767] also covers the former +-32767 clamp).
 enum ConvKind : uint8_t {
-    kCvRaw = 0,      // clamp(v)
-    kCvX1024,        // clamp(v) * 1024 (mm -> mm Q10)
-    kCvMradQ15,      // traj_mrad_s_to_q15(clamp(v)) (mrad -> rad Q15)
-    kCvMilliQ12,     // clamp(round(v * 4096 / 1000)) (milli -> Q12)
-    kCvMilliQ8,      // clamp(round(v * 256 / 1000)) (milli -> Q8)
-    kCvDuty255,      // clamp(duty255_to_q15(v)) (duty/255 -> Q15 duty)
-    kCvMilliDutyQ8,  // clamp(milli_duty_to_q8(v))
+    kCvRaw = 0,      // v
+    kCvX1024,        // v * 1024 (mm -> mm Q10)
+    kCvMradQ15,      // v * 32768 / 1000, traj_mrad_s_to_q15 (mrad -> rad Q15)
+    kCvMilliQ12,     // v * 4096 / 1000 (milli -> Q12)
+    kCvMilliQ8,      // v * 256 / 1000 (milli -> Q8)
+    kCvDuty255,      // v * 32768 / 255 (duty/255 -> Q15 duty)
+    kCvMilliDutyQ8,  // v / 1000 * 32768 / 255 * 256 (milli duty/255 per mm/s -> Q15 duty Q8)
 };
 
-// The clamp ranges, shared by the rows (10 distinct pairs for 17 rows: 8 B each once instead
-// of per row, -39 B of table).
+struct ConvScale {
+    int32_t mul;
+    int32_t div;
+};
+
+constexpr ConvScale kConvScale[] FD_PROGMEM = {
+    {1, 1}, {1024, 1}, {32768, 1000}, {4096, 1000}, {256, 1000}, {32768, 255}, {8388608, 255000},
+};
+static_assert(sizeof kConvScale / sizeof kConvScale[0] == kCvMilliDutyQ8 + 1, "one row a kind");
+
+// The clamp ranges of the results, shared by the rows (10 distinct pairs for 17 rows: 8 B each
+// once instead of per row, -39 B of table).
 enum ConvRange : uint8_t {
     kRg0To32767 = 0,
     kRg0To65535,
-    kRg1To100000,
-    kRg0To8000,
-    kRg0To1000000,
-    kRg0To4000,
-    kRg0To100000,
+    kRgMm1To100000,     // [1, 100000] mm, in mm Q10
+    kRgMrad0To8000,     // [0, 8000] mrad, in rad Q15
+    kRgMrad0To1000000,  // [0, 1000000] mrad, in rad Q15
+    kRgMm0To4000,       // [0, 4000] mm, in mm Q10
+    kRgMm0To100000,     // [0, 100000] mm, in mm Q10
     kRgAll,
     kRg0To65536,
     kRg0To4096,
@@ -506,8 +519,16 @@ struct ConvBounds {
 };
 
 const ConvBounds kConvBounds[] FD_PROGMEM = {
-    {0, 32767}, {0, 65535}, {1, 100000}, {0, 8000},     {0, 1000000},
-    {0, 4000},  {0, 100000}, {INT32_MIN, INT32_MAX}, {0, INT32_C(1) << 16}, {0, 4096},
+    {0, 32767},
+    {0, 65535},
+    {1 * 1024, INT32_C(100000) * 1024},
+    {0, INT32_C(8000) * 32768 / 1000},  // exact: 262144
+    {0, INT32_C(1000000) / 1000 * 32768},
+    {0, INT32_C(4000) * 1024},
+    {0, INT32_C(100000) * 1024},
+    {INT32_MIN, INT32_MAX},
+    {0, INT32_C(1) << 16},
+    {0, 4096},
 };
 static_assert(sizeof kConvBounds / sizeof kConvBounds[0] == kRg0To4096 + 1, "one row a range");
 
@@ -525,19 +546,19 @@ constexpr uint8_t pidx(ParamId id) { return (uint8_t)params::index_of((uint8_t)i
 
 static_assert(sizeof(ControllerConfig) < 256, "ParamConv offsets are 8 bits");
 
-const ParamConv kConv[] FD_PROGMEM = {
+constexpr ParamConv kConv[] FD_PROGMEM = {
     // Base gains up to 8.0 (parameter range): the scheduled product (factor <= 2) is clamped
     // by the PID to its k_max (16.0).
     FD_CONV(kKpBase, kCvMilliQ12, kp_base_q12, kRg0To32767),
     FD_CONV(kKiBase, kCvMilliQ12, ki_base_q12, kRg0To32767),
     FD_CONV(kKdBase, kCvMilliQ12, kd_base_q12, kRg0To32767),
     FD_CONV(kKxAlong, kCvMilliQ12, kx_q12, kRg0To65535),
-    FD_CONV(kEMax, kCvX1024, e_max_mm_q10, kRg1To100000),
-    FD_CONV(kEdotMax, kCvX1024, de_max_mm_s_q10, kRg1To100000),
-    FD_CONV(kOmegaMax, kCvMradQ15, omega_max_q15, kRg0To8000),
-    FD_CONV(kOmegaRateMax, kCvMradQ15, domega_max_q15, kRg0To1000000),  // per s; per tick below
-    FD_CONV(kVMax, kCvX1024, v_max_mm_s_q10, kRg0To4000),
-    FD_CONV(kAccelMax, kCvX1024, dv_max_mm_s_q10, kRg0To100000),  // per s; per tick below
+    FD_CONV(kEMax, kCvX1024, e_max_mm_q10, kRgMm1To100000),
+    FD_CONV(kEdotMax, kCvX1024, de_max_mm_s_q10, kRgMm1To100000),
+    FD_CONV(kOmegaMax, kCvMradQ15, omega_max_q15, kRgMrad0To8000),
+    FD_CONV(kOmegaRateMax, kCvMradQ15, domega_max_q15, kRgMrad0To1000000),  // per tick below
+    FD_CONV(kVMax, kCvX1024, v_max_mm_s_q10, kRgMm0To4000),
+    FD_CONV(kAccelMax, kCvX1024, dv_max_mm_s_q10, kRgMm0To100000),  // per s; per tick below
     FD_CONV(kAlphaE, kCvRaw, alpha_mm_per_rad, kRgAll),
     FD_CONV(kPwmLimit, kCvDuty255, wheel.duty_max_q15, kRg0To32767),
     FD_CONV(kFfDeadband, kCvDuty255, wheel.deadband_q15, kRg0To32767),  // <= duty_max below
@@ -549,32 +570,21 @@ const ParamConv kConv[] FD_PROGMEM = {
 
 #undef FD_CONV
 
+// Every parameter value converts without overflow: |max * mul / div| < 2^31 (min >= 0).
+constexpr bool conv_fits(uint8_t i) {
+    return i >= sizeof kConv / sizeof kConv[0] ||
+           (params::kTable[kConv[i].index].min >= 0 &&
+            (int64_t)params::kTable[kConv[i].index].max * kConvScale[kConv[i].kind].mul /
+                    kConvScale[kConv[i].kind].div <= INT32_MAX &&
+            conv_fits(i + 1));
+}
+static_assert(conv_fits(0), "a parameter's range overflows its conversion");
+
 int32_t convert(const ParamConv* row, int32_t v) {
-    const uint8_t kind = fd_pgm_read_u8(&row->kind);
+    const ConvScale* k = &kConvScale[fd_pgm_read_u8(&row->kind)];
     const ConvBounds* b = &kConvBounds[fd_pgm_read_u8(&row->range)];
-    const int32_t lo = fd_pgm_read_i32(&b->lo);
-    const int32_t hi = fd_pgm_read_i32(&b->hi);
-    switch (kind) {
-        case kCvX1024:
-            return fx_clamp(v, lo, hi) * 1024;
-        case kCvMradQ15:
-            return traj_mrad_s_to_q15(fx_clamp(v, lo, hi));
-        case kCvMilliQ12:
-            v = (v * 4096 + 500) / 1000;
-            break;
-        case kCvMilliQ8:
-            v = (v * 256 + 500) / 1000;
-            break;
-        case kCvDuty255:
-            v = duty255_to_q15(v);
-            break;
-        case kCvMilliDutyQ8:
-            v = milli_duty_to_q8(v);
-            break;
-        default:
-            break;
-    }
-    return fx_clamp(v, lo, hi);
+    v = fx_muldiv(v, fd_pgm_read_i32(&k->mul), fd_pgm_read_i32(&k->div));
+    return fx_clamp(v, fd_pgm_read_i32(&b->lo), fd_pgm_read_i32(&b->hi));
 }
 
 // The outer loop and wheel configuration from the parameters (every ControllerConfig field).

@@ -219,10 +219,11 @@ uint32_t uabs(int32_t v) { return v < 0 ? 0U - (uint32_t)v : (uint32_t)v; }
 
 #if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
 // The value of the C form below, as one register-only block: both products by AVR200's
-// shift-add (32 steps, ~520 cycles each), n += floor(d / 2), then a 64-step restoring division
-// of the 64-bit n by the 64-bit d (~2,150 cycles; d = 0 gives all ones, as the C form): 3,000 to
-// 3,600 cycles a call (gcc's code for the C form: 4,200 typically, 6,400 at worst) in 262 B
-// instead of 1,100 (gcc keeps few of the C form's 64-bit values in registers). N =
+// shift-add (32 steps, ~520 cycles each), n += floor(d / 2), then a restoring division of the
+// 64-bit n by the 64-bit d (64 steps, ~2,150 cycles, fewer when n's top bytes are 0; d = 0
+// gives all ones, as the C form): 1,400 to 3,600 cycles a call (gcc's code for the C form:
+// 4,200 typically, 6,400 at worst) in ~300 B instead of 1,100 (gcc keeps few of the C form's
+// 64-bit values in registers). N =
 // r9:r2 (the dividend, then the quotient), R = r17:r10 (remainder), D = r31:r30:r27:r26:r25:r22;
 // the multiply takes r21:r18 times r25:r22 into r31:r30:r27:r26:r25:r22 and counts in r1
 // (zero again at its end). tests/firmware/test_fixed_avr.py checks it in simavr against the
@@ -270,6 +271,31 @@ uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t*
         "movw r14, r10\n\t"
         "movw r16, r10\n\t"
         "ldi  r18, 64\n\t"
+        // D != 0: while N's top byte is 0, eight steps shift in zeros (R stays 0 < D, eight
+        // zero quotient bits): byte moves instead (n < 2^32 skips half the loop, ~1,000 cycles)
+        "mov  r19, r22\n\t"
+        "or   r19, r23\n\t"
+        "or   r19, r24\n\t"
+        "or   r19, r25\n\t"
+        "or   r19, r26\n\t"
+        "or   r19, r27\n\t"
+        "or   r19, r30\n\t"
+        "or   r19, r31\n\t"
+        "breq 2f\n\t"
+        "7:\n\t"
+        "tst  r9\n\t"
+        "brne 2f\n\t"
+        "mov  r9, r8\n\t"
+        "mov  r8, r7\n\t"
+        "mov  r7, r6\n\t"
+        "mov  r6, r5\n\t"
+        "mov  r5, r4\n\t"
+        "mov  r4, r3\n\t"
+        "mov  r3, r2\n\t"
+        "clr  r2\n\t"
+        "subi r18, 8\n\t"
+        "brne 7b\n\t"
+        "rjmp 8f\n\t"         // n = 0: the quotient is 0 (N)
         "2:\n\t"
         "lsl  r2\n\t"         // R:N <<= 1
         "rol  r3\n\t"
@@ -310,6 +336,7 @@ uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t*
         "4:\n\t"
         "dec  r18\n\t"
         "brne 2b\n\t"
+        "8:\n\t"
         "movw r22, r2\n\t"    // the low word of the quotient
         "movw r24, r4\n\t"
         "mov  r26, r6\n\t"    // hi = q_hi bytes | bit 31

@@ -134,7 +134,7 @@ def test_fixed_point_on_the_avr_is_exact(fixed_elf: Path, harness_lib: Path, nam
 
 
 # A PARAM_SET re-derives the configuration with ~20 fx_umuldiv calls between two 50 Hz steps:
-# each must stay short (the AVR form takes 3,000 to 3,600 cycles whatever the arguments).
+# each must stay short (the AVR form takes 1,400 to 3,600 cycles).
 UMULDIV_MAX_CYCLES = 4500
 
 
