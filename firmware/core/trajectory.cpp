@@ -57,11 +57,12 @@ uint8_t start_round(TrajState* t, uint8_t kind, int32_t x0, int32_t y0, uint32_t
 
 }  // namespace
 
-int32_t traj_mrad_s_to_q15(int32_t mrad_s) {
+__attribute__((noinline)) int32_t traj_mrad_s_to_q15(int32_t mrad_s) {
     // rad/s Q15 = mrad/s * 32768 / 1000, rounded half away from zero (symmetric): the value of
     // the former mrad_s * 32 + (mrad_s * 768 + 500) / 1000 (for |mrad_s| < 2^31 / 768, where that
     // did not overflow), through the shared fx_muldiv instead of its own code (-120 B on the AVR;
-    // configuration and TWIST commands only).
+    // configuration and TWIST commands only). Out of line: each inlined call loads the two
+    // constant arguments (-36 B for three callers).
     return fx_muldiv(mrad_s, 32768, 1000);
 }
 
