@@ -267,15 +267,34 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
     return 1;
 }
 
-// The frame's payload as message T. dispatch has checked f->len == payload_size(msg_id), which
-// is T::kSize (static_assert), so the decode cannot fail: one copy, no BadLength branch per case.
+// The payloads of the commands that have one. dispatch has checked f->len ==
+// payload_size(msg_id), which is the member's kSize (static_asserts), and copies the frame's
+// payload into it once for every case (one copy call instead of one per case: -44 B on the AVR).
+union CommandPayload {
+    proto::SetMode set_mode;
+    proto::StartTrajectory start;
+    proto::Twist twist;
+    proto::ParamGet param_get;
+    proto::ParamSet param_set;
+};
+
 template <class T>
-T payload_as(const LinkFrame* f) {
-    static_assert(proto::payload_size(T::kId) == T::kSize, "generated sizes disagree");
-    T m;
-    proto::detail::copy(reinterpret_cast<uint8_t*>(&m), f->payload, T::kSize);
-    return m;
+constexpr bool payload_matches() {
+    return proto::payload_size(T::kId) == T::kSize;
 }
+static_assert(payload_matches<proto::SetMode>() && payload_matches<proto::StartTrajectory>() &&
+                  payload_matches<proto::Twist>() && payload_matches<proto::ParamGet>() &&
+                  payload_matches<proto::ParamSet>(),
+              "generated sizes disagree");
+
+// Every command's payload fits the union (the copy takes f->len bytes).
+constexpr bool payloads_fit(uint8_t id) {
+    return id >= 0x40 ||
+           ((proto::payload_size(id) == proto::kUnknownSize ||
+             proto::payload_size(id) <= sizeof(CommandPayload)) &&
+            payloads_fit((uint8_t)(id + 1)));
+}
+static_assert(payloads_fit(0x02), "a command payload is larger than CommandPayload");
 
 __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
     using proto::MsgId;
@@ -301,6 +320,8 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
         send_nack(a, f, NackCode::kBusy);
         return;
     }
+    CommandPayload p;
+    proto::detail::copy(reinterpret_cast<uint8_t*>(&p), f->payload, f->len);
     // ARM, DISARM and CLEAR_FAULT refused by the safety state machine share one NACK site.
     uint8_t bad_state = 0;
     switch (id) {
@@ -332,7 +353,7 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             }
             break;
         case MsgId::kSetMode: {
-            const proto::SetMode m = payload_as<proto::SetMode>(f);
+            const proto::SetMode& m = p.set_mode;
             if (m.controller > kCtrlHybrid || m.inner > kInnerFlc) {
                 send_nack(a, f, NackCode::kBadEnum);
                 return;
@@ -343,7 +364,7 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             break;
         }
         case MsgId::kStartTrajectory: {
-            const proto::StartTrajectory m = payload_as<proto::StartTrajectory>(f);
+            const proto::StartTrajectory& m = p.start;
             if (!safety_motors_enabled(&a->safety)) {
                 send_nack(a, f, NackCode::kNotArmed);
                 return;
@@ -363,7 +384,7 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             a->traj_end_tick = 0;
             break;
         case MsgId::kTwist: {
-            const proto::Twist m = payload_as<proto::Twist>(f);
+            const proto::Twist& m = p.twist;
             if (!safety_motors_enabled(&a->safety)) {
                 send_nack(a, f, NackCode::kNotArmed);
                 return;
@@ -383,7 +404,7 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             break;
         }
         case MsgId::kParamGet: {
-            const proto::ParamGet m = payload_as<proto::ParamGet>(f);
+            const proto::ParamGet& m = p.param_get;
             if (params_index(m.id) < 0) {
                 send_nack(a, f, NackCode::kBadParamId);
                 return;
@@ -392,7 +413,7 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             return;  // answered by PARAM_VALUE
         }
         case MsgId::kParamSet: {
-            const proto::ParamSet m = payload_as<proto::ParamSet>(f);
+            const proto::ParamSet& m = p.param_set;
             // The id is checked once here (params_get would look it up again).
             const int16_t idx = params_index(m.id);
             if (idx < 0) {
