@@ -105,11 +105,13 @@ void traj_start_line(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_
     }
     t->kind = kTrajLine;
     set_origin(t, x0_mm_q10, y0_mm_q10, theta0_b32);
-    speed_mm_s = fx_clamp(speed_mm_s, -100000, 100000);
+    // fx_clampi, not fx_clamp: inlined into the caller, whose speed is 16 bits, the clamp folds
+    speed_mm_s = fx_clampi(speed_mm_s, -100000, 100000);
     t->v_mm_s_q10 = speed_mm_s * 1024;
-    // per tick: v * 1024 / rate = whole + frac / 65536 (frac of the Q10 unit)
+    // per tick: v * 1024 / rate = whole + frac / 65536 (frac of the Q10 unit); the quotient and
+    // remainder of one division (libgcc returns both)
     const int32_t q = t->v_mm_s_q10 / (int32_t)rate_hz;
-    const int32_t rem = t->v_mm_s_q10 - q * (int32_t)rate_hz;  // sign of v
+    const int32_t rem = t->v_mm_s_q10 % (int32_t)rate_hz;  // sign of v
     if (rem < 0) {
         t->ds_mm_q10 = q - 1;
         t->ds_frac_q16 = (uint16_t)(((uint32_t)(rem + (int32_t)rate_hz) << 16) / rate_hz);
@@ -117,7 +119,7 @@ void traj_start_line(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_
         t->ds_mm_q10 = q;
         t->ds_frac_q16 = (uint16_t)(((uint32_t)rem << 16) / rate_hz);
     }
-    t->length_mm_q10 = length_mm > 0 ? fx_clamp(length_mm, 0, 2000000) * 1024 : 0;
+    t->length_mm_q10 = length_mm > 0 ? fx_clampi(length_mm, 0, 2000000) * 1024 : 0;
 }
 
 uint8_t traj_start_circle(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
