@@ -2,6 +2,8 @@
 // per-tick path is 32-bit.
 #include "trajectory.h"
 
+#include <stddef.h>
+
 #include "fixed.h"
 #include "trig.h"
 
@@ -66,19 +68,20 @@ __attribute__((noinline)) int32_t traj_mrad_s_to_q15(int32_t mrad_s) {
     return fx_muldiv(mrad_s, 32768, 1000);
 }
 
+// The twist configuration (timeout, ramp limits) is the struct's tail and survives a reset:
+// everything before it to 0 in one fx_zero call (the former copy-out, zero-all, copy-back cost
+// ~60 B more on the AVR).
+static_assert(offsetof(TrajState, tw_dw_max) + sizeof(int32_t) == sizeof(TrajState) &&
+                  offsetof(TrajState, tw_dw_max) == offsetof(TrajState, tw_dv_max) + 4 &&
+                  offsetof(TrajState, tw_dv_max) ==
+                      (offsetof(TrajState, tw_timeout_ticks) + 2 + alignof(int32_t) - 1) /
+                          alignof(int32_t) * alignof(int32_t),
+              "tw_timeout_ticks, tw_dv_max, tw_dw_max are TrajState's last members");
+static_assert(kTrajNone == 0, "a zeroed kind is kTrajNone");
+
 void traj_reset(TrajState* t) {
-    const uint16_t timeout = t->tw_timeout_ticks;
-    const int32_t dv = t->tw_dv_max;
-    const int32_t dw = t->tw_dw_max;
-    uint8_t* p = (uint8_t*)t;
-    for (uint16_t i = 0; i < sizeof(TrajState); ++i) {
-        p[i] = 0;
-    }
-    t->kind = kTrajNone;
+    fx_zero(t, offsetof(TrajState, tw_timeout_ticks));  // kind = kTrajNone
     t->dir = 1;
-    t->tw_timeout_ticks = timeout;
-    t->tw_dv_max = dv;
-    t->tw_dw_max = dw;
 }
 
 void traj_config_twist(TrajState* t, uint16_t timeout_ms, int32_t accel_mm_s2,
