@@ -2,6 +2,8 @@
 // tick does not.
 #include "odometry.h"
 
+#include <stddef.h>
+
 #include "fixed.h"
 #include "trig.h"
 
@@ -61,10 +63,14 @@ uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t count
             return 0;
         }
     }
-    c->mm_q20_per_count_l = k[0];
-    c->mm_q20_per_count_r = k[1];
-    c->b32_per_count_l = k[2];
-    c->b32_per_count_r = k[3];
+    // the four factors are the config's first fields, in k's order: one copy loop (four 32-bit
+    // stores cost ~50 B more on the AVR)
+    static_assert(offsetof(OdometryConfig, mm_q20_per_count_l) == 0 &&
+                      offsetof(OdometryConfig, mm_q20_per_count_r) == 4 &&
+                      offsetof(OdometryConfig, b32_per_count_l) == 8 &&
+                      offsetof(OdometryConfig, b32_per_count_r) == 12,
+                  "OdometryConfig starts with the four per-count factors");
+    __builtin_memcpy(c, k, sizeof k);
     c->wheelbase_mm_q10 = fx_muldiv(b_um, 1024, 1000);
     c->rate_hz = rate_hz;
     return 1;
