@@ -90,14 +90,11 @@ void traj_config_twist(TrajState* t, uint16_t timeout_ms, int32_t accel_mm_s2,
         rate_hz = 1;
     }
     t->tw_timeout_ticks = (uint16_t)(((uint32_t)timeout_ms * rate_hz + 999U) / 1000U);
-    t->tw_dv_max = fx_muldiv(accel_mm_s2, 1024, rate_hz);
-    t->tw_dw_max = fx_muldiv(traj_mrad_s_to_q15(ang_accel_mrad_s2), 1, rate_hz);
-    if (t->tw_dv_max < 1) {
-        t->tw_dv_max = 1;
-    }
-    if (t->tw_dw_max < 1) {
-        t->tw_dw_max = 1;
-    }
+    // at least 1 per tick, clamped before the store (not stored, reloaded and stored again)
+    const int32_t dv = fx_muldiv(accel_mm_s2, 1024, rate_hz);
+    const int32_t dw = fx_muldiv(traj_mrad_s_to_q15(ang_accel_mrad_s2), 1, rate_hz);
+    t->tw_dv_max = dv < 1 ? 1 : dv;
+    t->tw_dw_max = dw < 1 ? 1 : dw;
 }
 
 void traj_start_line(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
