@@ -296,13 +296,36 @@ constexpr bool payloads_fit(uint8_t id) {
 }
 static_assert(payloads_fit(0x02), "a command payload is larger than CommandPayload");
 
+// The payload sizes of the command ids 0x02 .. 0x24 (kUnknownSize: none), from the generated
+// payload_size at compile time: a PROGMEM byte an id instead of its compare tree (-16 B).
+constexpr uint8_t kCmdFirst = 0x02;
+constexpr uint8_t kCmdCount = 0x25 - kCmdFirst;
+struct CmdSizes {
+    uint8_t n[kCmdCount];
+};
+constexpr CmdSizes cmd_sizes() {
+    CmdSizes s{};
+    for (uint8_t i = 0; i < kCmdCount; ++i) {
+        s.n[i] = proto::payload_size((uint8_t)(kCmdFirst + i));
+    }
+    return s;
+}
+constexpr CmdSizes kCmdSizes FD_PROGMEM = cmd_sizes();
+// The ids past the table up to 0x3F are no commands.
+constexpr bool no_cmd_after_table(uint8_t id) {
+    return id >= 0x40 || (proto::payload_size(id) == proto::kUnknownSize &&
+                          no_cmd_after_table((uint8_t)(id + 1)));
+}
+static_assert(no_cmd_after_table(kCmdFirst + kCmdCount), "a command id past kCmdSizes");
+
 __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
     using proto::MsgId;
     using proto::NackCode;
-    const uint8_t expected = proto::payload_size(f->msg_id);
+    const uint8_t cmd = (uint8_t)(f->msg_id - kCmdFirst);
+    const uint8_t expected =
+        cmd < kCmdCount ? fd_pgm_read_u8(&kCmdSizes.n[cmd]) : proto::kUnknownSize;
     const MsgId id = (MsgId)f->msg_id;
-    const bool known_cmd = expected != proto::kUnknownSize && f->msg_id >= 0x02 && f->msg_id < 0x40;
-    if (!known_cmd) {
+    if (expected == proto::kUnknownSize) {
         send_nack(a, f, NackCode::kUnknownMessage);
         return;
     }
