@@ -719,12 +719,12 @@ void app_init(App* a, const AppInit* init) {
     traj_reset(&a->traj);
     odometry_reset(&a->odo);
     controller_reset(&a->ctrl);
-    a->ref = traj_step(&a->traj);
-    a->traj.ticks = 0;
-    // ticks ... build_flags (the App's tail) to 0 in one loop (a store per field cost ~80 B):
-    // traj_state kIdle, host_timeout_ticks until app_apply_params below sets it.
+    // ref ... build_flags (the App's tail, app.h declares them last) to 0 in one loop (a store
+    // per field cost ~80 B): ref as traj_step gives it for no trajectory (all 0, no pose; the
+    // former traj_step call here cost 30 B), traj_state kIdle, host_timeout_ticks until
+    // app_apply_params below sets it.
     static_assert((uint8_t)proto::TrajectoryState::kIdle == 0, "kIdle is 0");
-    uint8_t* const tail = reinterpret_cast<uint8_t*>(&a->ticks);
+    uint8_t* const tail = reinterpret_cast<uint8_t*>(&a->ref);
     fx_zero(tail, (uint16_t)(reinterpret_cast<uint8_t*>(a + 1) - tail));
     a->reset_cause = init ? init->reset_cause : 0;
     a->build_flags = init ? init->build_flags : 0;
