@@ -13,13 +13,31 @@ namespace {
 
 using params::ParamId;
 
+// The compiler may assume cond (no side effects) from here on: GCC and Clang drop the checks it
+// makes no-ops; other compilers ignore it.
+#if defined(__GNUC__)
+#define FD_ASSUME(cond)               \
+    do {                              \
+        if (!(cond)) {                \
+            __builtin_unreachable();  \
+        }                             \
+    } while (0)
+#else
+#define FD_ASSUME(cond) ((void)0)
+#endif
+
 // A parameter's value by id, the table index resolved at compile time (params::index_of is
-// constexpr): a direct load instead of a lookup call per use.
+// constexpr): a direct load instead of a lookup call per use. The value is within its table
+// range (params_set and params_load store no other, params_defaults the defaults), and the
+// compiler is told so: the checks and clamps that range makes no-ops fold away (-92 B on the
+// AVR: odometry_config's geometry checks, the mode and supply clamps, ...).
 template <ParamId kId>
 int32_t P(const App* a) {
     constexpr int16_t kIndex = params::index_of((uint8_t)kId);
     static_assert(kIndex >= 0, "unknown parameter id");
-    return a->params.values[kIndex];
+    const int32_t v = a->params.values[kIndex];
+    FD_ASSUME(v >= params::kTable[kIndex].min && v <= params::kTable[kIndex].max);
+    return v;
 }
 
 // Telemetry conversions. Each equals the plain form in its comment for every argument
@@ -631,19 +649,6 @@ int32_t convert(const ParamConv* row, int32_t v) {
     return fx_clamp(v, fd_pgm_read_i32(&b->lo), fd_pgm_read_i32(&b->hi));
 }
 
-// The table range of parameter id lies within [lo, hi]: params_set and params_load keep every
-// stored value within its table range, so a clamp of the value to [lo, hi] is a no-op (the
-// static_asserts below let the configuration drop those).
-constexpr bool param_within(ParamId id, int32_t lo, int32_t hi) {
-    return params::kTable[params::index_of((uint8_t)id)].min >= lo &&
-           params::kTable[params::index_of((uint8_t)id)].max <= hi;
-}
-static_assert(param_within(ParamId::kControllerMode, kCtrlPid, kCtrlHybrid) &&
-                  param_within(ParamId::kInnerMode, kInnerPi, kInnerFlc) &&
-                  param_within(ParamId::kIMax, 0, 10000) &&
-                  param_within(ParamId::kSupplyVoltage, 1000, INT32_MAX),
-              "a parameter range outgrew the clamp its configuration dropped");
-
 // Per s -> per tick, at least 1 (the rate limiters need a step): out of line, two callers.
 __attribute__((noinline)) int32_t per_tick(int32_t v) {
     const int32_t d = v / kLoopRateHz;
@@ -666,18 +671,22 @@ void controller_configure(App* a) {
                                                           : per_tick(c->domega_max_q15);
     c->dv_max_mm_s_q10 = per_tick(c->dv_max_mm_s_q10);
     c->half_base_mm_q4 = fx_clamp(a->odo_cfg.wheelbase_mm_q10 >> 7, 1, 8191);
-    c->mode = (uint8_t)P<ParamId::kControllerMode>(a);  // within [kCtrlPid, kCtrlHybrid]
-    pid_config(&c->outer, traj_mrad_s_to_q15(P<ParamId::kIMax>(a)), c->omega_max_q15,
-               (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz, 12, 32768);
+    const uint8_t mode = (uint8_t)P<ParamId::kControllerMode>(a);
+    c->mode = mode <= (uint8_t)kCtrlHybrid ? mode : (uint8_t)kCtrlPid;
+    pid_config(&c->outer, traj_mrad_s_to_q15(fx_clampi(P<ParamId::kIMax>(a), 0, 10000)),
+               c->omega_max_q15, (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz, 12, 32768);
     WheelConfig* w = &c->wheel;
     w->deadband_q15 = fx_clamp(w->deadband_q15, 0, w->duty_max_q15);
     // wheel PI integral limit: the whole duty range (the output clamp bounds the sum)
     pid_config(&w->pi, w->duty_max_q15, w->duty_max_q15, 0, kLoopRateHz, 8, kMaxWheelErrMmS);
     w->g.kd = 0;
-    w->inner_mode = (uint8_t)P<ParamId::kInnerMode>(a);  // kInnerPi or kInnerFlc
+    w->inner_mode = P<ParamId::kInnerMode>(a) == kInnerFlc ? kInnerFlc : kInnerPi;
+    int32_t mv = P<ParamId::kSupplyVoltage>(a);
+    if (mv < 1000) {
+        mv = 1000;
+    }
     // duty_q15 per volt Q12, in Q8: 32768 / V_supply / 4096 * 256 = 2048000 / supply_mv
-    // (supply_mv >= 1000)
-    w->flc_k_q8 = (int32_t)(INT32_C(2048000) / P<ParamId::kSupplyVoltage>(a));
+    w->flc_k_q8 = (int32_t)(INT32_C(2048000) / mv);
 }
 
 // A wheel's rpm factor from the diameter and its correction (ppm off 1e6), out of line: the
