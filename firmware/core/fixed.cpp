@@ -211,12 +211,6 @@ __attribute__((naked, noinline)) int32_t fx_mul16_q13(int16_t a, int16_t b) {
 int32_t fx_mul16_q13(int16_t a, int16_t b) { return fx_asr(fx_mul16(a, b) + 4096, 13); }
 #endif
 
-namespace {
-
-uint32_t uabs(int32_t v) { return v < 0 ? 0U - (uint32_t)v : (uint32_t)v; }
-
-}  // namespace
-
 #if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
 // The value of the C form below, as one register-only block: both products by AVR200's
 // shift-add (32 steps, ~520 cycles each), n += floor(d / 2), then a restoring division of the
@@ -473,10 +467,83 @@ uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t*
 }
 #endif
 
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// The value of the C form below: the sign (bit 7 of the top bytes' xor) in r2, |a|, |b|, |c|
+// in place, d2 = 1 and no overflow flag, fx_umuldiv (which keeps r2), the quotient negated for
+// a negative sign. gcc's code for the C form moved the arguments through r4..r11 and saved 15
+// registers one by one (164 B; this is 140 B). avr-gcc ABI: a = r25:r22, b = r21:r18, c =
+// r17:r14, result r25:r22. tests/firmware/test_fixed_avr.py checks it in simavr.
+int32_t fx_muldiv(int32_t a, int32_t b, int32_t c) {
+    register int32_t ra asm("r22") = a;
+    register int32_t rb asm("r18") = b;
+    register int32_t rc asm("r14") = c;
+    __asm__ volatile(
+        "mov  r2, r25\n\t"
+        "eor  r2, r21\n\t"
+        "eor  r2, r17\n\t"
+        "sbrs r25, 7\n\t"
+        "rjmp 1f\n\t"
+        "com  r25\n\t"
+        "com  r24\n\t"
+        "com  r23\n\t"
+        "neg  r22\n\t"
+        "sbci r23, 0xFF\n\t"
+        "sbci r24, 0xFF\n\t"
+        "sbci r25, 0xFF\n\t"
+        "1:\n\t"
+        "sbrs r21, 7\n\t"
+        "rjmp 2f\n\t"
+        "com  r21\n\t"
+        "com  r20\n\t"
+        "com  r19\n\t"
+        "neg  r18\n\t"
+        "sbci r19, 0xFF\n\t"
+        "sbci r20, 0xFF\n\t"
+        "sbci r21, 0xFF\n\t"
+        "2:\n\t"
+        "sbrs r17, 7\n\t"
+        "rjmp 3f\n\t"
+        "com  r17\n\t"          // com sets C: the adc chain adds the 1 of -c = ~c + 1
+        "com  r16\n\t"
+        "com  r15\n\t"
+        "com  r14\n\t"
+        "adc  r14, r1\n\t"
+        "adc  r15, r1\n\t"
+        "adc  r16, r1\n\t"
+        "adc  r17, r1\n\t"
+        "3:\n\t"
+        "clr  r10\n\t"          // d2 = 1
+        "clr  r11\n\t"
+        "movw r12, r10\n\t"
+        "inc  r10\n\t"
+        "clr  r8\n\t"           // ovf = nullptr
+        "clr  r9\n\t"
+        "call %x[umuldiv]\n\t"
+        "sbrs r2, 7\n\t"
+        "rjmp 4f\n\t"
+        "com  r25\n\t"
+        "com  r24\n\t"
+        "com  r23\n\t"
+        "neg  r22\n\t"
+        "sbci r23, 0xFF\n\t"
+        "sbci r24, 0xFF\n\t"
+        "sbci r25, 0xFF\n\t"
+        "4:\n\t"
+        : "+r"(ra), "+r"(rb), "+r"(rc)
+        : [umuldiv] "i"(&fx_umuldiv)
+        : "r2", "r8", "r9", "r10", "r11", "r12", "r13", "r26", "r27", "r30", "r31");
+    return ra;
+}
+#else
+namespace {
+uint32_t uabs(int32_t v) { return v < 0 ? 0U - (uint32_t)v : (uint32_t)v; }
+}  // namespace
+
 int32_t fx_muldiv(int32_t a, int32_t b, int32_t c) {
     const bool neg = ((a < 0) != (b < 0)) != (c < 0);  // sign of a * b / c (q = 0 when a b = 0)
     const uint32_t q = fx_umuldiv(uabs(a), uabs(b), uabs(c), 1U, nullptr);
     return (int32_t)(neg ? 0U - q : q);
 }
+#endif
 
 }  // namespace fd

@@ -4,8 +4,9 @@ fx_mul_q15 has an AVR-only assembly fast path (firmware/core/fixed.cpp); the hos
 Both must give round-half-up(a q / 2^15) (floor of (a q + 2^14) / 2^15) for the documented
 range |a| < 2^30, |q| <= 2^16, so host and AVR stay bit-identical. fx_mul32x16 / fx_mul32x16u
 (firmware/core/fixed.h) call libgcc's 16x32 routines on the AVR and must give the low 32 bits
-of the product, as the plain 32x32 multiply they replace. fx_umuldiv is assembly on the AVR (C
-on the host): the exact rounded quotient and overflow flag, and few enough cycles a call.
+of the product, as the plain 32x32 multiply they replace. fx_umuldiv and fx_muldiv are assembly
+on the AVR (C on the host): the exact rounded quotient and overflow flag, and few enough cycles
+a call.
 """
 
 from __future__ import annotations
@@ -87,7 +88,7 @@ def _div_cases(signed: bool) -> list[tuple[int, ...]]:
     big = [0, 1, 2, 3, 255, 1000, 65535, 65536, 10**6, 2**31 - 1, 2**31, 2**32 - 1]
     cases: list[tuple[int, ...]] = []
     if signed:
-        vals = [0, 1, -1, 7, -7, 1000, -1000, 255000, 8388608, 2**31 - 1, -(2**31) + 1]
+        vals = [0, 1, -1, 7, -7, 1000, -1000, 255000, 8388608, 2**31 - 1, -(2**31) + 1, -(2**31)]
         cases += [(a, b, c) for a in vals for b in vals for c in vals if c != 0]
         for _ in range(1500):
             cases.append(tuple(rng.randint(-(2**31) + 1, 2**31 - 1) >> rng.randint(0, 30)
