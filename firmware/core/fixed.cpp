@@ -220,15 +220,18 @@ int32_t fx_mul16_q13(int16_t a, int16_t b) { return fx_asr(fx_mul16(a, b) + 4096
 // 64-bit values in registers). N =
 // r9:r2 (the dividend, then the quotient), R = r17:r10 (remainder), D = r31:r30:r27:r26:r25:r22;
 // the multiply takes r21:r18 times r25:r22 into r31:r30:r27:r26:r25:r22 and counts in r1
-// (zero again at its end). tests/firmware/test_fixed_avr.py checks it in simavr against the
-// exact value.
+// (zero again at its end); ovf waits on the stack and the block stores *ovf itself (a C store
+// after the block made gcc keep the pointer in a stack frame, 10 B more).
+// tests/firmware/test_fixed_avr.py checks it in simavr against the exact value.
 uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t* ovf) {
     register uint32_t q asm("r22") = n1;
     register uint32_t b asm("r18") = n2;
     register uint32_t c asm("r14") = d1;
     register uint32_t d asm("r10") = d2;
-    register uint8_t hi asm("r26");  // nonzero when the quotient does not fit 31 bits
+    register uint8_t* o asm("r8") = ovf;
     __asm__ volatile(
+        "push r8\n\t"         // ovf, for the end
+        "push r9\n\t"
         "rcall 1f\n\t"        // N = n1 n2
         "movw r2, r22\n\t"
         "movw r4, r24\n\t"
@@ -333,13 +336,20 @@ uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t*
         "8:\n\t"
         "movw r22, r2\n\t"    // the low word of the quotient
         "movw r24, r4\n\t"
-        "mov  r26, r6\n\t"    // hi = q_hi bytes | bit 31
+        "pop  r31\n\t"        // Z = ovf
+        "pop  r30\n\t"
+        "sbiw r30, 0\n\t"
+        "breq 9f\n\t"
+        "mov  r26, r6\n\t"    // *ovf = 1 when q_hi bytes | bit 31 != 0, else 0
         "or   r26, r7\n\t"
         "or   r26, r8\n\t"
         "or   r26, r9\n\t"
         "mov  r27, r25\n\t"
         "andi r27, 0x80\n\t"
         "or   r26, r27\n\t"
+        "cpse r26, r1\n\t"
+        "ldi  r26, 1\n\t"
+        "st   Z, r26\n\t"
         "rjmp 9f\n\t"
         // r31:r30:r27:r26:r25:r22 = r21:r18 * r25:r22 (AVR200 mpy32u: the multiplier shifts
         // out of the low word as the product's low half shifts in)
@@ -372,12 +382,9 @@ uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t*
         "brne 5b\n\t"
         "ret\n\t"
         "9:\n\t"
-        : "+r"(q), "+r"(b), "+r"(c), "+r"(d), "=r"(hi)
+        : "+r"(q), "+r"(b), "+r"(c), "+r"(d), "+r"(o)
         :
-        : "r2", "r3", "r4", "r5", "r6", "r7", "r8", "r9", "r27", "r30", "r31");
-    if (ovf) {
-        *ovf = hi != 0 ? 1 : 0;
-    }
+        : "r2", "r3", "r4", "r5", "r6", "r7", "r26", "r27", "r30", "r31", "memory");
     return q;
 }
 #else
