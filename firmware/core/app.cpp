@@ -172,12 +172,23 @@ void send_param_value(App* a, uint8_t id) {
     // (params_info's copy through the stack, inlined here, cost ~90 B).
     const int16_t idx = params_index(id);
     const params::ParamInfo* row = params_row((uint8_t)idx);
+    // min, max, default: consecutive in the row and in the message, one 12-byte copy (the three
+    // 32-bit reads kept fd_pgm_read_i32 out of line for every PROGMEM reader: -86 B in all).
+    static_assert(offsetof(params::ParamInfo, max) == offsetof(params::ParamInfo, min) + 4 &&
+                      offsetof(params::ParamInfo, def) == offsetof(params::ParamInfo, min) + 8 &&
+                      offsetof(proto::ParamValue, max_value) ==
+                          offsetof(proto::ParamValue, min_value) + 4 &&
+                      offsetof(proto::ParamValue, default_value) ==
+                          offsetof(proto::ParamValue, min_value) + 8,
+                  "min, max, default are consecutive");
     proto::ParamValue m;
     m.id = id;
     m.value = a->params.values[idx];
-    m.min_value = fd_pgm_read_i32(&row->min);
-    m.max_value = fd_pgm_read_i32(&row->max);
-    m.default_value = fd_pgm_read_i32(&row->def);
+    const uint8_t* src = reinterpret_cast<const uint8_t*>(&row->min);
+    uint8_t* dst = reinterpret_cast<uint8_t*>(&m.min_value);
+    for (uint8_t i = 0; i < 12; ++i) {
+        dst[i] = fd_pgm_read_u8(src + i);
+    }
     a->link.send_msg(m);
 }
 
