@@ -245,13 +245,16 @@ __attribute__((noinline)) void send_telemetry(App* a) {
     a->link.send_msg(m);
 }
 
-__attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTrajectory& m,
-                                                   proto::NackCode* code) {
+// 0 when started, else the NackCode of the refusal (no code is 0; returned, not stored through
+// a pointer into the caller's frame).
+static_assert((uint8_t)proto::NackCode::kOutOfRange != 0 && (uint8_t)proto::NackCode::kBadEnum != 0,
+              "NackCodes are nonzero");
+__attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTrajectory& m) {
     FD_OPAQUE(a);  // field access through the pointer (ldd/std), not lds/sts: -48 B on the AVR
-    *code = proto::NackCode::kOutOfRange;
+    constexpr uint8_t kOutOfRange = (uint8_t)proto::NackCode::kOutOfRange;
     if (m.speed_mm_s < -2000 || m.speed_mm_s > 2000 || m.direction < -1 || m.direction > 1 ||
         m.offset_heading_mrad < -3142 || m.offset_heading_mrad > 3142) {
-        return 0;
+        return kOutOfRange;
     }
     // The path's origin: the current pose shifted by the offset, given in the robot frame.
     const uint32_t th = a->odo.theta_b32;
@@ -276,7 +279,7 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
             if (!traj_start_circle(&a->traj, x0, y0, th0, m.radius_mm, m.speed_mm_s,
                                    (int8_t)(!eight && m.direction < 0 ? -1 : 1), m.laps,
                                    kLoopRateHz)) {
-                return 0;
+                return kOutOfRange;
             }
             if (eight) {
                 a->traj.kind = kTrajEight;
@@ -287,13 +290,12 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
             traj_start_twist(&a->traj);
             break;
         default:
-            *code = proto::NackCode::kBadEnum;
-            return 0;
+            return (uint8_t)proto::NackCode::kBadEnum;
     }
     controller_clear_integrators(&a->ctrl);
     a->traj_end_tick = m.duration_ms ? a->ticks + ms_to_ticks(m.duration_ms) : 0;
     a->traj_state = (uint8_t)proto::TrajectoryState::kRunning;
-    return 1;
+    return 0;
 }
 
 // The payloads of the commands that have one. dispatch has checked f->len ==
@@ -421,9 +423,9 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
                 send_nack(a, f, NackCode::kNotArmed);
                 return;
             }
-            NackCode code;
-            if (!start_trajectory(a, m, &code)) {
-                send_nack(a, f, code);
+            const uint8_t code = start_trajectory(a, m);
+            if (code != 0) {
+                send_nack(a, f, (NackCode)code);
                 return;
             }
             break;
