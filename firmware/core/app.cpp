@@ -13,19 +13,32 @@ namespace {
 
 using params::ParamId;
 
+// The compiler may assume cond (no side effects) from here on: GCC and Clang drop the checks it
+// makes no-ops; other compilers ignore it.
+#if defined(__GNUC__)
+#define FD_ASSUME(cond)               \
+    do {                              \
+        if (!(cond)) {                \
+            __builtin_unreachable();  \
+        }                             \
+    } while (0)
+#else
+#define FD_ASSUME(cond) ((void)0)
+#endif
+
 // A parameter's value by id, the table index resolved at compile time (params::index_of is
-// constexpr): a direct load instead of a lookup call per use.
+// constexpr): a direct load instead of a lookup call per use. The value is within its table
+// range (params_set and params_load store no other, params_defaults the defaults), and the
+// compiler is told so: the checks and clamps that range makes no-ops fold away (-92 B on the
+// AVR: odometry_config's geometry checks, the mode and supply clamps, ...).
 template <ParamId kId>
 int32_t P(const App* a) {
     constexpr int16_t kIndex = params::index_of((uint8_t)kId);
     static_assert(kIndex >= 0, "unknown parameter id");
-    return a->params.values[kIndex];
+    const int32_t v = a->params.values[kIndex];
+    FD_ASSUME(v >= params::kTable[kIndex].min && v <= params::kTable[kIndex].max);
+    return v;
 }
-
-// duty/255 or gain per duty/255 -> Q15 duty units
-int32_t duty255_to_q15(int32_t v) { return fx_clamp((v * 32768 + 127) / 255, -32767, 32767); }
-// milli (duty/255 per mm/s) -> duty_q15 per mm/s in Q8: v / 1000 * 32768 / 255 * 256
-int32_t milli_duty_to_q8(int32_t v) { return fx_muldiv(v, 8388608, 255000); }
 
 // Telemetry conversions. Each equals the plain form in its comment for every argument
 // (tests/core/test_telemetry_conv.py runs both on the host: exhaustively where the argument has
@@ -80,6 +93,11 @@ uint16_t q13_to_milli(int16_t f) {
 // conversion would wrap: 65,536 errors would read 0).
 uint8_t sat8(uint32_t v) { return v > 255U ? 255U : (uint8_t)v; }
 uint16_t sat16u(uint32_t v) { return v > 0xFFFFU ? (uint16_t)0xFFFFU : (uint16_t)v; }
+
+// ms -> ticks, rounded up (the product wraps modulo 2^32): out of line, two callers.
+__attribute__((noinline)) uint32_t ms_to_ticks(uint32_t ms) {
+    return (ms * kLoopRateHz + 999U) / 1000U;
+}
 
 __attribute__((noinline)) void send_ack(App* a, const LinkFrame* f) {
     proto::Ack m;
@@ -154,12 +172,23 @@ void send_param_value(App* a, uint8_t id) {
     // (params_info's copy through the stack, inlined here, cost ~90 B).
     const int16_t idx = params_index(id);
     const params::ParamInfo* row = params_row((uint8_t)idx);
+    // min, max, default: consecutive in the row and in the message, one 12-byte copy (the three
+    // 32-bit reads kept fd_pgm_read_i32 out of line for every PROGMEM reader: -86 B in all).
+    static_assert(offsetof(params::ParamInfo, max) == offsetof(params::ParamInfo, min) + 4 &&
+                      offsetof(params::ParamInfo, def) == offsetof(params::ParamInfo, min) + 8 &&
+                      offsetof(proto::ParamValue, max_value) ==
+                          offsetof(proto::ParamValue, min_value) + 4 &&
+                      offsetof(proto::ParamValue, default_value) ==
+                          offsetof(proto::ParamValue, min_value) + 8,
+                  "min, max, default are consecutive");
     proto::ParamValue m;
     m.id = id;
     m.value = a->params.values[idx];
-    m.min_value = fd_pgm_read_i32(&row->min);
-    m.max_value = fd_pgm_read_i32(&row->max);
-    m.default_value = fd_pgm_read_i32(&row->def);
+    const uint8_t* src = reinterpret_cast<const uint8_t*>(&row->min);
+    uint8_t* dst = reinterpret_cast<uint8_t*>(&m.min_value);
+    for (uint8_t i = 0; i < 12; ++i) {
+        dst[i] = fd_pgm_read_u8(src + i);
+    }
     a->link.send_msg(m);
 }
 
@@ -216,12 +245,16 @@ __attribute__((noinline)) void send_telemetry(App* a) {
     a->link.send_msg(m);
 }
 
-__attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTrajectory& m,
-                                                   proto::NackCode* code) {
-    *code = proto::NackCode::kOutOfRange;
+// 0 when started, else the NackCode of the refusal (no code is 0; returned, not stored through
+// a pointer into the caller's frame).
+static_assert((uint8_t)proto::NackCode::kOutOfRange != 0 && (uint8_t)proto::NackCode::kBadEnum != 0,
+              "NackCodes are nonzero");
+__attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTrajectory& m) {
+    FD_OPAQUE(a);  // field access through the pointer (ldd/std), not lds/sts: -48 B on the AVR
+    constexpr uint8_t kOutOfRange = (uint8_t)proto::NackCode::kOutOfRange;
     if (m.speed_mm_s < -2000 || m.speed_mm_s > 2000 || m.direction < -1 || m.direction > 1 ||
         m.offset_heading_mrad < -3142 || m.offset_heading_mrad > 3142) {
-        return 0;
+        return kOutOfRange;
     }
     // The path's origin: the current pose shifted by the offset, given in the robot frame.
     const uint32_t th = a->odo.theta_b32;
@@ -246,7 +279,7 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
             if (!traj_start_circle(&a->traj, x0, y0, th0, m.radius_mm, m.speed_mm_s,
                                    (int8_t)(!eight && m.direction < 0 ? -1 : 1), m.laps,
                                    kLoopRateHz)) {
-                return 0;
+                return kOutOfRange;
             }
             if (eight) {
                 a->traj.kind = kTrajEight;
@@ -257,33 +290,73 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
             traj_start_twist(&a->traj);
             break;
         default:
-            *code = proto::NackCode::kBadEnum;
-            return 0;
+            return (uint8_t)proto::NackCode::kBadEnum;
     }
     controller_clear_integrators(&a->ctrl);
-    a->traj_end_tick =
-        m.duration_ms ? a->ticks + (m.duration_ms * kLoopRateHz + 999U) / 1000U : 0;
+    a->traj_end_tick = m.duration_ms ? a->ticks + ms_to_ticks(m.duration_ms) : 0;
     a->traj_state = (uint8_t)proto::TrajectoryState::kRunning;
-    return 1;
+    return 0;
 }
 
-// The frame's payload as message T. dispatch has checked f->len == payload_size(msg_id), which
-// is T::kSize (static_assert), so the decode cannot fail: one copy, no BadLength branch per case.
+// The payloads of the commands that have one. dispatch has checked f->len ==
+// payload_size(msg_id), which is the member's kSize (static_asserts), and copies the frame's
+// payload into it once for every case (one copy call instead of one per case: -44 B on the AVR).
+union CommandPayload {
+    proto::SetMode set_mode;
+    proto::StartTrajectory start;
+    proto::Twist twist;
+    proto::ParamGet param_get;
+    proto::ParamSet param_set;
+};
+
 template <class T>
-T payload_as(const LinkFrame* f) {
-    static_assert(proto::payload_size(T::kId) == T::kSize, "generated sizes disagree");
-    T m;
-    proto::detail::copy(reinterpret_cast<uint8_t*>(&m), f->payload, T::kSize);
-    return m;
+constexpr bool payload_matches() {
+    return proto::payload_size(T::kId) == T::kSize;
 }
+static_assert(payload_matches<proto::SetMode>() && payload_matches<proto::StartTrajectory>() &&
+                  payload_matches<proto::Twist>() && payload_matches<proto::ParamGet>() &&
+                  payload_matches<proto::ParamSet>(),
+              "generated sizes disagree");
+
+// Every command's payload fits the union (the copy takes f->len bytes).
+constexpr bool payloads_fit(uint8_t id) {
+    return id >= 0x40 ||
+           ((proto::payload_size(id) == proto::kUnknownSize ||
+             proto::payload_size(id) <= sizeof(CommandPayload)) &&
+            payloads_fit((uint8_t)(id + 1)));
+}
+static_assert(payloads_fit(0x02), "a command payload is larger than CommandPayload");
+
+// The payload sizes of the command ids 0x02 .. 0x24 (kUnknownSize: none), from the generated
+// payload_size at compile time: a PROGMEM byte an id instead of its compare tree (-16 B).
+constexpr uint8_t kCmdFirst = 0x02;
+constexpr uint8_t kCmdCount = 0x25 - kCmdFirst;
+struct CmdSizes {
+    uint8_t n[kCmdCount];
+};
+constexpr CmdSizes cmd_sizes() {
+    CmdSizes s{};
+    for (uint8_t i = 0; i < kCmdCount; ++i) {
+        s.n[i] = proto::payload_size((uint8_t)(kCmdFirst + i));
+    }
+    return s;
+}
+constexpr CmdSizes kCmdSizes FD_PROGMEM = cmd_sizes();
+// The ids past the table up to 0x3F are no commands.
+constexpr bool no_cmd_after_table(uint8_t id) {
+    return id >= 0x40 || (proto::payload_size(id) == proto::kUnknownSize &&
+                          no_cmd_after_table((uint8_t)(id + 1)));
+}
+static_assert(no_cmd_after_table(kCmdFirst + kCmdCount), "a command id past kCmdSizes");
 
 __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
     using proto::MsgId;
     using proto::NackCode;
-    const uint8_t expected = proto::payload_size(f->msg_id);
+    const uint8_t cmd = (uint8_t)(f->msg_id - kCmdFirst);
+    const uint8_t expected =
+        cmd < kCmdCount ? fd_pgm_read_u8(&kCmdSizes.n[cmd]) : proto::kUnknownSize;
     const MsgId id = (MsgId)f->msg_id;
-    const bool known_cmd = expected != proto::kUnknownSize && f->msg_id >= 0x02 && f->msg_id < 0x40;
-    if (!known_cmd) {
+    if (expected == proto::kUnknownSize) {
         send_nack(a, f, NackCode::kUnknownMessage);
         return;
     }
@@ -301,6 +374,8 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
         send_nack(a, f, NackCode::kBusy);
         return;
     }
+    CommandPayload p;
+    proto::detail::copy(reinterpret_cast<uint8_t*>(&p), f->payload, f->len);
     // ARM, DISARM and CLEAR_FAULT refused by the safety state machine share one NACK site.
     uint8_t bad_state = 0;
     switch (id) {
@@ -332,7 +407,7 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             }
             break;
         case MsgId::kSetMode: {
-            const proto::SetMode m = payload_as<proto::SetMode>(f);
+            const proto::SetMode& m = p.set_mode;
             if (m.controller > kCtrlHybrid || m.inner > kInnerFlc) {
                 send_nack(a, f, NackCode::kBadEnum);
                 return;
@@ -343,14 +418,14 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             break;
         }
         case MsgId::kStartTrajectory: {
-            const proto::StartTrajectory m = payload_as<proto::StartTrajectory>(f);
+            const proto::StartTrajectory& m = p.start;
             if (!safety_motors_enabled(&a->safety)) {
                 send_nack(a, f, NackCode::kNotArmed);
                 return;
             }
-            NackCode code;
-            if (!start_trajectory(a, m, &code)) {
-                send_nack(a, f, code);
+            const uint8_t code = start_trajectory(a, m);
+            if (code != 0) {
+                send_nack(a, f, (NackCode)code);
                 return;
             }
             break;
@@ -363,7 +438,7 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             a->traj_end_tick = 0;
             break;
         case MsgId::kTwist: {
-            const proto::Twist m = payload_as<proto::Twist>(f);
+            const proto::Twist& m = p.twist;
             if (!safety_motors_enabled(&a->safety)) {
                 send_nack(a, f, NackCode::kNotArmed);
                 return;
@@ -383,7 +458,7 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             break;
         }
         case MsgId::kParamGet: {
-            const proto::ParamGet m = payload_as<proto::ParamGet>(f);
+            const proto::ParamGet& m = p.param_get;
             if (params_index(m.id) < 0) {
                 send_nack(a, f, NackCode::kBadParamId);
                 return;
@@ -392,7 +467,7 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             return;  // answered by PARAM_VALUE
         }
         case MsgId::kParamSet: {
-            const proto::ParamSet m = payload_as<proto::ParamSet>(f);
+            const proto::ParamSet& m = p.param_set;
             // The id is checked once here (params_get would look it up again).
             const int16_t idx = params_index(m.id);
             if (idx < 0) {
@@ -472,26 +547,44 @@ namespace {
 
 // Parameter -> configuration field conversions, one PROGMEM row per field and one loop
 // (instead of per-field code: each lds/convert/clamp/sts sequence cost 60-80 B on the AVR).
+// Every row is clamp(fx_muldiv(v, mul, div), lo, hi): round(v mul / div) half away from zero,
+// a (mul, div) pair per kind, instead of a code path per kind (-72 B on the AVR). Each equals
+// the conversion it replaced for every v whose result fits 31 bits (all parameter values):
+//   clamp(v, a, b) * 1024 and traj_mrad_s_to_q15(clamp(v, a, b)): monotonic, so the clamp
+//     moves to the result, with the bounds converted (a * 1024, b * 1024, ...);
+//   (v * 4096 + 500) / 1000, (v * 256 + 500) / 1000, (v * 32768 + 127) / 255 (then +-32767):
+//     the same floor for v >= 0; for v < 0 both results are <= 0, which the rows' lo = 0 makes
+//     0 (the duty rows' [0, 32767] also covers the former +-32767 clamp).
 enum ConvKind : uint8_t {
-    kCvRaw = 0,      // clamp(v)
-    kCvX1024,        // clamp(v) * 1024 (mm -> mm Q10)
-    kCvMradQ15,      // traj_mrad_s_to_q15(clamp(v)) (mrad -> rad Q15)
-    kCvMilliQ12,     // clamp(round(v * 4096 / 1000)) (milli -> Q12)
-    kCvMilliQ8,      // clamp(round(v * 256 / 1000)) (milli -> Q8)
-    kCvDuty255,      // clamp(duty255_to_q15(v)) (duty/255 -> Q15 duty)
-    kCvMilliDutyQ8,  // clamp(milli_duty_to_q8(v))
+    kCvRaw = 0,      // v
+    kCvX1024,        // v * 1024 (mm -> mm Q10)
+    kCvMradQ15,      // v * 32768 / 1000, traj_mrad_s_to_q15 (mrad -> rad Q15)
+    kCvMilliQ12,     // v * 4096 / 1000 (milli -> Q12)
+    kCvMilliQ8,      // v * 256 / 1000 (milli -> Q8)
+    kCvDuty255,      // v * 32768 / 255 (duty/255 -> Q15 duty)
+    kCvMilliDutyQ8,  // v / 1000 * 32768 / 255 * 256 (milli duty/255 per mm/s -> Q15 duty Q8)
 };
 
-// The clamp ranges, shared by the rows (10 distinct pairs for 17 rows: 8 B each once instead
-// of per row, -39 B of table).
+struct ConvScale {
+    int32_t mul;
+    int32_t div;
+};
+
+constexpr ConvScale kConvScale[] FD_PROGMEM = {
+    {1, 1}, {1024, 1}, {32768, 1000}, {4096, 1000}, {256, 1000}, {32768, 255}, {8388608, 255000},
+};
+static_assert(sizeof kConvScale / sizeof kConvScale[0] == kCvMilliDutyQ8 + 1, "one row a kind");
+
+// The clamp ranges of the results, shared by the rows (10 distinct pairs for 17 rows: 8 B each
+// once instead of per row, -39 B of table).
 enum ConvRange : uint8_t {
     kRg0To32767 = 0,
     kRg0To65535,
-    kRg1To100000,
-    kRg0To8000,
-    kRg0To1000000,
-    kRg0To4000,
-    kRg0To100000,
+    kRgMm1To100000,     // [1, 100000] mm, in mm Q10
+    kRgMrad0To8000,     // [0, 8000] mrad, in rad Q15
+    kRgMrad0To1000000,  // [0, 1000000] mrad, in rad Q15
+    kRgMm0To4000,       // [0, 4000] mm, in mm Q10
+    kRgMm0To100000,     // [0, 100000] mm, in mm Q10
     kRgAll,
     kRg0To65536,
     kRg0To4096,
@@ -503,8 +596,16 @@ struct ConvBounds {
 };
 
 const ConvBounds kConvBounds[] FD_PROGMEM = {
-    {0, 32767}, {0, 65535}, {1, 100000}, {0, 8000},     {0, 1000000},
-    {0, 4000},  {0, 100000}, {INT32_MIN, INT32_MAX}, {0, INT32_C(1) << 16}, {0, 4096},
+    {0, 32767},
+    {0, 65535},
+    {1 * 1024, INT32_C(100000) * 1024},
+    {0, INT32_C(8000) * 32768 / 1000},  // exact: 262144
+    {0, INT32_C(1000000) / 1000 * 32768},
+    {0, INT32_C(4000) * 1024},
+    {0, INT32_C(100000) * 1024},
+    {INT32_MIN, INT32_MAX},
+    {0, INT32_C(1) << 16},
+    {0, 4096},
 };
 static_assert(sizeof kConvBounds / sizeof kConvBounds[0] == kRg0To4096 + 1, "one row a range");
 
@@ -522,19 +623,19 @@ constexpr uint8_t pidx(ParamId id) { return (uint8_t)params::index_of((uint8_t)i
 
 static_assert(sizeof(ControllerConfig) < 256, "ParamConv offsets are 8 bits");
 
-const ParamConv kConv[] FD_PROGMEM = {
+constexpr ParamConv kConv[] FD_PROGMEM = {
     // Base gains up to 8.0 (parameter range): the scheduled product (factor <= 2) is clamped
     // by the PID to its k_max (16.0).
     FD_CONV(kKpBase, kCvMilliQ12, kp_base_q12, kRg0To32767),
     FD_CONV(kKiBase, kCvMilliQ12, ki_base_q12, kRg0To32767),
     FD_CONV(kKdBase, kCvMilliQ12, kd_base_q12, kRg0To32767),
     FD_CONV(kKxAlong, kCvMilliQ12, kx_q12, kRg0To65535),
-    FD_CONV(kEMax, kCvX1024, e_max_mm_q10, kRg1To100000),
-    FD_CONV(kEdotMax, kCvX1024, de_max_mm_s_q10, kRg1To100000),
-    FD_CONV(kOmegaMax, kCvMradQ15, omega_max_q15, kRg0To8000),
-    FD_CONV(kOmegaRateMax, kCvMradQ15, domega_max_q15, kRg0To1000000),  // per s; per tick below
-    FD_CONV(kVMax, kCvX1024, v_max_mm_s_q10, kRg0To4000),
-    FD_CONV(kAccelMax, kCvX1024, dv_max_mm_s_q10, kRg0To100000),  // per s; per tick below
+    FD_CONV(kEMax, kCvX1024, e_max_mm_q10, kRgMm1To100000),
+    FD_CONV(kEdotMax, kCvX1024, de_max_mm_s_q10, kRgMm1To100000),
+    FD_CONV(kOmegaMax, kCvMradQ15, omega_max_q15, kRgMrad0To8000),
+    FD_CONV(kOmegaRateMax, kCvMradQ15, domega_max_q15, kRgMrad0To1000000),  // per tick below
+    FD_CONV(kVMax, kCvX1024, v_max_mm_s_q10, kRgMm0To4000),
+    FD_CONV(kAccelMax, kCvX1024, dv_max_mm_s_q10, kRgMm0To100000),  // per s; per tick below
     FD_CONV(kAlphaE, kCvRaw, alpha_mm_per_rad, kRgAll),
     FD_CONV(kPwmLimit, kCvDuty255, wheel.duty_max_q15, kRg0To32767),
     FD_CONV(kFfDeadband, kCvDuty255, wheel.deadband_q15, kRg0To32767),  // <= duty_max below
@@ -546,32 +647,27 @@ const ParamConv kConv[] FD_PROGMEM = {
 
 #undef FD_CONV
 
+// Every parameter value converts without overflow: |max * mul / div| < 2^31 (min >= 0).
+constexpr bool conv_fits(uint8_t i) {
+    return i >= sizeof kConv / sizeof kConv[0] ||
+           (params::kTable[kConv[i].index].min >= 0 &&
+            (int64_t)params::kTable[kConv[i].index].max * kConvScale[kConv[i].kind].mul /
+                    kConvScale[kConv[i].kind].div <= INT32_MAX &&
+            conv_fits(i + 1));
+}
+static_assert(conv_fits(0), "a parameter's range overflows its conversion");
+
 int32_t convert(const ParamConv* row, int32_t v) {
-    const uint8_t kind = fd_pgm_read_u8(&row->kind);
+    const ConvScale* k = &kConvScale[fd_pgm_read_u8(&row->kind)];
     const ConvBounds* b = &kConvBounds[fd_pgm_read_u8(&row->range)];
-    const int32_t lo = fd_pgm_read_i32(&b->lo);
-    const int32_t hi = fd_pgm_read_i32(&b->hi);
-    switch (kind) {
-        case kCvX1024:
-            return fx_clamp(v, lo, hi) * 1024;
-        case kCvMradQ15:
-            return traj_mrad_s_to_q15(fx_clamp(v, lo, hi));
-        case kCvMilliQ12:
-            v = (v * 4096 + 500) / 1000;
-            break;
-        case kCvMilliQ8:
-            v = (v * 256 + 500) / 1000;
-            break;
-        case kCvDuty255:
-            v = duty255_to_q15(v);
-            break;
-        case kCvMilliDutyQ8:
-            v = milli_duty_to_q8(v);
-            break;
-        default:
-            break;
-    }
-    return fx_clamp(v, lo, hi);
+    v = fx_muldiv(v, fd_pgm_read_i32(&k->mul), fd_pgm_read_i32(&k->div));
+    return fx_clamp(v, fd_pgm_read_i32(&b->lo), fd_pgm_read_i32(&b->hi));
+}
+
+// Per s -> per tick, at least 1 (the rate limiters need a step): out of line, two callers.
+__attribute__((noinline)) int32_t per_tick(int32_t v) {
+    const int32_t d = v / kLoopRateHz;
+    return d < 1 ? 1 : d;
 }
 
 // The outer loop and wheel configuration from the parameters (every ControllerConfig field).
@@ -585,18 +681,14 @@ void controller_configure(App* a) {
     }
     c->e_norm_k = fx_norm_k(c->e_max_mm_q10);
     c->de_norm_k = fx_norm_k(c->de_max_mm_s_q10);
-    if (P<ParamId::kOmegaRateMax>(a) <= 0) {
-        c->domega_max_q15 = INT32_C(1) << 30;  // 0 = no rate limit
-    } else {
-        const int32_t dw = c->domega_max_q15 / kLoopRateHz;
-        c->domega_max_q15 = dw < 1 ? 1 : dw;
-    }
-    const int32_t dv = c->dv_max_mm_s_q10 / kLoopRateHz;
-    c->dv_max_mm_s_q10 = dv < 1 ? 1 : dv;
+    // 0 = no rate limit
+    c->domega_max_q15 = P<ParamId::kOmegaRateMax>(a) <= 0 ? INT32_C(1) << 30
+                                                          : per_tick(c->domega_max_q15);
+    c->dv_max_mm_s_q10 = per_tick(c->dv_max_mm_s_q10);
     c->half_base_mm_q4 = fx_clamp(a->odo_cfg.wheelbase_mm_q10 >> 7, 1, 8191);
     const uint8_t mode = (uint8_t)P<ParamId::kControllerMode>(a);
     c->mode = mode <= (uint8_t)kCtrlHybrid ? mode : (uint8_t)kCtrlPid;
-    pid_config(&c->outer, traj_mrad_s_to_q15(fx_clamp(P<ParamId::kIMax>(a), 0, 10000)),
+    pid_config(&c->outer, traj_mrad_s_to_q15(fx_clampi(P<ParamId::kIMax>(a), 0, 10000)),
                c->omega_max_q15, (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz, 12, 32768);
     WheelConfig* w = &c->wheel;
     w->deadband_q15 = fx_clamp(w->deadband_q15, 0, w->duty_max_q15);
@@ -610,6 +702,12 @@ void controller_configure(App* a) {
     }
     // duty_q15 per volt Q12, in Q8: 32768 / V_supply / 4096 * 256 = 2048000 / supply_mv
     w->flc_k_q8 = (int32_t)(INT32_C(2048000) / mv);
+}
+
+// A wheel's rpm factor from the diameter and its correction (ppm off 1e6), out of line: the
+// left and right copies inlined cost 42 B more on the AVR.
+__attribute__((noinline)) int32_t rpm_factor(int32_t diam, int32_t corr) {
+    return wheel_rpm_factor(fx_muldiv(diam, 1000000 + corr, 1000000));
 }
 
 }  // namespace
@@ -627,15 +725,12 @@ uint8_t app_apply_params(App* a) {
     }
     controller_configure(a);
     ControllerConfig* c = &a->ctrl_cfg;
-    c->rpm_q4_per_mm_s_q16_l =
-        wheel_rpm_factor(fx_muldiv(diam, 1000000 + cl, 1000000));
-    c->rpm_q4_per_mm_s_q16_r =
-        wheel_rpm_factor(fx_muldiv(diam, 1000000 + cr, 1000000));
+    c->rpm_q4_per_mm_s_q16_l = rpm_factor(diam, cl);
+    c->rpm_q4_per_mm_s_q16_r = rpm_factor(diam, cr);
     traj_config_twist(&a->traj, (uint16_t)P<ParamId::kTwistTimeout>(a), P<ParamId::kAccelMax>(a),
                       P<ParamId::kOmegaRateMax>(a) > 0 ? P<ParamId::kOmegaRateMax>(a) : 1000000,
                       kLoopRateHz);
-    a->host_timeout_ticks =
-        (uint16_t)(((uint32_t)P<ParamId::kHostTimeout>(a) * kLoopRateHz + 999U) / 1000U);
+    a->host_timeout_ticks = (uint16_t)ms_to_ticks((uint32_t)P<ParamId::kHostTimeout>(a));
     return 1;
 }
 
@@ -648,12 +743,12 @@ void app_init(App* a, const AppInit* init) {
     traj_reset(&a->traj);
     odometry_reset(&a->odo);
     controller_reset(&a->ctrl);
-    a->ref = traj_step(&a->traj);
-    a->traj.ticks = 0;
-    // ticks ... build_flags (the App's tail) to 0 in one loop (a store per field cost ~80 B):
-    // traj_state kIdle, host_timeout_ticks until app_apply_params below sets it.
+    // ref ... build_flags (the App's tail, app.h declares them last) to 0 in one loop (a store
+    // per field cost ~80 B): ref as traj_step gives it for no trajectory (all 0, no pose; the
+    // former traj_step call here cost 30 B), traj_state kIdle, host_timeout_ticks until
+    // app_apply_params below sets it.
     static_assert((uint8_t)proto::TrajectoryState::kIdle == 0, "kIdle is 0");
-    uint8_t* const tail = reinterpret_cast<uint8_t*>(&a->ticks);
+    uint8_t* const tail = reinterpret_cast<uint8_t*>(&a->ref);
     fx_zero(tail, (uint16_t)(reinterpret_cast<uint8_t*>(a + 1) - tail));
     a->reset_cause = init ? init->reset_cause : 0;
     a->build_flags = init ? init->build_flags : 0;

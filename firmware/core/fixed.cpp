@@ -211,6 +211,183 @@ __attribute__((naked, noinline)) int32_t fx_mul16_q13(int16_t a, int16_t b) {
 int32_t fx_mul16_q13(int16_t a, int16_t b) { return fx_asr(fx_mul16(a, b) + 4096, 13); }
 #endif
 
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// The value of the C form below, as one register-only block: both products by AVR200's
+// shift-add (32 steps, ~520 cycles each), n += floor(d / 2), then a restoring division of the
+// 64-bit n by the 64-bit d (64 steps, ~2,150 cycles, fewer when n's top bytes are 0; d = 0
+// gives all ones, as the C form): 1,400 to 3,600 cycles a call (gcc's code for the C form:
+// 4,200 typically, 6,400 at worst) in ~300 B instead of 1,100 (gcc keeps few of the C form's
+// 64-bit values in registers). N =
+// r9:r2 (the dividend, then the quotient), R = r17:r10 (remainder), D = r31:r30:r27:r26:r25:r22;
+// the multiply takes r21:r18 times r25:r22 into r31:r30:r27:r26:r25:r22 and counts in r1
+// (zero again at its end); ovf waits on the stack and the block stores *ovf itself (a C store
+// after the block made gcc keep the pointer in a stack frame, 10 B more).
+// tests/firmware/test_fixed_avr.py checks it in simavr against the exact value.
+uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t* ovf) {
+    register uint32_t q asm("r22") = n1;
+    register uint32_t b asm("r18") = n2;
+    register uint32_t c asm("r14") = d1;
+    register uint32_t d asm("r10") = d2;
+    register uint8_t* o asm("r8") = ovf;
+    __asm__ volatile(
+        "push r8\n\t"         // ovf, for the end
+        "push r9\n\t"
+        "rcall 1f\n\t"        // N = n1 n2
+        "movw r2, r22\n\t"
+        "movw r4, r24\n\t"
+        "movw r6, r26\n\t"
+        "movw r8, r30\n\t"
+        "movw r18, r14\n\t"
+        "movw r20, r16\n\t"
+        "movw r22, r10\n\t"
+        "movw r24, r12\n\t"
+        "rcall 1f\n\t"        // D = d1 d2
+        "movw r10, r22\n\t"   // N += D >> 1 (R as the scratch)
+        "movw r12, r24\n\t"
+        "movw r14, r26\n\t"
+        "movw r16, r30\n\t"
+        "lsr  r17\n\t"
+        "ror  r16\n\t"
+        "ror  r15\n\t"
+        "ror  r14\n\t"
+        "ror  r13\n\t"
+        "ror  r12\n\t"
+        "ror  r11\n\t"
+        "ror  r10\n\t"
+        "add  r2, r10\n\t"
+        "adc  r3, r11\n\t"
+        "adc  r4, r12\n\t"
+        "adc  r5, r13\n\t"
+        "adc  r6, r14\n\t"
+        "adc  r7, r15\n\t"
+        "adc  r8, r16\n\t"
+        "adc  r9, r17\n\t"    // the 64-bit sum wraps, as the C form's
+        "clr  r10\n\t"        // R = 0
+        "clr  r11\n\t"
+        "movw r12, r10\n\t"
+        "movw r14, r10\n\t"
+        "movw r16, r10\n\t"
+        "ldi  r18, 64\n\t"
+        // D != 0: while N's top byte is 0, eight steps shift in zeros (R stays 0 < D, eight
+        // zero quotient bits): byte moves instead (n < 2^32 skips half the loop, ~1,000 cycles)
+        "mov  r19, r22\n\t"
+        "or   r19, r23\n\t"
+        "or   r19, r24\n\t"
+        "or   r19, r25\n\t"
+        "or   r19, r26\n\t"
+        "or   r19, r27\n\t"
+        "or   r19, r30\n\t"
+        "or   r19, r31\n\t"
+        "breq 2f\n\t"
+        "7:\n\t"
+        "tst  r9\n\t"
+        "brne 2f\n\t"
+        "mov  r9, r8\n\t"
+        "mov  r8, r7\n\t"
+        "mov  r7, r6\n\t"
+        "mov  r6, r5\n\t"
+        "mov  r5, r4\n\t"
+        "mov  r4, r3\n\t"
+        "mov  r3, r2\n\t"
+        "clr  r2\n\t"
+        "subi r18, 8\n\t"
+        "brne 7b\n\t"
+        "rjmp 8f\n\t"         // n = 0: the quotient is 0 (N)
+        "2:\n\t"
+        "lsl  r2\n\t"         // R:N <<= 1
+        "rol  r3\n\t"
+        "rol  r4\n\t"
+        "rol  r5\n\t"
+        "rol  r6\n\t"
+        "rol  r7\n\t"
+        "rol  r8\n\t"
+        "rol  r9\n\t"
+        "rol  r10\n\t"
+        "rol  r11\n\t"
+        "rol  r12\n\t"
+        "rol  r13\n\t"
+        "rol  r14\n\t"
+        "rol  r15\n\t"
+        "rol  r16\n\t"
+        "rol  r17\n\t"
+        "brcs 3f\n\t"         // 2R + bit >= 2^64 > D: subtract (mod 2^64 the true value)
+        "cp   r10, r22\n\t"
+        "cpc  r11, r23\n\t"
+        "cpc  r12, r24\n\t"
+        "cpc  r13, r25\n\t"
+        "cpc  r14, r26\n\t"
+        "cpc  r15, r27\n\t"
+        "cpc  r16, r30\n\t"
+        "cpc  r17, r31\n\t"
+        "brcs 4f\n\t"         // R < D
+        "3:\n\t"
+        "sub  r10, r22\n\t"
+        "sbc  r11, r23\n\t"
+        "sbc  r12, r24\n\t"
+        "sbc  r13, r25\n\t"
+        "sbc  r14, r26\n\t"
+        "sbc  r15, r27\n\t"
+        "sbc  r16, r30\n\t"
+        "sbc  r17, r31\n\t"
+        "inc  r2\n\t"         // quotient bit (bit 0 is 0 after the shift)
+        "4:\n\t"
+        "dec  r18\n\t"
+        "brne 2b\n\t"
+        "8:\n\t"
+        "movw r22, r2\n\t"    // the low word of the quotient
+        "movw r24, r4\n\t"
+        "pop  r31\n\t"        // Z = ovf
+        "pop  r30\n\t"
+        "sbiw r30, 0\n\t"
+        "breq 9f\n\t"
+        "mov  r26, r6\n\t"    // *ovf = 1 when q_hi bytes | bit 31 != 0, else 0
+        "or   r26, r7\n\t"
+        "or   r26, r8\n\t"
+        "or   r26, r9\n\t"
+        "mov  r27, r25\n\t"
+        "andi r27, 0x80\n\t"
+        "or   r26, r27\n\t"
+        "cpse r26, r1\n\t"
+        "ldi  r26, 1\n\t"
+        "st   Z, r26\n\t"
+        "rjmp 9f\n\t"
+        // r31:r30:r27:r26:r25:r22 = r21:r18 * r25:r22 (AVR200 mpy32u: the multiplier shifts
+        // out of the low word as the product's low half shifts in)
+        "1:\n\t"
+        "ldi  r30, 32\n\t"
+        "mov  r1, r30\n\t"
+        "clr  r26\n\t"
+        "clr  r27\n\t"
+        "movw r30, r26\n\t"
+        "lsr  r25\n\t"
+        "ror  r24\n\t"
+        "ror  r23\n\t"
+        "ror  r22\n\t"
+        "5:\n\t"
+        "brcc 6f\n\t"
+        "add  r26, r18\n\t"
+        "adc  r27, r19\n\t"
+        "adc  r30, r20\n\t"
+        "adc  r31, r21\n\t"
+        "6:\n\t"
+        "ror  r31\n\t"
+        "ror  r30\n\t"
+        "ror  r27\n\t"
+        "ror  r26\n\t"
+        "ror  r25\n\t"
+        "ror  r24\n\t"
+        "ror  r23\n\t"
+        "ror  r22\n\t"
+        "dec  r1\n\t"
+        "brne 5b\n\t"
+        "ret\n\t"
+        "9:\n\t"
+        : "+r"(q), "+r"(b), "+r"(c), "+r"(d), "+r"(o)
+        :
+        : "r2", "r3", "r4", "r5", "r6", "r7", "r26", "r27", "r30", "r31", "memory");
+    return q;
+}
+#else
 namespace {
 
 struct U64 {
@@ -236,8 +413,6 @@ U64 umul32(uint32_t a, uint32_t b) {
     return r;
 }
 
-uint32_t uabs(int32_t v) { return v < 0 ? 0U - (uint32_t)v : (uint32_t)v; }
-
 }  // namespace
 
 uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t* ovf) {
@@ -250,12 +425,8 @@ uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t*
     n.lo = lo;
     // floor(n / d) by long division in base 2^32: the high quotient word is n.hi / d when d fits
     // 32 bits (0 when it does not: d > n.hi), the remainder then takes the 32 bits of n.lo one
-    // at a time. The former loop over all 64 bits took ~13,500 cycles on the AVR (a PARAM_SET
-    // re-derives a dozen factors: the loop stalled ~9 ms); this is ~4,500 with the products
-    // (~2,400 in the 32-step loop, measured in simavr), less when n and d fit 32 bits. Two
-    // loops on purpose: with a 32-bit divisor the remainder fits 32 bits and the loop is about
-    // twice as fast as the 64-bit one, which one loop for both cases would use (7,400 cycles a
-    // call, -112 B, measured).
+    // at a time. Two loops on purpose: with a 32-bit divisor the remainder fits 32 bits and the
+    // loop is about twice as fast as the 64-bit one. (The AVR build uses the assembly above.)
     uint32_t q_hi = 0;
     uint32_t q_lo = 0;
     if (d.hi == 0) {
@@ -301,11 +472,85 @@ uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t*
     }
     return q_lo;
 }
+#endif
+
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// The value of the C form below: the sign (bit 7 of the top bytes' xor) in r2, |a|, |b|, |c|
+// in place, d2 = 1 and no overflow flag, fx_umuldiv (which keeps r2), the quotient negated for
+// a negative sign. gcc's code for the C form moved the arguments through r4..r11 and saved 15
+// registers one by one (164 B; this is 140 B). avr-gcc ABI: a = r25:r22, b = r21:r18, c =
+// r17:r14, result r25:r22. tests/firmware/test_fixed_avr.py checks it in simavr.
+int32_t fx_muldiv(int32_t a, int32_t b, int32_t c) {
+    register int32_t ra asm("r22") = a;
+    register int32_t rb asm("r18") = b;
+    register int32_t rc asm("r14") = c;
+    __asm__ volatile(
+        "mov  r2, r25\n\t"
+        "eor  r2, r21\n\t"
+        "eor  r2, r17\n\t"
+        "sbrs r25, 7\n\t"
+        "rjmp 1f\n\t"
+        "com  r25\n\t"
+        "com  r24\n\t"
+        "com  r23\n\t"
+        "neg  r22\n\t"
+        "sbci r23, 0xFF\n\t"
+        "sbci r24, 0xFF\n\t"
+        "sbci r25, 0xFF\n\t"
+        "1:\n\t"
+        "sbrs r21, 7\n\t"
+        "rjmp 2f\n\t"
+        "com  r21\n\t"
+        "com  r20\n\t"
+        "com  r19\n\t"
+        "neg  r18\n\t"
+        "sbci r19, 0xFF\n\t"
+        "sbci r20, 0xFF\n\t"
+        "sbci r21, 0xFF\n\t"
+        "2:\n\t"
+        "sbrs r17, 7\n\t"
+        "rjmp 3f\n\t"
+        "com  r17\n\t"          // com sets C: the adc chain adds the 1 of -c = ~c + 1
+        "com  r16\n\t"
+        "com  r15\n\t"
+        "com  r14\n\t"
+        "adc  r14, r1\n\t"
+        "adc  r15, r1\n\t"
+        "adc  r16, r1\n\t"
+        "adc  r17, r1\n\t"
+        "3:\n\t"
+        "clr  r10\n\t"          // d2 = 1
+        "clr  r11\n\t"
+        "movw r12, r10\n\t"
+        "inc  r10\n\t"
+        "clr  r8\n\t"           // ovf = nullptr
+        "clr  r9\n\t"
+        "call %x[umuldiv]\n\t"
+        "sbrs r2, 7\n\t"
+        "rjmp 4f\n\t"
+        "com  r25\n\t"
+        "com  r24\n\t"
+        "com  r23\n\t"
+        "neg  r22\n\t"
+        "sbci r23, 0xFF\n\t"
+        "sbci r24, 0xFF\n\t"
+        "sbci r25, 0xFF\n\t"
+        "4:\n\t"
+        : "+r"(ra), "+r"(rb), "+r"(rc)
+        : [umuldiv] "i"(&fx_umuldiv)
+        : "r2", "r8", "r9", "r10", "r11", "r12", "r13", "r26", "r27", "r30", "r31");
+    return ra;
+}
+#else
+namespace {
+uint32_t uabs(int32_t v) { return v < 0 ? 0U - (uint32_t)v : (uint32_t)v; }
+}  // namespace
 
 int32_t fx_muldiv(int32_t a, int32_t b, int32_t c) {
     const bool neg = ((a < 0) != (b < 0)) != (c < 0);  // sign of a * b / c (q = 0 when a b = 0)
     const uint32_t q = fx_umuldiv(uabs(a), uabs(b), uabs(c), 1U, nullptr);
     return (int32_t)(neg ? 0U - q : q);
 }
+#endif
 
 }  // namespace fd

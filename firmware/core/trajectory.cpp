@@ -2,6 +2,8 @@
 // per-tick path is 32-bit.
 #include "trajectory.h"
 
+#include <stddef.h>
+
 #include "fixed.h"
 #include "trig.h"
 
@@ -57,28 +59,29 @@ uint8_t start_round(TrajState* t, uint8_t kind, int32_t x0, int32_t y0, uint32_t
 
 }  // namespace
 
-int32_t traj_mrad_s_to_q15(int32_t mrad_s) {
-    // rad/s Q15 = mrad/s * 32768 / 1000 = mrad/s * 32.768: split to stay in 32 bits; rounded
-    // half away from zero (symmetric).
-    if (mrad_s < 0) {
-        return -traj_mrad_s_to_q15(-mrad_s);
-    }
-    return mrad_s * 32 + ((mrad_s * 768 + 500) / 1000);
+__attribute__((noinline)) int32_t traj_mrad_s_to_q15(int32_t mrad_s) {
+    // rad/s Q15 = mrad/s * 32768 / 1000, rounded half away from zero (symmetric): the value of
+    // the former mrad_s * 32 + (mrad_s * 768 + 500) / 1000 (for |mrad_s| < 2^31 / 768, where that
+    // did not overflow), through the shared fx_muldiv instead of its own code (-120 B on the AVR;
+    // configuration and TWIST commands only). Out of line: each inlined call loads the two
+    // constant arguments (-36 B for three callers).
+    return fx_muldiv(mrad_s, 32768, 1000);
 }
 
+// The twist configuration (timeout, ramp limits) is the struct's tail and survives a reset:
+// everything before it to 0 in one fx_zero call (the former copy-out, zero-all, copy-back cost
+// ~60 B more on the AVR).
+static_assert(offsetof(TrajState, tw_dw_max) + sizeof(int32_t) == sizeof(TrajState) &&
+                  offsetof(TrajState, tw_dw_max) == offsetof(TrajState, tw_dv_max) + 4 &&
+                  offsetof(TrajState, tw_dv_max) ==
+                      (offsetof(TrajState, tw_timeout_ticks) + 2 + alignof(int32_t) - 1) /
+                          alignof(int32_t) * alignof(int32_t),
+              "tw_timeout_ticks, tw_dv_max, tw_dw_max are TrajState's last members");
+static_assert(kTrajNone == 0, "a zeroed kind is kTrajNone");
+
 void traj_reset(TrajState* t) {
-    const uint16_t timeout = t->tw_timeout_ticks;
-    const int32_t dv = t->tw_dv_max;
-    const int32_t dw = t->tw_dw_max;
-    uint8_t* p = (uint8_t*)t;
-    for (uint16_t i = 0; i < sizeof(TrajState); ++i) {
-        p[i] = 0;
-    }
-    t->kind = kTrajNone;
+    fx_zero(t, offsetof(TrajState, tw_timeout_ticks));  // kind = kTrajNone
     t->dir = 1;
-    t->tw_timeout_ticks = timeout;
-    t->tw_dv_max = dv;
-    t->tw_dw_max = dw;
 }
 
 void traj_config_twist(TrajState* t, uint16_t timeout_ms, int32_t accel_mm_s2,
@@ -87,14 +90,11 @@ void traj_config_twist(TrajState* t, uint16_t timeout_ms, int32_t accel_mm_s2,
         rate_hz = 1;
     }
     t->tw_timeout_ticks = (uint16_t)(((uint32_t)timeout_ms * rate_hz + 999U) / 1000U);
-    t->tw_dv_max = fx_muldiv(accel_mm_s2, 1024, rate_hz);
-    t->tw_dw_max = fx_muldiv(traj_mrad_s_to_q15(ang_accel_mrad_s2), 1, rate_hz);
-    if (t->tw_dv_max < 1) {
-        t->tw_dv_max = 1;
-    }
-    if (t->tw_dw_max < 1) {
-        t->tw_dw_max = 1;
-    }
+    // at least 1 per tick, clamped before the store (not stored, reloaded and stored again)
+    const int32_t dv = fx_muldiv(accel_mm_s2, 1024, rate_hz);
+    const int32_t dw = fx_muldiv(traj_mrad_s_to_q15(ang_accel_mrad_s2), 1, rate_hz);
+    t->tw_dv_max = dv < 1 ? 1 : dv;
+    t->tw_dw_max = dw < 1 ? 1 : dw;
 }
 
 void traj_start_line(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
@@ -105,11 +105,13 @@ void traj_start_line(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_
     }
     t->kind = kTrajLine;
     set_origin(t, x0_mm_q10, y0_mm_q10, theta0_b32);
-    speed_mm_s = fx_clamp(speed_mm_s, -100000, 100000);
+    // fx_clampi, not fx_clamp: inlined into the caller, whose speed is 16 bits, the clamp folds
+    speed_mm_s = fx_clampi(speed_mm_s, -100000, 100000);
     t->v_mm_s_q10 = speed_mm_s * 1024;
-    // per tick: v * 1024 / rate = whole + frac / 65536 (frac of the Q10 unit)
+    // per tick: v * 1024 / rate = whole + frac / 65536 (frac of the Q10 unit); the quotient and
+    // remainder of one division (libgcc returns both)
     const int32_t q = t->v_mm_s_q10 / (int32_t)rate_hz;
-    const int32_t rem = t->v_mm_s_q10 - q * (int32_t)rate_hz;  // sign of v
+    const int32_t rem = t->v_mm_s_q10 % (int32_t)rate_hz;  // sign of v
     if (rem < 0) {
         t->ds_mm_q10 = q - 1;
         t->ds_frac_q16 = (uint16_t)(((uint32_t)(rem + (int32_t)rate_hz) << 16) / rate_hz);
@@ -117,7 +119,7 @@ void traj_start_line(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_
         t->ds_mm_q10 = q;
         t->ds_frac_q16 = (uint16_t)(((uint32_t)rem << 16) / rate_hz);
     }
-    t->length_mm_q10 = length_mm > 0 ? fx_clamp(length_mm, 0, 2000000) * 1024 : 0;
+    t->length_mm_q10 = length_mm > 0 ? fx_clampi(length_mm, 0, 2000000) * 1024 : 0;
 }
 
 uint8_t traj_start_circle(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
