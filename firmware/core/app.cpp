@@ -41,20 +41,8 @@ int16_t q10_to_mm16(int32_t v) {
     if (h >= 512) return 32767;
     return (int16_t)fx_asr(x, 10);
 }
-// (int16_t)((trig_b32_to_rad_q15(b) * 1000 + 16384) >> 15): with s = b >> 12 = 16 t + u
-// (t = b >> 16, u = bits 12..15), trig's round((s * 6434) / 2^15) is
-// r = (t * 6434 + floor((u * 6434 + 16384) / 16)) >> 11, a 16 x 16 product; 1024 + 402 u in
-// place of that floor (1024 + floor(u * 3217 / 8)) changes r for some b but the result for none
-// (the test is exhaustive). Then (r * 1000 + 16384) >> 15 as written (|r| <= 102944), of which
-// only the low 16 bits (bits 15..30 of the sum) are kept.
-int16_t b32_to_mrad(int32_t b) {
-    int16_t t = (int16_t)(b >> 16);
-    FD_OPAQUE(t);  // a 16 x 16 product (gcc would multiply the sign-extended 32-bit value)
-    const uint8_t u = (uint8_t)((uint16_t)b >> 12);
-    const int32_t r = fx_asr((int32_t)t * 6434 + (int32_t)(1024U + (uint16_t)u * 402U), 11);
-    const uint32_t w = (uint32_t)fx_mul32x16(r, 1000) + 16384U;
-    return (int16_t)(((uint16_t)(w >> 16) << 1) | ((uint16_t)w >> 15));
-}
+// trig_b32_to_mrad (trig.cpp: on the AVR a register-only leaf; the C form there).
+int16_t b32_to_mrad(int32_t b) { return trig_b32_to_mrad(b); }
 // clamp((k * 1000 + 2048) >> 12, 0, 65535): x >> 12 > 65535 iff x >= 2^28; else the result
 // is bits 12..27 of x, assembled from nibbles (swap/andi on the AVR, no 32-bit shift).
 uint16_t q12_to_milli(int32_t k) {

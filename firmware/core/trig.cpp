@@ -431,6 +431,103 @@ int32_t trig_b32_to_rad_q15(int32_t angle_b32) {
 }
 #endif
 
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// The value of the C form below, register-only (the C form took ~145 cycles a call with two
+// libgcc products and a 6-register save): X = t 6434 + (u + 4) 2^8 + 146 u from four 8 x 8
+// products (t signed: AVR201's signed partial products), r = X >> 11 = bytes 1..3 of X shifted
+// right by 3 (24 bits: |r| <= 102944), then W = r 1000 + 2^14 mod 2^32 from five products (r's
+// top byte signed; nothing lands at byte 0 but R0 1000's own low byte, so only its high byte is
+// kept), and the result is bits 15..30 of W (bytes 1..3 shifted left by 1, taking bytes 2, 3).
+// avr-gcc ABI: b in r25:r22, result r25:r24; only call-clobbered registers, r1 zero on return.
+// tests/firmware/test_outer_avr.py checks it in simavr against the definition.
+__attribute__((naked, noinline)) int16_t trig_b32_to_mrad(int32_t angle_b32) {
+    (void)angle_b32;
+    __asm__ volatile(
+        "clr  r27\n\t"        // zero
+        "mov  r26, r23\n\t"   // u = bits 12..15
+        "swap r26\n\t"
+        "andi r26, 0x0F\n\t"
+        "mov  r23, r25\n\t"   // tH (mulsu takes r16..r23), tL = r24
+        "ldi  r22, 0x22\n\t"  // 6434 = 0x1922 (K1 K0)
+        "ldi  r21, 0x19\n\t"
+        "mul  r24, r22\n\t"   // tL K0 @0 -> X1 X0 = r19 r18
+        "movw r18, r0\n\t"
+        "mulsu r23, r21\n\t"  // tH K1 @2 -> X3 X2 = r31 r30
+        "movw r30, r0\n\t"
+        "mul  r24, r21\n\t"   // tL K1 @1
+        "add  r19, r0\n\t"
+        "adc  r30, r1\n\t"
+        "adc  r31, r27\n\t"
+        "mulsu r23, r22\n\t"  // tH K0 @1 (C = sign: extend into X3)
+        "sbc  r31, r27\n\t"
+        "add  r19, r0\n\t"
+        "adc  r30, r1\n\t"
+        "adc  r31, r27\n\t"
+        "ldi  r22, 0x92\n\t"  // + 1024 + 402 u = (u + 4) 2^8 + 0x92 u
+        "mul  r26, r22\n\t"
+        "subi r26, 0xFC\n\t"  // u + 4 <= 19
+        "add  r18, r0\n\t"
+        "adc  r19, r1\n\t"
+        "adc  r30, r27\n\t"
+        "adc  r31, r27\n\t"
+        "add  r19, r26\n\t"
+        "adc  r30, r27\n\t"
+        "adc  r31, r27\n\t"
+        "asr  r31\n\t"        // r = (X3 X2 X1) >> 3 = R2 R1 R0 (r31 r30 r19)
+        "ror  r30\n\t"
+        "ror  r19\n\t"
+        "asr  r31\n\t"
+        "ror  r30\n\t"
+        "ror  r19\n\t"
+        "asr  r31\n\t"
+        "ror  r30\n\t"
+        "ror  r19\n\t"
+        "mov  r23, r31\n\t"   // R2 (signed, for mulsu)
+        "ldi  r22, 0xE8\n\t"  // 1000 = 0x03E8 (M1 M0)
+        "ldi  r21, 0x03\n\t"
+        "mul  r19, r22\n\t"   // R0 M0 @0: its high byte is W1 (r18)
+        "mov  r18, r1\n\t"
+        "mul  r30, r21\n\t"   // R1 M1 @2 -> W3 W2 = r25 r24
+        "movw r24, r0\n\t"
+        "mul  r19, r21\n\t"   // R0 M1 @1
+        "add  r18, r0\n\t"
+        "adc  r24, r1\n\t"
+        "adc  r25, r27\n\t"
+        "mul  r30, r22\n\t"   // R1 M0 @1
+        "add  r18, r0\n\t"
+        "adc  r24, r1\n\t"
+        "adc  r25, r27\n\t"
+        "mulsu r23, r22\n\t"  // R2 M0 @2 (signed; above byte 3 dropped)
+        "add  r24, r0\n\t"
+        "adc  r25, r1\n\t"
+        "mul  r23, r21\n\t"   // R2 M1 @3 (low byte: the same signed or not)
+        "add  r25, r0\n\t"
+        "clr  r1\n\t"
+        "subi r18, 0xC0\n\t"  // + 2^14 = 0x40 at W1
+        "sbci r24, 0xFF\n\t"
+        "sbci r25, 0xFF\n\t"
+        "lsl  r18\n\t"        // bits 15..30
+        "rol  r24\n\t"
+        "rol  r25\n\t"
+        "ret\n\t");
+}
+#else
+int16_t trig_b32_to_mrad(int32_t angle_b32) {
+    // With s = b >> 12 = 16 t + u (t = b >> 16, u = bits 12..15), trig_b32_to_rad_q15's
+    // round((s * 6434) / 2^15) is r = (t * 6434 + floor((u * 6434 + 16384) / 16)) >> 11, a
+    // 16 x 16 product; 1024 + 402 u in place of that floor (1024 + floor(u * 3217 / 8)) changes r
+    // for some b but the result for none (tests/core/test_telemetry_conv.py is exhaustive). Then
+    // (r * 1000 + 16384) >> 15 as written (|r| <= 102944), of which only the low 16 bits (bits
+    // 15..30 of the sum) are kept.
+    int16_t t = (int16_t)(angle_b32 >> 16);
+    FD_OPAQUE(t);  // a 16 x 16 product (gcc would multiply the sign-extended 32-bit value)
+    const uint8_t u = (uint8_t)((uint16_t)angle_b32 >> 12);
+    const int32_t r = fx_asr((int32_t)t * 6434 + (int32_t)(1024U + (uint16_t)u * 402U), 11);
+    const uint32_t w = (uint32_t)fx_mul32x16(r, 1000) + 16384U;
+    return (int16_t)(((uint16_t)(w >> 16) << 1) | ((uint16_t)w >> 15));
+}
+#endif
+
 uint32_t trig_rad_q15_to_b32(int32_t rad_q15) {
     // b32 = rad_q15 * 2^17 / (2 pi) = rad_q15 * 20860.757. The integer part is multiplied modulo
     // 2^32 (an angle wraps anyway), the fraction 0.757 ~ 194/256 is added separately.

@@ -52,5 +52,7 @@ uint32_t trig_hypot(int32_t a, int32_t b);
 // A signed binary angle (int32, +-2^31 = +-pi) in radians Q15 (pi = 102944), and back (mod 2 pi).
 int32_t trig_b32_to_rad_q15(int32_t angle_b32);
 uint32_t trig_rad_q15_to_b32(int32_t rad_q15);
+// (int16_t)((trig_b32_to_rad_q15(b) * 1000 + 16384) >> 15): the angle in mrad (telemetry).
+int16_t trig_b32_to_mrad(int32_t angle_b32);
 
 }  // namespace fd

@@ -10,6 +10,7 @@
 //   5 trig_b32_to_rad_q15(a)    -> s
 //   6 trig_sqrt_u32(a)          -> s
 //   7 fx_mul16_q13((int16_t)a, (int16_t)b) -> s
+//   8 trig_b32_to_mrad(a)       -> s
 #include <stdint.h>
 
 #include "fixed.h"
@@ -49,6 +50,8 @@ int main(void) {
                     s = fd::trig_b32_to_rad_q15((int32_t)a);
                 } else if (op == 6) {
                     s = fd::trig_sqrt_u32(a);
+                } else if (op == 8) {
+                    s = fd::trig_b32_to_mrad((int32_t)a);
                 } else {
                     s = fd::fx_mul16_q13((int16_t)a, (int16_t)b);
                 }

@@ -6,7 +6,7 @@ Both must give the same value for every angle, so host and AVR stay bit-identica
 segment (its ends and its middle, in all four quadrants, with the low bytes that the mirror
 borrows from) and random angles are compared. fx_mul32x8 / fx_mulu16 (fixed.h, inline assembly
 on the AVR) must give the low 32 bits of the product / the exact product;
-trig_b32_to_rad_q15 must equal the host's value.
+trig_b32_to_rad_q15 and trig_b32_to_mrad (telemetry) must equal the host's value.
 """
 
 from __future__ import annotations
@@ -75,6 +75,22 @@ def _ops() -> dict[str, tuple[int, list[tuple[int, int]], object]]:
         # the definition: round((b32 >> 12) * 6434 / 2^15) half up (fx_mul_q15), b32 signed
         return ((_wrap32(a) >> 12) * 6434 + (1 << 14)) >> 15, 0
 
+    def to_mrad(a: int, b: int) -> tuple[int, int]:
+        # the definition: (int16_t)((trig_b32_to_rad_q15(b) * 1000 + 16384) >> 15)
+        v = ((to_rad(a, b)[0] * 1000 + (1 << 14)) >> 15) & 0xFFFF
+        return v - ((v & 0x8000) << 1), 0
+
+    # every t = b >> 16 near 0, +-pi/2, +-pi and the ends with each u (bits 12..15) and the low
+    # bits, every product byte boundary of t, and random angles
+    rng_m = random.Random(17)
+    ts = {t + d for t in (0, 1 << 14, 1 << 15, -(1 << 14), -(1 << 15), (1 << 15) - 1)
+          for d in range(-40, 41)} | {k << s for k in (1, -1) for s in range(16)}  # fmt: skip
+    ts = {t for t in ts if -(1 << 15) <= t < (1 << 15)} | {rng_m.randrange(1 << 16) - (1 << 15)
+                                                           for _ in range(300)}  # fmt: skip
+    mrad = [(((t << 16) | (u << 12) | low) & 0xFFFFFFFF, 0) for t in sorted(ts)
+            for u in range(16) for low in (0, 0xFFF)]  # fmt: skip
+    mrad += [(rng_m.randrange(1 << 32), 0) for _ in range(4000)]
+
     rng = random.Random(13)
     roots = [0, 1, 2, 255, 256, 257, 4095, 4096, 65535] + [
         rng.randrange(1 << 16) for _ in range(400)
@@ -101,6 +117,7 @@ def _ops() -> dict[str, tuple[int, list[tuple[int, int]], object]]:
         "fx_mul32x8": (3, _mul_cases(-128, 127, 11), mul32x8),
         "fx_mulu16": (4, _mul_cases(0, 0xFFFF, 12), mulu16),
         "trig_b32_to_rad_q15": (5, rad, to_rad),
+        "trig_b32_to_mrad": (8, mrad, to_mrad),
     }
 
 
