@@ -20,8 +20,10 @@ __attribute__((noinline)) void set_origin(TrajState* t, int32_t x0, int32_t y0, 
     t->sin0_q15 = sc.s;
 }
 
-// origin + rot(theta0) * (lx, ly)
-void place(const TrajState* t, int32_t lx, int32_t ly, TrajRef* r) {
+// origin + rot(theta0) * (lx, ly). Inlined into traj_step's one call (a call paid
+// -mcall-prologues' register save and frame).
+__attribute__((always_inline)) inline void place(const TrajState* t, int32_t lx, int32_t ly,
+                                                 TrajRef* r) {
     const int32_t c = t->cos0_q15;
     const int32_t s = t->sin0_q15;
     r->x_mm_q10 = t->x0_mm_q10 + fx_mul_q15(lx, c) - fx_mul_q15(ly, s);
@@ -163,9 +165,11 @@ TrajRef traj_step(TrajState* t) {
     r.omega_rad_s_q15 = 0;
     r.has_pose = 0;
     t->timed_out = 0;
+    int32_t lx = 0;  // the path point in the origin's frame (line, circle, eight)
+    int32_t ly = 0;
     switch (t->kind) {
         case kTrajLine: {
-            place(t, t->s_mm_q10, 0, &r);
+            lx = t->s_mm_q10;
             r.theta_b32 = t->theta0_b32;
             r.has_pose = 1;
             if (!t->done) {
@@ -185,12 +189,12 @@ TrajRef traj_step(TrajState* t) {
             const SinCos sc = trig_sincos_q15(t->phase_b32);
             const int32_t sn = sc.s;
             const int32_t cs = sc.c;
-            const int32_t lx = fx_mul_q15(t->radius_mm_q10, sn);
             // R (32768 - cs) / 2^15 = R - R cs / 2^15 with R exact: the rounding is that of
             // -R cs alone, so R + round(-R cs / 2^15) is the same value in one fx_mul_q15 call
             // (|-cs| <= 2^15) instead of two (fx_mul_q15 splits q >= 2^15 the same way).
-            const int32_t ly = t->radius_mm_q10 + fx_mul_q15(t->radius_mm_q10, -cs);
-            place(t, lx, t->dir > 0 ? ly : -ly, &r);
+            const int32_t ly_ccw = t->radius_mm_q10 + fx_mul_q15(t->radius_mm_q10, -cs);
+            lx = fx_mul_q15(t->radius_mm_q10, sn);
+            ly = t->dir > 0 ? ly_ccw : -ly_ccw;
             r.theta_b32 = t->dir > 0 ? t->theta0_b32 + t->phase_b32 : t->theta0_b32 - t->phase_b32;
             r.has_pose = 1;
             if (!t->done) {
@@ -232,6 +236,9 @@ TrajRef traj_step(TrajState* t) {
         }
         default:
             break;
+    }
+    if (r.has_pose) {
+        place(t, lx, ly, &r);
     }
     ++t->ticks;
     return r;
