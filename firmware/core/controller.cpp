@@ -18,9 +18,16 @@ inline int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
 
 // fx_norm_q15 for a (max, k) pair stored together (e_max, its k; e'_max, its k): one pointer
 // argument instead of three 32-bit ones (the third goes in call-saved r14..r17, so the call
-// pushed and popped eight registers). The same value as fx_norm_q15(x, mk[0], mk[1]).
+// pushed and popped eight registers). The same value as fx_norm_q15(x, mk[0], mk[1]) without
+// its final clamp to [-32768, 32768], which cannot bind: k = floor(2^30 / max) (both set by
+// controller_configure), so |c k| <= 2^30 and (c k + 2^14) >> 15 is in [-32768, 32768].
 __attribute__((noinline)) int32_t norm_q15(int32_t x, const int32_t* mk) {
-    return fx_norm_q15i(x, mk[0], mk[1]);
+    const int32_t max = mk[0];
+    const int32_t k = mk[1];
+    const int32_t c = fx_clampi(x, -max, max);
+    // the product as fx_norm_q15i takes it (exact: |c k| <= 2^30)
+    const int32_t ck = max < 32768 ? fx_mul32x16(k, (int16_t)c) : fx_mul32x16u(c, (uint16_t)k);
+    return fx_asr(ck + INT32_C(16384), 15);
 }
 
 int32_t rate_limit(int32_t prev, int32_t next, int32_t step) {
