@@ -45,6 +45,65 @@ int16_t q10_to_mm16(int32_t v) {
 int16_t b32_to_mrad(int32_t b) { return trig_b32_to_mrad(b); }
 // clamp((k * 1000 + 2048) >> 12, 0, 65535): x >> 12 > 65535 iff x >= 2^28; else the result
 // is bits 12..27 of x, assembled from nibbles (swap/andi on the AVR, no 32-bit shift).
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// On the AVR a register-only leaf (the C form paid a libgcc 32 x 16 product, ~85 cycles a
+// call): x's bytes 1..3 from seven 8 x 8 products (k 1000 mod 2^32; byte 0 is the low byte of
+// k0 1000's low product alone, so only that product's high byte is kept), + 2048 at byte 1, then
+// the C form's tests and nibbles. avr-gcc ABI: k in r25:r22, result r25:r24; only
+// call-clobbered registers, r1 zero on return. tests/firmware/test_telemetry_avr.py checks it
+// in simavr against the plain form.
+__attribute__((naked, noinline)) uint16_t q12_to_milli(int32_t k) {
+    (void)k;
+    __asm__ volatile(
+        "clr  r27\n\t"       // zero
+        "ldi  r20, 0xE8\n\t" // 1000 = 0x03E8 (M1 M0)
+        "ldi  r21, 0x03\n\t"
+        "mul  r22, r20\n\t"  // k0 M0 @0: its high byte is X1 (r18)
+        "mov  r18, r1\n\t"
+        "mul  r23, r21\n\t"  // k1 M1 @2 -> X3 X2 = r31 r30
+        "movw r30, r0\n\t"
+        "mul  r22, r21\n\t"  // k0 M1 @1
+        "add  r18, r0\n\t"
+        "adc  r30, r1\n\t"
+        "adc  r31, r27\n\t"
+        "mul  r23, r20\n\t"  // k1 M0 @1
+        "add  r18, r0\n\t"
+        "adc  r30, r1\n\t"
+        "adc  r31, r27\n\t"
+        "mul  r24, r20\n\t"  // k2 M0 @2
+        "add  r30, r0\n\t"
+        "adc  r31, r1\n\t"
+        "mul  r24, r21\n\t"  // k2 M1 @3
+        "add  r31, r0\n\t"
+        "mul  r25, r20\n\t"  // k3 M0 @3
+        "add  r31, r0\n\t"
+        "clr  r1\n\t"
+        "subi r18, 0xF8\n\t" // + 2048 = 0x08 at X1
+        "sbci r30, 0xFF\n\t"
+        "sbci r31, 0xFF\n\t"
+        "ldi  r24, 0\n\t"    // x < 0 (b3 bit 7): 0
+        "ldi  r25, 0\n\t"
+        "sbrc r31, 7\n\t"
+        "ret\n\t"
+        "ser  r24\n\t"       // b3 >= 16: 65535
+        "ser  r25\n\t"
+        "cpi  r31, 16\n\t"
+        "brlo 1f\n\t"
+        "ret\n"
+        "1:\n\t"
+        "swap r18\n\t"       // lo = (b2 << 4) | (b1 >> 4), hi = (b3 << 4) | (b2 >> 4)
+        "andi r18, 0x0F\n\t"
+        "swap r30\n\t"
+        "mov  r24, r30\n\t"
+        "andi r24, 0xF0\n\t"
+        "or   r24, r18\n\t"
+        "andi r30, 0x0F\n\t"
+        "swap r31\n\t"       // b3 < 16: its high nibble is 0
+        "mov  r25, r31\n\t"
+        "or   r25, r30\n\t"
+        "ret\n\t");
+}
+#else
 uint16_t q12_to_milli(int32_t k) {
     const uint32_t x = (uint32_t)fx_mul32x16u(k, 1000) + 2048U;
     const uint8_t b3 = (uint8_t)(x >> 24);
@@ -58,6 +117,7 @@ uint16_t q12_to_milli(int32_t k) {
     const uint8_t hi = (uint8_t)((uint8_t)(b3 << 4) | (s2 & 0x0FU));
     return (uint16_t)((uint16_t)hi << 8 | lo);
 }
+#endif
 // clamp((f * 1000 + 4096) >> 13, 0, 65535) for a Q13 int16: 0 for f <= 0, else
 // (8000 f + 32768) >> 16 (< 2^28, no clamp: 16 x 16 product, the high word).
 uint16_t q13_to_milli(int16_t f) {

@@ -1,0 +1,35 @@
+// telemetry_selftest.cpp: send_telemetry's conversions (firmware/core/app.cpp, included here so
+// the helpers of its anonymous namespace are visible) built for the ATmega328P, on inputs placed
+// in RAM by the simavr test (test_telemetry_avr.py), which compares them with the plain forms.
+// Protocol: the test writes fd_t_n inputs into fd_t_a, sets fd_t_cmd to the operation and runs
+// until the program has cleared it; results are in fd_t_s.
+//   1 q12_to_milli(a) -> s
+#include <stdint.h>
+
+#include "app.cpp"
+#include "hal_eeprom.h"
+
+namespace fd {  // params.cpp's HAL (never called here)
+uint8_t hal_eeprom_read(uint16_t, uint8_t*, uint16_t) { return 0; }
+uint8_t hal_eeprom_write(uint16_t, const uint8_t*, uint16_t) { return 0; }
+}  // namespace fd
+
+extern "C" {
+volatile uint8_t fd_t_cmd;
+volatile uint8_t fd_t_n;
+int32_t fd_t_a[48];
+int32_t fd_t_s[48];
+}
+
+int main(void) {
+    for (;;) {
+        const uint8_t op = fd_t_cmd;
+        if (op != 0) {
+            const uint8_t n = fd_t_n;
+            for (uint8_t i = 0; i < n; ++i) {
+                fd_t_s[i] = fd::q12_to_milli(fd_t_a[i]);
+            }
+            fd_t_cmd = 0;
+        }
+    }
+}

@@ -1,0 +1,66 @@
+"""send_telemetry's AVR-only conversions (simavr) equal their plain forms.
+
+q12_to_milli (firmware/core/app.cpp) is a register-only assembly leaf on the AVR; the host build
+keeps the portable C, which tests/core/test_telemetry_conv.py checks against the plain form
+clamp((k * 1000 + 2048) >> 12, 0, 65535) (k * 1000 + 2048 modulo 2^32, as both targets' code
+wraps). Here the AVR form meets the same plain form: every byte boundary of k, the ends of the
+clamp (x near 0, 2^28 and 2^31) and random values.
+"""
+
+from __future__ import annotations
+
+import random
+from pathlib import Path
+
+import pytest
+
+from .avrprog import CORE, AvrProgram, build
+
+BATCH = 48
+
+
+@pytest.fixture(scope="module")
+def telemetry_elf(tmp_path_factory: pytest.TempPathFactory, harness_lib: Path) -> Path:
+    sources = sorted(p.name for p in CORE.glob("*.cpp") if p.name != "app.cpp")
+    return build(tmp_path_factory, "telemetry_selftest.cpp", sources)
+
+
+def _wrap32(v: int) -> int:
+    v &= 0xFFFFFFFF
+    return v - (1 << 32) if v & 0x80000000 else v
+
+
+def _q12_to_milli(k: int) -> int:
+    return min(max(_wrap32(k * 1000 + 2048) >> 12, 0), 65535)
+
+
+def _q12_cases() -> list[int]:
+    rng = random.Random(21)
+    ks = {
+        b * m + d for b in (1, 1 << 8, 1 << 16, 1 << 24) for m in range(-3, 4) for d in (-1, 0, 1)
+    }
+    ks |= {0x7FFFFFFF, -0x80000000, 32767, 65534, 131068, -131072}
+    for j in range(-600, 601, 3):  # x = k 1000 + 2048 near j 2^32 + {0, 2^28, 2^31}
+        for e in (0, 1 << 28, 1 << 31):
+            k0 = (j * (1 << 32) + e - 2048) // 1000
+            ks |= {k for k in range(k0 - 3, k0 + 4) if -(2**31) <= k < 2**31}
+    ks |= {rng.randrange(1 << 32) - (1 << 31) for _ in range(3000)}
+    ks |= {rng.randrange(1 << 20) - (1 << 19) for _ in range(2000)}  # the gains' own range
+    return sorted(ks)
+
+
+def test_q12_to_milli_on_the_avr_is_the_plain_form(telemetry_elf: Path, harness_lib: Path) -> None:
+    cases = _q12_cases()
+
+    def write(j: int, k: int) -> None:
+        prog.put("fd_t_a", k, offset=4 * j)
+
+    def read(j: int, k: int) -> int:
+        return prog.get("fd_t_s", offset=4 * j, signed=False)
+
+    with AvrProgram(telemetry_elf, harness_lib) as prog:
+        got = prog.map(1, cases, BATCH, write, read)
+    bad = [
+        (k, g, _q12_to_milli(k)) for k, g in zip(cases, got, strict=True) if g != _q12_to_milli(k)
+    ]
+    assert not bad, bad[:10]
