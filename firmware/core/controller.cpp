@@ -156,10 +156,19 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         *duty_r_q15 = 0;
         return;
     }
-    *duty_l_q15 = (int16_t)wheel_step(&s->wl, &c->wheel, c->rpm_q4_per_mm_s_q16_l,
-                                      s->vl_target_mm_s_q10, odo->v_l_mm_s_q10);
-    *duty_r_q15 = (int16_t)wheel_step(&s->wr, &c->wheel, c->rpm_q4_per_mm_s_q16_r,
-                                      s->vr_target_mm_s_q10, odo->v_r_mm_s_q10);
+    static_assert(offsetof(ControllerState, wr) ==
+                          offsetof(ControllerState, wl) + sizeof(WheelState) &&
+                      offsetof(ControllerState, vr_target_mm_s_q10) ==
+                          offsetof(ControllerState, vl_target_mm_s_q10) + sizeof(int32_t) &&
+                      offsetof(ControllerConfig, rpm_q4_per_mm_s_q16_r) ==
+                          offsetof(ControllerConfig, rpm_q4_per_mm_s_q16_l) + sizeof(int32_t) &&
+                      offsetof(OdometryState, v_r_mm_s_q10) ==
+                          offsetof(OdometryState, v_l_mm_s_q10) + sizeof(int32_t),
+                  "left, right adjacent for wheel_step2");
+    wheel_step2(&s->wl, &c->wheel, &c->rpm_q4_per_mm_s_q16_l, &s->vl_target_mm_s_q10,
+                &odo->v_l_mm_s_q10);
+    *duty_l_q15 = (int16_t)s->wl.duty_q15;
+    *duty_r_q15 = (int16_t)s->wr.duty_q15;
 }
 
 }  // namespace fd

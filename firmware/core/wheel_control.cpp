@@ -42,38 +42,43 @@ int32_t wheel_feedforward_q15(const WheelConfig* c, int32_t target_mm_s_q10) {
     return fx_clampi(ff, -c->duty_max_q15, c->duty_max_q15);
 }
 
-int32_t wheel_step(WheelState* s, const WheelConfig* c, int32_t rpm_factor_q16,
-                   int32_t target_mm_s_q10, int32_t measured_mm_s_q10) {
-    const int32_t ff = wheel_feedforward_q15(c, target_mm_s_q10);
-    s->ff_q15 = ff;
-    int32_t fb;
-    if (c->inner_mode == kInnerFlc) {
-        // x = 175 RPM + (measured - target) [RPM Q4]
-        const int32_t t_mm = fx_clampi(fx_asr(target_mm_s_q10 + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
-        const int32_t m_mm = fx_clampi(fx_asr(measured_mm_s_q10 + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
-        // k ~ 2^17.8 for an 85 mm wheel, clamped to 2^18: |m - t| <= 2^13 times k/4 fits 31 bits
-        const int32_t k = fx_clampi(rpm_factor_q16, 0, INT32_C(1) << 18);
-        // |m - t| <= 2 kMaxWheelMmS = 8192: a 32 x 16 product
-        // (>> 14 by byte moves: a plain 32-bit >> 14 is a 14-step loop on the AVR)
-        const int32_t err_rpm_q4 =
-            fx_asr(fx_mul32x16(k >> 2, (int16_t)(m_mm - t_mm)) + (1 << 13), 14);
-        const int32_t dv_q12 = motor_flc_volts_q12(kMotorFlcCenterRpmQ4 + err_rpm_q4) -
-                               kMotorFlcNeutralVoltsQ12;
-        // duty step = gain * dV * (32768 / V_supply): (dv * gain) >> 8 (<= 2^18), * k_q8 >> 8.
-        // 32 x 16 products: flc_gain_q8 is in [0, 4096] (its kConv clamp) and flc_k_q8 =
-        // 2048000 / supply_mv in [0, 2048] (app_apply_params, supply_mv >= 1000).
-        const int32_t step =
-            (fx_mul32x16u(fx_mul32x16u(dv_q12, (uint16_t)c->flc_gain_q8) >> 8,
-                          (uint16_t)c->flc_k_q8) + 128) >> 8;
-        s->flc_acc_q15 = fx_clampi(s->flc_acc_q15 + step, -c->duty_max_q15, c->duty_max_q15);
-        fb = s->flc_acc_q15;
-    } else {
-        const int32_t e_mm_s = fx_asr(target_mm_s_q10 - measured_mm_s_q10 + 512, 10);
-        fb = pid_step(&s->pi, &c->pi, &c->g, e_mm_s, 0, 1);
+void wheel_step2(WheelState* s, const WheelConfig* c, const int32_t* rpm_factor_q16,
+                 const int32_t* target_mm_s_q10, const int32_t* measured_mm_s_q10) {
+    // A loop over the two wheels (two calls of a one-wheel step paid -mcall-prologues' full
+    // register save twice).
+    for (uint8_t w = 0; w < 2; ++w, ++s) {
+        const int32_t target = target_mm_s_q10[w];
+        const int32_t measured = measured_mm_s_q10[w];
+        const int32_t ff = wheel_feedforward_q15(c, target);
+        s->ff_q15 = ff;
+        int32_t fb;
+        if (c->inner_mode == kInnerFlc) {
+            // x = 175 RPM + (measured - target) [RPM Q4]
+            const int32_t t_mm = fx_clampi(fx_asr(target + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
+            const int32_t m_mm = fx_clampi(fx_asr(measured + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
+            // k ~ 2^17.8 for an 85 mm wheel, clamped to 2^18: |m - t| <= 2^13 times k/4 fits 31
+            // bits
+            const int32_t k = fx_clampi(rpm_factor_q16[w], 0, INT32_C(1) << 18);
+            // |m - t| <= 2 kMaxWheelMmS = 8192: a 32 x 16 product
+            // (>> 14 by byte moves: a plain 32-bit >> 14 is a 14-step loop on the AVR)
+            const int32_t err_rpm_q4 =
+                fx_asr(fx_mul32x16(k >> 2, (int16_t)(m_mm - t_mm)) + (1 << 13), 14);
+            const int32_t dv_q12 = motor_flc_volts_q12(kMotorFlcCenterRpmQ4 + err_rpm_q4) -
+                                   kMotorFlcNeutralVoltsQ12;
+            // duty step = gain * dV * (32768 / V_supply): (dv * gain) >> 8 (<= 2^18), * k_q8 >> 8.
+            // 32 x 16 products: flc_gain_q8 is in [0, 4096] (its kConv clamp) and flc_k_q8 =
+            // 2048000 / supply_mv in [0, 2048] (app_apply_params, supply_mv >= 1000).
+            const int32_t step =
+                (fx_mul32x16u(fx_mul32x16u(dv_q12, (uint16_t)c->flc_gain_q8) >> 8,
+                              (uint16_t)c->flc_k_q8) + 128) >> 8;
+            s->flc_acc_q15 = fx_clampi(s->flc_acc_q15 + step, -c->duty_max_q15, c->duty_max_q15);
+            fb = s->flc_acc_q15;
+        } else {
+            const int32_t e_mm_s = fx_asr(target - measured + 512, 10);
+            fb = pid_step(&s->pi, &c->pi, &c->g, e_mm_s, 0, 1);
+        }
+        s->duty_q15 = fx_clampi(ff + fb, -c->duty_max_q15, c->duty_max_q15);
     }
-    const int32_t duty = fx_clampi(ff + fb, -c->duty_max_q15, c->duty_max_q15);
-    s->duty_q15 = duty;
-    return duty;
 }
 
 }  // namespace fd

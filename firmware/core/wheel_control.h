@@ -43,8 +43,11 @@ constexpr int32_t kMaxWheelErrMmS = 1024;  // |error| clamp for the PI (k_max = 
 int32_t wheel_rpm_factor(int32_t wheel_diam_um);
 void wheel_reset(WheelState* s);
 void wheel_clear_integral(WheelState* s);
-int32_t wheel_step(WheelState* s, const WheelConfig* c, int32_t rpm_factor_q16,
-                   int32_t target_mm_s_q10, int32_t measured_mm_s_q10);
+// Both wheels' steps (left, then right): s[w], rpm_factor_q16[w], target_mm_s_q10[w] and
+// measured_mm_s_q10[w] for w = 0, 1 (adjacent fields of the controller state and configuration
+// and of the odometry). The duties are s[w].duty_q15. One call (one register save) for both.
+void wheel_step2(WheelState* s, const WheelConfig* c, const int32_t* rpm_factor_q16,
+                 const int32_t* target_mm_s_q10, const int32_t* measured_mm_s_q10);
 
 // Feed-forward alone (for tests and the simulator's open-loop checks).
 int32_t wheel_feedforward_q15(const WheelConfig* c, int32_t target_mm_s_q10);
