@@ -748,7 +748,7 @@ void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16
         a->traj_end_tick = 0;
         a->traj_state = (uint8_t)proto::TrajectoryState::kDone;
     }
-    a->ref = traj_step(&a->traj);
+    traj_step_to(&a->traj, &a->ref);
     uint8_t flags = 0;
     if (a->traj.timed_out) {
         controller_clear_integrators(&a->ctrl);

@@ -158,6 +158,12 @@ void traj_stop(TrajState* t) { traj_reset(t); }
 
 TrajRef traj_step(TrajState* t) {
     TrajRef r;
+    traj_step_to(t, &r);
+    return r;
+}
+
+__attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
+    TrajRef& r = *out;
     r.x_mm_q10 = 0;
     r.y_mm_q10 = 0;
     r.theta_b32 = 0;
@@ -241,7 +247,6 @@ TrajRef traj_step(TrajState* t) {
         place(t, lx, ly, &r);
     }
     ++t->ticks;
-    return r;
 }
 
 }  // namespace fd

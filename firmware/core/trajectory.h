@@ -78,6 +78,9 @@ void traj_stop(TrajState* t);
 
 // The reference for the current tick, then advance time by one tick.
 TrajRef traj_step(TrajState* t);
+// The same into *r (the app's tick: a returned TrajRef was built in a temporary and copied,
+// 21 bytes by a loop, ~150 cycles). r must not point into *t.
+void traj_step_to(TrajState* t, TrajRef* r);
 
 // mm/s <-> Q10, mrad/s -> rad/s Q15 helpers.
 static inline int32_t traj_mm_to_q10(int32_t mm) { return mm * 1024; }
