@@ -119,10 +119,11 @@ uint16_t q12_to_milli(int32_t k) {
 }
 #endif
 // clamp((f * 1000 + 4096) >> 13, 0, 65535) for a Q13 int16: 0 for f <= 0, else
-// (8000 f + 32768) >> 16 (< 2^28, no clamp: 16 x 16 product, the high word).
-uint16_t q13_to_milli(int16_t f) {
+// (8000 f + 32768) >> 16 (< 2^28, no clamp: 16 x 16 product, the high word). Out of line with
+// the product inline (three inlined copies each called libgcc's __usmulhisi3).
+__attribute__((noinline)) uint16_t q13_to_milli(int16_t f) {
     if (f <= 0) return 0;
-    return (uint16_t)(((uint32_t)(uint16_t)f * 8000U + 32768U) >> 16);
+    return (uint16_t)((fx_mulu16((uint16_t)f, 8000U) + 32768U) >> 16);
 }
 // The link's 32-bit counters into TELEMETRY's u8 and STATUS's u16 fields, saturating (a plain
 // conversion would wrap: 65,536 errors would read 0).
