@@ -242,7 +242,9 @@ __attribute__((noinline)) void send_telemetry(App* a) {
     m.ref_theta_mrad = b32_to_mrad((int32_t)a->ref.theta_b32);
     m.e_x_mm = q10_to_mm16(c.err.ex_mm_q10);
     m.e_y_mm = q10_to_mm16(c.err.ey_mm_q10);
-    m.e_theta_mrad = b32_to_mrad(c.err.eth_b32);
+    // eth_rad_q15 = trig_b32_to_rad_q15(eth_b32) (tracking_errors; both 0 otherwise): the
+    // conversion's second half only
+    m.e_theta_mrad = trig_rad_q15_to_mrad(c.err.eth_rad_q15);
     m.e_comp_mm = (uint16_t)fx_clampi(q10_to_mm(c.err.e_comp_mm_q10), 0, 65535);
     m.v_meas_l_mm_s = q10_to_mm16(a->odo.v_l_mm_s_q10);
     m.v_meas_r_mm_s = q10_to_mm16(a->odo.v_r_mm_s_q10);

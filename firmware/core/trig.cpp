@@ -481,7 +481,8 @@ __attribute__((naked, noinline)) int16_t trig_b32_to_mrad(int32_t angle_b32) {
         "ror  r19\n\t"
         "asr  r31\n\t"
         "ror  r30\n\t"
-        "ror  r19\n\t"
+        "ror  r19\n"
+        "fd_trig_mrad_tail:\n\t"  // trig_rad_q15_to_mrad enters here (R, r27 = 0)
         "mov  r23, r31\n\t"   // R2 (signed, for mulsu)
         "ldi  r22, 0xE8\n\t"  // 1000 = 0x03E8 (M1 M0)
         "ldi  r21, 0x03\n\t"
@@ -509,9 +510,27 @@ __attribute__((naked, noinline)) int16_t trig_b32_to_mrad(int32_t angle_b32) {
         "lsl  r18\n\t"        // bits 15..30
         "rol  r24\n\t"
         "rol  r25\n\t"
-        "ret\n\t");
+        "ret\n\t"
+        ".global fd_trig_mrad_tail\n\t");
+}
+
+// r's low three bytes as R2 R1 R0 (|r| < 2^23), then trig_b32_to_mrad's second half. avr-gcc
+// ABI: r in r25:r22, result r25:r24; the registers of trig_b32_to_mrad.
+__attribute__((naked, noinline)) int16_t trig_rad_q15_to_mrad(int32_t rad_q15) {
+    (void)rad_q15;
+    __asm__ volatile(
+        "clr  r27\n\t"
+        "mov  r19, r22\n\t"
+        "mov  r30, r23\n\t"
+        "mov  r31, r24\n\t"
+        "jmp  fd_trig_mrad_tail\n\t");
 }
 #else
+int16_t trig_rad_q15_to_mrad(int32_t rad_q15) {
+    const uint32_t w = (uint32_t)fx_mul32x16(rad_q15, 1000) + 16384U;
+    return (int16_t)(((uint16_t)(w >> 16) << 1) | ((uint16_t)w >> 15));
+}
+
 int16_t trig_b32_to_mrad(int32_t angle_b32) {
     // With s = b >> 12 = 16 t + u (t = b >> 16, u = bits 12..15), trig_b32_to_rad_q15's
     // round((s * 6434) / 2^15) is r = (t * 6434 + floor((u * 6434 + 16384) / 16)) >> 11, a
@@ -522,9 +541,8 @@ int16_t trig_b32_to_mrad(int32_t angle_b32) {
     int16_t t = (int16_t)(angle_b32 >> 16);
     FD_OPAQUE(t);  // a 16 x 16 product (gcc would multiply the sign-extended 32-bit value)
     const uint8_t u = (uint8_t)((uint16_t)angle_b32 >> 12);
-    const int32_t r = fx_asr((int32_t)t * 6434 + (int32_t)(1024U + (uint16_t)u * 402U), 11);
-    const uint32_t w = (uint32_t)fx_mul32x16(r, 1000) + 16384U;
-    return (int16_t)(((uint16_t)(w >> 16) << 1) | ((uint16_t)w >> 15));
+    return trig_rad_q15_to_mrad(
+        fx_asr((int32_t)t * 6434 + (int32_t)(1024U + (uint16_t)u * 402U), 11));
 }
 #endif
 

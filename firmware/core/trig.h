@@ -54,5 +54,9 @@ int32_t trig_b32_to_rad_q15(int32_t angle_b32);
 uint32_t trig_rad_q15_to_b32(int32_t rad_q15);
 // (int16_t)((trig_b32_to_rad_q15(b) * 1000 + 16384) >> 15): the angle in mrad (telemetry).
 int16_t trig_b32_to_mrad(int32_t angle_b32);
+// Its second half: (int16_t)((rad_q15 * 1000 + 16384) >> 15) for |rad_q15| < 2^23 (an angle
+// already in radians, trig_b32_to_rad_q15's range), so that
+// trig_rad_q15_to_mrad(trig_b32_to_rad_q15(b)) = trig_b32_to_mrad(b).
+int16_t trig_rad_q15_to_mrad(int32_t rad_q15);
 
 }  // namespace fd

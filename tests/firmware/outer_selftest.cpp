@@ -11,6 +11,7 @@
 //   6 trig_sqrt_u32(a)          -> s
 //   7 fx_mul16_q13((int16_t)a, (int16_t)b) -> s
 //   8 trig_b32_to_mrad(a)       -> s
+//   9 trig_rad_q15_to_mrad(a)   -> s
 #include <stdint.h>
 
 #include "fixed.h"
@@ -52,6 +53,8 @@ int main(void) {
                     s = fd::trig_sqrt_u32(a);
                 } else if (op == 8) {
                     s = fd::trig_b32_to_mrad((int32_t)a);
+                } else if (op == 9) {
+                    s = fd::trig_rad_q15_to_mrad((int32_t)a);
                 } else {
                     s = fd::fx_mul16_q13((int16_t)a, (int16_t)b);
                 }

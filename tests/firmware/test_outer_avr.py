@@ -6,7 +6,8 @@ Both must give the same value for every angle, so host and AVR stay bit-identica
 segment (its ends and its middle, in all four quadrants, with the low bytes that the mirror
 borrows from) and random angles are compared. fx_mul32x8 / fx_mulu16 (fixed.h, inline assembly
 on the AVR) must give the low 32 bits of the product / the exact product;
-trig_b32_to_rad_q15 and trig_b32_to_mrad (telemetry) must equal the host's value.
+trig_b32_to_rad_q15, trig_b32_to_mrad and trig_rad_q15_to_mrad (telemetry) must equal the
+host's value.
 """
 
 from __future__ import annotations
@@ -91,6 +92,17 @@ def _ops() -> dict[str, tuple[int, list[tuple[int, int]], object]]:
             for u in range(16) for low in (0, 0xFFF)]  # fmt: skip
     mrad += [(rng_m.randrange(1 << 32), 0) for _ in range(4000)]
 
+    def rad_to_mrad(a: int, b: int) -> tuple[int, int]:
+        # the definition: (int16_t)((r * 1000 + 16384) >> 15) for |r| < 2^23
+        v = ((_wrap32(a) * 1000 + (1 << 14)) >> 15) & 0xFFFF
+        return v - ((v & 0x8000) << 1), 0
+
+    # every r near 0, +-pi/2, +-pi (102944) and the ends of the 24-bit range, and random ones
+    rs = {r + d for r in (0, 51472, 102944, -51472, -102944, (1 << 23) - 1, -(1 << 23))
+          for d in range(-600, 601)}  # fmt: skip
+    rs |= {rng_m.randrange(-(1 << 23), 1 << 23) for _ in range(3000)}
+    rad_m = [(r & 0xFFFFFFFF, 0) for r in sorted(rs) if -(1 << 23) <= r < (1 << 23)]
+
     rng = random.Random(13)
     roots = [0, 1, 2, 255, 256, 257, 4095, 4096, 65535] + [
         rng.randrange(1 << 16) for _ in range(400)
@@ -118,6 +130,7 @@ def _ops() -> dict[str, tuple[int, list[tuple[int, int]], object]]:
         "fx_mulu16": (4, _mul_cases(0, 0xFFFF, 12), mulu16),
         "trig_b32_to_rad_q15": (5, rad, to_rad),
         "trig_b32_to_mrad": (8, mrad, to_mrad),
+        "trig_rad_q15_to_mrad": (9, rad_m, rad_to_mrad),
     }
 
 
