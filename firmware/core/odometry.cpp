@@ -104,20 +104,31 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
                          (uint32_t)fx_mul32x8(c->b32_per_count_l, (int8_t)dl);
     const int32_t half = (int32_t)dth >> 1;
 
-    // sinc(h) = sin(h)/h ~ 1 - h^2/6 + h^4/120 (error < 2e-4 at |h| = 1 rad, < 1e-9 at 0.05 rad)
-    const int32_t h = fx_clampi(trig_b32_to_rad_q15(half), -32768, 32768);
-    // 16 x 16 products: |h| <= 2^15, so 0 <= h2, h4 <= 2^15 (h^2 <= 2^30: fit 16 bits
-    // unsigned), and 27307 <= sinc <= 32768 (unsigned 16 bits); the products are exact
-    // (< 2^31), so the same as the 32 x 32 ones.
-    const uint16_t ah = (uint16_t)(h < 0 ? -h : h);
     const uint32_t mid = s->theta_b32 + (uint32_t)half;
     const SinCos sc = trig_sincos_q15(mid);
     int32_t cx = sc.c;
     int32_t cy = sc.s;
-    // ah <= 181 (|dtheta| < 0.011 rad a tick, any slow turn): ah^2 < 2^15, so h2 = h4 = 0,
-    // sinc = 32768 - (2^14 >> 15) + (2^14 >> 15) = 32768 exactly and (v 2^15 + 2^14) >> 15 = v:
-    // cx, cy are cos, sin themselves (the series below gives the same values).
-    if (ah > 181U) {
+    // h = clamp(trig_b32_to_rad_q15(half), +-32768), rad Q15. |h| <= 181 (|dtheta| < 0.011 rad
+    // a tick, any slow turn): h^2 < 2^15, so h2 = h4 = 0, sinc = 32768 - (2^14 >> 15) +
+    // (2^14 >> 15) = 32768 exactly and (v 2^15 + 2^14) >> 15 = v: cx, cy are cos, sin themselves
+    // (the series below gives the same values). The conversion ((half >> 12) 3217 + 2^13) >> 14
+    // is monotonic in half, >= 182 iff half >> 12 >= 925 and <= -182 iff half >> 12 <= -925:
+    // |h| > 181 iff half >= 925 2^12 or half < -924 2^12, tested on half itself (the common tick
+    // skips the conversion).
+    if (half >= INT32_C(925) * 4096 || half < INT32_C(-924) * 4096) {
+        // sinc(h) = sin(h)/h ~ 1 - h^2/6 + h^4/120 (error < 2e-4 at |h| = 1 rad, < 1e-9 at
+        // 0.05 rad)
+        // |h| = min(|r|, 32768), r's sign that of half (the branch): one compare, no abs
+        const int32_t r = trig_b32_to_rad_q15(half);
+        uint16_t ah;
+        if (half < 0) {
+            ah = r < -32768 ? (uint16_t)32768U : (uint16_t)(0U - (uint16_t)r);
+        } else {
+            ah = r > 32768 ? (uint16_t)32768U : (uint16_t)r;
+        }
+        // 16 x 16 products: |h| <= 2^15, so 0 <= h2, h4 <= 2^15 (h^2 <= 2^30: fit 16 bits
+        // unsigned), and 27307 <= sinc <= 32768 (unsigned 16 bits); the products are exact
+        // (< 2^31), so the same as the 32 x 32 ones.
         const uint16_t h2 = (uint16_t)fx_lsr(fx_mulu16(ah, ah), 15);
         const uint16_t h4 = (uint16_t)fx_lsr(fx_mulu16(h2, h2), 15);
         const int32_t sinc = 32768 - (int32_t)fx_lsr(fx_mulu16(h2, 5461) + 16384U, 15) +

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from fuzzydrive.native.core import Odometry
@@ -94,3 +95,17 @@ def test_encoder_jump_is_a_fault() -> None:
 def test_bad_geometry_refused() -> None:
     with pytest.raises(ValueError):
         Odometry(wheel_diam_um=0)
+
+
+def test_sinc_fast_path_threshold() -> None:
+    # odometry_update skips the sinc series when |h| <= 181, h = clamp(rad(half), +-32768) with
+    # rad(b) = ((b >> 12) 3217 + 2^13) >> 14 (trig_b32_to_rad_q15), and tests that on half itself:
+    # half >= 925 2^12 or half < -924 2^12. Equal for every half (rad depends on half >> 12 only).
+    s = np.arange(-(1 << 19), 1 << 19, dtype=np.int64)
+    h = np.clip((s * 3217 + (1 << 13)) >> 14, -32768, 32768)
+    half = s << 12
+    slow = (half >= 925 * 4096) | (half < -924 * 4096)
+    assert np.array_equal(np.abs(h) > 181, slow)
+    assert np.array_equal(
+        np.abs(h) > 181, ((half + 4095) >= 925 * 4096) | ((half + 4095) < -924 * 4096)
+    )
