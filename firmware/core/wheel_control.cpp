@@ -48,14 +48,14 @@ void wheel_step2(WheelState* s, const WheelConfig* c, const int32_t* rpm_factor_
     // register save twice).
     for (uint8_t w = 0; w < 2; ++w, ++s) {
         const int32_t target = target_mm_s_q10[w];
-        const int32_t measured = measured_mm_s_q10[w];
         const int32_t ff = wheel_feedforward_q15(c, target);
         s->ff_q15 = ff;
         int32_t fb;
         if (c->inner_mode == kInnerFlc) {
             // x = 175 RPM + (measured - target) [RPM Q4]
             const int32_t t_mm = fx_clampi(fx_asr(target + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
-            const int32_t m_mm = fx_clampi(fx_asr(measured + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
+            const int32_t m_mm =
+                fx_clampi(fx_asr(measured_mm_s_q10[w] + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
             // k ~ 2^17.8 for an 85 mm wheel, clamped to 2^18: |m - t| <= 2^13 times k/4 fits 31
             // bits
             const int32_t k = fx_clampi(rpm_factor_q16[w], 0, INT32_C(1) << 18);
@@ -74,7 +74,8 @@ void wheel_step2(WheelState* s, const WheelConfig* c, const int32_t* rpm_factor_
             s->flc_acc_q15 = fx_clampi(s->flc_acc_q15 + step, -c->duty_max_q15, c->duty_max_q15);
             fb = s->flc_acc_q15;
         } else {
-            const int32_t e_mm_s = fx_asr(target - measured + 512, 10);
+            // the speed read here, not held across the feed-forward
+            const int32_t e_mm_s = fx_asr(target - measured_mm_s_q10[w] + 512, 10);
             fb = pid_step(&s->pi, &c->pi, &c->g, e_mm_s, 0, 1);
         }
         s->duty_q15 = fx_clampi(ff + fb, -c->duty_max_q15, c->duty_max_q15);
