@@ -97,12 +97,15 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
     static_assert(kOdometryMaxCountsPerTick <= 127, "count deltas are int8_t");
     const int32_t sl_q20 = fx_mul32x8(c->mm_q20_per_count_l, (int8_t)dl);
     const int32_t sr_q20 = fx_mul32x8(c->mm_q20_per_count_r, (int8_t)dr);
-    const int32_t sl_q10 = fx_asr(sl_q20 + 512, 10);
-    const int32_t sr_q10 = fx_asr(sr_q20 + 512, 10);
+    // the speeds first (the travels and dth are then not held across the calls below)
+    const uint16_t rate = c->rate_hz;  // uint16_t: 32 x 16 products
+    s->v_l_mm_s_q10 = fx_mul32x16u(fx_asr(sl_q20 + 512, 10), rate);
+    s->v_r_mm_s_q10 = fx_mul32x16u(fx_asr(sr_q20 + 512, 10), rate);
     const int32_t s_q10 = fx_asr(sl_q20 + sr_q20 + 1024, 11);  // mean travel
     const uint32_t dth = (uint32_t)fx_mul32x8(c->b32_per_count_r, (int8_t)dr) -
                          (uint32_t)fx_mul32x8(c->b32_per_count_l, (int8_t)dl);
     const int32_t half = (int32_t)dth >> 1;
+    s->omega_rad_s_q15 = fx_mul32x16u(trig_b32_to_rad_q15((int32_t)dth), rate);
 
     const uint32_t mid = s->theta_b32 + (uint32_t)half;
     const SinCos sc = trig_sincos_q15(mid);
@@ -139,11 +142,6 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
     s->x_mm_q10 += fx_mul_q15(s_q10, cx);
     s->y_mm_q10 += fx_mul_q15(s_q10, cy);
     s->theta_b32 += dth;
-
-    const uint16_t rate = c->rate_hz;  // uint16_t: 32 x 16 products
-    s->v_l_mm_s_q10 = fx_mul32x16u(sl_q10, rate);
-    s->v_r_mm_s_q10 = fx_mul32x16u(sr_q10, rate);
-    s->omega_rad_s_q15 = fx_mul32x16u(trig_b32_to_rad_q15((int32_t)dth), rate);
 }
 
 }  // namespace fd
