@@ -183,8 +183,10 @@ PidGains controller_gains(const ControllerConfig* c, uint8_t mode, int32_t e_q15
 
 void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRef* ref,
                      const OdometryState* odo, int16_t* duty_l_q15, int16_t* duty_r_q15) {
-    int32_t v = ref->v_mm_s_q10;
-    int32_t w = ref->omega_rad_s_q15;
+    // the reference's v and omega read where they are used (not held across the pose loop's
+    // calls)
+    int32_t v;
+    int32_t w;
     if (ref->has_pose) {
         s->err = tracking_errors(odo->x_mm_q10, odo->y_mm_q10, odo->theta_b32, ref->x_mm_q10,
                                  ref->y_mm_q10, ref->theta_b32, c->alpha_mm_per_rad);
@@ -216,7 +218,7 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
             s->mode_active = mode;
         }
         s->omega_fb_q15 = pid_step(&s->outer, &c->outer, &s->k, s->e_q15, s->de_q15, 1);
-        w += s->omega_fb_q15;
+        w = ref->omega_rad_s_q15 + s->omega_fb_q15;
         // v = v_r cos(e_theta) + k_x e_x, with e_x in mm Q4 (|.| <= 2^14) times k_x Q12
         const int32_t ex_q4 = fx_clampi(fx_asr(s->err.ex_mm_q10, 6), -16000, 16000);
         // |ex_q4| <= 16000 and k_x in [0, 65535] (app_apply_params' clamp): a 16 x 16 product,
@@ -225,6 +227,8 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
             fx_asr(fx_mulsu16((int16_t)ex_q4, (uint16_t)c->kx_q12) + 32, 6);
     } else {
         // Velocity reference only (idle or streamed twist): no pose loop, no integral.
+        v = ref->v_mm_s_q10;
+        w = ref->omega_rad_s_q15;
         pid_reset(&s->outer);
         s->omega_fb_q15 = 0;
         s->e_q15 = 0;
