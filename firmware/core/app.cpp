@@ -768,7 +768,9 @@ void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16
     int16_t dr = 0;
     if (safety_motors_enabled(&a->safety)) {
         const int32_t w_prev = a->ctrl.omega_cmd_rad_s_q15;
-        controller_step(&a->ctrl, &a->ctrl_cfg, &a->ref, &a->odo, &dl, &dr);
+        controller_step(&a->ctrl, &a->ctrl_cfg, &a->ref, &a->odo);
+        dl = (int16_t)a->ctrl.wl.duty_q15;
+        dr = (int16_t)a->ctrl.wr.duty_q15;
         const ControllerConfig& c = a->ctrl_cfg;
         // duty_max in [0, 32767] (the kPwmLimit conversion's clamp): 16-bit compares
         const int16_t dmax = (int16_t)c.wheel.duty_max_q15;

@@ -182,7 +182,7 @@ PidGains controller_gains(const ControllerConfig* c, uint8_t mode, int32_t e_q15
 }
 
 void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRef* ref,
-                     const OdometryState* odo, int16_t* duty_l_q15, int16_t* duty_r_q15) {
+                     const OdometryState* odo) {
     // the reference's v and omega read where they are used (not held across the pose loop's
     // calls)
     int32_t v;
@@ -259,8 +259,6 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         wheel_clear_integral(&s->wr);
         s->wl.duty_q15 = 0;
         s->wr.duty_q15 = 0;
-        *duty_l_q15 = 0;
-        *duty_r_q15 = 0;
         return;
     }
     static_assert(offsetof(ControllerState, wr) ==
@@ -274,8 +272,6 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
                   "left, right adjacent for wheel_step2");
     wheel_step2(&s->wl, &c->wheel, &c->rpm_q4_per_mm_s_q16_l, &s->vl_target_mm_s_q10,
                 &odo->v_l_mm_s_q10);
-    *duty_l_q15 = (int16_t)s->wl.duty_q15;
-    *duty_r_q15 = (int16_t)s->wr.duty_q15;
 }
 
 }  // namespace fd

@@ -76,10 +76,11 @@ void controller_reset(ControllerState* s);
 // Zero all integrators (outer I, wheel PI / FLC accumulators), e.g. on a command timeout.
 void controller_clear_integrators(ControllerState* s);
 
-// One tick: reference and odometry in, motor duties (Q15) out.
+// One tick: reference and odometry in, motor duties (Q15) out in s->wl.duty_q15 and
+// s->wr.duty_q15 (int16 range: clamped to +-duty_max <= 32767).
 __attribute__((noinline))  // out of line: -100 B
 void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRef* ref,
-                     const OdometryState* odo, int16_t* duty_l_q15, int16_t* duty_r_q15);
+                     const OdometryState* odo);
 
 // The gains a mode would use for normalised inputs (e, e'), Q12 (for tests and telemetry).
 PidGains controller_gains(const ControllerConfig* c, uint8_t mode, int32_t e_q15, int32_t de_q15,
