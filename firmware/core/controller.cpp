@@ -188,8 +188,11 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
     int32_t v;
     int32_t w;
     if (ref->has_pose) {
-        s->err = tracking_errors(odo->x_mm_q10, odo->y_mm_q10, odo->theta_b32, ref->x_mm_q10,
-                                 ref->y_mm_q10, ref->theta_b32, c->alpha_mm_per_rad);
+        static_assert(offsetof(OdometryState, y_mm_q10) == 4 &&
+                          offsetof(OdometryState, theta_b32) == 8 &&
+                          offsetof(TrajRef, y_mm_q10) == 4 && offsetof(TrajRef, theta_b32) == 8,
+                      "poses as (x, y, theta)");
+        tracking_errors_to(&s->err, &odo->x_mm_q10, &ref->x_mm_q10, &c->alpha_mm_per_rad);
         // de_y = v_r sin(e_theta) - omega e_x  (kinematic, not differenced odometry)
         const SinCos eth = trig_sincos_q15((uint32_t)s->err.eth_b32);
         const int32_t vr_sin = fx_mul_q15(ref->v_mm_s_q10, eth.s);

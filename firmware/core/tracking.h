@@ -20,5 +20,9 @@ struct TrackErr {
 // alpha in mm per rad.
 TrackErr tracking_errors(int32_t x_mm_q10, int32_t y_mm_q10, uint32_t theta_b32, int32_t xr_mm_q10,
                          int32_t yr_mm_q10, uint32_t thetar_b32, int32_t alpha_mm_per_rad);
+// The same into *e (not overlapping the inputs), from the poses (x, y, theta) at p[0..2] and
+// pr[0..2] and *alpha: each value read where it is used (the controller's tick: arguments loaded
+// up front were held across the calls, spilled to its frame).
+void tracking_errors_to(TrackErr* e, const int32_t* p, const int32_t* pr, const int32_t* alpha);
 
 }  // namespace fd
