@@ -164,10 +164,7 @@ TrajRef traj_step(TrajState* t) {
 
 __attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
     TrajRef& r = *out;
-    r.x_mm_q10 = 0;
-    r.y_mm_q10 = 0;
-    r.theta_b32 = 0;
-    r.v_mm_s_q10 = 0;
+    r.v_mm_s_q10 = 0;  // x, y, theta: set with the pose, 0 without one (below)
     r.omega_rad_s_q15 = 0;
     r.has_pose = 0;
     t->timed_out = 0;
@@ -245,6 +242,10 @@ __attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
     }
     if (r.has_pose) {
         place(t, lx, ly, &r);
+    } else {
+        r.x_mm_q10 = 0;
+        r.y_mm_q10 = 0;
+        r.theta_b32 = 0;
     }
     ++t->ticks;
 }
