@@ -125,6 +125,41 @@ __attribute__((noinline)) uint16_t q13_to_milli(int16_t f) {
     if (f <= 0) return 0;
     return (uint16_t)((fx_mulu16((uint16_t)f, 8000U) + 32768U) >> 16);
 }
+// The motor command in duty/255: (d * 255 + 16384) >> 15 for a Q15 duty (|d 255| < 2^23).
+// On the AVR d 255 = d 2^8 - d from byte subtractions (the C form's 16 x 16 product, the add
+// and the shift took ~43 cycles): x = (S, dH, dL, 0) - (S, S, dH, dL) for S d's sign byte, +
+// 2^14 at byte 1, then bits 15..30 (bytes 1..3 shifted left by 1, taking bytes 2, 3).
+// tests/firmware/test_telemetry_avr.py checks it in simavr for every int16.
+inline int16_t duty_q15_to_255(int16_t d) {
+#if defined(__AVR__)
+    uint16_t r;
+    uint8_t x1;
+    uint8_t sg;
+    __asm__(
+        "mov  %[sg], %B[d]\n\t"  // S = 0 or 0xFF
+        "lsl  %[sg]\n\t"
+        "sbc  %[sg], %[sg]\n\t"
+        "clr  %A[r]\n\t"         // X0 = 0 - dL: only its borrow
+        "sub  %A[r], %A[d]\n\t"
+        "mov  %[x1], %A[d]\n\t"  // X1 = dL - dH
+        "sbc  %[x1], %B[d]\n\t"
+        "mov  %A[r], %B[d]\n\t"  // X2 = dH - S
+        "sbc  %A[r], %[sg]\n\t"
+        "mov  %B[r], %[sg]\n\t"  // X3 = S - S
+        "sbc  %B[r], %[sg]\n\t"
+        "subi %[x1], 0xC0\n\t"   // + 2^14 = 0x40 at X1
+        "sbci %A[r], 0xFF\n\t"
+        "sbci %B[r], 0xFF\n\t"
+        "lsl  %[x1]\n\t"         // bits 15..30
+        "rol  %A[r]\n\t"
+        "rol  %B[r]"
+        : [r] "=&d"(r), [x1] "=&d"(x1), [sg] "=&r"(sg)
+        : [d] "r"(d));
+    return (int16_t)r;
+#else
+    return (int16_t)fx_asr(fx_mul16(d, 255) + 16384, 15);
+#endif
+}
 // The link's 32-bit counters into TELEMETRY's u8 and STATUS's u16 fields, saturating (a plain
 // conversion would wrap: 65,536 errors would read 0).
 uint8_t sat8(uint32_t v) { return v > 255U ? 255U : (uint8_t)v; }
@@ -793,8 +828,8 @@ void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16
     } else {
         controller_reset(&a->ctrl);
     }
-    a->pwm_l = (int16_t)fx_asr(fx_mul16(dl, 255) + 16384, 15);
-    a->pwm_r = (int16_t)fx_asr(fx_mul16(dr, 255) + 16384, 15);
+    a->pwm_l = duty_q15_to_255(dl);
+    a->pwm_r = duty_q15_to_255(dr);
     a->tlm_flags = flags;
     *pwm_l = a->pwm_l;
     *pwm_r = a->pwm_r;

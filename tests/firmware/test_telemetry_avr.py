@@ -1,10 +1,11 @@
-"""send_telemetry's AVR-only conversions (simavr) equal their plain forms.
+"""send_telemetry's and app_step's AVR-only conversions (simavr) equal their plain forms.
 
 q12_to_milli (firmware/core/app.cpp) is a register-only assembly leaf on the AVR; the host build
 keeps the portable C, which tests/core/test_telemetry_conv.py checks against the plain form
 clamp((k * 1000 + 2048) >> 12, 0, 65535) (k * 1000 + 2048 modulo 2^32, as both targets' code
 wraps). Here the AVR form meets the same plain form: every byte boundary of k, the ends of the
-clamp (x near 0, 2^28 and 2^31) and random values.
+clamp (x near 0, 2^28 and 2^31) and random values. duty_q15_to_255 (the motor command in
+duty/255, byte subtractions on the AVR) must be (d * 255 + 16384) >> 15 for every int16 d.
 """
 
 from __future__ import annotations
@@ -63,4 +64,21 @@ def test_q12_to_milli_on_the_avr_is_the_plain_form(telemetry_elf: Path, harness_
     bad = [
         (k, g, _q12_to_milli(k)) for k, g in zip(cases, got, strict=True) if g != _q12_to_milli(k)
     ]
+    assert not bad, bad[:10]
+
+
+def test_duty_q15_to_255_on_the_avr_is_the_plain_form(
+    telemetry_elf: Path, harness_lib: Path
+) -> None:
+    cases = list(range(-32768, 32768))
+
+    def write(j: int, d: int) -> None:
+        prog.put("fd_t_a", d, offset=4 * j)
+
+    def read(j: int, d: int) -> int:
+        return prog.get("fd_t_s", offset=4 * j)
+
+    with AvrProgram(telemetry_elf, harness_lib) as prog:
+        got = prog.map(2, cases, BATCH, write, read)
+    bad = [(d, g) for d, g in zip(cases, got, strict=True) if g != (d * 255 + 16384) >> 15]
     assert not bad, bad[:10]
