@@ -54,22 +54,69 @@ int16_t q10_to_mm16(int32_t v) {
     if (h >= 512) return 32767;
     return (int16_t)fx_asr(x, 10);
 }
-// (int16_t)((trig_b32_to_rad_q15(b) * 1000 + 16384) >> 15): with s = b >> 12 = 16 t + u
-// (t = b >> 16, u = bits 12..15), trig's round((s * 6434) / 2^15) is
-// r = (t * 6434 + floor((u * 6434 + 16384) / 16)) >> 11, a 16 x 16 product; 1024 + 402 u in
-// place of that floor (1024 + floor(u * 3217 / 8)) changes r for some b but the result for none
-// (the test is exhaustive). Then (r * 1000 + 16384) >> 15 as written (|r| <= 102944), of which
-// only the low 16 bits (bits 15..30 of the sum) are kept.
-int16_t b32_to_mrad(int32_t b) {
-    int16_t t = (int16_t)(b >> 16);
-    FD_OPAQUE(t);  // a 16 x 16 product (gcc would multiply the sign-extended 32-bit value)
-    const uint8_t u = (uint8_t)((uint16_t)b >> 12);
-    const int32_t r = fx_asr((int32_t)t * 6434 + (int32_t)(1024U + (uint16_t)u * 402U), 11);
-    const uint32_t w = (uint32_t)fx_mul32x16(r, 1000) + 16384U;
-    return (int16_t)(((uint16_t)(w >> 16) << 1) | ((uint16_t)w >> 15));
-}
+// trig_b32_to_mrad (trig.cpp: on the AVR a register-only leaf; the C form there).
+int16_t b32_to_mrad(int32_t b) { return trig_b32_to_mrad(b); }
 // clamp((k * 1000 + 2048) >> 12, 0, 65535): x >> 12 > 65535 iff x >= 2^28; else the result
 // is bits 12..27 of x, assembled from nibbles (swap/andi on the AVR, no 32-bit shift).
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+// On the AVR a register-only leaf (the C form paid a libgcc 32 x 16 product, ~85 cycles a
+// call): x's bytes 1..3 from seven 8 x 8 products (k 1000 mod 2^32; byte 0 is the low byte of
+// k0 1000's low product alone, so only that product's high byte is kept), + 2048 at byte 1, then
+// the C form's tests and nibbles. avr-gcc ABI: k in r25:r22, result r25:r24; only
+// call-clobbered registers, r1 zero on return. tests/firmware/test_telemetry_avr.py checks it
+// in simavr against the plain form.
+__attribute__((naked, noinline)) uint16_t q12_to_milli(int32_t k) {
+    (void)k;
+    __asm__ volatile(
+        "clr  r27\n\t"       // zero
+        "ldi  r20, 0xE8\n\t" // 1000 = 0x03E8 (M1 M0)
+        "ldi  r21, 0x03\n\t"
+        "mul  r22, r20\n\t"  // k0 M0 @0: its high byte is X1 (r18)
+        "mov  r18, r1\n\t"
+        "mul  r23, r21\n\t"  // k1 M1 @2 -> X3 X2 = r31 r30
+        "movw r30, r0\n\t"
+        "mul  r22, r21\n\t"  // k0 M1 @1
+        "add  r18, r0\n\t"
+        "adc  r30, r1\n\t"
+        "adc  r31, r27\n\t"
+        "mul  r23, r20\n\t"  // k1 M0 @1
+        "add  r18, r0\n\t"
+        "adc  r30, r1\n\t"
+        "adc  r31, r27\n\t"
+        "mul  r24, r20\n\t"  // k2 M0 @2
+        "add  r30, r0\n\t"
+        "adc  r31, r1\n\t"
+        "mul  r24, r21\n\t"  // k2 M1 @3
+        "add  r31, r0\n\t"
+        "mul  r25, r20\n\t"  // k3 M0 @3
+        "add  r31, r0\n\t"
+        "clr  r1\n\t"
+        "subi r18, 0xF8\n\t" // + 2048 = 0x08 at X1
+        "sbci r30, 0xFF\n\t"
+        "sbci r31, 0xFF\n\t"
+        "ldi  r24, 0\n\t"    // x < 0 (b3 bit 7): 0
+        "ldi  r25, 0\n\t"
+        "sbrc r31, 7\n\t"
+        "ret\n\t"
+        "ser  r24\n\t"       // b3 >= 16: 65535
+        "ser  r25\n\t"
+        "cpi  r31, 16\n\t"
+        "brlo 1f\n\t"
+        "ret\n"
+        "1:\n\t"
+        "swap r18\n\t"       // lo = (b2 << 4) | (b1 >> 4), hi = (b3 << 4) | (b2 >> 4)
+        "andi r18, 0x0F\n\t"
+        "swap r30\n\t"
+        "mov  r24, r30\n\t"
+        "andi r24, 0xF0\n\t"
+        "or   r24, r18\n\t"
+        "andi r30, 0x0F\n\t"
+        "swap r31\n\t"       // b3 < 16: its high nibble is 0
+        "mov  r25, r31\n\t"
+        "or   r25, r30\n\t"
+        "ret\n\t");
+}
+#else
 uint16_t q12_to_milli(int32_t k) {
     const uint32_t x = (uint32_t)fx_mul32x16u(k, 1000) + 2048U;
     const uint8_t b3 = (uint8_t)(x >> 24);
@@ -83,11 +130,48 @@ uint16_t q12_to_milli(int32_t k) {
     const uint8_t hi = (uint8_t)((uint8_t)(b3 << 4) | (s2 & 0x0FU));
     return (uint16_t)((uint16_t)hi << 8 | lo);
 }
+#endif
 // clamp((f * 1000 + 4096) >> 13, 0, 65535) for a Q13 int16: 0 for f <= 0, else
-// (8000 f + 32768) >> 16 (< 2^28, no clamp: 16 x 16 product, the high word).
-uint16_t q13_to_milli(int16_t f) {
+// (8000 f + 32768) >> 16 (< 2^28, no clamp: 16 x 16 product, the high word). Out of line with
+// the product inline (three inlined copies each called libgcc's __usmulhisi3).
+__attribute__((noinline)) uint16_t q13_to_milli(int16_t f) {
     if (f <= 0) return 0;
-    return (uint16_t)(((uint32_t)(uint16_t)f * 8000U + 32768U) >> 16);
+    return (uint16_t)((fx_mulu16((uint16_t)f, 8000U) + 32768U) >> 16);
+}
+// The motor command in duty/255: (d * 255 + 16384) >> 15 for a Q15 duty (|d 255| < 2^23).
+// On the AVR d 255 = d 2^8 - d from byte subtractions (the C form's 16 x 16 product, the add
+// and the shift took ~43 cycles): x = (S, dH, dL, 0) - (S, S, dH, dL) for S d's sign byte, +
+// 2^14 at byte 1, then bits 15..30 (bytes 1..3 shifted left by 1, taking bytes 2, 3).
+// tests/firmware/test_telemetry_avr.py checks it in simavr for every int16.
+inline int16_t duty_q15_to_255(int16_t d) {
+#if defined(__AVR__)
+    uint16_t r;
+    uint8_t x1;
+    uint8_t sg;
+    __asm__(
+        "mov  %[sg], %B[d]\n\t"  // S = 0 or 0xFF
+        "lsl  %[sg]\n\t"
+        "sbc  %[sg], %[sg]\n\t"
+        "clr  %A[r]\n\t"         // X0 = 0 - dL: only its borrow
+        "sub  %A[r], %A[d]\n\t"
+        "mov  %[x1], %A[d]\n\t"  // X1 = dL - dH
+        "sbc  %[x1], %B[d]\n\t"
+        "mov  %A[r], %B[d]\n\t"  // X2 = dH - S
+        "sbc  %A[r], %[sg]\n\t"
+        "mov  %B[r], %[sg]\n\t"  // X3 = S - S
+        "sbc  %B[r], %[sg]\n\t"
+        "subi %[x1], 0xC0\n\t"   // + 2^14 = 0x40 at X1
+        "sbci %A[r], 0xFF\n\t"
+        "sbci %B[r], 0xFF\n\t"
+        "lsl  %[x1]\n\t"         // bits 15..30
+        "rol  %A[r]\n\t"
+        "rol  %B[r]"
+        : [r] "=&d"(r), [x1] "=&d"(x1), [sg] "=&r"(sg)
+        : [d] "r"(d));
+    return (int16_t)r;
+#else
+    return (int16_t)fx_asr(fx_mul16(d, 255) + 16384, 15);
+#endif
 }
 // The link's 32-bit counters into TELEMETRY's u8 and STATUS's u16 fields, saturating (a plain
 // conversion would wrap: 65,536 errors would read 0).
@@ -222,7 +306,9 @@ __attribute__((noinline)) void send_telemetry(App* a) {
     m.ref_theta_mrad = b32_to_mrad((int32_t)a->ref.theta_b32);
     m.e_x_mm = q10_to_mm16(c.err.ex_mm_q10);
     m.e_y_mm = q10_to_mm16(c.err.ey_mm_q10);
-    m.e_theta_mrad = b32_to_mrad(c.err.eth_b32);
+    // eth_rad_q15 = trig_b32_to_rad_q15(eth_b32) (tracking_errors; both 0 otherwise): the
+    // conversion's second half only
+    m.e_theta_mrad = trig_rad_q15_to_mrad(c.err.eth_rad_q15);
     m.e_comp_mm = (uint16_t)fx_clampi(q10_to_mm(c.err.e_comp_mm_q10), 0, 65535);
     m.v_meas_l_mm_s = q10_to_mm16(a->odo.v_l_mm_s_q10);
     m.v_meas_r_mm_s = q10_to_mm16(a->odo.v_r_mm_s_q10);
@@ -797,7 +883,7 @@ void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16
         a->traj_end_tick = 0;
         a->traj_state = (uint8_t)proto::TrajectoryState::kDone;
     }
-    a->ref = traj_step(&a->traj);
+    traj_step_to(&a->traj, &a->ref);
     uint8_t flags = 0;
     if (a->traj.timed_out) {
         controller_clear_integrators(&a->ctrl);
@@ -814,7 +900,9 @@ void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16
     int16_t dr = 0;
     if (safety_motors_enabled(&a->safety)) {
         const int32_t w_prev = a->ctrl.omega_cmd_rad_s_q15;
-        controller_step(&a->ctrl, &a->ctrl_cfg, &a->ref, &a->odo, &dl, &dr);
+        controller_step(&a->ctrl, &a->ctrl_cfg, &a->ref, &a->odo);
+        dl = (int16_t)a->ctrl.wl.duty_q15;
+        dr = (int16_t)a->ctrl.wr.duty_q15;
         const ControllerConfig& c = a->ctrl_cfg;
         // duty_max in [0, 32767] (the kPwmLimit conversion's clamp): 16-bit compares
         const int16_t dmax = (int16_t)c.wheel.duty_max_q15;
@@ -837,8 +925,8 @@ void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16
     } else {
         controller_reset(&a->ctrl);
     }
-    a->pwm_l = (int16_t)fx_asr(fx_mul16(dl, 255) + 16384, 15);
-    a->pwm_r = (int16_t)fx_asr(fx_mul16(dr, 255) + 16384, 15);
+    a->pwm_l = duty_q15_to_255(dl);
+    a->pwm_r = duty_q15_to_255(dr);
     a->tlm_flags = flags;
     *pwm_l = a->pwm_l;
     *pwm_r = a->pwm_r;
