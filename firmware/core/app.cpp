@@ -291,7 +291,9 @@ void stop_motion(App* a, uint8_t traj_state) {
 __attribute__((noinline)) void send_telemetry(App* a) {
     proto::Telemetry m;
     const ControllerState& c = a->ctrl;
-    m.t_ms = a->ticks * (1000U / kLoopRateHz);
+    // ticks 20 mod 2^32 (as the 32 x 32 product): 32 x 8 inline, not a libgcc 32 x 16 call
+    static_assert(1000U / kLoopRateHz <= 255U, "ms per tick fits 8 bits");
+    m.t_ms = fx_mul32x8u(a->ticks, (uint8_t)(1000U / kLoopRateHz));
     m.controller = a->ctrl_cfg.mode;
     m.inner = a->ctrl_cfg.wheel.inner_mode;
     m.state = a->safety.state;

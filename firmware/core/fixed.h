@@ -218,6 +218,32 @@ __attribute__((always_inline)) static inline int32_t fx_mul32x8(int32_t a, int8_
 #endif
 }
 
+// The low 32 bits of a * b for an unsigned 8-bit b (four hardware multiplies, no sign step:
+// ~16 cycles inline against ~45 for a __muluhisi3 call with its argument moves).
+__attribute__((always_inline)) static inline uint32_t fx_mul32x8u(uint32_t a, uint8_t b) {
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
+    uint32_t r;
+    __asm__(
+        "mul  %A[a], %[b]\n\t"
+        "movw %A[r], r0\n\t"
+        "mul  %C[a], %[b]\n\t"
+        "movw %C[r], r0\n\t"
+        "mul  %B[a], %[b]\n\t"
+        "add  %B[r], r0\n\t"
+        "adc  %C[r], r1\n\t"
+        "clr  __zero_reg__\n\t"
+        "adc  %D[r], __zero_reg__\n\t"
+        "mul  %D[a], %[b]\n\t"
+        "add  %D[r], r0\n\t"
+        "clr  __zero_reg__"
+        : [r] "=&r"(r)
+        : [a] "r"(a), [b] "r"(b));
+    return r;
+#else
+    return a * (uint32_t)b;
+#endif
+}
+
 // 32 x 16 products: the low 32 bits of a * b, for a 16-bit b (the call site says why it fits).
 // avr-gcc 5.4 with LTO calls the 32 x 32 __mulsi3 (~70 cycles) for these once b has been an
 // int32_t; on the AVR they call libgcc's own 16 x 32 routines directly (__mulshisi3 /

@@ -12,6 +12,7 @@
 //   7 fx_mul16_q13((int16_t)a, (int16_t)b) -> s
 //   8 trig_b32_to_mrad(a)       -> s
 //   9 trig_rad_q15_to_mrad(a)   -> s
+//  10 fx_mul32x8u(a, (uint8_t)b) -> s
 #include <stdint.h>
 
 #include "fixed.h"
@@ -55,6 +56,8 @@ int main(void) {
                     s = fd::trig_b32_to_mrad((int32_t)a);
                 } else if (op == 9) {
                     s = fd::trig_rad_q15_to_mrad((int32_t)a);
+                } else if (op == 10) {
+                    s = (int32_t)fd::fx_mul32x8u(a, (uint8_t)b);
                 } else {
                     s = fd::fx_mul16_q13((int16_t)a, (int16_t)b);
                 }

@@ -4,8 +4,8 @@ trig_sincos_q15 has an AVR-only assembly form (firmware/core/trig.cpp) that the 
 trig_sin_q15 / trig_cos_q15 also use; the host build keeps the portable table interpolation.
 Both must give the same value for every angle, so host and AVR stay bit-identical: every table
 segment (its ends and its middle, in all four quadrants, with the low bytes that the mirror
-borrows from) and random angles are compared. fx_mul32x8 / fx_mulu16 (fixed.h, inline assembly
-on the AVR) must give the low 32 bits of the product / the exact product;
+borrows from) and random angles are compared. fx_mul32x8, fx_mul32x8u and fx_mulu16 (fixed.h,
+inline assembly on the AVR) must give the low 32 bits of the product / the exact product;
 trig_b32_to_rad_q15, trig_b32_to_mrad and trig_rad_q15_to_mrad (telemetry) must equal the
 host's value.
 """
@@ -127,6 +127,7 @@ def _ops() -> dict[str, tuple[int, list[tuple[int, int]], object]]:
         "trig_sincos_q15": (1, angles, sincos),
         "trig_sin_cos_q15": (2, angles, sincos),
         "fx_mul32x8": (3, _mul_cases(-128, 127, 11), mul32x8),
+        "fx_mul32x8u": (10, _mul_cases(0, 255, 15), mul32x8),
         "fx_mulu16": (4, _mul_cases(0, 0xFFFF, 12), mulu16),
         "trig_b32_to_rad_q15": (5, rad, to_rad),
         "trig_b32_to_mrad": (8, mrad, to_mrad),
