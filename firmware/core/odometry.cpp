@@ -36,7 +36,9 @@ __attribute__((always_inline)) inline int32_t mul_sc_sinc(int32_t v, uint16_t u)
 uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t counts_per_rev,
                         int32_t wheelbase_um, int32_t corr_l_ppm, int32_t corr_r_ppm,
                         int32_t corr_b_ppm, uint16_t rate_hz) {
-    if (wheel_diam_um < 1000 || counts_per_rev < 1 || wheelbase_um < 10000 || rate_hz < 1) {
+    // rate_hz < 256 (the loop runs at 50 Hz): the tick's speed products are 32 x 8
+    if (wheel_diam_um < 1000 || counts_per_rev < 1 || wheelbase_um < 10000 || rate_hz < 1 ||
+        rate_hz > 255) {
         return 0;
     }
     if (corr_l_ppm < -500000 || corr_r_ppm < -500000 || corr_b_ppm < -500000) {
@@ -104,14 +106,16 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
     const int32_t sl_q20 = fx_mul32x8(c->mm_q20_per_count_l, (int8_t)dl);
     const int32_t sr_q20 = fx_mul32x8(c->mm_q20_per_count_r, (int8_t)dr);
     // the speeds first (the travels and dth are then not held across the calls below)
-    const uint16_t rate = c->rate_hz;  // uint16_t: 32 x 16 products
-    s->v_l_mm_s_q10 = fx_mul32x16u(fx_asr(sl_q20 + 512, 10), rate);
-    s->v_r_mm_s_q10 = fx_mul32x16u(fx_asr(sr_q20 + 512, 10), rate);
+    // rate_hz < 256 (odometry_config): 32 x 8 products inline (fx_mul32x8u, the same low 32
+    // bits; the libgcc 32 x 16 calls took ~45 cycles each with the argument moves)
+    const uint8_t rate = (uint8_t)c->rate_hz;
+    s->v_l_mm_s_q10 = (int32_t)fx_mul32x8u((uint32_t)fx_asr(sl_q20 + 512, 10), rate);
+    s->v_r_mm_s_q10 = (int32_t)fx_mul32x8u((uint32_t)fx_asr(sr_q20 + 512, 10), rate);
     const int32_t s_q10 = fx_asr(sl_q20 + sr_q20 + 1024, 11);  // mean travel
     const uint32_t dth = (uint32_t)fx_mul32x8(c->b32_per_count_r, (int8_t)dr) -
                          (uint32_t)fx_mul32x8(c->b32_per_count_l, (int8_t)dl);
     const int32_t half = (int32_t)dth >> 1;
-    s->omega_rad_s_q15 = fx_mul32x16u(trig_b32_to_rad_q15((int32_t)dth), rate);
+    s->omega_rad_s_q15 = (int32_t)fx_mul32x8u((uint32_t)trig_b32_to_rad_q15((int32_t)dth), rate);
 
     const uint32_t mid = s->theta_b32 + (uint32_t)half;
     const SinCos sc = trig_sincos_q15(mid);
