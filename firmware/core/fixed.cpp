@@ -50,8 +50,9 @@ extern "C" __attribute__((noinline, used)) int32_t fd_mul_q15_rest(int32_t a, in
 #if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
 // floor((a q + 2^14) / 2^15) mod 2^32 for every int32 a when q in [-2^15, 2^15) (the value of
 // mul_q15_small / fd_mul_q15_rest; q = 2^15 returns a, other q jump to fd_mul_q15_rest): the
-// exact 48-bit product from eight 8 x 8
-// hardware multiplies (AVR201's signed partial products, sign-extended with sbc), rounded and
+// exact 48-bit product from eight unsigned 8 x 8
+// hardware multiplies and two conditional subtractions for the signs (the former signed partial
+// products each paid a sign extension over the bytes above: ~8 cycles a call more), rounded and
 // shifted. Only call-clobbered registers, so no register save at all (the C form paid a
 // 10-register push/pop on every call). avr-gcc ABI: a = r25:r22, q = r21:r18, result r25:r22,
 // r1 zero on return. tests/firmware/test_fixed_avr.py checks it in simavr against the exact
@@ -81,65 +82,65 @@ __attribute__((naked, noinline)) int32_t fx_mul_q15(int32_t a, int32_t q) {
         "9:\n\t"
         "jmp  fd_mul_q15_rest\n\t"  // other |q| >= 2^15
         "1:\n\t"
-        "movw r20, r18\n\t"  // Q1:Q0 = r21:r20
-        "mov  r18, r24\n\t"  // A2
-        "mov  r19, r25\n\t"  // A3
-        "clr  r25\n\t"       // zero
-        "mul  r22, r20\n\t"  // A0 Q0 @0: only its high byte is kept (P1)
-        "mov  r26, r1\n\t"
-        "mul  r18, r20\n\t"  // A2 Q0 @2 -> P2 P3
-        "mov  r27, r0\n\t"
-        "mov  r30, r1\n\t"
-        "muls r19, r21\n\t"  // A3 Q1 @4 -> P4 P5 (signed x signed)
-        "mov  r31, r0\n\t"
-        "mov  r24, r1\n\t"
-        "mul  r23, r20\n\t"  // A1 Q0 @1
+        // the unsigned product of a's and q's bytes (a_u q_u: plain 8 x 8 multiplies, carries
+        // only upwards), then the signed one mod 2^48: a q = a_u q_u - 2^32 q_u [a < 0] -
+        // 2^16 a_u [q < 0] (+ 2^48 [both], dropped). P1 = r20, P5..P2 = r31 r30 r27 r26.
+        "clr  r21\n\t"       // zero
+        "mul  r22, r18\n\t"  // A0 Q0 @0: only its high byte is kept (P1)
+        "mov  r20, r1\n\t"
+        "mul  r24, r18\n\t"  // A2 Q0 @2 -> P3 P2
+        "movw r26, r0\n\t"
+        "mul  r25, r19\n\t"  // A3 Q1 @4 -> P5 P4
+        "movw r30, r0\n\t"
+        "mul  r23, r18\n\t"  // A1 Q0 @1
+        "add  r20, r0\n\t"
+        "adc  r26, r1\n\t"
+        "adc  r27, r21\n\t"
+        "adc  r30, r21\n\t"
+        "adc  r31, r21\n\t"
+        "mul  r22, r19\n\t"  // A0 Q1 @1
+        "add  r20, r0\n\t"
+        "adc  r26, r1\n\t"
+        "adc  r27, r21\n\t"
+        "adc  r30, r21\n\t"
+        "adc  r31, r21\n\t"
+        "mul  r23, r19\n\t"  // A1 Q1 @2
         "add  r26, r0\n\t"
         "adc  r27, r1\n\t"
-        "adc  r30, r25\n\t"
-        "adc  r31, r25\n\t"
-        "adc  r24, r25\n\t"
-        "mulsu r21, r22\n\t"  // Q1 A0 @1 (C = sign: extend over P3..P5)
-        "sbc  r30, r25\n\t"
-        "sbc  r31, r25\n\t"
-        "sbc  r24, r25\n\t"
-        "add  r26, r0\n\t"
-        "adc  r27, r1\n\t"
-        "adc  r30, r25\n\t"
-        "adc  r31, r25\n\t"
-        "adc  r24, r25\n\t"
-        "mulsu r21, r23\n\t"  // Q1 A1 @2
-        "sbc  r31, r25\n\t"
-        "sbc  r24, r25\n\t"
+        "adc  r30, r21\n\t"
+        "adc  r31, r21\n\t"
+        "mul  r25, r18\n\t"  // A3 Q0 @3
         "add  r27, r0\n\t"
         "adc  r30, r1\n\t"
-        "adc  r31, r25\n\t"
-        "adc  r24, r25\n\t"
-        "mulsu r21, r18\n\t"  // Q1 A2 @3
-        "sbc  r24, r25\n\t"
-        "add  r30, r0\n\t"
-        "adc  r31, r1\n\t"
-        "adc  r24, r25\n\t"
-        "mulsu r19, r20\n\t"  // A3 Q0 @3
-        "sbc  r24, r25\n\t"
-        "add  r30, r0\n\t"
-        "adc  r31, r1\n\t"
-        "adc  r24, r25\n\t"
-        "ldi  r20, 0x40\n\t"  // + 2^14 (bit 6 of P1)
-        "add  r26, r20\n\t"
-        "adc  r27, r25\n\t"
-        "adc  r30, r25\n\t"
-        "adc  r31, r25\n\t"
-        "adc  r24, r25\n\t"
-        "lsl  r26\n\t"        // >> 15 = << 1 of P1..P5, keep P2..P5
+        "adc  r31, r21\n\t"
+        "mul  r24, r19\n\t"  // A2 Q1 @3
+        "add  r27, r0\n\t"
+        "adc  r30, r1\n\t"
+        "adc  r31, r21\n\t"
+        "sbrs r25, 7\n\t"    // a < 0: - 2^32 q_u
+        "rjmp 2f\n\t"
+        "sub  r30, r18\n\t"
+        "sbc  r31, r19\n"
+        "2:\n\t"
+        "sbrs r19, 7\n\t"    // q < 0: - 2^16 a_u
+        "rjmp 3f\n\t"
+        "sub  r26, r22\n\t"
+        "sbc  r27, r23\n\t"
+        "sbc  r30, r24\n\t"
+        "sbc  r31, r25\n"
+        "3:\n\t"
+        "subi r20, 0xC0\n\t" // + 2^14 = 0x40 at P1
+        "sbci r26, 0xFF\n\t"
+        "sbci r27, 0xFF\n\t"
+        "sbci r30, 0xFF\n\t"
+        "sbci r31, 0xFF\n\t"
+        "lsl  r20\n\t"       // >> 15 = << 1 of P1..P5, keep P2..P5
+        "rol  r26\n\t"
         "rol  r27\n\t"
         "rol  r30\n\t"
         "rol  r31\n\t"
-        "rol  r24\n\t"
-        "mov  r22, r27\n\t"
-        "mov  r23, r30\n\t"
-        "mov  r25, r24\n\t"
-        "mov  r24, r31\n\t"
+        "movw r22, r26\n\t"
+        "movw r24, r30\n\t"
         "clr  r1\n\t"
         "ret\n\t");
 }
