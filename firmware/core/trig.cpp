@@ -6,10 +6,12 @@
 
 // kSinQ15[i] = round(32768 * sin(i * (pi/2) / 128)), i = 0..128 (python3: see docs/control-law.md).
 // C linkage: the AVR trig_sincos_q15 (assembly) reads it by name. Increasing, and consecutive
-// entries differ by 2 ... 402 (< 2^9): the interpolation's difference fits 9 bits.
+// entries differ by 2 ... 402 (< 2^9): the interpolation's difference fits 9 bits. Entry 129
+// (32768 again) is a pad: the assembly interpolates at idx 128 too (r = 2^30, frac 0: t0
+// exactly) instead of testing for it; the C form never reads it.
 extern "C" {
-extern const uint16_t fd_sin_q15_tab[129];
-__attribute__((used)) const uint16_t fd_sin_q15_tab[129] FD_PROGMEM = {
+extern const uint16_t fd_sin_q15_tab[130];
+__attribute__((used)) const uint16_t fd_sin_q15_tab[130] FD_PROGMEM = {
     0, 402, 804, 1206, 1608, 2009, 2411, 2811, 3212, 3612, 4011, 4410,
     4808, 5205, 5602, 5998, 6393, 6787, 7180, 7571, 7962, 8351, 8740, 9127,
     9512, 9896, 10279, 10660, 11039, 11417, 11793, 12167, 12540, 12910, 13279, 13646,
@@ -20,7 +22,7 @@ __attribute__((used)) const uint16_t fd_sin_q15_tab[129] FD_PROGMEM = {
     28106, 28311, 28511, 28707, 28899, 29086, 29269, 29448, 29622, 29792, 29957, 30118,
     30274, 30425, 30572, 30715, 30853, 30986, 31114, 31238, 31357, 31471, 31581, 31686,
     31786, 31881, 31972, 32058, 32138, 32214, 32286, 32352, 32413, 32470, 32522, 32568,
-    32610, 32647, 32679, 32706, 32729, 32746, 32758, 32766, 32768,
+    32610, 32647, 32679, 32706, 32729, 32746, 32758, 32766, 32768, 32768,
 };
 }
 
@@ -45,8 +47,9 @@ const uint32_t kAtanB32[24] FD_PROGMEM = {
 // shuffle). Called by trig_sincos_q15 (trig.h) from inline assembly: angle in r25:r22, s out
 // in r21:r18, c in r25:r22; clobbers r0 r26 r27 r30 r31 besides, r1 zero on return. The local routine 5:
 // takes the bytes 1..3 of r in [0, 2^30] in r23 r24 r25 and returns the magnitude
-// t0 + ((t1 - t0) frac + 2^14) >> 15 in r25:r24 (32768 for r = 2^30), clobbering r0 r1 r22 r23
-// r26 r27 r30 r31: idx = r >> 23 = byte 3 << 1 | bit 23, frac = (r >> 8) & 0x7FFF; the product
+// t0 + ((t1 - t0) frac + 2^14) >> 15 in r25:r24 (32768 for r = 2^30: the pad entry, no test;
+// the rounding by subi/sbci, the 9-bit shift's carry added to t0's high byte), clobbering r0 r1
+// r22 r23 r26 r27 r30 r31: idx = r >> 23 = byte 3 << 1 | bit 23, frac = (r >> 8) & 0x7FFF; the product
 // d frac < 2^24 (d < 2^9: its high byte is 0 or 1) needs no byte 0 (nothing is added there).
 // tests/firmware/test_outer_avr.py checks it in simavr against the host's portable form.
 extern "C" __attribute__((naked, noinline, used)) void fd_trig_sincos_q15_asm() {
@@ -111,28 +114,22 @@ extern "C" __attribute__((naked, noinline, used)) void fd_trig_sincos_q15_asm() 
         "lsl  r24\n\t"        // C = bit 23
         "rol  r25\n\t"        // idx = r >> 23 (0..128)
         "lsr  r24\n\t"        // frac = r24:r23 (15 bits)
-        "cpi  r25, 128\n\t"
-        "brne 6f\n\t"
-        "ldi  r24, 0\n\t"     // r = 2^30: 32768
-        "ldi  r25, 0x80\n\t"
-        "ret\n\t"
-        "6:\n\t"
-        "mov  r30, r25\n\t"   // Z = &table[idx] (2 idx <= 254)
-        "lsl  r30\n\t"
+        "mov  r30, r25\n\t"   // Z = &table[idx] (2 idx <= 256: the carry into r31)
         "clr  r31\n\t"
+        "lsl  r30\n\t"
+        "rol  r31\n\t"
         "subi r30, lo8(-(fd_sin_q15_tab))\n\t"
         "sbci r31, hi8(-(fd_sin_q15_tab))\n\t"
-        "lpm  r22, Z+\n\t"    // t0 = r26:r22
-        "lpm  r26, Z+\n\t"
-        "lpm  r27, Z+\n\t"    // t1 = r0:r27
-        "lpm  r0, Z\n\t"
-        "sub  r27, r22\n\t"   // d = t1 - t0 = r31:r27, r31 in {0, 1}
-        "sbc  r0, r26\n\t"
-        "mov  r31, r0\n\t"
-        "mul  r27, r23\n\t"   // dL fracL: only its high byte (P1) is kept
+        "lpm  r26, Z+\n\t"    // t0 = r27:r26
+        "lpm  r27, Z+\n\t"
+        "lpm  r22, Z+\n\t"    // t1 = r31:r22 (idx 128: the pad entry, frac = 0)
+        "lpm  r31, Z\n\t"
+        "sub  r22, r26\n\t"   // d = t1 - t0 = r31:r22, r31 in {0, 1}
+        "sbc  r31, r27\n\t"
+        "mul  r22, r23\n\t"   // dL fracL: only its high byte (P1) is kept
         "mov  r30, r1\n\t"
         "clr  r25\n\t"        // P2
-        "mul  r27, r24\n\t"   // dL fracH @1
+        "mul  r22, r24\n\t"   // dL fracH @1
         "add  r30, r0\n\t"
         "adc  r25, r1\n\t"
         "sbrs r31, 0\n\t"
@@ -141,17 +138,14 @@ extern "C" __attribute__((naked, noinline, used)) void fd_trig_sincos_q15_asm() 
         "adc  r25, r24\n\t"
         "7:\n\t"
         "clr  r1\n\t"
-        "ldi  r27, 0x40\n\t"  // + 2^14 (bit 6 of P1); d frac + 2^14 < 2^24
-        "add  r30, r27\n\t"
-        "adc  r25, r1\n\t"
-        "lsl  r30\n\t"        // >> 15: P2:P1 << 1, keep the high 9 bits
+        "subi r30, 0xC0\n\t"  // + 2^14 (bit 6 of P1); d frac + 2^14 < 2^24
+        "sbci r25, 0xFF\n\t"
+        "lsl  r30\n\t"        // >> 15: C:r25 = bits 23..15
         "rol  r25\n\t"
-        "rol  r1\n\t"
-        "add  r22, r25\n\t"   // t0 + that
-        "adc  r26, r1\n\t"
-        "clr  r1\n\t"
-        "mov  r24, r22\n\t"
-        "mov  r25, r26\n\t"
+        "adc  r27, r1\n\t"    // t0 + that
+        "add  r26, r25\n\t"
+        "adc  r27, r1\n\t"
+        "movw r24, r26\n\t"
         "ret\n\t");
 }
 
