@@ -47,6 +47,45 @@ int32_t P(const App* a) {
 // the plain form does on both targets.
 int32_t q10_to_mm(int32_t v) { return fx_asr(v + 512, 10); }
 // sat16(q10_to_mm(v)): (v + 512) >> 10 fits 16 bits iff (v + 512) >> 16 is in [-512, 512).
+#if defined(__AVR__)
+// On the AVR a register-only leaf (the C form shifted all four bytes, and moved them first: ~8
+// cycles a call more, six calls a tick): + 512 at byte 1, the tests on the high word, then the
+// result = bits 10..25 from bytes 1..3 shifted right by 2. avr-gcc ABI: v in r25:r22, result
+// r25:r24; only call-clobbered registers. tests/firmware/test_telemetry_avr.py checks it in
+// simavr against the plain form.
+__attribute__((naked, noinline)) int16_t q10_to_mm16(int32_t v) {
+    (void)v;
+    __asm__ volatile(
+        "subi r23, 0xFE\n\t"  // x = v + 512 = 0x200 (mod 2^32)
+        "sbci r24, 0xFF\n\t"
+        "sbci r25, 0xFF\n\t"
+        "cp   r24, r1\n\t"    // h = r25:r24 < -512 = 0xFE00: -32768
+        "ldi  r18, 0xFE\n\t"
+        "cpc  r25, r18\n\t"
+        "brlt 1f\n\t"
+        "cp   r24, r1\n\t"    // h >= 512 = 0x0200: 32767
+        "ldi  r18, 0x02\n\t"
+        "cpc  r25, r18\n\t"
+        "brge 2f\n\t"
+        "asr  r25\n\t"        // bits 10..25: (r25 r24 r23) >> 2, the low two bytes
+        "ror  r24\n\t"
+        "ror  r23\n\t"
+        "asr  r25\n\t"
+        "ror  r24\n\t"
+        "ror  r23\n\t"
+        "mov  r25, r24\n\t"
+        "mov  r24, r23\n\t"
+        "ret\n"
+        "1:\n\t"
+        "ldi  r24, 0x00\n\t"
+        "ldi  r25, 0x80\n\t"
+        "ret\n"
+        "2:\n\t"
+        "ldi  r24, 0xFF\n\t"
+        "ldi  r25, 0x7F\n\t"
+        "ret\n\t");
+}
+#else
 int16_t q10_to_mm16(int32_t v) {
     const int32_t x = (int32_t)((uint32_t)v + 512U);
     const int16_t h = (int16_t)(x >> 16);
@@ -54,6 +93,7 @@ int16_t q10_to_mm16(int32_t v) {
     if (h >= 512) return 32767;
     return (int16_t)fx_asr(x, 10);
 }
+#endif
 // trig_b32_to_mrad (trig.cpp: on the AVR a register-only leaf; the C form there).
 int16_t b32_to_mrad(int32_t b) { return trig_b32_to_mrad(b); }
 // clamp((k * 1000 + 2048) >> 12, 0, 65535): x >> 12 > 65535 iff x >= 2^28; else the result

@@ -5,6 +5,7 @@
 // until the program has cleared it; results are in fd_t_s.
 //   1 q12_to_milli(a) -> s
 //   2 duty_q15_to_255((int16_t)a) -> s (app_step's motor command conversion)
+//   3 q10_to_mm16(a) -> s
 #include <stdint.h>
 
 #include "app.cpp"
@@ -28,8 +29,9 @@ int main(void) {
         if (op != 0) {
             const uint8_t n = fd_t_n;
             for (uint8_t i = 0; i < n; ++i) {
-                fd_t_s[i] = op == 1 ? (int32_t)fd::q12_to_milli(fd_t_a[i])
-                                    : (int32_t)fd::duty_q15_to_255((int16_t)fd_t_a[i]);
+                fd_t_s[i] = op == 1   ? (int32_t)fd::q12_to_milli(fd_t_a[i])
+                            : op == 3 ? (int32_t)fd::q10_to_mm16(fd_t_a[i])
+                                      : (int32_t)fd::duty_q15_to_255((int16_t)fd_t_a[i]);
             }
             fd_t_cmd = 0;
         }

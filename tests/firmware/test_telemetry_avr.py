@@ -6,6 +6,8 @@ clamp((k * 1000 + 2048) >> 12, 0, 65535) (k * 1000 + 2048 modulo 2^32, as both t
 wraps). Here the AVR form meets the same plain form: every byte boundary of k, the ends of the
 clamp (x near 0, 2^28 and 2^31) and random values. duty_q15_to_255 (the motor command in
 duty/255, byte subtractions on the AVR) must be (d * 255 + 16384) >> 15 for every int16 d.
+q10_to_mm16 (an assembly leaf on the AVR) must be sat16((v + 512) >> 10), v + 512 modulo 2^32:
+both ends of the saturation, every byte boundary and random values.
 """
 
 from __future__ import annotations
@@ -81,4 +83,32 @@ def test_duty_q15_to_255_on_the_avr_is_the_plain_form(
     with AvrProgram(telemetry_elf, harness_lib) as prog:
         got = prog.map(2, cases, BATCH, write, read)
     bad = [(d, g) for d, g in zip(cases, got, strict=True) if g != (d * 255 + 16384) >> 15]
+    assert not bad, bad[:10]
+
+
+def _q10_to_mm16(v: int) -> int:
+    return min(max(_wrap32(v + 512) >> 10, -32768), 32767)
+
+
+def test_q10_to_mm16_on_the_avr_is_the_plain_form(telemetry_elf: Path, harness_lib: Path) -> None:
+    rng = random.Random(22)
+    vs = {
+        b * m + d for b in (1, 1 << 8, 1 << 16, 1 << 24) for m in range(-3, 4) for d in (-1, 0, 1)
+    }
+    for e in (-(1 << 25), 1 << 25, 0):  # the saturation ends and 0, +- a few LSB of the rounding
+        vs |= {e - 512 + d for d in range(-1100, 1100)}
+    vs |= {0x7FFFFFFF, -0x80000000, 0x7FFFFFFF - 511, 0x7FFFFFFF - 512}
+    vs |= {rng.randrange(1 << 32) - (1 << 31) for _ in range(3000)}
+    vs |= {rng.randrange(1 << 27) - (1 << 26) for _ in range(3000)}
+    cases = sorted(vs)
+
+    def write(j: int, v: int) -> None:
+        prog.put("fd_t_a", v, offset=4 * j)
+
+    def read(j: int, v: int) -> int:
+        return prog.get("fd_t_s", offset=4 * j)
+
+    with AvrProgram(telemetry_elf, harness_lib) as prog:
+        got = prog.map(3, cases, BATCH, write, read)
+    bad = [(v, g, _q10_to_mm16(v)) for v, g in zip(cases, got, strict=True) if g != _q10_to_mm16(v)]
     assert not bad, bad[:10]
