@@ -23,13 +23,17 @@ __attribute__((noinline)) void set_origin(TrajState* t, int32_t x0, int32_t y0, 
 }
 
 // origin + rot(theta0) * (lx, ly). Inlined into traj_step's one call (a call paid
-// -mcall-prologues' register save and frame).
+// -mcall-prologues' register save and frame). The two products by cos first, then the two by
+// sin, each factor read where it is used: none is held across more than one call (held across
+// three, cos and sin went to the stack and back: -12 cycles, -4 B); the sums as before.
 __attribute__((always_inline)) inline void place(const TrajState* t, int32_t lx, int32_t ly,
                                                  TrajRef* r) {
-    const int32_t c = t->cos0_q15;
-    const int32_t s = t->sin0_q15;
-    r->x_mm_q10 = t->x0_mm_q10 + fx_mul_q15(lx, c) - fx_mul_q15(ly, s);
-    r->y_mm_q10 = t->y0_mm_q10 + fx_mul_q15(lx, s) + fx_mul_q15(ly, c);
+    const int32_t xc = fx_mul_q15(lx, t->cos0_q15);
+    const int32_t yc = fx_mul_q15(ly, t->cos0_q15);
+    const int32_t ys = fx_mul_q15(ly, t->sin0_q15);
+    const int32_t xs = fx_mul_q15(lx, t->sin0_q15);
+    r->x_mm_q10 = t->x0_mm_q10 + xc - ys;
+    r->y_mm_q10 = t->y0_mm_q10 + xs + yc;
 }
 
 int32_t toward(int32_t v, int32_t target, int32_t step) {
