@@ -223,7 +223,14 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         s->omega_fb_q15 = pid_step(&s->outer, &c->outer, &s->k, s->e_q15, s->de_q15, 1);
         w = ref->omega_rad_s_q15 + s->omega_fb_q15;
         // v = v_r cos(e_theta) + k_x e_x, with e_x in mm Q4 (|.| <= 2^14) times k_x Q12
-        const int32_t ex_q4 = fx_clampi(fx_asr(s->err.ex_mm_q10, 6), -16000, 16000);
+        // clamp(floor(ex / 64), +-16000) = floor(clamp(ex, +-1024000) / 64) (1024000 = 16000 2^6),
+        // and for |x| < 2^20 floor(x / 64) = (4 x) >> 8: two 1-bit steps and a byte move, not six
+        uint32_t u = (uint32_t)fx_clampi(s->err.ex_mm_q10, -1024000, 1024000);
+        FD_OPAQUE(u);
+        u <<= 1;
+        FD_OPAQUE(u);
+        u <<= 1;
+        const int32_t ex_q4 = (int32_t)u >> 8;
         // |ex_q4| <= 16000 and k_x in [0, 65535] (app_apply_params' clamp): a 16 x 16 product,
         // exact (< 2^30), so the same as the 32 x 32 one
         v = fx_mul_q15(ref->v_mm_s_q10, eth.c) +
