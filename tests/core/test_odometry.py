@@ -109,3 +109,17 @@ def test_sinc_fast_path_threshold() -> None:
     assert np.array_equal(
         np.abs(h) > 181, ((half + 4095) >= 925 * 4096) | ((half + 4095) < -924 * 4096)
     )
+
+
+def test_rate_outside_one_to_255_is_refused() -> None:
+    # The tick's speed products are 32 x 8 (odometry_config refuses what they cannot take).
+    for bad in (0, 256, 1000):
+        with pytest.raises(ValueError, match=f"rate_hz={bad} outside 1..255"):
+            Odometry(rate_hz=bad)
+    odo = Odometry(rate_hz=255)
+    odo.update(0, 0)
+    odo.update(10, 10)
+    r = odo.read()
+    # 10 counts of an 85 mm wheel at 360 counts/rev in 1/255 s
+    want = 10 * math.pi * 85.0 / 360 * 255
+    assert abs(r["v_l"] / 1024 - want) < 0.01 * want, r

@@ -219,7 +219,10 @@ class Odometry:
             rate_hz,
         )
         if not ok:
-            raise ValueError("odometry geometry refused")
+            raise ValueError(
+                "odometry configuration refused: unusable geometry or corrections, "
+                f"or rate_hz={rate_hz} outside 1..255"
+            )
         self._lib.fd_odo_reset(self._st)
         self._out = (ctypes.c_int32 * 7)()
 
