@@ -781,6 +781,18 @@ void controller_configure(App* a) {
     // wheel PI integral limit: the whole duty range (the output clamp bounds the sum)
     pid_config(&w->pi, w->duty_max_q15, w->duty_max_q15, 0, kLoopRateHz, 8, kMaxWheelErrMmS);
     w->g.kd = 0;
+    // pid_step_pi8's preconditions (wheel_step2): kd = 0, gain_shift 8, no filter (n_milli 0),
+    // in_max kMaxWheelErrMmS <= 32768, and the gains within +-k_max without a clamp: the
+    // parameters are kept in their ranges (params_set, params_deserialize), >= 0, and the
+    // largest converts (kCvMilliDutyQ8, +1 for the rounding) below k_max
+    static_assert(kMaxWheelErrMmS <= 32768, "wheel PI input clamp");
+    static_assert(params::kTable[pidx(ParamId::kWheelKp)].min >= 0 &&
+                      params::kTable[pidx(ParamId::kWheelKi)].min >= 0 &&
+                      (int64_t)params::kTable[pidx(ParamId::kWheelKp)].max * 8388608 / 255000 + 1 <=
+                          INT32_MAX / kMaxWheelErrMmS &&
+                      (int64_t)params::kTable[pidx(ParamId::kWheelKi)].max * 8388608 / 255000 + 1 <=
+                          INT32_MAX / kMaxWheelErrMmS,
+                  "wheel gains within the PI's k_max");
     w->inner_mode = P<ParamId::kInnerMode>(a) == kInnerFlc ? kInnerFlc : kInnerPi;
     int32_t mv = P<ParamId::kSupplyVoltage>(a);
     if (mv < 1000) {

@@ -83,7 +83,9 @@ void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, 
 // registers. Here: A = r25:r22 (accumulator), B = r21:r18 (operand), E = r5:r2 (clamped e),
 // P = r9:r6 (p, then p + d), M = r11:r10:r17:r16 (product scratch, and the clamped de while
 // kd is clamped), Y = s, Z = c, X = g;
-// the T flag holds has_de != 0. Local subroutines (rcall):
+// the T flag holds has_de != 0 up to the derivative, then (from .Lpid_join) whether the ki clamp
+// is skipped (T set on entry: fd_pid_step_pi8, whose P and D are its own). Local subroutines
+// (rcall):
 //   clamp   A = fx_clampi(A, -B, B) for B >= 0 (B destroyed)
 //   clampk  B = c->k_max, then clamp
 //   mulin   A = the low 32 bits of A * B: mul for B in [-65536, 65535] (B's top 16 bits all 0
@@ -125,6 +127,8 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
     (void)de;
     (void)has_de;
     __asm__ volatile(
+        "clt\n"  // T clear: the general step (fd_pid_step_pi8 enters with T set)
+        ".Lpid_entry:\n\t"
         "push r2\n\t"
         "push r3\n\t"
         "push r4\n\t"
@@ -142,11 +146,6 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "movw r28, r24\n\t"  // Y = s
         "movw r30, r22\n\t"  // Z = c
         "movw r26, r20\n\t"  // X = g
-        "clt\n\t"
-        "tst  r10\n\t"
-        "breq 1f\n\t"
-        "set\n\t"  // T = has_de != 0
-        "1:\n\t"
         // E = e = clamp(e, +-in_max)
         "movw r22, r16\n\t"
         "movw r24, r18\n\t"
@@ -157,6 +156,36 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "rcall .Lpid_clamp\n\t"
         "movw r2, r22\n\t"
         "movw r4, r24\n\t"
+        "brtc 1f\n\t"
+        // fd_pid_step_pi8 (pid.h: gain_shift 8, unfiltered, kd = 0, de = 0 supplied, gains
+        // within +-k_max): P = (kp e + 128) >> 8 (no gain clamp, the shift by byte moves) and
+        // d_raw = 0, then on at .Lpid_join (e_prev, has_prev, d_filt = d_raw: a = 32767), and
+        // the integral with T still set (no clamp of ki)
+        "ld   r22, X+\n\t"  // A = kp
+        "ld   r23, X+\n\t"
+        "ld   r24, X+\n\t"
+        "ld   r25, X+\n\t"  // X = &g->ki
+        "movw r18, r2\n\t"
+        "movw r20, r4\n\t"
+        "rcall .Lpid_mul\n\t"  // |e| <= in_max <= 32768: B in [-65536, 65535]
+        "subi r22, 0x80\n\t"  // + 128
+        "sbci r23, 0xFF\n\t"
+        "sbci r24, 0xFF\n\t"
+        "sbci r25, 0xFF\n\t"
+        "mov  r6, r23\n\t"  // >> 8
+        "mov  r7, r24\n\t"
+        "mov  r8, r25\n\t"
+        "lsl  r25\n\t"
+        "sbc  r9, r9\n\t"
+        "clr  r22\n\t"  // A = d_raw = 0
+        "clr  r23\n\t"
+        "movw r24, r22\n\t"
+        "rjmp .Lpid_join\n"
+        "1:\n\t"
+        "tst  r10\n\t"
+        "breq 1f\n\t"
+        "set\n\t"  // T = has_de != 0
+        "1:\n\t"
         // P = p = (clamp(kp, +-k_max) * e + half) >> sh
         "ld   r22, X+\n\t"
         "ld   r23, X+\n\t"
@@ -228,6 +257,8 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "rcall .Lpid_mulin\n\t"
         "rcall .Lpid_halfasr\n"
         "4:\n\t"
+        "clt\n"  // T: the ki clamp skipped (fd_pid_step_pi8 only)
+        ".Lpid_join:\n\t"
         // A = d_raw. e_prev = e, has_prev = 1
         "std  Y+8, r2\n\t"
         "std  Y+9, r3\n\t"
@@ -290,7 +321,9 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "ld   r23, X+\n\t"
         "ld   r24, X+\n\t"
         "ld   r25, X+\n\t"
-        "rcall .Lpid_clampk\n\t"
+        "brts 1f\n\t"
+        "rcall .Lpid_clampk\n"
+        "1:\n\t"
         "movw r18, r2\n\t"
         "movw r20, r4\n\t"
         "rcall .Lpid_mulin\n\t"
@@ -408,6 +441,13 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "pop  r3\n\t"
         "pop  r2\n\t"
         "ret\n"
+
+        // ---- fd_pid_step_pi8: pid_step's first four arguments, T set
+        ".global fd_pid_step_pi8\n"
+        ".type fd_pid_step_pi8, @function\n"
+        "fd_pid_step_pi8:\n\t"
+        "set\n\t"
+        "rjmp .Lpid_entry\n"
 
         // ---- clampk: B = k_max, then clamp
         ".Lpid_clampk:\n\t"
@@ -583,6 +623,13 @@ int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
     }
     const int32_t i = s->i_q8 >> 8;
     return fx_clampi(p + i + d, -c->out_max, c->out_max);
+}
+#endif
+
+#if !(defined(__AVR__) && defined(__AVR_HAVE_MUL__) && !defined(FD_PID_STEP_C))
+// The C form is pid_step itself (the AVR entry is in pid_step's assembly above).
+int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t e) {
+    return pid_step(s, c, g, e, 0, 1);
 }
 #endif
 

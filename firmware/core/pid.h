@@ -94,6 +94,23 @@ void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, 
 int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t de,
                  uint8_t has_de);
 
+// pid_step(s, c, g, e, 0, 1) for the wheel PI's configuration: the same result and state, for
+// c from pid_config with gain_shift 8, n_milli 0 (d_alpha 32767: unfiltered) and in_max <= 32768,
+// g->kd == 0 and |g->kp|, |g->ki| <= c->k_max (clamped at configuration time, so no per-tick gain
+// clamp). pid_step there: de = clamp(0) = 0, d_raw = (kd de + 128) >> 8 = 0, d_filt = d_raw = 0
+// (unfiltered), so d = 0 and the rest is P and I with constant shifts.
+// On the AVR an entry into pid_step's assembly (tests/firmware/test_pid_avr.py checks it in
+// simavr against the host build's pid_step); elsewhere (and with FD_PID_STEP_C) pid_step itself.
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__) && !defined(FD_PID_STEP_C)
+extern "C" int32_t fd_pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t e);
+static inline int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g,
+                                   int32_t e) {
+    return fd_pid_step_pi8(s, c, g, e);
+}
+#else
+int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t e);
+#endif
+
 // Bumpless transfer: set the integral so that the next output equals u_target with the new
 // gains and the same error (clamped to +-i_max). Used on controller mode changes.
 void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t u_target);

@@ -76,7 +76,7 @@ void wheel_step2(WheelState* s, const WheelConfig* c, const int32_t* rpm_factor_
         } else {
             // the speed read here, not held across the feed-forward
             const int32_t e_mm_s = fx_asr(target - measured_mm_s_q10[w] + 512, 10);
-            fb = pid_step(&s->pi, &c->pi, &c->g, e_mm_s, 0, 1);
+            fb = pid_step_pi8(&s->pi, &c->pi, &c->g, e_mm_s);  // pid_step(.., e_mm_s, 0, 1)
         }
         s->duty_q15 = fx_clampi(ff + fb, -c->duty_max_q15, c->duty_max_q15);
     }

@@ -13,6 +13,7 @@
 //      fd_t_out[i][0..2]
 //   6: fd_t_n products pid_mul_lo(a, b) (pid.h), inputs fd_t_in[i] (a, b), result fd_t_out[i][0]
 //   7: fd_t_n motor_flc_volts_q12(rpm_q4), inputs fd_t_in[i][0], result fd_t_out[i][0]
+//   8: as 3 with pid_step_pi8(kp, ki, e) (inputs fd_t_in[i][0], [1], [3]; kd, de, has_de unused)
 #include <stdint.h>
 
 #include "gain_scheduler.h"
@@ -57,6 +58,22 @@ int main(void) {
                 g.kd = in[2];
                 int32_t* out = fd_t_out[i];
                 out[0] = fd::pid_step(&g_st, &g_cfg, &g, in[3], in[4], (uint8_t)in[5]);
+                out[1] = g_st.i_q8;
+                out[2] = g_st.d_filt;
+                out[3] = g_st.e_prev;
+                out[4] = g_st.has_prev;
+            }
+            fd_t_cmd = 0;
+        } else if (op == 8) {
+            const uint8_t n = fd_t_n;
+            for (uint8_t i = 0; i < n; ++i) {
+                const int32_t* in = fd_t_in[i];
+                fd::PidGains g;
+                g.kp = in[0];
+                g.ki = in[1];
+                g.kd = 0;
+                int32_t* out = fd_t_out[i];
+                out[0] = fd::pid_step_pi8(&g_st, &g_cfg, &g, in[3]);
                 out[1] = g_st.i_q8;
                 out[2] = g_st.d_filt;
                 out[3] = g_st.e_prev;

@@ -1,7 +1,8 @@
 """The AVR build's pid_step (register-only assembly, firmware/core/pid.cpp) equals the host build
 of the portable C on the same configurations, states and inputs, output and state, step by step;
-the AVR table blend interp_lerp16 (firmware/core/interp.h) equals the exact two-product formula
-and pid_mul_lo (firmware/core/pid.h) the low 32 bits of the product;
+the AVR wheel-PI entry pid_step_pi8 equals the host pid_step for its configurations; the AVR
+table blend interp_lerp16 (firmware/core/interp.h) equals the exact two-product formula and
+pid_mul_lo (firmware/core/pid.h) the low 32 bits of the product;
 gain_scheduler_eval on the AVR and on the host equals the Python model of the table lookup
 (fuzzydrive.compiler.fixedpoint) at the positions the signed inputs map to, and so does
 motor_flc_volts_q12 (the motor FLC's surface) at the position of its RPM input.
@@ -140,6 +141,89 @@ def test_pid_step_on_the_avr_equals_the_host_build(pid_elf: Path, harness_lib: P
                         bad.append((cfg, s, g, want))
     assert not bad, bad[:5]
     assert steps_run >= 3000
+
+
+def _pi8_configs(rng: random.Random) -> list[tuple[int, ...]]:
+    # pid_step_pi8's: gain_shift 8, n_milli 0, in_max <= 32768 (any limits and rate)
+    cfgs: list[tuple[int, ...]] = [
+        (26214, 26214, 0, 50, 8, 1024),
+        (32767, 32767, 0, 50, 8, 1024),
+        (0, 0, 0, 50, 8, 1),
+        (0x3FFFFF, 2**31 - 1, 0, 32, 8, 32768),
+    ]
+    for _ in range(20):
+        cfgs.append(
+            (
+                rng.choice([0, 1, 100, 32767, 0x3FFFFF, rng.randint(0, 0x3FFFFF)]),
+                rng.choice([0, 1, 8000, 32767, 2**31 - 1, rng.randint(0, 2**31 - 1)]),
+                0,
+                rng.choice([32, 50, 50, 100, 1000, 65535, rng.randint(32, 65535)]),
+                8,
+                rng.choice([1, 1024, 1024, 32767, 32768, rng.randint(1, 32768)]),
+            )
+        )
+    return cfgs
+
+
+def test_pid_step_pi8_on_the_avr_equals_pid_step(pid_elf: Path, harness_lib: Path) -> None:
+    """The AVR wheel-PI entry (fd_pid_step_pi8) against the host build's pid_step(e, de 0,
+    has_de 1, kd 0), gains within +-k_max (its precondition), output and state."""
+    lib = load()
+    cfg_buf = (ctypes.c_uint64 * 8)()
+    st_buf = (ctypes.c_uint64 * 4)()
+    st32 = ctypes.cast(st_buf, ctypes.POINTER(ctypes.c_int32))
+    st8 = ctypes.cast(st_buf, ctypes.POINTER(ctypes.c_uint8))
+    rng = random.Random(15)
+    bad = []
+    steps_run = 0
+    with AvrProgram(pid_elf, harness_lib) as prog:
+        for cfg in _pi8_configs(rng):
+            for j, v in enumerate(cfg):
+                prog.put("fd_t_cfg", v, offset=4 * j)
+            prog.command(1)
+            lib.fd_pid_config(cfg_buf, *cfg)
+            in_max = cfg[5]
+            k_max = (2**31 - 1) // in_max
+            for rep in range(6):
+                if rep % 2 == 0:
+                    i_lim = max(0, min(cfg[0], 0x3FFFFF)) * 256
+                    st = (
+                        rng.choice([0, i_lim, -i_lim, rng.randint(-i_lim, i_lim)]),
+                        rng.choice([0, rng.randint(-(2**20), 2**20), rng.randint(*I32)]),
+                        _value(rng, in_max),
+                        rng.choice([0, 1]),
+                    )
+                    for j, v in enumerate(st):
+                        prog.put("fd_t_st", v, offset=4 * j)
+                    prog.command(2)
+                    for j in range(3):
+                        st32[j] = st[j]
+                    st8[12] = st[3]
+                steps = []
+                # gains of every size (the wheel's defaults are ~16000 and ~66000): most products
+                # then stay inside the output limit, so the rounding shows in the output
+                lim = rng.choice([k_max, 1 << 20, 1 << 17, 1 << 14, 1 << 10])
+                for _ in range(BATCH):
+                    kp, ki = (max(-k_max, min(k_max, _value(rng, lim))) for _ in range(2))
+                    e = max(I32[0], min(I32[1], _value(rng, in_max)))
+                    if rep == 5 and in_max >= 256:
+                        # the rounding edge: kp e = 127 or 128 mod 256 (kp odd, small ki)
+                        kp, ki = rng.randrange(-4095, 4096, 2), rng.randint(-64, 64)
+                        e = (
+                            rng.choice([127, 128, -128, -127]) * pow(kp, -1, 256) + 128
+                        ) % 256 - 128
+                    steps.append((kp, ki, 0, e, 0, 1))
+                got = prog.map(8, steps, BATCH, lambda j, c: _put_case(prog, j, c),
+                               lambda j, c: [_out(prog, j, k) for k in range(5)])  # fmt: skip
+                for s, g in zip(steps, got, strict=True):
+                    want = [lib.fd_pid_step(st_buf, cfg_buf, *s)]
+                    want += [st32[0], st32[1], st32[2], st8[12]]
+                    g[4] &= 0xFF
+                    steps_run += 1
+                    if g != want:
+                        bad.append((cfg, s, g, want))
+    assert not bad, bad[:5]
+    assert steps_run >= 2000
 
 
 def _lerp_cases() -> list[tuple[int, int, int]]:
