@@ -9,7 +9,9 @@ namespace fd {
 
 namespace {
 
-// x >> sh for the two shifts in use (12: outer loop, 8: wheel PI) without a looping shift.
+#if !(defined(__AVR__) && defined(__AVR_HAVE_MUL__) && !defined(FD_PID_STEP_C))
+// x >> sh for the two shifts in use (12: outer loop, 8: wheel PI) without a looping shift (the
+// C forms' only: the AVR assembly has its own).
 int32_t asr_gain(int32_t x, uint8_t sh) {
     if (sh == 12U) {
         return fx_asr(x, 12);
@@ -19,6 +21,7 @@ int32_t asr_gain(int32_t x, uint8_t sh) {
     }
     return x >> sh;
 }
+#endif
 
 // k * x (the low 32 bits, as the plain product). The inputs are clamped to +-in_max, which the
 // app sets to 32768 (outer loop) or kMaxWheelErrMmS = 1024 (wheel PI): |x| fits 16 bits
@@ -449,6 +452,76 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "set\n\t"
         "rjmp .Lpid_entry\n"
 
+        // ---- fd_pid_preload (pid_preload's arguments: s, c, g, e, u_target = r15:r12, only read):
+        // the C form below (the same operations on the same bits) with the subroutines here;
+        // gcc 5.4's C form was 362 B. e waits on the stack while kp is clamped.
+        ".global fd_pid_preload\n"
+        ".type fd_pid_preload, @function\n"
+        "fd_pid_preload:\n\t"
+        "push r10\n\t"  // the mul scratch M and Y
+        "push r11\n\t"
+        "push r16\n\t"
+        "push r17\n\t"
+        "push r28\n\t"
+        "push r29\n\t"
+        "movw r28, r24\n\t"  // Y = s
+        "movw r30, r22\n\t"  // Z = c
+        "movw r26, r20\n\t"  // X = g
+        "movw r22, r16\n\t"  // A = e = clamp(e, +-in_max)
+        "movw r24, r18\n\t"
+        "ldd  r18, Z+19\n\t"
+        "ldd  r19, Z+20\n\t"
+        "ldd  r20, Z+21\n\t"
+        "ldd  r21, Z+22\n\t"
+        "rcall .Lpid_clamp\n\t"
+        "push r22\n\t"
+        "push r23\n\t"
+        "push r24\n\t"
+        "push r25\n\t"
+        "ld   r22, X+\n\t"  // A = clamp(kp, +-k_max)
+        "ld   r23, X+\n\t"
+        "ld   r24, X+\n\t"
+        "ld   r25, X+\n\t"
+        "rcall .Lpid_clampk\n\t"
+        "pop  r21\n\t"  // B = e
+        "pop  r20\n\t"
+        "pop  r19\n\t"
+        "pop  r18\n\t"
+        "rcall .Lpid_mulin\n\t"
+        "rcall .Lpid_halfasr\n\t"  // A = p = (kp e + half) >> sh
+        "movw r18, r12\n\t"  // B = u_target - p - d_filt (mod 2^32, as the C form)
+        "movw r20, r14\n\t"
+        "sub  r18, r22\n\t"
+        "sbc  r19, r23\n\t"
+        "sbc  r20, r24\n\t"
+        "sbc  r21, r25\n\t"
+        "ldd  r22, Y+4\n\t"
+        "ldd  r23, Y+5\n\t"
+        "ldd  r24, Y+6\n\t"
+        "ldd  r25, Y+7\n\t"
+        "sub  r18, r22\n\t"
+        "sbc  r19, r23\n\t"
+        "sbc  r20, r24\n\t"
+        "sbc  r21, r25\n\t"
+        "movw r22, r18\n\t"  // A = i = clamp(B, +-i_max)
+        "movw r24, r20\n\t"
+        "ldd  r18, Z+0\n\t"
+        "ldd  r19, Z+1\n\t"
+        "ldd  r20, Z+2\n\t"
+        "ldd  r21, Z+3\n\t"
+        "rcall .Lpid_clamp\n\t"
+        "std  Y+0, __zero_reg__\n\t"  // i_q8 = i * 256 (|i| <= i_max <= 0x3FFFFF: fits)
+        "std  Y+1, r22\n\t"
+        "std  Y+2, r23\n\t"
+        "std  Y+3, r24\n\t"
+        "pop  r29\n\t"
+        "pop  r28\n\t"
+        "pop  r17\n\t"
+        "pop  r16\n\t"
+        "pop  r11\n\t"
+        "pop  r10\n\t"
+        "ret\n"
+
         // ---- clampk: B = k_max, then clamp
         ".Lpid_clampk:\n\t"
         "ldd  r18, Z+23\n\t"
@@ -633,6 +706,14 @@ int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t
 }
 #endif
 
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__) && !defined(FD_PID_STEP_C)
+// Out of line: the caller passes what LTO does not make constant (the assembly entry inline
+// there cost the per-tick controller_step 7 cycles of register pressure).
+__attribute__((noinline)) void pid_preload(PidState* s, const PidConfig* c, const PidGains* g,
+                                           int32_t e, int32_t u_target) {
+    fd_pid_preload(s, c, g, e, u_target);
+}
+#else
 __attribute__((noinline))
 void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t u_target) {
     e = fx_clamp(e, -c->in_max, c->in_max);
@@ -643,5 +724,6 @@ void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
     const int32_t i = fx_clamp(u_target - p - s->d_filt, -c->i_max, c->i_max);
     s->i_q8 = i * 256;
 }
+#endif
 
 }  // namespace fd

@@ -113,6 +113,12 @@ int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t
 
 // Bumpless transfer: set the integral so that the next output equals u_target with the new
 // gains and the same error (clamped to +-i_max). Used on controller mode changes.
+// On the AVR pid_preload calls fd_pid_preload, part of pid_step's assembly (test_pid_avr.py
+// checks it in simavr against the C form's arithmetic).
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__) && !defined(FD_PID_STEP_C)
+extern "C" void fd_pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e,
+                               int32_t u_target);
+#endif
 void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t u_target);
 
 // Clear the integral (and derivative memory) only, e.g. on a command timeout.

@@ -13,6 +13,8 @@
 //      fd_t_out[i][0..2]
 //   6: fd_t_n products pid_mul_lo(a, b) (pid.h), inputs fd_t_in[i] (a, b), result fd_t_out[i][0]
 //   7: fd_t_n motor_flc_volts_q12(rpm_q4), inputs fd_t_in[i][0], result fd_t_out[i][0]
+//   9: fd_t_n pid_preload(kp, ki, kd, e, u_target) (inputs fd_t_in[i][0..4]), each from the
+//      state fd_t_st (i_q8, d_filt, e_prev, has_prev); the state after it in fd_t_out[i][1..4]
 //   8: as 3 with pid_step_pi8(kp, ki, e) (inputs fd_t_in[i][0], [1], [3]; kd, de, has_de unused)
 #include <stdint.h>
 
@@ -74,6 +76,26 @@ int main(void) {
                 g.kd = 0;
                 int32_t* out = fd_t_out[i];
                 out[0] = fd::pid_step_pi8(&g_st, &g_cfg, &g, in[3]);
+                out[1] = g_st.i_q8;
+                out[2] = g_st.d_filt;
+                out[3] = g_st.e_prev;
+                out[4] = g_st.has_prev;
+            }
+            fd_t_cmd = 0;
+        } else if (op == 9) {
+            const uint8_t n = fd_t_n;
+            for (uint8_t i = 0; i < n; ++i) {
+                const int32_t* in = fd_t_in[i];
+                fd::PidGains g;
+                g.kp = in[0];
+                g.ki = in[1];
+                g.kd = in[2];
+                g_st.i_q8 = fd_t_st[0];
+                g_st.d_filt = fd_t_st[1];
+                g_st.e_prev = fd_t_st[2];
+                g_st.has_prev = (uint8_t)fd_t_st[3];
+                fd::pid_preload(&g_st, &g_cfg, &g, in[3], in[4]);
+                int32_t* out = fd_t_out[i];
                 out[1] = g_st.i_q8;
                 out[2] = g_st.d_filt;
                 out[3] = g_st.e_prev;

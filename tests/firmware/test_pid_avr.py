@@ -1,8 +1,9 @@
 """The AVR build's pid_step (register-only assembly, firmware/core/pid.cpp) equals the host build
 of the portable C on the same configurations, states and inputs, output and state, step by step;
-the AVR wheel-PI entry pid_step_pi8 equals the host pid_step for its configurations; the AVR
-table blend interp_lerp16 (firmware/core/interp.h) equals the exact two-product formula and
-pid_mul_lo (firmware/core/pid.h) the low 32 bits of the product;
+the AVR wheel-PI entry pid_step_pi8 equals the host pid_step for its configurations and
+pid_preload its C form's arithmetic; the AVR table blend interp_lerp16 (firmware/core/interp.h)
+equals the exact two-product formula and pid_mul_lo (firmware/core/pid.h) the low 32 bits of
+the product;
 gain_scheduler_eval on the AVR and on the host equals the Python model of the table lookup
 (fuzzydrive.compiler.fixedpoint) at the positions the signed inputs map to, and so does
 motor_flc_volts_q12 (the motor FLC's surface) at the position of its RPM input.
@@ -224,6 +225,64 @@ def test_pid_step_pi8_on_the_avr_equals_pid_step(pid_elf: Path, harness_lib: Pat
                         bad.append((cfg, s, g, want))
     assert not bad, bad[:5]
     assert steps_run >= 2000
+
+
+def _wrap32(v: int) -> int:
+    return (v + 2**31) % 2**32 - 2**31
+
+
+def _preload_model(cfg: tuple[int, ...], st: tuple[int, ...], case: tuple[int, ...]) -> list[int]:
+    """pid_preload's C form (pid.cpp) on pid_config's clamped fields: the state after it."""
+    sh = min(cfg[4], 20)
+    half = 1 << (sh - 1) if sh else 0
+    in_max = max(cfg[5], 1)
+    k_max = (2**31 - 1) // in_max
+    i_max = max(0, min(cfg[0], 0x3FFFFF))
+    kp, _, _, e, u = case
+    e = max(-in_max, min(in_max, e))
+    kp = max(-k_max, min(k_max, kp))
+    p = _wrap32(_wrap32(kp * e) + half) >> sh
+    i = max(-i_max, min(i_max, _wrap32(u - p - st[1])))
+    return [i * 256, st[1], st[2], st[3]]
+
+
+def test_pid_preload_on_the_avr_equals_the_c_form(pid_elf: Path, harness_lib: Path) -> None:
+    rng = random.Random(16)
+    bad = []
+    runs = 0
+    with AvrProgram(pid_elf, harness_lib) as prog:
+        for cfg in _configs(rng):
+            for j, v in enumerate(cfg):
+                prog.put("fd_t_cfg", v, offset=4 * j)
+            prog.command(1)
+            in_max = max(cfg[5], 1)
+            k_max = (2**31 - 1) // in_max
+            out_lim = max(0, min(cfg[1], 2**31 - 1))
+            for _ in range(4):
+                st = (
+                    rng.randint(*I32),
+                    rng.choice([0, rng.randint(-(2**20), 2**20), rng.randint(*I32)]),
+                    max(I32[0], min(I32[1], _value(rng, in_max))),
+                    rng.choice([0, 1]),
+                )
+                for j, v in enumerate(st):
+                    prog.put("fd_t_st", v, offset=4 * j)
+                lim = rng.choice([k_max, 1 << 16, 1 << 8])
+                cases = [
+                    (_value(rng, lim), 0, 0, _value(rng, in_max), _value(rng, max(out_lim, 1)))
+                    for _ in range(BATCH)
+                ]
+                cases = [tuple(max(I32[0], min(I32[1], v)) for v in c) for c in cases]
+                got = prog.map(9, cases, BATCH, lambda j, c: _put_case(prog, j, c),
+                               lambda j, c: [_out(prog, j, k) for k in range(1, 5)])  # fmt: skip
+                for c, g in zip(cases, got, strict=True):
+                    g[3] &= 0xFF
+                    runs += 1
+                    want = _preload_model(cfg, st, c)
+                    if g != want:
+                        bad.append((cfg, st, c, g, want))
+    assert not bad, bad[:5]
+    assert runs >= 2000
 
 
 def _lerp_cases() -> list[tuple[int, int, int]]:
