@@ -8,7 +8,24 @@ namespace fd {
 
 namespace {
 constexpr int32_t kMaxWheelMmS = 4096;  // speed clamp, mm/s
+
+// A speed in mm/s Q10 as whole mm/s (rounded), clamped to +-kMaxWheelMmS.
+__attribute__((always_inline)) inline int32_t wheel_mm_s(int32_t mm_s_q10) {
+    return fx_clampi(fx_asr(mm_s_q10 + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
 }
+
+// The feed-forward of a target already in whole mm/s (wheel_step2's FLC path reuses it).
+__attribute__((always_inline)) inline int32_t feedforward_mm_q15(const WheelConfig* c,
+                                                                 int32_t v_mm_s) {
+    if (v_mm_s == 0) {
+        return 0;
+    }
+    // |v_mm_s| <= kMaxWheelMmS = 4096 (b in [-65536, 65535]): the inline 32 x 17-bit product
+    const int32_t back_emf = (pid_mul_lo(c->kv_q8, v_mm_s) + 128) >> 8;
+    const int32_t ff = back_emf + (v_mm_s > 0 ? c->deadband_q15 : -c->deadband_q15);
+    return fx_clampi(ff, -c->duty_max_q15, c->duty_max_q15);
+}
+}  // namespace
 
 int32_t wheel_rpm_factor(int32_t wheel_diam_um) {
     if (wheel_diam_um < 1000) {
@@ -32,14 +49,7 @@ void wheel_clear_integral(WheelState* s) {
 }
 
 int32_t wheel_feedforward_q15(const WheelConfig* c, int32_t target_mm_s_q10) {
-    const int32_t v_mm_s = fx_clampi(fx_asr(target_mm_s_q10 + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
-    if (v_mm_s == 0) {
-        return 0;
-    }
-    // |v_mm_s| <= kMaxWheelMmS = 4096 (b in [-65536, 65535]): the inline 32 x 17-bit product
-    const int32_t back_emf = (pid_mul_lo(c->kv_q8, v_mm_s) + 128) >> 8;
-    const int32_t ff = back_emf + (v_mm_s > 0 ? c->deadband_q15 : -c->deadband_q15);
-    return fx_clampi(ff, -c->duty_max_q15, c->duty_max_q15);
+    return feedforward_mm_q15(c, wheel_mm_s(target_mm_s_q10));
 }
 
 void wheel_step2(WheelState* s, const WheelConfig* c, const int32_t* rpm_factor_q16,
@@ -48,14 +58,13 @@ void wheel_step2(WheelState* s, const WheelConfig* c, const int32_t* rpm_factor_
     // register save twice).
     for (uint8_t w = 0; w < 2; ++w, ++s) {
         const int32_t target = target_mm_s_q10[w];
-        const int32_t ff = wheel_feedforward_q15(c, target);
+        const int32_t t_mm = wheel_mm_s(target);  // the feed-forward's, and the FLC's
+        const int32_t ff = feedforward_mm_q15(c, t_mm);
         s->ff_q15 = ff;
         int32_t fb;
         if (c->inner_mode == kInnerFlc) {
             // x = 175 RPM + (measured - target) [RPM Q4]
-            const int32_t t_mm = fx_clampi(fx_asr(target + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
-            const int32_t m_mm =
-                fx_clampi(fx_asr(measured_mm_s_q10[w] + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
+            const int32_t m_mm = wheel_mm_s(measured_mm_s_q10[w]);
             // k ~ 2^17.8 for an 85 mm wheel, clamped to 2^18: |m - t| <= 2^13 times k/4 fits 31
             // bits
             const int32_t k = fx_clampi(rpm_factor_q16[w], 0, INT32_C(1) << 18);
