@@ -33,7 +33,9 @@ int32_t wheel_rpm_factor(int32_t wheel_diam_um) {
     }
     // rpm = v [mm/s] * 60 / (pi D [mm]); Q4 and Q16: v * 60 * 16 * 2^16 * 1000 / (pi D_um)
     constexpr int32_t kNum = (int32_t)(INT64_C(60) * 16 * 65536 * 1000 * 1000000 / 3141593 / 1000);
-    return fx_muldiv(kNum, 1000, wheel_diam_um);
+    // clamped here, once, to wheel_step2's [0, 2^18] (~2^17.8 for an 85 mm wheel) instead of
+    // every tick there
+    return fx_clamp(fx_muldiv(kNum, 1000, wheel_diam_um), 0, INT32_C(1) << 18);
 }
 
 void wheel_reset(WheelState* s) {
@@ -65,9 +67,9 @@ void wheel_step2(WheelState* s, const WheelConfig* c, const int32_t* rpm_factor_
         if (c->inner_mode == kInnerFlc) {
             // x = 175 RPM + (measured - target) [RPM Q4]
             const int32_t m_mm = wheel_mm_s(measured_mm_s_q10[w]);
-            // k ~ 2^17.8 for an 85 mm wheel, clamped to 2^18: |m - t| <= 2^13 times k/4 fits 31
-            // bits
-            const int32_t k = fx_clampi(rpm_factor_q16[w], 0, INT32_C(1) << 18);
+            // k ~ 2^17.8 for an 85 mm wheel, in [0, 2^18] (wheel_rpm_factor's clamp): |m - t| <=
+            // 2^13 times k/4 fits 31 bits
+            const int32_t k = rpm_factor_q16[w];
             // |m - t| <= 2 kMaxWheelMmS = 8192: a 32 x 16 product
             // (>> 14 by byte moves: a plain 32-bit >> 14 is a 14-step loop on the AVR)
             const int32_t err_rpm_q4 =

@@ -39,7 +39,8 @@ struct WheelState {
 // mm/s) and ki (duty_q15 per mm/s per s) in Q8; the PI's integral limit = duty_max, its input
 // clamp kMaxWheelErrMmS; flc_k_q8 = 2048000 / supply_mv (supply >= 1000 mV).
 constexpr int32_t kMaxWheelErrMmS = 1024;  // |error| clamp for the PI (k_max = 2^21)
-// The FLC's speed conversion for a wheel of this diameter: RPM Q4 per mm/s, in Q16.
+// The FLC's speed conversion for a wheel of this diameter: RPM Q4 per mm/s, in Q16, clamped to
+// [0, 2^18] (wheel_step2's range for it: the only use).
 int32_t wheel_rpm_factor(int32_t wheel_diam_um);
 void wheel_reset(WheelState* s);
 void wheel_clear_integral(WheelState* s);
