@@ -786,12 +786,13 @@ void controller_configure(App* a) {
     // parameters are kept in their ranges (params_set, params_deserialize), >= 0, and the
     // largest converts (kCvMilliDutyQ8, +1 for the rounding) below k_max
     static_assert(kMaxWheelErrMmS <= 32768, "wheel PI input clamp");
+    constexpr ConvScale kGainScale = kConvScale[kCvMilliDutyQ8];  // the kWheelKp/Ki rows' kind
     static_assert(params::kTable[pidx(ParamId::kWheelKp)].min >= 0 &&
                       params::kTable[pidx(ParamId::kWheelKi)].min >= 0 &&
-                      (int64_t)params::kTable[pidx(ParamId::kWheelKp)].max * 8388608 / 255000 + 1 <=
-                          INT32_MAX / kMaxWheelErrMmS &&
-                      (int64_t)params::kTable[pidx(ParamId::kWheelKi)].max * 8388608 / 255000 + 1 <=
-                          INT32_MAX / kMaxWheelErrMmS,
+                      (int64_t)params::kTable[pidx(ParamId::kWheelKp)].max * kGainScale.mul /
+                                  kGainScale.div + 1 <= INT32_MAX / kMaxWheelErrMmS &&
+                      (int64_t)params::kTable[pidx(ParamId::kWheelKi)].max * kGainScale.mul /
+                                  kGainScale.div + 1 <= INT32_MAX / kMaxWheelErrMmS,
                   "wheel gains within the PI's k_max");
     w->inner_mode = P<ParamId::kInnerMode>(a) == kInnerFlc ? kInnerFlc : kInnerPi;
     int32_t mv = P<ParamId::kSupplyVoltage>(a);

@@ -96,8 +96,8 @@ int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
 
 // pid_step(s, c, g, e, 0, 1) for the wheel PI's configuration: the same result and state, for
 // c from pid_config with gain_shift 8, n_milli 0 (d_alpha 32767: unfiltered) and in_max <= 32768,
-// g->kd == 0 and |g->kp|, |g->ki| <= c->k_max (clamped at configuration time, so no per-tick gain
-// clamp). pid_step there: de = clamp(0) = 0, d_raw = (kd de + 128) >> 8 = 0, d_filt = d_raw = 0
+// g->kd == 0 and |g->kp|, |g->ki| <= c->k_max (known at configuration time, so no per-tick gain
+// clamp: controller_configure's static_assert for the wheels). pid_step there: de = clamp(0) = 0, d_raw = (kd de + 128) >> 8 = 0, d_filt = d_raw = 0
 // (unfiltered), so d = 0 and the rest is P and I with constant shifts.
 // On the AVR an entry into pid_step's assembly (tests/firmware/test_pid_avr.py checks it in
 // simavr against the host build's pid_step); elsewhere (and with FD_PID_STEP_C) pid_step itself.
