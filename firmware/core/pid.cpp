@@ -9,7 +9,9 @@ namespace fd {
 
 namespace {
 
-// x >> sh for the two shifts in use (12: outer loop, 8: wheel PI) without a looping shift.
+#if !(defined(__AVR__) && defined(__AVR_HAVE_MUL__) && !defined(FD_PID_STEP_C))
+// x >> sh for the two shifts in use (12: outer loop, 8: wheel PI) without a looping shift (the
+// C forms' only: the AVR assembly has its own).
 int32_t asr_gain(int32_t x, uint8_t sh) {
     if (sh == 12U) {
         return fx_asr(x, 12);
@@ -19,6 +21,7 @@ int32_t asr_gain(int32_t x, uint8_t sh) {
     }
     return x >> sh;
 }
+#endif
 
 // k * x (the low 32 bits, as the plain product). The inputs are clamped to +-in_max, which the
 // app sets to 32768 (outer loop) or kMaxWheelErrMmS = 1024 (wheel PI): |x| fits 16 bits
@@ -83,7 +86,9 @@ void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, 
 // registers. Here: A = r25:r22 (accumulator), B = r21:r18 (operand), E = r5:r2 (clamped e),
 // P = r9:r6 (p, then p + d), M = r11:r10:r17:r16 (product scratch, and the clamped de while
 // kd is clamped), Y = s, Z = c, X = g;
-// the T flag holds has_de != 0. Local subroutines (rcall):
+// the T flag holds has_de != 0 up to the derivative, then (from .Lpid_join) whether the ki clamp
+// is skipped (T set on entry: fd_pid_step_pi8, whose P and D are its own). Local subroutines
+// (rcall):
 //   clamp   A = fx_clampi(A, -B, B) for B >= 0 (B destroyed)
 //   clampk  B = c->k_max, then clamp
 //   mulin   A = the low 32 bits of A * B: mul for B in [-65536, 65535] (B's top 16 bits all 0
@@ -125,6 +130,8 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
     (void)de;
     (void)has_de;
     __asm__ volatile(
+        "clt\n"  // T clear: the general step (fd_pid_step_pi8 enters with T set)
+        ".Lpid_entry:\n\t"
         "push r2\n\t"
         "push r3\n\t"
         "push r4\n\t"
@@ -142,11 +149,6 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "movw r28, r24\n\t"  // Y = s
         "movw r30, r22\n\t"  // Z = c
         "movw r26, r20\n\t"  // X = g
-        "clt\n\t"
-        "tst  r10\n\t"
-        "breq 1f\n\t"
-        "set\n\t"  // T = has_de != 0
-        "1:\n\t"
         // E = e = clamp(e, +-in_max)
         "movw r22, r16\n\t"
         "movw r24, r18\n\t"
@@ -157,6 +159,36 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "rcall .Lpid_clamp\n\t"
         "movw r2, r22\n\t"
         "movw r4, r24\n\t"
+        "brtc 1f\n\t"
+        // fd_pid_step_pi8 (pid.h: gain_shift 8, unfiltered, kd = 0, de = 0 supplied, gains
+        // within +-k_max): P = (kp e + 128) >> 8 (no gain clamp, the shift by byte moves) and
+        // d_raw = 0, then on at .Lpid_join (e_prev, has_prev, d_filt = d_raw: a = 32767), and
+        // the integral with T still set (no clamp of ki)
+        "ld   r22, X+\n\t"  // A = kp
+        "ld   r23, X+\n\t"
+        "ld   r24, X+\n\t"
+        "ld   r25, X+\n\t"  // X = &g->ki
+        "movw r18, r2\n\t"
+        "movw r20, r4\n\t"
+        "rcall .Lpid_mul\n\t"  // |e| <= in_max <= 32768: B in [-65536, 65535]
+        "subi r22, 0x80\n\t"  // + 128
+        "sbci r23, 0xFF\n\t"
+        "sbci r24, 0xFF\n\t"
+        "sbci r25, 0xFF\n\t"
+        "mov  r6, r23\n\t"  // >> 8
+        "mov  r7, r24\n\t"
+        "mov  r8, r25\n\t"
+        "lsl  r25\n\t"
+        "sbc  r9, r9\n\t"
+        "clr  r22\n\t"  // A = d_raw = 0
+        "clr  r23\n\t"
+        "movw r24, r22\n\t"
+        "rjmp .Lpid_join\n"
+        "1:\n\t"
+        "tst  r10\n\t"
+        "breq 1f\n\t"
+        "set\n\t"  // T = has_de != 0
+        "1:\n\t"
         // P = p = (clamp(kp, +-k_max) * e + half) >> sh
         "ld   r22, X+\n\t"
         "ld   r23, X+\n\t"
@@ -228,6 +260,8 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "rcall .Lpid_mulin\n\t"
         "rcall .Lpid_halfasr\n"
         "4:\n\t"
+        "clt\n"  // T: the ki clamp skipped (fd_pid_step_pi8 only)
+        ".Lpid_join:\n\t"
         // A = d_raw. e_prev = e, has_prev = 1
         "std  Y+8, r2\n\t"
         "std  Y+9, r3\n\t"
@@ -290,12 +324,23 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "ld   r23, X+\n\t"
         "ld   r24, X+\n\t"
         "ld   r25, X+\n\t"
-        "rcall .Lpid_clampk\n\t"
+        "brts 1f\n\t"
+        "rcall .Lpid_clampk\n"
+        "1:\n\t"
         "movw r18, r2\n\t"
         "movw r20, r4\n\t"
         "rcall .Lpid_mulin\n\t"
+        "brts 1f\n\t"
         "ldd  r21, Z+14\n\t"
         "rcall .Lpid_asr\n\t"
+        "rjmp 2f\n"
+        "1:\n\t"
+        "mov  r22, r23\n\t"  // fd_pid_step_pi8: >> 8 by byte moves
+        "mov  r23, r24\n\t"
+        "mov  r24, r25\n\t"
+        "lsl  r25\n\t"
+        "sbc  r25, r25\n"
+        "2:\n\t"
         "ldi  r18, 0xFF\n\t"
         "ldi  r19, 0xFF\n\t"
         "ldi  r20, 0x0F\n\t"
@@ -407,6 +452,83 @@ __attribute__((naked, noinline, noclone)) int32_t pid_step(PidState* s, const Pi
         "pop  r4\n\t"
         "pop  r3\n\t"
         "pop  r2\n\t"
+        "ret\n"
+
+        // ---- fd_pid_step_pi8: pid_step's first four arguments, T set
+        ".global fd_pid_step_pi8\n"
+        ".type fd_pid_step_pi8, @function\n"
+        "fd_pid_step_pi8:\n\t"
+        "set\n\t"
+        "rjmp .Lpid_entry\n"
+
+        // ---- fd_pid_preload (pid_preload's arguments: s, c, g, e, u_target = r15:r12, only read):
+        // the C form below (the same operations on the same bits) with the subroutines here;
+        // gcc 5.4's C form was 362 B. e waits on the stack while kp is clamped.
+        ".global fd_pid_preload\n"
+        ".type fd_pid_preload, @function\n"
+        "fd_pid_preload:\n\t"
+        "push r10\n\t"  // the mul scratch M and Y
+        "push r11\n\t"
+        "push r16\n\t"
+        "push r17\n\t"
+        "push r28\n\t"
+        "push r29\n\t"
+        "movw r28, r24\n\t"  // Y = s
+        "movw r30, r22\n\t"  // Z = c
+        "movw r26, r20\n\t"  // X = g
+        "movw r22, r16\n\t"  // A = e = clamp(e, +-in_max)
+        "movw r24, r18\n\t"
+        "ldd  r18, Z+19\n\t"
+        "ldd  r19, Z+20\n\t"
+        "ldd  r20, Z+21\n\t"
+        "ldd  r21, Z+22\n\t"
+        "rcall .Lpid_clamp\n\t"
+        "push r22\n\t"
+        "push r23\n\t"
+        "push r24\n\t"
+        "push r25\n\t"
+        "ld   r22, X+\n\t"  // A = clamp(kp, +-k_max)
+        "ld   r23, X+\n\t"
+        "ld   r24, X+\n\t"
+        "ld   r25, X+\n\t"
+        "rcall .Lpid_clampk\n\t"
+        "pop  r21\n\t"  // B = e
+        "pop  r20\n\t"
+        "pop  r19\n\t"
+        "pop  r18\n\t"
+        "rcall .Lpid_mulin\n\t"
+        "rcall .Lpid_halfasr\n\t"  // A = p = (kp e + half) >> sh
+        "movw r18, r12\n\t"  // B = u_target - p - d_filt (mod 2^32, as the C form)
+        "movw r20, r14\n\t"
+        "sub  r18, r22\n\t"
+        "sbc  r19, r23\n\t"
+        "sbc  r20, r24\n\t"
+        "sbc  r21, r25\n\t"
+        "ldd  r22, Y+4\n\t"
+        "ldd  r23, Y+5\n\t"
+        "ldd  r24, Y+6\n\t"
+        "ldd  r25, Y+7\n\t"
+        "sub  r18, r22\n\t"
+        "sbc  r19, r23\n\t"
+        "sbc  r20, r24\n\t"
+        "sbc  r21, r25\n\t"
+        "movw r22, r18\n\t"  // A = i = clamp(B, +-i_max)
+        "movw r24, r20\n\t"
+        "ldd  r18, Z+0\n\t"
+        "ldd  r19, Z+1\n\t"
+        "ldd  r20, Z+2\n\t"
+        "ldd  r21, Z+3\n\t"
+        "rcall .Lpid_clamp\n\t"
+        "std  Y+0, __zero_reg__\n\t"  // i_q8 = i * 256 (|i| <= i_max <= 0x3FFFFF: fits)
+        "std  Y+1, r22\n\t"
+        "std  Y+2, r23\n\t"
+        "std  Y+3, r24\n\t"
+        "pop  r29\n\t"
+        "pop  r28\n\t"
+        "pop  r17\n\t"
+        "pop  r16\n\t"
+        "pop  r11\n\t"
+        "pop  r10\n\t"
         "ret\n"
 
         // ---- clampk: B = k_max, then clamp
@@ -586,6 +708,21 @@ int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
 }
 #endif
 
+#if !(defined(__AVR__) && defined(__AVR_HAVE_MUL__) && !defined(FD_PID_STEP_C))
+// The C form is pid_step itself (the AVR entry is in pid_step's assembly above).
+int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t e) {
+    return pid_step(s, c, g, e, 0, 1);
+}
+#endif
+
+#if defined(__AVR__) && defined(__AVR_HAVE_MUL__) && !defined(FD_PID_STEP_C)
+// Out of line: the caller passes what LTO does not make constant (the assembly entry inline
+// there cost the per-tick controller_step 7 cycles of register pressure).
+__attribute__((noinline)) void pid_preload(PidState* s, const PidConfig* c, const PidGains* g,
+                                           int32_t e, int32_t u_target) {
+    fd_pid_preload(s, c, g, e, u_target);
+}
+#else
 __attribute__((noinline))
 void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t u_target) {
     e = fx_clamp(e, -c->in_max, c->in_max);
@@ -596,5 +733,6 @@ void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
     const int32_t i = fx_clamp(u_target - p - s->d_filt, -c->i_max, c->i_max);
     s->i_q8 = i * 256;
 }
+#endif
 
 }  // namespace fd

@@ -8,7 +8,24 @@ namespace fd {
 
 namespace {
 constexpr int32_t kMaxWheelMmS = 4096;  // speed clamp, mm/s
+
+// A speed in mm/s Q10 as whole mm/s (rounded), clamped to +-kMaxWheelMmS.
+__attribute__((always_inline)) inline int32_t wheel_mm_s(int32_t mm_s_q10) {
+    return fx_clampi(fx_asr(mm_s_q10 + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
 }
+
+// The feed-forward of a target already in whole mm/s (wheel_step2's FLC path reuses it).
+__attribute__((always_inline)) inline int32_t feedforward_mm_q15(const WheelConfig* c,
+                                                                 int32_t v_mm_s) {
+    if (v_mm_s == 0) {
+        return 0;
+    }
+    // |v_mm_s| <= kMaxWheelMmS = 4096 (b in [-65536, 65535]): the inline 32 x 17-bit product
+    const int32_t back_emf = (pid_mul_lo(c->kv_q8, v_mm_s) + 128) >> 8;
+    const int32_t ff = back_emf + (v_mm_s > 0 ? c->deadband_q15 : -c->deadband_q15);
+    return fx_clampi(ff, -c->duty_max_q15, c->duty_max_q15);
+}
+}  // namespace
 
 int32_t wheel_rpm_factor(int32_t wheel_diam_um) {
     if (wheel_diam_um < 1000) {
@@ -16,7 +33,9 @@ int32_t wheel_rpm_factor(int32_t wheel_diam_um) {
     }
     // rpm = v [mm/s] * 60 / (pi D [mm]); Q4 and Q16: v * 60 * 16 * 2^16 * 1000 / (pi D_um)
     constexpr int32_t kNum = (int32_t)(INT64_C(60) * 16 * 65536 * 1000 * 1000000 / 3141593 / 1000);
-    return fx_muldiv(kNum, 1000, wheel_diam_um);
+    // clamped here, once, to wheel_step2's [0, 2^18] (~2^17.8 for an 85 mm wheel) instead of
+    // every tick there
+    return fx_clamp(fx_muldiv(kNum, 1000, wheel_diam_um), 0, INT32_C(1) << 18);
 }
 
 void wheel_reset(WheelState* s) {
@@ -32,14 +51,7 @@ void wheel_clear_integral(WheelState* s) {
 }
 
 int32_t wheel_feedforward_q15(const WheelConfig* c, int32_t target_mm_s_q10) {
-    const int32_t v_mm_s = fx_clampi(fx_asr(target_mm_s_q10 + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
-    if (v_mm_s == 0) {
-        return 0;
-    }
-    // |v_mm_s| <= kMaxWheelMmS = 4096 (b in [-65536, 65535]): the inline 32 x 17-bit product
-    const int32_t back_emf = (pid_mul_lo(c->kv_q8, v_mm_s) + 128) >> 8;
-    const int32_t ff = back_emf + (v_mm_s > 0 ? c->deadband_q15 : -c->deadband_q15);
-    return fx_clampi(ff, -c->duty_max_q15, c->duty_max_q15);
+    return feedforward_mm_q15(c, wheel_mm_s(target_mm_s_q10));
 }
 
 void wheel_step2(WheelState* s, const WheelConfig* c, const int32_t* rpm_factor_q16,
@@ -48,17 +60,16 @@ void wheel_step2(WheelState* s, const WheelConfig* c, const int32_t* rpm_factor_
     // register save twice).
     for (uint8_t w = 0; w < 2; ++w, ++s) {
         const int32_t target = target_mm_s_q10[w];
-        const int32_t ff = wheel_feedforward_q15(c, target);
+        const int32_t t_mm = wheel_mm_s(target);  // the feed-forward's, and the FLC's
+        const int32_t ff = feedforward_mm_q15(c, t_mm);
         s->ff_q15 = ff;
         int32_t fb;
         if (c->inner_mode == kInnerFlc) {
             // x = 175 RPM + (measured - target) [RPM Q4]
-            const int32_t t_mm = fx_clampi(fx_asr(target + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
-            const int32_t m_mm =
-                fx_clampi(fx_asr(measured_mm_s_q10[w] + 512, 10), -kMaxWheelMmS, kMaxWheelMmS);
-            // k ~ 2^17.8 for an 85 mm wheel, clamped to 2^18: |m - t| <= 2^13 times k/4 fits 31
-            // bits
-            const int32_t k = fx_clampi(rpm_factor_q16[w], 0, INT32_C(1) << 18);
+            const int32_t m_mm = wheel_mm_s(measured_mm_s_q10[w]);
+            // k ~ 2^17.8 for an 85 mm wheel, in [0, 2^18] (wheel_rpm_factor's clamp): |m - t| <=
+            // 2^13 times k/4 fits 31 bits
+            const int32_t k = rpm_factor_q16[w];
             // |m - t| <= 2 kMaxWheelMmS = 8192: a 32 x 16 product
             // (>> 14 by byte moves: a plain 32-bit >> 14 is a 14-step loop on the AVR)
             const int32_t err_rpm_q4 =
@@ -76,7 +87,7 @@ void wheel_step2(WheelState* s, const WheelConfig* c, const int32_t* rpm_factor_
         } else {
             // the speed read here, not held across the feed-forward
             const int32_t e_mm_s = fx_asr(target - measured_mm_s_q10[w] + 512, 10);
-            fb = pid_step(&s->pi, &c->pi, &c->g, e_mm_s, 0, 1);
+            fb = pid_step_pi8(&s->pi, &c->pi, &c->g, e_mm_s);  // pid_step(.., e_mm_s, 0, 1)
         }
         s->duty_q15 = fx_clampi(ff + fb, -c->duty_max_q15, c->duty_max_q15);
     }
