@@ -39,7 +39,7 @@ def test_static_ram_fits_the_budget() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 4 open: the firmware links to ~26 KB of flash against the 16 KB budget "
+    reason="issue 4 open: the firmware links to ~24 KB of flash against the 16 KB budget "
     "(docs/firmware.md); remove this mark when `make firmware` passes",
 )
 def test_flash_fits_the_budget() -> None:
