@@ -50,7 +50,7 @@ int main(void) {
             g_st.e_prev = fd_t_st[2];
             g_st.has_prev = (uint8_t)fd_t_st[3];
             fd_t_cmd = 0;
-        } else if (op == 3) {
+        } else if (op == 3 || op == 8) {  // pid_step, or the wheel-PI entry (kd 0, de 0)
             const uint8_t n = fd_t_n;
             for (uint8_t i = 0; i < n; ++i) {
                 const int32_t* in = fd_t_in[i];
@@ -59,23 +59,8 @@ int main(void) {
                 g.ki = in[1];
                 g.kd = in[2];
                 int32_t* out = fd_t_out[i];
-                out[0] = fd::pid_step(&g_st, &g_cfg, &g, in[3], in[4], (uint8_t)in[5]);
-                out[1] = g_st.i_q8;
-                out[2] = g_st.d_filt;
-                out[3] = g_st.e_prev;
-                out[4] = g_st.has_prev;
-            }
-            fd_t_cmd = 0;
-        } else if (op == 8) {
-            const uint8_t n = fd_t_n;
-            for (uint8_t i = 0; i < n; ++i) {
-                const int32_t* in = fd_t_in[i];
-                fd::PidGains g;
-                g.kp = in[0];
-                g.ki = in[1];
-                g.kd = 0;
-                int32_t* out = fd_t_out[i];
-                out[0] = fd::pid_step_pi8(&g_st, &g_cfg, &g, in[3]);
+                out[0] = op == 3 ? fd::pid_step(&g_st, &g_cfg, &g, in[3], in[4], (uint8_t)in[5])
+                                 : fd::pid_step_pi8(&g_st, &g_cfg, &g, in[3]);
                 out[1] = g_st.i_q8;
                 out[2] = g_st.d_filt;
                 out[3] = g_st.e_prev;

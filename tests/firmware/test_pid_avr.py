@@ -100,48 +100,66 @@ def _steps(rng: random.Random, cfg: tuple[int, ...], n: int) -> list[tuple[int, 
     return [tuple(max(I32[0], min(I32[1], v)) for v in s) for s in steps]
 
 
+class _HostPid:
+    """The host build's pid_step on the configuration and state the AVR program holds."""
+
+    def __init__(self, prog: AvrProgram) -> None:
+        self.prog = prog
+        self.lib = load()
+        self.cfg_buf = (ctypes.c_uint64 * 8)()
+        self.st_buf = (ctypes.c_uint64 * 4)()
+        self.st32 = ctypes.cast(self.st_buf, ctypes.POINTER(ctypes.c_int32))
+        self.st8 = ctypes.cast(self.st_buf, ctypes.POINTER(ctypes.c_uint8))
+        self.bad: list[tuple[object, ...]] = []
+        self.steps_run = 0
+
+    def configure(self, cfg: tuple[int, ...]) -> None:
+        for j, v in enumerate(cfg):
+            self.prog.put("fd_t_cfg", v, offset=4 * j)
+        self.prog.command(1)
+        self.lib.fd_pid_config(self.cfg_buf, *cfg)
+
+    def random_state(self, rng: random.Random, cfg: tuple[int, ...], in_max: int) -> None:
+        i_lim = max(0, min(cfg[0], 0x3FFFFF)) * 256
+        st = (
+            rng.choice([0, i_lim, -i_lim, rng.randint(-i_lim, i_lim)]),
+            rng.choice([0, rng.randint(-(2**20), 2**20), rng.randint(*I32)]),
+            _value(rng, in_max),
+            rng.choice([0, 1]),
+        )
+        for j, v in enumerate(st):
+            self.prog.put("fd_t_st", v, offset=4 * j)
+        self.prog.command(2)
+        for j in range(3):
+            self.st32[j] = st[j]
+        self.st8[12] = st[3]
+
+    def compare(self, op: int, cfg: tuple[int, ...], steps: list[tuple[int, ...]]) -> None:
+        """Run `steps` with the AVR's `op` and the host's pid_step: output and state."""
+        prog = self.prog
+        got = prog.map(op, steps, BATCH, lambda j, c: _put_case(prog, j, c),
+                       lambda j, c: [_out(prog, j, k) for k in range(5)])  # fmt: skip
+        for s, g in zip(steps, got, strict=True):
+            want = [self.lib.fd_pid_step(self.st_buf, self.cfg_buf, *s)]
+            want += [self.st32[0], self.st32[1], self.st32[2], self.st8[12]]
+            g[4] &= 0xFF
+            self.steps_run += 1
+            if g != want:
+                self.bad.append((cfg, s, g, want))
+
+
 def test_pid_step_on_the_avr_equals_the_host_build(pid_elf: Path, harness_lib: Path) -> None:
-    lib = load()
-    cfg_buf = (ctypes.c_uint64 * 8)()
-    st_buf = (ctypes.c_uint64 * 4)()
-    st32 = ctypes.cast(st_buf, ctypes.POINTER(ctypes.c_int32))
-    st8 = ctypes.cast(st_buf, ctypes.POINTER(ctypes.c_uint8))
     rng = random.Random(11)
-    bad = []
-    steps_run = 0
     with AvrProgram(pid_elf, harness_lib) as prog:
+        host = _HostPid(prog)
         for cfg in _configs(rng):
-            for j, v in enumerate(cfg):
-                prog.put("fd_t_cfg", v, offset=4 * j)
-            prog.command(1)
-            lib.fd_pid_config(cfg_buf, *cfg)
+            host.configure(cfg)
             for rep in range(6):
                 if rep % 2 == 0:  # a fresh random state (else: carry on from the last step)
-                    i_lim = max(0, min(cfg[0], 0x3FFFFF)) * 256
-                    st = (
-                        rng.choice([0, i_lim, -i_lim, rng.randint(-i_lim, i_lim)]),
-                        rng.choice([0, rng.randint(-(2**20), 2**20), rng.randint(*I32)]),
-                        _value(rng, max(cfg[5], 1)),
-                        rng.choice([0, 1]),
-                    )
-                    for j, v in enumerate(st):
-                        prog.put("fd_t_st", v, offset=4 * j)
-                    prog.command(2)
-                    for j in range(3):
-                        st32[j] = st[j]
-                    st8[12] = st[3]
-                steps = _steps(rng, cfg, BATCH)
-                got = prog.map(3, steps, BATCH, lambda j, c: _put_case(prog, j, c),
-                               lambda j, c: [_out(prog, j, k) for k in range(5)])  # fmt: skip
-                for s, g in zip(steps, got, strict=True):
-                    want = [lib.fd_pid_step(st_buf, cfg_buf, *s)]
-                    want += [st32[0], st32[1], st32[2], st8[12]]
-                    g[4] &= 0xFF
-                    steps_run += 1
-                    if g != want:
-                        bad.append((cfg, s, g, want))
-    assert not bad, bad[:5]
-    assert steps_run >= 3000
+                    host.random_state(rng, cfg, max(cfg[5], 1))
+                host.compare(3, cfg, _steps(rng, cfg, BATCH))
+    assert not host.bad, host.bad[:5]
+    assert host.steps_run >= 3000
 
 
 def _pi8_configs(rng: random.Random) -> list[tuple[int, ...]]:
@@ -169,37 +187,16 @@ def _pi8_configs(rng: random.Random) -> list[tuple[int, ...]]:
 def test_pid_step_pi8_on_the_avr_equals_pid_step(pid_elf: Path, harness_lib: Path) -> None:
     """The AVR wheel-PI entry (fd_pid_step_pi8) against the host build's pid_step(e, de 0,
     has_de 1, kd 0), gains within +-k_max (its precondition), output and state."""
-    lib = load()
-    cfg_buf = (ctypes.c_uint64 * 8)()
-    st_buf = (ctypes.c_uint64 * 4)()
-    st32 = ctypes.cast(st_buf, ctypes.POINTER(ctypes.c_int32))
-    st8 = ctypes.cast(st_buf, ctypes.POINTER(ctypes.c_uint8))
     rng = random.Random(15)
-    bad = []
-    steps_run = 0
     with AvrProgram(pid_elf, harness_lib) as prog:
+        host = _HostPid(prog)
         for cfg in _pi8_configs(rng):
-            for j, v in enumerate(cfg):
-                prog.put("fd_t_cfg", v, offset=4 * j)
-            prog.command(1)
-            lib.fd_pid_config(cfg_buf, *cfg)
+            host.configure(cfg)
             in_max = cfg[5]
             k_max = (2**31 - 1) // in_max
             for rep in range(6):
                 if rep % 2 == 0:
-                    i_lim = max(0, min(cfg[0], 0x3FFFFF)) * 256
-                    st = (
-                        rng.choice([0, i_lim, -i_lim, rng.randint(-i_lim, i_lim)]),
-                        rng.choice([0, rng.randint(-(2**20), 2**20), rng.randint(*I32)]),
-                        _value(rng, in_max),
-                        rng.choice([0, 1]),
-                    )
-                    for j, v in enumerate(st):
-                        prog.put("fd_t_st", v, offset=4 * j)
-                    prog.command(2)
-                    for j in range(3):
-                        st32[j] = st[j]
-                    st8[12] = st[3]
+                    host.random_state(rng, cfg, in_max)
                 steps = []
                 # gains of every size (the wheel's defaults are ~16000 and ~66000): most products
                 # then stay inside the output limit, so the rounding shows in the output
@@ -214,17 +211,9 @@ def test_pid_step_pi8_on_the_avr_equals_pid_step(pid_elf: Path, harness_lib: Pat
                             rng.choice([127, 128, -128, -127]) * pow(kp, -1, 256) + 128
                         ) % 256 - 128
                     steps.append((kp, ki, 0, e, 0, 1))
-                got = prog.map(8, steps, BATCH, lambda j, c: _put_case(prog, j, c),
-                               lambda j, c: [_out(prog, j, k) for k in range(5)])  # fmt: skip
-                for s, g in zip(steps, got, strict=True):
-                    want = [lib.fd_pid_step(st_buf, cfg_buf, *s)]
-                    want += [st32[0], st32[1], st32[2], st8[12]]
-                    g[4] &= 0xFF
-                    steps_run += 1
-                    if g != want:
-                        bad.append((cfg, s, g, want))
-    assert not bad, bad[:5]
-    assert steps_run >= 2000
+                host.compare(8, cfg, steps)
+    assert not host.bad, host.bad[:5]
+    assert host.steps_run >= 2000
 
 
 def _wrap32(v: int) -> int:
