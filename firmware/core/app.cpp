@@ -94,8 +94,6 @@ int16_t q10_to_mm16(int32_t v) {
     return (int16_t)fx_asr(x, 10);
 }
 #endif
-// trig_b32_to_mrad (trig.cpp: on the AVR a register-only leaf; the C form there).
-int16_t b32_to_mrad(int32_t b) { return trig_b32_to_mrad(b); }
 // clamp((k * 1000 + 2048) >> 12, 0, 65535): x >> 12 > 65535 iff x >= 2^28; else the result
 // is bits 12..27 of x, assembled from nibbles (swap/andi on the AVR, no 32-bit shift).
 #if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
@@ -342,10 +340,10 @@ __attribute__((noinline)) void send_telemetry(App* a) {
     m.flags = a->tlm_flags;
     m.x_mm = q10_to_mm(a->odo.x_mm_q10);
     m.y_mm = q10_to_mm(a->odo.y_mm_q10);
-    m.theta_mrad = b32_to_mrad((int32_t)a->odo.theta_b32);
+    m.theta_mrad = trig_b32_to_mrad((int32_t)a->odo.theta_b32);  // an AVR leaf (trig.cpp)
     m.ref_x_mm = q10_to_mm(a->ref.x_mm_q10);
     m.ref_y_mm = q10_to_mm(a->ref.y_mm_q10);
-    m.ref_theta_mrad = b32_to_mrad((int32_t)a->ref.theta_b32);
+    m.ref_theta_mrad = trig_b32_to_mrad((int32_t)a->ref.theta_b32);
     m.e_x_mm = q10_to_mm16(c.err.ex_mm_q10);
     m.e_y_mm = q10_to_mm16(c.err.ey_mm_q10);
     // eth_rad_q15 = trig_b32_to_rad_q15(eth_b32) (tracking_errors; both 0 otherwise): the

@@ -54,7 +54,7 @@ int main() {
         static const uint32_t kLow[] = {0U, 0xFFFU, 0x800U};
         for (uint32_t low : kLow) {
             const int32_t b = (int32_t)(((uint32_t)s << 12) | low);
-            check("b32_to_mrad", b, fd::b32_to_mrad(b), ref::b32_to_mrad(b));
+            check("b32_to_mrad", b, fd::trig_b32_to_mrad(b), ref::b32_to_mrad(b));
         }
     }
     for (int32_t f = -32768; f < 32768; ++f) {
