@@ -22,6 +22,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from fuzzydrive.experiment.scenarios import Scenario
 from fuzzydrive.protocol import DEFAULT
 from fuzzydrive.protocol.codec import Message
 from fuzzydrive_sim.simavr import SimAVR
@@ -103,19 +104,9 @@ def measure(elf: Path, run: Run) -> Result:
     if not run.disarmed:
         send("ARM")
         sim.run(TICK)
-    send(
-        "START_TRAJECTORY",
-        kind=int(DEFAULT.enums["TrajectoryKind"]["CIRCLE"]),
-        speed_mm_s=200,
-        radius_mm=500,
-        length_mm=0,
-        direction=1,
-        laps=0,
-        duration_ms=0,
-        offset_x_mm=0,
-        offset_y_mm=run.offset_y_mm,
-        offset_heading_mrad=0,
-    )
+    # r = 500 mm at 200 mm/s, endless, counter-clockwise: the simulator benchmark's circle
+    circle = Scenario("circle", laps=0, offset_y_m=run.offset_y_mm / 1000)
+    send("START_TRAJECTORY", **circle.start_fields())
     sim.quad_config(0, "D2", "D4")
     sim.quad_config(1, "D3", "D7")
     sim.run(TICK)
