@@ -12,7 +12,7 @@ MOTOR_TABLE := firmware/generated/motor_table.h
 PROTO_HEADER := firmware/generated/protocol.h
 PROTO_DOC    := docs/protocol.md
 
-.PHONY: setup demo test lint typecheck generated check-generated bench clean
+.PHONY: setup demo test test-fast lint typecheck generated check-generated bench clean
 
 setup:
 	@PYTHON=$(PYTHON) VENV=$(VENV) tools/bootstrap.sh
@@ -22,6 +22,10 @@ demo: setup
 
 test: setup check-generated lint typecheck firmware-elf harness
 	$(PY) -m pytest -q
+
+# The tests not marked slow (no simavr, no whole runs): under a minute, for the edit-test loop.
+test-fast: setup
+	$(PY) -m pytest -q -m "not slow"
 
 lint: setup
 	$(VENV)/bin/ruff check host sim tests bench

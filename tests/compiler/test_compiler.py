@@ -80,6 +80,7 @@ def test_position_mapping() -> None:
     assert position([150.0], 0.0, 300.0).tolist() == [16384]
 
 
+@pytest.mark.slow
 def test_error_report_paper_gains(gains: object) -> None:
     t = compile_table(gains, 17)  # type: ignore[arg-type]
     rep = measure_error(t, 201)
@@ -118,6 +119,7 @@ def test_compile_rejects_bad_requests(gains: object, data_dir: Path) -> None:
         compile_table(fis, 5)
 
 
+@pytest.mark.slow
 def test_header_banner_and_check(
     root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -21,6 +21,7 @@ HERE = Path(__file__).resolve().parent
 FW = HERE.parents[1] / "firmware"
 
 
+@pytest.mark.slow
 def test_telemetry_conversions_equal_the_plain_forms(tmp_path: Path) -> None:
     cxx = shutil.which("c++") or shutil.which("g++")
     if cxx is None:

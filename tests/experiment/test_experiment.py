@@ -13,11 +13,14 @@ from fuzzydrive.client.params import read_param_file
 from fuzzydrive.experiment.cli import main
 from fuzzydrive.experiment.core import Plan, run_experiment
 from fuzzydrive.experiment.metrics import METRIC_NAMES
-from fuzzydrive.experiment.report import write_report
+from fuzzydrive.experiment.report import json_clean, write_report
 from fuzzydrive.experiment.runner import RunSpec, run_one
 from fuzzydrive.experiment.scenarios import Scenario
 from fuzzydrive.experiment.tune import SMOOTHNESS_OMEGA_RATE_MAX, tune_all, tune_controller
 from fuzzydrive.tools.logfile import read_log
+from tests.waiting import rows_in, wait_until
+
+pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
 
 OFFSET = 0.22
 SHORT = [
@@ -57,7 +60,10 @@ def test_experiment_two_seeds_every_field(tmp_path: Path) -> None:
     assert ("line", "nominal", "pid", "flc", "gt_avg_error_cm") in pairs
     assert all(v["exec_us_mean"] is None for v in agg["exec_time"].values())
     assert agg["conclusion"] and "cases" in agg["conclusion"][0]
-    json.dumps(agg, default=str)
+    # --json prints it as strict JSON (a standard parser, not Python's NaN extension)
+    text = json.dumps(json_clean(agg), allow_nan=False)
+    back = json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
+    assert back["runs"] == 24 and len(back["cells"]) == len(agg["cells"])
     rep = write_report(agg, results, tmp_path / "report")
     text = rep.read_text()
     assert "paper PID" in text and "Conclusion" in text
@@ -184,15 +190,25 @@ def test_a_vanished_port_fails_its_run_clearly_and_keeps_the_finished_ones(
     from fuzzydrive.tools.logfile import read_log
     from tests.sim.helpers import pty_server
 
-    with pty_server("--speed", "8", "--seed", "1") as (proc, port):
+    # The robot is reached through the server's --link, as a user would: the server removes it
+    # before it closes the pty, so once the port is lost the later runs find nothing to open.
+    # (Opening the bare /dev/pts/N of a dead server is a race: any process on the machine may
+    # get that pty number next, and the run then talks to, or steals bytes from, its pty.)
+    link = tmp_path / "robot"
+    with pty_server("--speed", "8", "--seed", "1", "--link", str(link)) as (proc, _):
         (sc,) = make_scenarios("line", 0.5)  # 4 s of path: 0.5 s of wall time at speed 8
-        plan = Plan([sc], ["pid", "hybrid"], ["nominal"], [1, 2], tmp_path / "logs", port=port)
+        plan = Plan([sc], ["pid", "hybrid"], ["nominal"], [1, 2], tmp_path / "logs", port=str(link))
         calls = []
 
-        def before(spec: object) -> None:
+        def vanish_once_recording(log: Path) -> None:
+            wait_until(lambda: rows_in(log) >= 5, "the second run's first log rows")
+            proc.terminate()
+
+        def before(spec: RunSpec) -> None:
             calls.append(spec)
-            if len(calls) == 2:  # the port vanishes during the second run
-                threading.Timer(0.3, proc.terminate).start()
+            if len(calls) == 2:  # the port vanishes during the second run, once it records
+                args = (spec.log_path,)
+                threading.Thread(target=vanish_once_recording, args=args, daemon=True).start()
 
         t0 = time.monotonic()
         agg, results = run_experiment(plan, before_each=before, progress=None)

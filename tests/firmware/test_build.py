@@ -14,6 +14,8 @@ import pytest
 
 from .conftest import ROOT, make
 
+pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
+
 
 def _sizes() -> tuple[int, int]:
     """(flash, static RAM) of the built ELF, as `make firmware` computes them."""

@@ -12,6 +12,8 @@ from fuzzydrive_sim.simavr import SimAVR
 
 from .fwlink import FwLink
 
+pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
+
 COM0A0, COM0A1, COM0B0, COM0B1 = 6, 7, 4, 5
 
 

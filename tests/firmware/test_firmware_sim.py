@@ -7,10 +7,14 @@ import math
 import re
 from pathlib import Path
 
+import pytest
+
 from fuzzydrive.protocol import DEFAULT
 from fuzzydrive_sim.simavr import SimAVR
 
 from .fwlink import FwLink
+
+pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
 
 ROOT = Path(__file__).resolve().parents[2]
 # Uno pins (firmware/uno/pins.h), AVR names.

@@ -18,6 +18,8 @@ import pytest
 
 from .avrprog import AvrProgram, build
 
+pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
+
 BATCH = 48
 
 

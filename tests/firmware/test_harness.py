@@ -16,6 +16,8 @@ from fuzzydrive_sim.simavr_cli import PtyBridge
 
 from .conftest import _need_tools
 
+pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
+
 HERE = Path(__file__).resolve().parent
 
 

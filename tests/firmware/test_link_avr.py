@@ -18,6 +18,8 @@ import pytest
 
 from .avrprog import ROOT, AvrProgram, build
 
+pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
+
 PROTOCOL_H = (ROOT / "firmware/generated/protocol.h").read_text()
 
 

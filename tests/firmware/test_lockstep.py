@@ -17,9 +17,13 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass
 
+import pytest
+
 from fuzzydrive.native.core import Core
 from fuzzydrive.protocol import DEFAULT, Message
 from fuzzydrive_sim.simavr import SimAVR
+
+pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
 
 # (A, B) levels of the forward sequence 00 -> 10 -> 11 -> 01 (A leads B), as the encoder ISR
 # decodes it (firmware/uno/encoder.cpp).

@@ -22,6 +22,8 @@ from fuzzydrive import native
 
 from .avrprog import AvrProgram, build
 
+pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
+
 BATCH = 48
 
 

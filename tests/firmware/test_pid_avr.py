@@ -29,6 +29,8 @@ from fuzzydrive.native import load
 
 from .avrprog import ROOT, AvrProgram, build
 
+pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
+
 BATCH = 16
 I32 = (-(2**31), 2**31 - 1)
 IN_STRIDE, OUT_STRIDE = 24, 20  # fd_t_in[i]: six int32; fd_t_out[i]: five int32

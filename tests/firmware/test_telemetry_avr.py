@@ -19,6 +19,8 @@ import pytest
 
 from .avrprog import CORE, AvrProgram, build
 
+pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
+
 BATCH = 48
 
 

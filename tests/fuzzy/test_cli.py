@@ -69,6 +69,7 @@ def test_show_lists_rules_for_or_rules(data_dir: Path, capsys: pytest.CaptureFix
     assert "if service is poor or food is rancid then tip is cheap" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_plot_writes_png(rules_dir: Path, tmp_path: Path) -> None:
     out = tmp_path / "g.png"
     assert main(["fis", "plot", str(rules_dir / "paper_gains.fis"), "-o", str(out)]) == 0
@@ -77,6 +78,7 @@ def test_plot_writes_png(rules_dir: Path, tmp_path: Path) -> None:
     assert len(data) > 20_000
 
 
+@pytest.mark.slow
 def test_module_and_console_script(rules_dir: Path) -> None:
     exe = Path(sys.executable).with_name("fuzzydrive")
     for cmd in ([sys.executable, "-m", "fuzzydrive"], [str(exe)]):

@@ -61,7 +61,7 @@ def test_membership_functions_match_skfuzzy(kind: str) -> None:
 
     from .randfis import random_mf
 
-    rng = np.random.default_rng(abs(hash(kind)) % 2**32)
+    rng = np.random.default_rng(KINDS.index(kind))  # fixed per kind (hash() is per process)
     for _ in range(50):
         mf = random_mf(rng, -3.0, 5.0, kind, "t")
         x = np.concatenate([rng.uniform(-6, 8, 300), np.array(mf.params)])

@@ -164,10 +164,14 @@ def test_unknown_id_and_bad_length_with_valid_crc_are_counted(codec: Codec) -> N
 def test_decoder_is_total_on_garbage(data: bytes) -> None:
     codec = DEFAULT
     dec = codec.decoder()
-    for msg in dec.feed(data):
-        assert codec.encode(msg)  # anything returned is a well-formed message
+    got = dec.feed(data)
+    for msg in got:  # anything returned is a well-formed message: it survives a round trip
+        assert codec.decode_frames(codec.encode(msg)) == [msg]
     c = dec.counters
-    assert c.rx_frames >= c.unknown_messages + c.length_errors
+    # every completed frame (bytes up to a 0x00) is accounted for exactly once
+    completed = sum(1 for part in data.split(b"\x00")[:-1] if part)
+    assert c.rx_frames == len(got) + c.unknown_messages + c.length_errors
+    assert c.rx_frames + c.crc_errors + c.framing_errors + c.overruns == completed
 
 
 def test_schema_mismatch_frames_are_rejected(codec: Codec) -> None:

@@ -7,6 +7,7 @@ the message ids, payload sizes, seed rule and example frames as the page states 
 from __future__ import annotations
 
 import binascii
+import contextlib
 import re
 import struct
 import time
@@ -78,11 +79,14 @@ def test_the_pages_example_frames_are_consistent() -> None:
 
 class DocClient:
     def __init__(self, path: str) -> None:
-        self.port = serial.Serial(path, 115200, timeout=0.02)
+        self.port = serial.Serial(path, 115200, timeout=0.02, exclusive=True)
         self.seed: int | None = None
         self.seq = 0
         self.buf = bytearray()
         self.bad_crc = 0
+
+    def close(self) -> None:
+        self.port.close()
 
     def send(self, name: str, payload: bytes = b"") -> int:
         mid, size = MSG[name]
@@ -137,36 +141,37 @@ def sim_pty(tmp_path: Path) -> Iterator[str]:
         yield port
 
 
+@pytest.mark.slow
 def test_a_client_from_the_page_drives_the_simulator(sim_pty: str) -> None:
-    c = DocClient(sim_pty)
-    c.send("HELLO_REQUEST")
-    hello = struct.unpack("<BBBHIIHBBB", c.wait("HELLO"))
-    assert hello[6] == 50 and hello[8] & 0x02  # loop rate, HelloFlags.simulator
-    c.seed = seed_from_hash(hello[4])
+    with contextlib.closing(DocClient(sim_pty)) as c:
+        c.send("HELLO_REQUEST")
+        hello = struct.unpack("<BBBHIIHBBB", c.wait("HELLO"))
+        assert hello[6] == 50 and hello[8] & 0x02  # loop rate, HelloFlags.simulator
+        c.seed = seed_from_hash(hello[4])
 
-    status = _status(c)
-    assert status[10] == 0  # disarmed
-    c.send("PARAM_GET", bytes([1]))  # kp_base
-    pid, value, lo, hi, default = struct.unpack("<Biiii", c.wait("PARAM_VALUE"))
-    assert (pid, lo, hi) == (1, 0, 8000) and value == default
-    seq = c.send("PARAM_SET", struct.pack("<Bi", 1, 2500))
-    c.acked("PARAM_SET", seq)
-    assert struct.unpack("<Biiii", c.wait("PARAM_VALUE"))[:2] == (1, 2500)
-    seq = c.send("PARAM_SET", struct.pack("<Bi", 1, hi + 1))
-    nack = c.wait("NACK", pred=lambda p: p[0] == MSG["PARAM_SET"][0] and p[1] == seq)
-    assert nack[2] == 4  # out_of_range, never clamped
+        status = _status(c)
+        assert status[10] == 0  # disarmed
+        c.send("PARAM_GET", bytes([1]))  # kp_base
+        pid, value, lo, hi, default = struct.unpack("<Biiii", c.wait("PARAM_VALUE"))
+        assert (pid, lo, hi) == (1, 0, 8000) and value == default
+        seq = c.send("PARAM_SET", struct.pack("<Bi", 1, 2500))
+        c.acked("PARAM_SET", seq)
+        assert struct.unpack("<Biiii", c.wait("PARAM_VALUE"))[:2] == (1, 2500)
+        seq = c.send("PARAM_SET", struct.pack("<Bi", 1, hi + 1))
+        nack = c.wait("NACK", pred=lambda p: p[0] == MSG["PARAM_SET"][0] and p[1] == seq)
+        assert nack[2] == 4  # out_of_range, never clamped
 
-    c.acked("ARM", c.send("ARM"))
-    x0 = None
-    for _ in range(40):  # 0.2 m/s straight ahead for about 2 s of simulated time
-        c.acked("TWIST", c.send("TWIST", struct.pack("<hh", 200, 0)))
-        tel = c.wait("TELEMETRY")
-        _t, _c, _i, state, kind, traj_state, _f, x_mm = struct.unpack_from("<IBBBBBBi", tel)
-        x0 = x_mm if x0 is None else x0
-    assert (state, kind, traj_state) == (1, 4, 1)  # armed, twist, running
-    assert x_mm - x0 > 100
-    c.acked("DISARM", c.send("DISARM"))
-    assert _status(c)[10] == 0 and c.bad_crc == 0
+        c.acked("ARM", c.send("ARM"))
+        x0 = None
+        for _ in range(40):  # 0.2 m/s straight ahead for about 2 s of simulated time
+            c.acked("TWIST", c.send("TWIST", struct.pack("<hh", 200, 0)))
+            tel = c.wait("TELEMETRY")
+            _t, _c, _i, state, kind, traj_state, _f, x_mm = struct.unpack_from("<IBBBBBBi", tel)
+            x0 = x_mm if x0 is None else x0
+        assert (state, kind, traj_state) == (1, 4, 1)  # armed, twist, running
+        assert x_mm - x0 > 100
+        c.acked("DISARM", c.send("DISARM"))
+        assert _status(c)[10] == 0 and c.bad_crc == 0
 
 
 def _status(c: DocClient) -> tuple[int, ...]:

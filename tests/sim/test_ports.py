@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import itertools
+import math
 import os
 import signal
+import threading
 import time
 from pathlib import Path
 
@@ -13,7 +15,10 @@ import pytest
 import serial
 
 from fuzzydrive_sim.protocol_sim import URL_PARAMS, parse_sim_url
+from fuzzydrive_sim.robot import build_robot
+from fuzzydrive_sim.server import PtyServer
 from fuzzydrive_sim.urls import register
+from tests.waiting import PATIENCE_S, wait_until
 
 from .helpers import CODEC, circle_commands, decode, frame, named, pty_server, read_until
 
@@ -35,12 +40,13 @@ def _first(data: bytes, n: int) -> list[bytes]:
     return out
 
 
+@pytest.mark.slow
 def test_pty_and_url_serve_the_same_bytes() -> None:
     with serial.serial_for_url("sim://?seed=11&speed=max&disturbance=all", timeout=1) as s:
         url_data = read_until(s, N_TLM)
     with (
         pty_server("--seed", "11", "--speed", "max", "--disturbance", "all") as (_, port),
-        serial.Serial(port, 115200, timeout=1) as p,
+        serial.Serial(port, 115200, timeout=1, exclusive=True) as p,
     ):
         pty_data = read_until(p, N_TLM)
     a, b = _first(url_data, N_TLM), _first(pty_data, N_TLM)
@@ -66,13 +72,24 @@ def test_url_commands_and_virtual_time() -> None:
 
 def test_url_paced_follows_the_wall_clock() -> None:
     with serial.serial_for_url("sim://?speed=1&truth=0", timeout=0.1) as s:
-        t0 = time.monotonic()
-        data = bytearray()
-        while time.monotonic() - t0 < 0.5:
-            data += s.read(4096)
-        n = len(named(decode(bytes(data)), "TELEMETRY"))
-        assert 15 <= n <= 30, n
-        assert not named(decode(bytes(data)), "SIM_GROUND_TRUTH")
+        data, last_start, last_end = _read_for(s, 0.5)
+    n = len(named(decode(bytes(data)), "TELEMETRY"))
+    # 50 Hz of wall time: the ticks due by the last read (a loaded machine may pause the
+    # reader, never the clock), one tick of slack at each end
+    assert 50 * last_start - 2 <= n <= 50 * last_end + 2, (n, last_start, last_end)
+    assert not named(decode(bytes(data)), "SIM_GROUND_TRUTH")
+
+
+def _read_for(port: serial.SerialBase, seconds: float) -> tuple[bytes, float, float]:
+    """Read for about ``seconds``; the data and when the last read began and ended [s]."""
+    t0 = time.monotonic()
+    data = bytearray()
+    last_start = last_end = 0.0
+    while last_end < seconds:
+        last_start = time.monotonic() - t0
+        data += port.read(4096)
+        last_end = time.monotonic() - t0
+    return bytes(data), last_start, last_end
 
 
 @pytest.mark.parametrize(
@@ -98,36 +115,55 @@ def test_parse_url_defaults() -> None:
     assert o["seed"] == 0 and o["speed"] == 1.0 and o["truth"] is True
 
 
-def test_pty_reconnect_garbage_and_link(tmp_path: Path) -> None:
+@pytest.mark.slow
+def test_pty_garbage_link_and_sigterm(tmp_path: Path) -> None:
     link = tmp_path / "robot"
     with pty_server("--speed", "max", "--link", str(link)) as (proc, port):
         assert os.path.realpath(link) == port
-        with serial.Serial(str(link), 115200, timeout=1) as p:
+        with serial.Serial(str(link), 115200, timeout=1, exclusive=True) as p:
             first = decode(read_until(p, 20))
             assert first[0].name == "HELLO"
-            t_last = named(first, "TELEMETRY")[-1]["t_ms"]
             p.write(bytes(range(1, 120)) + b"\x00" + b"\x03\x01\x00")  # garbage
             p.write(frame("STATUS_REQUEST", 5))
             data = decode(read_until(p, 400))
             status = named(data, "STATUS")
             assert status and status[0]["framing_errors"] + status[0]["rx_overruns"] >= 2
-        for _ in range(2):  # disconnect, reconnect: HELLO again, robot alive, time goes on
-            time.sleep(0.2)  # the server notices a departure on its next loop (milliseconds)
-            with serial.Serial(port, 115200, timeout=1) as p:
-                again = decode(read_until(p, 10))
-                assert again[0].name == "HELLO"
-                tlm = named(again, "TELEMETRY")
-                assert tlm[0]["t_ms"] > t_last
-                assert all(b["t_ms"] - a["t_ms"] == 20 for a, b in itertools.pairwise(tlm))
-                t_last = tlm[-1]["t_ms"]
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(10) == 0
         assert not link.exists()
 
 
+def test_pty_reconnect_sends_hello_again_and_time_goes_on() -> None:
+    """Disconnect, reconnect: HELLO again, the robot alive, its time continuing.
+
+    In-process, so that the test can wait until the server has seen each departure (a client
+    that returns before the server's next loop is, to the server, one that never left).
+    """
+    server = PtyServer(build_robot(seed=1), speed=math.inf)
+    th = threading.Thread(target=server.serve, daemon=True)
+    th.start()
+    try:
+        t_last = -1
+        for n in range(1, 4):
+            with serial.Serial(server.port, 115200, timeout=1, exclusive=True) as p:
+                again = decode(read_until(p, 10))
+            assert again[0].name == "HELLO"
+            tlm = named(again, "TELEMETRY")
+            assert tlm[0]["t_ms"] > t_last
+            assert all(b["t_ms"] - a["t_ms"] == 20 for a, b in itertools.pairwise(tlm))
+            t_last = tlm[-1]["t_ms"]
+            wait_until(lambda n=n: server.stats.disconnects == n, f"departure {n} seen")
+        assert server.stats.connects == 3
+    finally:
+        server.stop()
+        th.join(PATIENCE_S)
+        server.close()
+
+
+@pytest.mark.slow
 def test_pty_max_does_not_run_ahead_of_an_idle_reader() -> None:
     with pty_server("--speed", "max") as (proc, port):
-        with serial.Serial(port, 115200, timeout=1) as p:
+        with serial.Serial(port, 115200, timeout=1, exclusive=True) as p:
             read_until(p, 1)
             time.sleep(1.0)  # unbounded, this would be ~15000 ticks
             proc.send_signal(signal.SIGTERM)
@@ -138,21 +174,24 @@ def test_pty_max_does_not_run_ahead_of_an_idle_reader() -> None:
         assert ticks < 600, summary
 
 
+@pytest.mark.slow
 def test_pty_paced_speed_one() -> None:
     with (
         pty_server("--speed", "1") as (_, port),
-        serial.Serial(port, 115200, timeout=0.1) as p,
+        serial.Serial(port, 115200, timeout=0.1, exclusive=True) as p,
     ):
         t0 = time.monotonic()
-        data = bytearray()
-        while time.monotonic() - t0 < 0.6:
-            data += p.read(4096)
-        msgs = decode(bytes(data))
-        assert msgs[0].name == "HELLO"
-        n = len(named(msgs, "TELEMETRY"))
-        assert 20 <= n <= 40, n
+        msgs = decode(read_until(p, 30))
+        wall_ms = 1000 * (time.monotonic() - t0)
+    assert msgs[0].name == "HELLO"
+    t_ms = [int(m["t_ms"]) for m in named(msgs, "TELEMETRY")]
+    assert len(t_ms) >= 30 and all(b - a == 20 for a, b in itertools.pairwise(t_ms))
+    # paced: the robot's clock never runs ahead of the wall clock (--speed max would deliver
+    # 30 ticks in a few milliseconds); one tick of slack for the pacer's granularity
+    assert t_ms[-1] - t_ms[0] <= wall_ms + 20, (t_ms[0], t_ms[-1], wall_ms)
 
 
+@pytest.mark.slow
 def test_cli_refuses_bad_robot_file(tmp_path: Path) -> None:
     import subprocess
     import sys

@@ -15,6 +15,7 @@ from fuzzydrive.client import (
     Connection,
     NoHello,
     PortError,
+    PortLost,
     SchemaMismatch,
     choose_port,
     ensure_sim_scheme,
@@ -24,6 +25,7 @@ from fuzzydrive.client import port as port_mod
 from fuzzydrive.protocol import DEFAULT, SCHEMA
 from tests.tools.craftedport import CraftedPort
 from tests.tools.simbot import SimBot
+from tests.waiting import wait_until
 
 
 def crafted_hello(protocol_version: int, schema_hash: int) -> bytes:
@@ -180,6 +182,7 @@ def test_a_second_client_on_the_same_port_is_refused(
         assert again.status()["state"] == 0
 
 
+@pytest.mark.slow
 def test_lost_requests_answered_by_a_message_are_sent_again(bot: SimBot) -> None:
     """PARAM_GET, STATUS_REQUEST, HELLO_REQUEST are retried like ACKed commands when lost.
 
@@ -204,9 +207,9 @@ def test_first_command_after_open_survives_a_torn_frame_left_on_the_line(bot: Si
     """
     import serial
 
-    with serial.Serial(str(bot.link), 115200) as other:
-        other.write(b"\x07\x20\x01")  # killed mid-frame
-    time.sleep(0.3)
+    with serial.Serial(str(bot.link), 115200, exclusive=True) as other:
+        other.write(b"\x07\x20\x01")  # killed mid-frame, once the robot has the bytes
+        wait_until(lambda: bot.server.stats.bytes_in >= 3, "the torn frame at the robot")
     with Connection(str(bot.link)) as c:
         assert c.command("ARM").name == "ACK"
         assert c.command("DISARM").name == "ACK"
@@ -222,5 +225,21 @@ def test_an_error_inside_the_with_block_disarms_the_robot(bot: SimBot) -> None:
     assert bot.core_state()["state"] == 0
     with Connection(str(bot.link)) as c:  # without an error nothing is sent on the way out
         c.command("ARM")
-    time.sleep(0.2)
+    ticks = len(bot.sent)
+    wait_until(lambda: len(bot.sent) >= ticks + 20, "20 more ticks of the robot")
     assert bot.core_state()["state"] == 1
+
+
+def test_a_lost_bare_pty_is_not_reopened(tmp_path: Path) -> None:
+    """/dev/pts/N of a server that closed it never returns, and its number is soon another
+    program's pty: reopening it would talk to (or steal the bytes of) a stranger."""
+    bot = SimBot(link=tmp_path / "robot").start()
+    bare = bot.server.port
+    assert port_mod.is_bare_pty(bare) and not port_mod.is_bare_pty(str(bot.link))
+    c = Connection(bare)
+    c.open()
+    bot.stop()
+    t0 = time.monotonic()
+    with pytest.raises(PortLost, match="does not return once its server closed it"):
+        c.reopen(give_up_at=time.monotonic() + 60)
+    assert time.monotonic() - t0 < 5  # at once, not after trying until give_up_at

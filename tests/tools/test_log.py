@@ -8,7 +8,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +17,7 @@ from fuzzydrive.cli import main as cli_main
 from fuzzydrive.tools.logfile import read_log, robot_time_s, telemetry_columns
 from tests.tools.helpers import run_cli
 from tests.tools.simbot import SimBot
+from tests.waiting import rows_in, wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -57,6 +57,7 @@ def test_log_matches_the_robots_record(
     assert arr.shape == t.shape and np.array_equal(arr["t_ms"], cols["t_ms"])
 
 
+@pytest.mark.slow
 def test_port_vanishes_mid_log_and_returns(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -72,9 +73,8 @@ def test_port_vanishes_mid_log_and_returns(
         )
     )
     th.start()
-    time.sleep(1.2)
+    wait_until(lambda: rows_in(out) > 30, "the first rows of the log")
     bot1.stop()  # the port vanishes (pty closed, link removed)
-    time.sleep(0.8)
     snapshot = out.read_text()
     bot2 = SimBot(link=link, speed=5.0).start()  # back on the same path, rebooted
     th.join(30)
@@ -84,7 +84,7 @@ def test_port_vanishes_mid_log_and_returns(
     assert text.startswith(snapshot)  # nothing written before the outage is lost
     cols, meta = read_log(out)
     assert len(meta.gaps) == 1 and meta.gaps[0].end_s is not None
-    assert meta.gaps[0].end_s - meta.gaps[0].start_s >= 0.7
+    assert meta.gaps[0].end_s > meta.gaps[0].start_s
     assert meta.end is not None and meta.end["reconnects"] == 1 and meta.end["port_lost"] == 1
     seg = cols["segment"].astype(int)
     assert set(seg) == {0, 1}
@@ -107,9 +107,7 @@ def test_killed_logger_leaves_a_valid_file(bot: SimBot, tmp_path: Path) -> None:
     )
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, env=env)
-    deadline = time.monotonic() + 20
-    while time.monotonic() < deadline and (not out.exists() or out.read_text().count("\n") < 60):
-        time.sleep(0.1)
+    wait_until(lambda: rows_in(out) >= 40, "rows of the log")
     proc.send_signal(signal.SIGKILL)
     proc.wait(10)
     cols, meta = read_log(out)
@@ -140,6 +138,7 @@ def test_log_without_robot_is_a_clear_error(
     assert "cannot open" in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_port_that_never_returns_is_recorded(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -153,7 +152,7 @@ def test_port_that_never_returns_is_recorded(
         )
     )
     th.start()
-    time.sleep(0.4)
+    wait_until(lambda: rows_in(out) > 20, "the first rows of the log")
     bot.stop()
     th.join(30)
     assert rc == [2]
@@ -164,6 +163,7 @@ def test_port_that_never_returns_is_recorded(
     assert len(cols["t_ms"]) > 20
 
 
+@pytest.mark.slow
 def test_sigterm_ends_the_log_cleanly(bot: SimBot, tmp_path: Path) -> None:
     """SIGTERM (`timeout 60 fuzzydrive log ...`) ends the log as Ctrl-C does: the end line."""
     out = tmp_path / "term.csv"
@@ -175,9 +175,7 @@ def test_sigterm_ends_the_log_cleanly(bot: SimBot, tmp_path: Path) -> None:
         stderr=subprocess.PIPE,
         text=True,
     )
-    deadline = time.monotonic() + 20
-    while time.monotonic() < deadline and (not out.exists() or out.read_text().count("\n") < 40):
-        time.sleep(0.1)
+    wait_until(lambda: rows_in(out) >= 30, "rows of the log")
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=10)
     assert proc.returncode == 0 and "Traceback" not in err, err
@@ -185,6 +183,7 @@ def test_sigterm_ends_the_log_cleanly(bot: SimBot, tmp_path: Path) -> None:
     assert meta.end is not None and meta.end["rows"] == len(cols["t_ms"]) >= 30
 
 
+@pytest.mark.slow
 def test_robot_reboot_without_losing_the_port_starts_a_segment(
     bot: SimBot, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -194,7 +193,7 @@ def test_robot_reboot_without_losing_the_port_starts_a_segment(
     argv = ["log", "--port", str(bot.link), "-o", str(out), "--duration", "8", "-q", "--json"]
     th = threading.Thread(target=lambda: rc.append(run_cli(argv)), daemon=True)
     th.start()
-    time.sleep(1.0)
+    wait_until(lambda: rows_in(out) > 20, "the first rows of the log")
     bot.reboot()
     th.join(30)
     assert rc == [0]

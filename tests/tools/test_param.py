@@ -46,6 +46,7 @@ def test_param_file_roundtrip_and_errors(tmp_path: Path) -> None:
     assert "kp_base = 99" in msg and "unknown parameter 'nope'" in msg and "fuzzy" in msg
 
 
+@pytest.mark.slow
 def test_param_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     sent: list[Message] = []
     with SimBot(link=tmp_path / "robot", on_frame=sent.append) as bot:

@@ -45,6 +45,7 @@ def circle_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_plot_panels_have_data(circle_log: Path, tmp_path: Path) -> None:
     cols, meta = read_log(circle_log)
     fig = plot_log(cols, meta, "test")
@@ -74,6 +75,7 @@ def test_plot_bad_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     assert "not a fuzzydrive log" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_monitor_once_and_lines(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with SimBot(link=tmp_path / "robot") as bot:
         assert run_cli(["monitor", "--port", str(bot.link), "--once", "--json"]) == 0
@@ -140,6 +142,7 @@ def test_help_has_examples(capsys: pytest.CaptureFixture[str]) -> None:
         assert "examples:" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_monitor_without_telemetry_says_so(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -17,6 +17,7 @@ from fuzzydrive.tools import recorder
 from fuzzydrive.tools.logfile import read_log
 from tests.tools.helpers import run_cli
 from tests.tools.simbot import SimBot
+from tests.waiting import rows_in, wait_until
 
 
 def _bot(tmp_path: Path, sent: list[Message]) -> SimBot:
@@ -37,6 +38,7 @@ def _line_run(bot: SimBot, out: Path, **popen: Any) -> subprocess.Popen[str]:
     )
 
 
+@pytest.mark.slow
 def test_run_circle(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     sent: list[Message] = []
     params = tmp_path / "p.toml"
@@ -169,19 +171,17 @@ def test_run_refuses_bad_options(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert "out of range" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_sigterm_disarms_and_finishes_the_log(tmp_path: Path) -> None:
     """`timeout`, a harness or systemd stop a run with SIGTERM: the robot must still disarm."""
     import signal
-    import time
 
     sent: list[Message] = []
     out = tmp_path / "term.csv"
     with _bot(tmp_path, sent) as bot:
         proc = _line_run(bot, out)
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and "START_TRAJECTORY" not in [m.name for m in sent]:
-            time.sleep(0.05)
-        time.sleep(0.5)
+        wait_until(lambda: "START_TRAJECTORY" in [m.name for m in sent], "START_TRAJECTORY")
+        wait_until(lambda: rows_in(out) > 20, "rows of the running trajectory")
         assert bot.core_state()["state"] == 1  # armed and driving
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=15)
@@ -192,12 +192,12 @@ def test_sigterm_disarms_and_finishes_the_log(tmp_path: Path) -> None:
     assert meta.end is not None and meta.end["rows"] == len(cols["t_ms"]) > 10
 
 
+@pytest.mark.slow
 def test_run_gives_up_on_a_port_that_does_not_return(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """The cable is pulled mid-run and stays out: a clear error in bounded time, not a hang."""
     import threading
-    import time
 
     sent: list[Message] = []
     out = tmp_path / "lost.csv"
@@ -206,10 +206,8 @@ def test_run_gives_up_on_a_port_that_does_not_return(
     argv = ["run", "--port", str(bot.link), "-t", "line", "--length", "3", "-o", str(out), "-q"]
     th = threading.Thread(target=lambda: rc.append(run_cli(argv)), daemon=True)
     th.start()
-    deadline = time.monotonic() + 20
-    while time.monotonic() < deadline and "START_TRAJECTORY" not in [m.name for m in sent]:
-        time.sleep(0.05)
-    time.sleep(0.5)
+    wait_until(lambda: "START_TRAJECTORY" in [m.name for m in sent], "START_TRAJECTORY")
+    wait_until(lambda: rows_in(out) > 20, "rows of the running trajectory")
     bot.stop()  # the port vanishes for good
     th.join(40)
     assert not th.is_alive(), "fuzzydrive run still waiting for the port"
@@ -227,7 +225,6 @@ def test_run_ends_when_the_robot_restarts(
 ) -> None:
     """A brown-out mid-run reboots the robot disarmed with the port open: the run is over."""
     import threading
-    import time
 
     sent: list[Message] = []
     out = tmp_path / "reboot.csv"
@@ -237,10 +234,8 @@ def test_run_ends_when_the_robot_restarts(
         th = threading.Thread(target=lambda: rc.append(run_cli([*argv, "-q", "--json"])))
         th.daemon = True
         th.start()
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and "START_TRAJECTORY" not in [m.name for m in sent]:
-            time.sleep(0.05)
-        time.sleep(0.5)
+        wait_until(lambda: "START_TRAJECTORY" in [m.name for m in sent], "START_TRAJECTORY")
+        wait_until(lambda: rows_in(out) > 20, "rows of the running trajectory")
         bot.reboot(reset_cause=4)  # brown-out
         th.join(20)
         assert not th.is_alive(), "fuzzydrive run still waiting for a trajectory that is gone"
@@ -267,7 +262,7 @@ def test_log_file_that_fills_up_disarms_and_keeps_the_rows(tmp_path: Path) -> No
     with _bot(tmp_path, sent) as bot:
         proc = _line_run(bot, out, preexec_fn=small_files)
         _, err = proc.communicate(timeout=60)
-        assert "START_TRAJECTORY" in [m.name for m in sent]
+        assert "START_TRAJECTORY" in [m.name for m in sent], err
         assert bot.core_state()["state"] == 0, err  # disarmed before the tool exited
     assert proc.returncode == 2, err
     assert f"cannot write {out}: File too large" in err and "Traceback" not in err, err

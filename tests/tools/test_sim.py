@@ -19,6 +19,7 @@ from fuzzydrive.protocol import DEFAULT
 from fuzzydrive.tools.logfile import read_log
 from fuzzydrive.tools.plot import plot_log
 from tests.tools.helpers import needs_sim, run_cli
+from tests.waiting import rows_in, wait_until
 
 pytestmark = needs_sim
 URL = "sim://?seed=3&speed=max"
@@ -142,6 +143,7 @@ def _stop_server(proc: subprocess.Popen[bytes]) -> None:
         proc.wait(5)
 
 
+@pytest.mark.slow
 def test_pty_server_tools_and_reconnect(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     link = tmp_path / "fdsim"
     server = _start_server(link)
@@ -185,9 +187,8 @@ def test_pty_server_tools_and_reconnect(tmp_path: Path, capsys: pytest.CaptureFi
             )
         )
         th.start()
-        time.sleep(1.5)
+        wait_until(lambda: rows_in(out) > 60, "the first rows of the log")
         _stop_server(server)  # the port vanishes
-        time.sleep(0.8)
         snapshot = out.read_text()
         server = _start_server(link)  # and comes back on the same --link path
         th.join(40)

@@ -16,7 +16,7 @@ from typing import Any, TextIO
 
 import serial
 
-from fuzzydrive.client.port import PortError, is_hardware, open_port
+from fuzzydrive.client.port import PortError, is_bare_pty, is_hardware, open_port
 from fuzzydrive.protocol import DEFAULT, Codec, Message, hello_mismatch
 
 #: Commands that can be repeated when their ACK is lost: doing them twice is doing them once.
@@ -304,6 +304,14 @@ class Connection:
         self.close()
         if self.url is None:
             raise PortLost("cannot reopen: the port has no URL")
+        if is_bare_pty(self.url):
+            # A pseudo-terminal is gone for good once its server closed it, and its number is
+            # soon given to another program's pty: reopening it would talk to a stranger.
+            raise PortLost(
+                f"{self.url} did not come back (a pseudo-terminal does not return once its "
+                "server closed it; give the simulator's --link path to reconnect to a restarted "
+                "simulator)"
+            )
         t0 = time.monotonic()
         while True:
             try:

@@ -133,6 +133,11 @@ def is_hardware(url: str) -> bool:
     return bool(re.match(r"^(/dev/(tty(ACM|USB)|cu\.|serial/)|COM\d)", url))
 
 
+def is_bare_pty(url: str) -> bool:
+    """Whether ``url`` names a pseudo-terminal by its number (``/dev/pts/3``), not by a link."""
+    return bool(re.match(r"^/dev/pts/\d+$", url))
+
+
 def open_port(url: str | None, timeout: float = 0.05, log: TextIO | None = None) -> Any:
     """Open a port by pyserial URL (``/dev/ttyACM0``, a pty, ``sim://...``, ``socket://``...).
 
