@@ -87,6 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     from fuzzydrive.fuzzy.cli import add_parser as add_fis
     from fuzzydrive.protocol.cli import add_parser as add_protocol
     from fuzzydrive.tools import add_all as add_tools
+    from fuzzydrive.ui import add_parser as add_ui
     from fuzzydrive_sim.cli import add_parser as add_sim
     from fuzzydrive_sim.simavr_cli import add_parser as add_simavr
 
@@ -94,6 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_compile(sub)
     add_protocol(sub)
     add_tools(sub)
+    add_ui(sub)
     add_sim(sub)
     add_simavr(sub)
     add_experiment(sub)
