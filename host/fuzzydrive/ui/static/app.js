@@ -123,7 +123,7 @@ function renderPath() {
   if (cv.width !== W) { cv.width = W; cv.height = H; }
   g.clearRect(0, 0, cv.width, cv.height);
   const lines = [];
-  for (const [kind, color] of [["reference", "#9ca3af"], ["odometry", "#2563eb"], ["truth", "#dc2626"]]) {
+  for (const [kind, color] of [["reference", "#9ca3af"], ["truth", "#dc2626"], ["odometry", "#2563eb"]]) {
     const [sx, sy] = fd.table.path[kind];
     const w = windowed(sx.message);
     if (!w) continue;
@@ -154,7 +154,7 @@ function renderPath() {
   }
   let points = 0;
   for (const l of lines) {
-    g.strokeStyle = l.color; g.lineWidth = l.kind === "reference" ? 2.5 : 1.6;
+    g.strokeStyle = l.color; g.lineWidth = { reference: 2.5, truth: 3, odometry: 1.4 }[l.kind];
     g.setLineDash(l.kind === "reference" ? [6, 4] : []);
     g.beginPath();
     for (let i = 0; i < l.xs.length; i++) {
