@@ -114,7 +114,7 @@ def main(args: argparse.Namespace) -> int:
     from fuzzydrive.client import LinkError, PortError
     from fuzzydrive.ui import fields
     from fuzzydrive.ui.bridge import Bridge
-    from fuzzydrive.ui.server import GRACE_S, Station, serve
+    from fuzzydrive.ui.server import GRACE_S, Station, serve  # aiohttp: before the port opens
 
     err = sys.stderr
     problems = fields.check()

@@ -149,6 +149,7 @@ class Station:
         next_link = 0.0
         frames = self.bridge.frames
         events = self.bridge.events
+        frames.clear()  # what arrived while the server started is stale: no page saw it live
         while True:
             await asyncio.sleep(SEND_EVERY_S)
             batch: dict[str, list[list[float]]] = {}
