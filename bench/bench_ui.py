@@ -94,7 +94,7 @@ async def page(url: str, stats: PageStats, until: float, commander: bool, durati
                 raise SystemExit(f"the server closed a page's WebSocket: {m.type}")
             now = time.time()
             d = json.loads(m.data)
-            if d["type"] == "frames":
+            if d["type"] == "frames" and not d.get("history"):  # not the backlog at opening
                 stats.batches += 1
                 for name, rows in d["frames"].items():
                     if name == "TELEMETRY":

@@ -224,6 +224,8 @@ def test_second_page_is_read_only_until_the_first_releases(
     browser.switch_to.new_window("tab")
     open_page(browser, station.url)
     second = browser.current_window_handle
+    # a page that opens gets the recent frames: its curves do not start empty
+    assert browser.execute_script("return fd.store.TELEMETRY.t[0] < Date.now() / 1000 - 0.5;")
     wait(browser, "document.getElementById('control').textContent.includes('another page')", "ro")
     assert not browser.find_element("id", "arm").is_enabled()
     assert not browser.find_element("css selector", "#params tbody input").is_enabled()

@@ -14,6 +14,8 @@ and control is free.
 from __future__ import annotations
 
 import asyncio
+import collections
+import concurrent.futures
 import contextlib
 import json
 import secrets
@@ -41,6 +43,8 @@ SEND_EVERY_S = 0.04
 LINK_EVERY_S = 0.5
 #: Batches a page may have waiting before its oldest are dropped (4 s at 25 Hz).
 PAGE_QUEUE = 100
+#: Seconds of frames a page gets when it opens (or reloads), so its curves do not start empty.
+HISTORY_S = 60.0
 #: Commands a read-only page may send: the e-stop is everyone's.
 ANYONE = frozenset({"estop", "take", "release", "params_read"})
 
@@ -78,6 +82,10 @@ class Station:
     _grace_until: float | None = None
     _table: str = ""
     started: float = field(default_factory=time.time)
+    #: The last `HISTORY_S` of batches (bounded: 25 a second).
+    history: collections.deque[dict[str, list[list[float]]]] = field(
+        default_factory=lambda: collections.deque(maxlen=round(HISTORY_S / SEND_EVERY_S))
+    )
 
     def __post_init__(self) -> None:
         self._table = json.dumps({"type": "table"} | table.page_table())
@@ -109,11 +117,21 @@ class Station:
         state = self.bridge.state_name()
         text = f"the commanding page has been gone for {self.grace_s:g} s: control is free"
         if state == "armed":
-            self.bridge.submit("disarm")
-            text += "; robot disarmed"
+            self.bridge.submit("disarm").add_done_callback(self._disarm_done)
+            text += "; disarming the robot"
         print(f"fuzzydrive ui: {text}", file=self.err)
         self.broadcast({"type": "notice", "text": text})
         self.send_control()
+
+    def _disarm_done(self, fut: concurrent.futures.Future[Any]) -> None:
+        exc = fut.exception()
+        text = (
+            "robot disarmed"
+            if exc is None
+            else f"WARNING: could not disarm the robot ({exc}): power the motors off"
+        )
+        print(f"fuzzydrive ui: {text}", file=self.err, flush=True)
+        self.bridge.events.append({"type": "notice", "text": text})
 
     def page_left(self, page: Page) -> None:
         self.pages.remove(page)
@@ -172,7 +190,16 @@ class Station:
                     if p.dropped:
                         p.put(json.dumps({"type": "lagging", "dropped": p.dropped}))
             if batch:
+                self.history.append(batch)
                 self.broadcast({"type": "frames", "now": round(time.time(), 4), "frames": batch})
+
+    def recent(self) -> dict[str, Any]:
+        """The history as one batch (for a page that opens)."""
+        merged: dict[str, list[list[float]]] = {}
+        for b in self.history:
+            for name, rows in b.items():
+                merged.setdefault(name, []).extend(rows)
+        return {"type": "frames", "now": round(time.time(), 4), "frames": merged, "history": True}
 
     # ---- a page ----
     async def handle_command(self, page: Page, msg: dict[str, Any]) -> dict[str, Any]:
@@ -218,6 +245,7 @@ class Station:
         page.put(self._table)
         page.put(json.dumps({"type": "params", "params": self.bridge.param_table()}))
         page.put(json.dumps(self.link_message()))
+        page.put(json.dumps(self.recent()))
         self.page_joined(page)
         sender = asyncio.create_task(self._sender(page))
         tasks: set[asyncio.Task[None]] = set()

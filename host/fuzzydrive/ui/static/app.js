@@ -123,7 +123,7 @@ function renderPath() {
   if (cv.width !== W) { cv.width = W; cv.height = H; }
   g.clearRect(0, 0, cv.width, cv.height);
   const lines = [];
-  for (const [kind, color] of [["reference", "#9ca3af"], ["truth", "#dc2626"], ["odometry", "#2563eb"]]) {
+  for (const [kind, color] of [["reference", "#9ca3af"], ["truth", "rgba(220, 38, 38, 0.55)"], ["odometry", "#2563eb"]]) {
     const [sx, sy] = fd.table.path[kind];
     const w = windowed(sx.message);
     if (!w) continue;
@@ -154,7 +154,7 @@ function renderPath() {
   }
   let points = 0;
   for (const l of lines) {
-    g.strokeStyle = l.color; g.lineWidth = { reference: 2.5, truth: 3, odometry: 1.4 }[l.kind];
+    g.strokeStyle = l.color; g.lineWidth = { reference: 2.5, truth: 4, odometry: 1.5 }[l.kind];
     g.setLineDash(l.kind === "reference" ? [6, 4] : []);
     g.beginPath();
     for (let i = 0; i < l.xs.length; i++) {
@@ -380,6 +380,13 @@ function connect() {
       case "welcome": sessionStorage.setItem("fd-token", m.token); break;
       case "table": if (!fd.table) { fd.table = m; makePlots(); } break;
       case "frames":
+        if (m.history) {            // the server's recent frames, when this page (re)opens
+          for (const [name, rows] of Object.entries(m.frames)) {   // only what this page lacks
+            const s = fd.store[name], last = s && s.t.length ? s.t[s.t.length - 1] : -Infinity;
+            m.frames[name] = rows.filter((r) => r[0] > last);
+          }
+          addFrames(m.frames, Date.now() / 1000); fd.lagMs = null; dirty = true; break;
+        }
         addFrames(m.frames, Date.now() / 1000);
         dirty = true; renderStatus(); break;
       case "link": fd.link = m; renderLink(); break;
