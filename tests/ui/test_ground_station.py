@@ -193,6 +193,7 @@ def test_recording_downloads_a_log_that_plot_reads(
     n = browser.execute_script("return fd.store.TELEMETRY.t.length;")
     wait(browser, f"fd.store.TELEMETRY.t.length > {n} + 60", "rows to record")
     click(browser, "rec_stop")
+    wait(browser, "document.getElementById('rec_state').textContent === 'not recording'", "stop")
     href = wait(browser, "document.querySelector('#logs a')?.href", "the download link")
     with urllib.request.urlopen(href, timeout=10) as resp:
         assert "attachment" in resp.headers["Content-Disposition"]

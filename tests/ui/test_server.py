@@ -153,3 +153,48 @@ def test_read_only_page_is_refused_by_the_server(station: Station) -> None:
     refused, taken = asyncio.run(_two_pages(station.url))
     assert not refused["ok"] and "read-only" in refused["error"]
     assert not taken["ok"] and taken["error"] == "another page has control"
+
+
+async def _square(url: str) -> list[str]:
+    import aiohttp
+
+    notices: list[str] = []
+    ws_url = url.replace("http", "ws") + "ws"
+    async with aiohttp.ClientSession() as s, s.ws_connect(ws_url) as ws:
+        for n, (op, args) in enumerate(
+            (
+                ("arm", {}),
+                ("start", {"kind": "square", "length": "0.4", "speed": "0.2", "direction": "ccw"}),
+            )
+        ):
+            await ws.send_str(json.dumps({"type": "cmd", "id": n, "op": op, "args": args}))
+        async for m in ws:
+            d = json.loads(m.data)
+            if d["type"] == "reply":
+                assert d["ok"], d
+            elif d["type"] == "notice":
+                notices.append(d["text"])
+                if d["text"].startswith("square ended"):
+                    break
+    return notices
+
+
+def test_square_is_four_sides_from_its_corners(tmp_path: Any) -> None:
+    from tests.tools.simbot import SimBot
+    from tests.ui.conftest import start_station
+
+    with SimBot(link=tmp_path / "robot", speed=4.0) as bot:
+        st = start_station(str(bot.link), tmp_path / "logs")
+        try:
+            notices = asyncio.run(asyncio.wait_for(_square(st.url), 60))
+        finally:
+            st.stop()
+        tel = [m for m in bot.sent if m.name == "TELEMETRY"]
+    assert notices[-1] == "square ended (done)", notices
+    xs = [m["x_mm"] / 1000 for m in tel]
+    ys = [m["y_mm"] / 1000 for m in tel]
+    # the robot booted at the origin heading +x; ccw: (0,0) (0.4,0) (0.4,0.4) (0,0.4) (0,0)
+    assert max(xs) == pytest.approx(0.4, abs=0.06)
+    assert max(ys) == pytest.approx(0.4, abs=0.06)
+    assert min(xs) > -0.06 and min(ys) > -0.06
+    assert abs(xs[-1]) < 0.06 and abs(ys[-1]) < 0.06, (xs[-1], ys[-1])

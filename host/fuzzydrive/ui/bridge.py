@@ -209,6 +209,9 @@ class _Square:
     th0: float
     side: int = 0
     started_at: float = 0.0
+    phase: str = "side"  # side (a line runs) | settle (braking at a corner) | turn (on the spot)
+    phase_at: float = 0.0
+    last_twist: float = 0.0
 
 
 @dataclass
@@ -466,6 +469,8 @@ class Bridge:
         if op in simple:
             if op in ("disarm", "estop", "stop_trajectory"):
                 self._square = None
+            if op == "estop":
+                self._estop_now.clear()  # sent now, with its ACK awaited
             self.conn.command(simple[op])
             return None
         handler: dict[str, Callable[[dict[str, Any]], Any]] = {
@@ -546,18 +551,40 @@ class Bridge:
     def _square_step(self) -> None:
         s = table.STATUS["traj_state"]
         sq, tel = self._square, self._last.get(s.message)
-        if sq is None or tel is None or time.monotonic() - sq.started_at < 0.2:
+        now = time.monotonic()
+        if sq is None or tel is None or now - sq.started_at < 0.2:
             return
-        st = SCHEMA.enums["TrajectoryState"].by_value().get(int(tel[s.field]))
-        if st == "running":
-            return
-        if st != "done" or sq.side == 3:
-            self._square = None
-            self.events.append({"type": "notice", "text": f"square ended ({st})"})
-            return
-        sq.side += 1
         try:
-            self._square_side(sq, tel)
+            if sq.phase == "side":
+                st = SCHEMA.enums["TrajectoryState"].by_value().get(int(tel[s.field]))
+                if st == "running":
+                    return
+                if st != "done" or sq.side == 3:
+                    self._square = None
+                    self.events.append({"type": "notice", "text": f"square ended ({st})"})
+                    return
+                sq.phase, sq.phase_at = "settle", now
+            elif sq.phase == "settle":  # the side's end: the robot brakes to a stop
+                vl, vr = (
+                    tel[table.STATUS[k].field] * table.STATUS[k].scale
+                    for k in ("v_left", "v_right")
+                )
+                if abs(vl) + abs(vr) > 0.01 and now - sq.phase_at < 3.0:
+                    return
+                sq.phase, sq.phase_at = "turn", now
+            elif sq.phase == "turn":  # on the spot, towards the next side (streamed TWIST)
+                target = sq.th0 + sq.sign * (sq.side + 1) * math.pi / 2
+                th = _pose(tel)[2]
+                err = math.atan2(math.sin(target - th), math.cos(target - th))
+                if abs(err) < 0.03 or now - sq.phase_at > 10.0:
+                    self.conn.command("TWIST", v_mm_s=0, omega_mrad_s=0)
+                    sq.side += 1
+                    sq.phase = "side"
+                    self._square_side(sq, tel)
+                elif now - sq.last_twist >= 0.05:
+                    w = math.copysign(min(1.2, max(0.2, 2.0 * abs(err))), err)
+                    self.conn.command("TWIST", v_mm_s=0, omega_mrad_s=round(w * 1000))
+                    sq.last_twist = now
         except CommandRefused as exc:
             self._square = None
             self.events.append({"type": "notice", "text": f"square stopped: {exc}"})

@@ -111,6 +111,8 @@ STATUS: dict[str, Series] = {
     "traj_state": Series("traj_state", "trajectory state"),
     "flags": Series("flags", "flags"),
     "theta": Series("theta_mrad", "heading [rad]", MM),
+    "v_left": Series("v_meas_l_mm_s", "left wheel [m/s]", MM),
+    "v_right": Series("v_meas_r_mm_s", "right wheel [m/s]", MM),
     "crc_errors": Series("crc_errors", "robot CRC errors"),
     "overruns": Series("overruns", "tick overruns"),
     "dropped_tx": Series("dropped_tx", "robot TX dropped"),

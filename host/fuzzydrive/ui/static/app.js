@@ -253,7 +253,8 @@ function renderLink() {
   } else banner.hidden = true;
   if (l) {
     $("rec_state").textContent = l.recording ? "recording to " + l.recording : "not recording";
-    $("logs").innerHTML = (l.logs || []).map((n) => `<li><a href="/logs/${encodeURIComponent(n)}" download="${esc(n)}">${esc(n)}</a></li>`).join("");
+    $("logs").innerHTML = (l.logs || []).map((n) => `<li><a href="/logs/${encodeURIComponent(n)}" download="${esc(n)}">${esc(n)}</a>` +
+      (n === l.recording ? ' <span class="hint">(recording: the rows so far)</span>' : "") + "</li>").join("");
   }
   renderCounters();
 }
