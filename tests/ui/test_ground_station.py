@@ -13,7 +13,7 @@ import pytest
 from fuzzydrive.protocol import DEFAULT
 from fuzzydrive.tools.logfile import read_log
 from tests.tools.simbot import SimBot
-from tests.ui.conftest import TIMEOUT, Robot, Station, fuzzydrive
+from tests.ui.conftest import TIMEOUT, Robot, Station, fuzzydrive, start_station
 
 STATE = DEFAULT.enums["SafetyState"]
 
@@ -56,7 +56,10 @@ def text(d: Any, element_id: str) -> str:
 
 
 def click(d: Any, element_id: str) -> None:
-    d.find_element("id", element_id).click()
+    el = d.find_element("id", element_id)
+    # centred: the sticky top bar must not cover it
+    d.execute_script("arguments[0].scrollIntoView({block: 'center'});", el)
+    el.click()
 
 
 def canvas_hash(d: Any, selector: str) -> str:
@@ -182,6 +185,15 @@ def test_parameter_edit_reaches_robot_and_refusal_shows_reason(
     wait(browser, "fd.params.find(p => p.name === 'kp_base').value === 2.5", "EEPROM value")
     # an enumeration is a drop-down
     assert browser.find_elements("css selector", "#params tr[data-name='controller_mode'] select")
+    # modes: SET_MODE reaches the robot and its telemetry shows them
+    browser.execute_script(
+        "document.getElementById('controller').value = 'pid';"
+        "document.getElementById('inner').value = 'motor_flc';"
+    )
+    click(browser, "set_mode")
+    wait(browser, "document.getElementById('mode').textContent === 'pid / motor_flc'", "mode")
+    modes = [m for m in robot.received if m.name == "SET_MODE"]
+    assert (modes[-1]["controller"], modes[-1]["inner"]) == (0, 1)
 
 
 def test_recording_downloads_a_log_that_plot_reads(
@@ -272,20 +284,27 @@ def test_closing_the_commanding_page_disarms_after_the_grace(
 
 
 def test_reloading_the_commanding_page_keeps_control_and_the_robot_armed(
-    robot: Robot, station: Station, browser: Any
+    robot: Robot, browser: Any, tmp_path: Path
 ) -> None:
-    open_page(browser, station.url)
-    click(browser, "arm")
-    wait(browser, "fd.state === 'armed'", "armed")
-    browser.refresh()
-    open_page(browser, station.url)
-    assert browser.execute_script("return fd.control.you;")
-    # past the grace period: still armed (the same page came back in time)
-    t = robot.telemetry()[-1]["t_ms"]
-    until(lambda: robot.telemetry()[-1]["t_ms"] > t + 2500, "2.5 s of robot time")
-    assert last_state(robot) == STATE.ARMED
-    click(browser, "disarm")
-    wait(browser, "fd.state === 'disarmed'", "disarmed")
+    # a 4 s grace: a reload on a loaded machine must come back within it
+    station = start_station(str(robot.bot.link), tmp_path / "logs", "--grace", "4")
+    try:
+        open_page(browser, station.url)
+        assert "more than 4 s disarms" in text(browser, "grace")
+        click(browser, "arm")
+        wait(browser, "fd.state === 'armed'", "armed")
+        browser.refresh()
+        open_page(browser, station.url)
+        assert browser.execute_script("return fd.control.you;")
+        # past the grace period: still armed (the same page came back in time)
+        t = robot.telemetry()[-1]["t_ms"]
+        until(lambda: robot.telemetry()[-1]["t_ms"] > t + 4500, "4.5 s of robot time")
+        assert last_state(robot) == STATE.ARMED
+        click(browser, "disarm")
+        wait(browser, "fd.state === 'disarmed'", "disarmed")
+        browser.get("about:blank")
+    finally:
+        assert station.stop() in (0, 143)
 
 
 def test_lost_robot_port_shows_and_comes_back(robot: Robot, station: Station, browser: Any) -> None:
