@@ -309,6 +309,8 @@ def test_reloading_the_commanding_page_keeps_control_and_the_robot_armed(
 
 def test_lost_robot_port_shows_and_comes_back(robot: Robot, station: Station, browser: Any) -> None:
     open_page(browser, station.url)
+    click(browser, "rec_start")
+    wait(browser, "document.getElementById('rec_state').textContent.startsWith('recording')", "rec")
     link = robot.bot.link
     robot.bot.stop()
     wait(browser, "document.getElementById('link').textContent === 'robot: port lost'", "lost")
@@ -324,3 +326,13 @@ def test_lost_robot_port_shows_and_comes_back(robot: Robot, station: Station, br
         n = browser.execute_script("return fd.frames;")
         wait(browser, f"fd.frames > {n} + 20", "telemetry again")
         wait(browser, "document.getElementById('banner').hidden", "the banner gone")
+        click(browser, "rec_stop")
+        wait(
+            browser, "document.getElementById('rec_state').textContent === 'not recording'", "stop"
+        )
+    # the recording has the outage as a gap row and a new segment, as `fuzzydrive log` writes it
+    (log,) = station.log_dir.glob("*.csv")
+    cols, meta = read_log(log)
+    assert len(meta.gaps) == 1 and "port_lost" in meta.gaps[0].reason, meta.gaps
+    assert set(cols["segment"]) == {0.0, 1.0}
+    assert meta.end is not None

@@ -248,6 +248,7 @@ class Bridge:
     _next_status: float = 0.0
     _square: _Square | None = None
     _lost_at: float | None = None
+    _reopening: list[Received] | None = None  # messages received while the port reopens
 
     def __post_init__(self) -> None:
         self.conn = Connection(self.url, hello_timeout=self.hello_timeout, log=self.err)
@@ -343,11 +344,10 @@ class Bridge:
             self._square = None
             with contextlib.suppress(LinkError):
                 self.conn.send("ESTOP")
-        if self.recorder is not None:
-            try:
-                self.recorder.handle(r)
-            except OSError as exc:
-                self._rec_failed(exc)
+        if self._reopening is not None:
+            self._reopening.append(r)  # logged after the gap row, in the new segment
+        elif self.recorder is not None:
+            self._rec_handle(r)
         if msg.name in self._streamed:
             self._last[msg.name] = msg
             if len(self.frames) == self.frames.maxlen:
@@ -355,6 +355,13 @@ class Bridge:
             self.frames.append(Frame(time.time(), msg.name, list(msg.fields.values())))
         elif msg.name == "HELLO" and self.link == "connected" and self.conn.hello is not None:
             self.events.append({"type": "notice", "text": "the robot restarted (boot HELLO)"})
+
+    def _rec_handle(self, r: Received) -> None:
+        if self.recorder is not None:
+            try:
+                self.recorder.handle(r)
+            except OSError as exc:
+                self._rec_failed(exc)
 
     def _connected(self) -> None:
         assert self.conn.hello is not None
@@ -404,16 +411,20 @@ class Bridge:
     def _reconnect(self) -> None:
         """One short attempt to reopen the lost port (commands meanwhile are refused)."""
         self._commands(refuse=f"the robot's port is lost ({self.link_detail})")
+        self._reopening = []
         try:
             self.conn.reopen(give_up_at=time.monotonic() + 0.3)
         except PortLost:
+            self._reopening = None
             return
         except LinkError as exc:
+            self._reopening = None
             self.conn.close()
             self.link_detail = str(exc)
             self.events.append({"type": "link"})
             self._stop.wait(0.5)
             return
+        early, self._reopening = self._reopening, None
         lost_at = self._lost_at or time.monotonic()
         rec = self.recorder
         if rec is not None and rec.writer is not None:
@@ -428,6 +439,8 @@ class Bridge:
             )
             rec._new_segment()
             rec._hello = None
+        for r in early:
+            self._rec_handle(r)
         if self.err is not None:
             print("fuzzydrive ui: the robot's port is back", file=self.err)
         self._connected()
