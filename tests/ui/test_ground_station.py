@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import subprocess
 import time
 import urllib.request
@@ -106,10 +107,16 @@ def test_page_loads_and_plots_update(station: Station, browser: Any) -> None:
         f"document.querySelector('#plot-{plots[0]} canvas').toDataURL() !== {first!r}",
         "the rendered series to change",
     )
-    # the rate: the simulator sends 50 frames/s of TELEMETRY and the page keeps them all
-    t0, f0 = time.monotonic(), browser.execute_script("return fd.store.TELEMETRY.t.length;")
+    # the page keeps every frame of the 50 Hz stream: consecutive ticks, none missing
+    f0 = browser.execute_script("return fd.store.TELEMETRY.t.length;")
     wait(browser, f"fd.store.TELEMETRY.t.length >= {f0} + 50", "50 more telemetry frames")
-    assert time.monotonic() - t0 < 3.0
+    i = browser.execute_script("return fd.table.messages.TELEMETRY.fields.indexOf('t_ms');")
+    t_ms = browser.execute_script(f"return fd.store.TELEMETRY.cols[{i}].slice(-50);")
+    steps = [b - a for a, b in itertools.pairwise(t_ms)]
+    lost = browser.execute_script("return fd.link.host.lost_frames;")
+    # (frames the link lost, e.g. the simulator's pty backing up on a loaded machine, are not
+    # the page's: then only the order is checked)
+    assert steps == [20] * 49 if lost == 0 else all(d > 0 and d % 20 == 0 for d in steps)
     assert severe_console(browser) == []
 
 

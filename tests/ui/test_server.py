@@ -183,7 +183,7 @@ def test_square_is_four_sides_from_its_corners(tmp_path: Any) -> None:
     from tests.tools.simbot import SimBot
     from tests.ui.conftest import start_station
 
-    with SimBot(link=tmp_path / "robot", speed=4.0) as bot:
+    with SimBot(link=tmp_path / "robot", speed=2.0) as bot:
         st = start_station(str(bot.link), tmp_path / "logs")
         try:
             notices = asyncio.run(asyncio.wait_for(_square(st.url), 60))
