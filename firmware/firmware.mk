@@ -3,6 +3,7 @@
 #   firmware          $(FW_BUILD)/firmware.elf and .hex; prints flash/RAM, fails over budget
 #   firmware-sources  the source set (one path a line; tests compare it with platformio.ini)
 #   harness           build/sim/libfd_simavr.so (ctypes library on libsimavr)
+#   bootloader        build/bootloader/optiboot_atmega328.hex (the Uno's Optiboot, for simavr)
 #   bench-firmware    step timing of the hybrid controller in simavr (bench/bench_firmware.py)
 # Options: FW_DRIVER=L298N|TB6612|DRV8833, FW_DEFS="-DNAME=value ...", FW_BUILD=dir.
 
@@ -10,6 +11,7 @@ FW_DRIVER ?= L298N
 FW_DEFS   ?=
 FW_BUILD  ?= build/firmware
 FW_CXX    ?= avr-g++
+FW_CC     ?= avr-gcc
 FW_SIZE   ?= avr-size
 FW_OBJCOPY ?= avr-objcopy
 FW_FLASH_MAX ?= 16384
@@ -50,7 +52,7 @@ FW_SIM_CFLAGS := -O2 -std=gnu11 -fPIC -shared -Wall -Wextra -Werror \
 FW_SIM_LIBS   := -lsimavrparts -lsimavr -lutil -lpthread
 
 .PHONY: firmware firmware-elf firmware-sources firmware-flags firmware-tools harness harness-tools \
-	bench-firmware FORCE
+	bootloader bench-firmware FORCE
 
 # The Debian packages each part needs: installed when missing and root (tools/apt-install.sh;
 # `make setup` installs everything in tools/apt-packages.txt), otherwise named with the command.
@@ -101,6 +103,30 @@ harness: $(FW_SIM_LIB)
 $(FW_SIM_LIB): $(FW_SIM_SRCS) $(FW_SIM_HDRS) | harness-tools
 	@mkdir -p $(@D)
 	$(FW_SIM_CC) $(FW_SIM_CFLAGS) $(FW_SIM_SRCS) -o $@ $(FW_SIM_LIBS)
+
+# The Uno's bootloader, built from the Optiboot source that Debian's arduino-core-avr ships, so
+# that `fuzzydrive simavr --bootloader` is a board avrdude can flash. The same flags as Optiboot's
+# own Makefile for atmega328 but LED_START_FLASHES=0: with the three start-up flashes avr-gcc 5.4
+# makes 532 bytes, more than the 512-byte boot section (the prebuilt optiboot_atmega328.hex in
+# the same package is that 532-byte build; its last 20 bytes lie past the end of flash, where
+# appStart and watchdogConfig would be). Without the flashes it is 496 bytes.
+FW_OPTIBOOT_SRC ?= /usr/share/arduino/hardware/arduino/avr/bootloaders/optiboot
+FW_BOOT_BUILD   ?= build/bootloader
+FW_BOOT_HEX     := $(FW_BOOT_BUILD)/optiboot_atmega328.hex
+FW_BOOT_FLAGS   := -Os -fno-inline-small-functions -fno-split-wide-types -mmcu=atmega328p \
+	-DF_CPU=16000000L -DBAUD_RATE=115200 -DLED_START_FLASHES=0 \
+	-Wl,--section-start=.text=0x7e00 -Wl,--section-start=.version=0x7ffe \
+	-Wl,--relax -Wl,--gc-sections -nostartfiles -nostdlib
+
+bootloader: $(FW_BOOT_HEX)
+
+$(FW_BOOT_HEX): | firmware-tools
+	@test -f $(FW_OPTIBOOT_SRC)/optiboot.c || { echo "$(FW_OPTIBOOT_SRC)/optiboot.c not found: install arduino-core-avr" >&2; exit 1; }
+	@mkdir -p $(@D)
+	$(FW_CC) $(FW_BOOT_FLAGS) -I$(FW_OPTIBOOT_SRC) $(FW_OPTIBOOT_SRC)/optiboot.c -o $(FW_BOOT_BUILD)/optiboot_atmega328.elf
+	@size=$$($(FW_SIZE) -A $(FW_BOOT_BUILD)/optiboot_atmega328.elf | awk '$$1 == ".text" { print $$2 }'); \
+	  if [ "$$size" -gt 510 ]; then echo "optiboot: $$size B of text, over the 510 B before its version word" >&2; exit 1; fi
+	$(FW_OBJCOPY) -O ihex $(FW_BOOT_BUILD)/optiboot_atmega328.elf $@
 
 FW_PY ?= $(if $(wildcard .venv/bin/python),.venv/bin/python,python3)
 

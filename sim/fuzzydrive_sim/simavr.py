@@ -124,6 +124,7 @@ _u64p = ctypes.POINTER(ctypes.c_uint64)
 _SIGS: dict[str, tuple[object, list[object]]] = {
     "fd_sim_create": (ctypes.c_void_p, [ctypes.c_char_p, ctypes.c_uint32]),
     "fd_sim_destroy": (None, [ctypes.c_void_p]),
+    "fd_sim_load_bootloader": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_char_p]),
     "fd_sim_last_error": (ctypes.c_char_p, []),
     "fd_sim_run": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_uint64]),
     "fd_sim_cycle": (ctypes.c_uint64, [ctypes.c_void_p]),
@@ -197,31 +198,52 @@ def _pin(name: str) -> tuple[bytes, int]:
 
 
 class SimAVR:
-    """One simulated ATmega328P running an ELF.
+    """One simulated ATmega328P running an ELF, or a board that starts in its bootloader.
 
     Parameters
     ----------
-    elf : str or Path
-        Firmware ELF (``build/firmware/firmware.elf``).
+    elf : str or Path, optional
+        Firmware ELF (``build/firmware/firmware.elf``). None: an erased flash (only with
+        ``bootloader``, for a board that is flashed through it).
     frequency_hz : int
         CPU clock [Hz].
     lib : Path, optional
         Harness library (default: :func:`find_library`).
+    bootloader : str or Path, optional
+        Intel-hex bootloader (``build/bootloader/optiboot_atmega328.hex``, ``make bootloader``)
+        written into the boot section, which then holds the reset vector (the BOOTRST fuse):
+        the board starts in the loader as after pressing reset, and after avrdude is done the
+        loader starts the application it wrote.
     """
 
     def __init__(
-        self, elf: str | os.PathLike[str], frequency_hz: int = F_CPU, lib: Path | None = None
+        self,
+        elf: str | os.PathLike[str] | None,
+        frequency_hz: int = F_CPU,
+        lib: Path | None = None,
+        bootloader: str | os.PathLike[str] | None = None,
     ) -> None:
+        self._h: int | None = None  # before any raise: __del__ closes what was opened
         self._lib = _load(lib)
-        path = Path(elf)
-        if not path.is_file():
+        path = None if elf is None else Path(elf)
+        if path is None and bootloader is None:
+            raise SimAVRError("nothing to run: give an ELF, a bootloader, or both")
+        if path is not None and not path.is_file():
             raise SimAVRError(f"{path}: no such ELF (run `make firmware-elf`)")
-        handle = self._lib.fd_sim_create(str(path).encode(), frequency_hz)
+        boot = None if bootloader is None else Path(bootloader)
+        if boot is not None and not boot.is_file():
+            raise SimAVRError(f"{boot}: no such bootloader hex (run `make bootloader`)")
+        handle = self._lib.fd_sim_create(None if path is None else str(path).encode(), frequency_hz)
         if not handle:
             raise SimAVRError(self._lib.fd_sim_last_error().decode())
-        self._h: int | None = handle
+        self._h = handle
+        if boot is not None and self._lib.fd_sim_load_bootloader(handle, str(boot).encode()) != 0:
+            error = self._lib.fd_sim_last_error().decode()
+            self.close()
+            raise SimAVRError(error)
         self.frequency_hz = frequency_hz
         self.elf = path
+        self.bootloader = boot
         self._prof: ctypes.Array[ctypes.c_uint64] | None = None
 
     # ---- life cycle ----

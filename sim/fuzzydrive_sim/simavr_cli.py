@@ -3,6 +3,12 @@
 Any host tool connects to the printed port as to a robot (``fuzzydrive monitor --port PTY``).
 The simulation runs in 1 ms slices paced to real time (``--speed``; 0 = as fast as possible);
 bytes move between the pty and the simulated UART after every slice.
+
+With ``--bootloader`` the board is an Uno as it leaves the factory: Optiboot in the boot
+section, the reset vector there, and the application flash erased (or holding ``--elf``).
+It starts in the loader as after pressing reset, held until the first byte arrives (a pty has
+no DTR line to reset it), so ``fuzzydrive flash --port PTY`` writes and verifies the firmware
+with avrdude; then the loader starts the new image, which sends HELLO.
 """
 
 from __future__ import annotations
@@ -10,6 +16,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import select
 import sys
 import termios
 import time
@@ -22,6 +29,8 @@ from fuzzydrive_sim.simavr import SimAVR, SimAVRError
 __all__ = ["PtyBridge", "add_parser", "run"]
 
 SLICE_MS = 1.0
+DEFAULT_ELF = "build/firmware/firmware.elf"
+DEFAULT_BOOTLOADER = "build/bootloader/optiboot_atmega328.hex"
 
 
 class PtyBridge:
@@ -73,21 +82,30 @@ class PtyBridge:
 
 
 def run(
-    elf: Path,
+    elf: Path | None,
     link: Path | None = None,
     speed: float = 1.0,
     duration_s: float | None = None,
     announce: bool = True,
+    *,
+    bootloader: Path | None = None,
 ) -> int:
-    """Serve until Ctrl-C (or ``duration_s`` of simulated time). Returns the exit code."""
-    sim = SimAVR(elf)
+    """Serve until Ctrl-C (or ``duration_s`` of simulated time). Returns the exit code.
+
+    With ``bootloader``, the CPU is held in reset until the host sends its first byte.
+    """
+    sim = SimAVR(elf, bootloader=bootloader)
     bridge = PtyBridge(sim, link)
     if announce:
         print(bridge.path, flush=True)
         if link is not None:
             print(f"{link} -> {bridge.path}", file=sys.stderr, flush=True)
-    start = time.monotonic()
     try:
+        if bootloader is not None:
+            # As if the programmer's DTR pulse had reset the board: the loader's 1 s window
+            # opens when the host starts talking, not when this process started.
+            select.select([bridge.master], [], [])
+        start = time.monotonic()
         while duration_s is None or sim.time_s < duration_s:
             bridge.step()
             if speed > 0:
@@ -103,9 +121,11 @@ def run(
 
 
 def _cmd(args: argparse.Namespace) -> int:
+    boot = Path(args.bootloader) if args.bootloader else None
+    elf = Path(args.elf) if args.elf else (None if boot else Path(DEFAULT_ELF))
     try:
         return run(
-            Path(args.elf), Path(args.link) if args.link else None, args.speed, args.duration
+            elf, Path(args.link) if args.link else None, args.speed, args.duration, bootloader=boot
         )
     except SimAVRError as exc:
         print(f"fuzzydrive simavr: error: {exc}", file=sys.stderr)
@@ -122,8 +142,17 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument(
         "--elf",
-        default="build/firmware/firmware.elf",
-        help="firmware ELF (default: %(default)s; `make firmware-elf`)",
+        default=None,
+        help=f"firmware ELF (default: {DEFAULT_ELF}, `make firmware-elf`; with --bootloader, "
+        "none: the application flash is erased)",
+    )
+    p.add_argument(
+        "--bootloader",
+        metavar="HEX",
+        nargs="?",
+        const=DEFAULT_BOOTLOADER,
+        help=f"start in this bootloader, to be flashed by `fuzzydrive flash` (alone: "
+        f"{DEFAULT_BOOTLOADER}, `make bootloader`)",
     )
     p.add_argument("--link", metavar="PATH", help="also create PATH as a symlink to the pty")
     p.add_argument(

@@ -12,6 +12,7 @@
 #include "sim_avr.h"
 #include "sim_cycle_timers.h"
 #include "sim_elf.h"
+#include "sim_hex.h"
 #include "sim_io.h"
 #include "sim_irq.h"
 
@@ -233,7 +234,7 @@ static void counting_reset(avr_t *avr) {
 fd_sim_t *fd_sim_create(const char *elf_path, uint32_t freq_hz) {
     elf_firmware_t fw;
     memset(&fw, 0, sizeof fw);
-    if (elf_read_firmware(elf_path, &fw) != 0) {
+    if (elf_path && elf_read_firmware(elf_path, &fw) != 0) {
         set_error("cannot read ELF %s", elf_path);
         return NULL;
     }
@@ -263,9 +264,11 @@ fd_sim_t *fd_sim_create(const char *elf_path, uint32_t freq_hz) {
     avr_init(avr);
     avr->log = 0; /* quiet: no "Loaded ..." lines on stdout */
     avr->frequency = freq_hz ? freq_hz : 16000000;
-    fw.frequency = avr->frequency;
-    strcpy(fw.mmcu, "atmega328p");
-    avr_load_firmware(avr, &fw);
+    if (elf_path) { /* else the flash stays erased (0xFF), as avr_init leaves it */
+        fw.frequency = avr->frequency;
+        strcpy(fw.mmcu, "atmega328p");
+        avr_load_firmware(avr, &fw);
+    }
     avr->sleep = sleep_noop;
     avr->log = 0;
     g_sims[slot] = s;
@@ -372,6 +375,34 @@ void fd_sim_reset(fd_sim_t *s) {
         free(copy);
     }
     s->xon = 0;
+}
+
+int fd_sim_load_bootloader(fd_sim_t *s, const char *hex_path) {
+    ihex_chunk_p chunks = NULL;
+    int n = read_ihex_chunks(hex_path, &chunks);
+    if (n <= 0) {
+        set_error("cannot read Intel hex %s", hex_path);
+        return -1;
+    }
+    avr_t *avr = s->avr;
+    uint32_t lo = UINT32_MAX, hi = 0;
+    for (int i = 0; i < n; ++i) {
+        if (chunks[i].baseaddr < lo) lo = chunks[i].baseaddr;
+        if (chunks[i].baseaddr + chunks[i].size > hi) hi = chunks[i].baseaddr + chunks[i].size;
+    }
+    const int boot_start = lo == 0x7000 || lo == 0x7800 || lo == 0x7C00 || lo == 0x7E00;
+    if (!boot_start || hi > avr->flashend + 1) {
+        set_error("%s spans 0x%04X..0x%04X: a bootloader must start at a boot-section address "
+                  "(0x7000, 0x7800, 0x7C00 or 0x7E00) and end by 0x%04X",
+                  hex_path, lo, hi - 1, avr->flashend);
+        free_ihex_chunks(chunks);
+        return -1;
+    }
+    for (int i = 0; i < n; ++i) memcpy(avr->flash + chunks[i].baseaddr, chunks[i].data, chunks[i].size);
+    free_ihex_chunks(chunks);
+    avr->reset_pc = lo; /* BOOTRST programmed: resets start in the loader */
+    fd_sim_reset(s);
+    return 0;
 }
 
 uint32_t fd_sim_pc(const fd_sim_t *s) { return s->avr->pc; }

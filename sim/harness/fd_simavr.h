@@ -31,8 +31,15 @@ enum {
 
 #define FD_SIM_MAX_QUAD 2
 
-/* Load an ELF for atmega328p at freq_hz (0: 16 MHz). NULL on failure (see fd_sim_last_error). */
+/* Load an ELF for atmega328p at freq_hz (0: 16 MHz). NULL on failure (see fd_sim_last_error).
+ * elf_path NULL: a board with an erased flash (every byte 0xFF), for fd_sim_load_bootloader. */
 fd_sim_t *fd_sim_create(const char *elf_path, uint32_t freq_hz);
+/* Write an Intel-hex bootloader (Optiboot) into the boot section and make its first address the
+ * reset vector, as the BOOTRST fuse does: every reset, the watchdog's included, starts there.
+ * Then reset as the reset pin does (MCUSR = EXTRF), so the loader waits for a programmer.
+ * Returns 0, or -1 (see fd_sim_last_error) for an unreadable file or an image that does not lie
+ * inside one of the ATmega328P's boot-section sizes (0x7000, 0x7800, 0x7C00, 0x7E00 .. 0x7FFF). */
+int fd_sim_load_bootloader(fd_sim_t *s, const char *hex_path);
 void fd_sim_destroy(fd_sim_t *s);
 const char *fd_sim_last_error(void);
 

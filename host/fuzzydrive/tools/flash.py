@@ -20,6 +20,8 @@ examples:
   fuzzydrive flash                                   # the first Arduino found
   fuzzydrive flash --port /dev/ttyACM0 --hex build/firmware/firmware.hex
   fuzzydrive flash --dry-run                         # print the avrdude command
+  fuzzydrive simavr --bootloader --link /tmp/uno &   # a simulated Uno waiting in Optiboot
+  fuzzydrive flash --port /tmp/uno                   # ... flashed through it, as a real one
 
 Runs: avrdude -p atmega328p -c arduino -P PORT -b 115200 -D -U flash:w:HEX:i
 (Uno with Optiboot; old Duemilanove/Nano bootloaders need --baud 57600).
@@ -89,7 +91,11 @@ def main(args: argparse.Namespace) -> int:
     try:
         port = choose_port(args.port, sys.stderr)
     except PortError as exc:
-        raise CliError(str(exc)) from None
+        if not args.dry_run:
+            raise CliError(str(exc)) from None
+        # A dry run is for reading the command before a board is plugged in.
+        port = "PORT"
+        print("fuzzydrive: no board found; PORT stands for its serial device", file=sys.stderr)
     cmd = command(exe or args.avrdude, port, args.hex, args.baud)
     print("fuzzydrive: " + " ".join(cmd), file=sys.stderr)
     if args.dry_run:
