@@ -549,11 +549,17 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
                 send_nack(a, f, NackCode::kNotArmed);
                 return;
             }
+            if (a->traj_state == (uint8_t)proto::TrajectoryState::kRunning &&
+                f->seq == a->start_seq && a->ticks - a->start_tick < kStartRepeatTicks) {
+                break;  // a repeat (its ACK was lost): ACK again, keep the path it started
+            }
             const uint8_t code = start_trajectory(a, m);
             if (code != 0) {
                 send_nack(a, f, (NackCode)code);
                 return;
             }
+            a->start_seq = f->seq;
+            a->start_tick = a->ticks;
             break;
         }
         case MsgId::kStopTrajectory:

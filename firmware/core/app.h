@@ -16,6 +16,10 @@
 namespace fd {
 
 constexpr uint16_t kLoopRateHz = 50;
+// A START_TRAJECTORY with the sequence number of the one that started the running trajectory,
+// within this many ticks of it, is the host repeating a command whose ACK it lost: ACKed again,
+// not restarted from where the robot is now (docs/protocol.md, "Commands and replies").
+constexpr uint16_t kStartRepeatTicks = 3 * kLoopRateHz;
 constexpr uint16_t kLoopPeriodUs = 20000;
 // TX ring: one TELEMETRY (75 B on the wire) plus replies (ACK 8 B, PARAM_VALUE 23 B). The HAL
 // sends straight from it (the Uno's UART ISR: fd_app_static()->link.tx_pop_byte; the host
@@ -46,6 +50,7 @@ struct App {
     TrajRef ref;
     uint32_t ticks;
     uint32_t traj_end_tick;  // 0 = no duration limit
+    uint32_t start_tick;     // ticks when the running trajectory's START_TRAJECTORY came
     uint16_t host_timeout_ticks;
     uint16_t exec_us;
     uint16_t exec_max_us;
@@ -53,6 +58,7 @@ struct App {
     int16_t pwm_l;  // last motor commands, duty/255
     int16_t pwm_r;
     uint8_t traj_state;  // proto::TrajectoryState
+    uint8_t start_seq;   // that START_TRAJECTORY's sequence number
     uint8_t tlm_flags;
     uint8_t tlm_count;
     uint8_t last_nack;

@@ -20,8 +20,12 @@ from fuzzydrive.client.port import PortError, is_hardware, open_port
 from fuzzydrive.protocol import DEFAULT, Codec, Message, hello_mismatch
 
 #: Commands that can be repeated when their ACK is lost: doing them twice is doing them once.
+#: ARM while armed is ACKed and changes nothing; a START_TRAJECTORY repeated with its sequence
+#: number while the path it started runs (3 s at most) is ACKed without a restart.
 RETRY_SAFE = frozenset(
     {
+        "ARM",
+        "START_TRAJECTORY",
         "STATUS_REQUEST",
         "HELLO_REQUEST",
         "PARAM_GET",
@@ -36,6 +40,11 @@ RETRY_SAFE = frozenset(
         "TWIST",
     }
 )
+
+#: Attempts of a `RETRY_SAFE` command before it times out (one every ``timeout``, 0.5 s by
+#: default: 3 s in all). On a link that loses one frame in six each way (1 % of the bytes dropped
+#: and 1 % corrupted) a round trip fails one time in three, six attempts one time in 700.
+RETRY_SAFE_ATTEMPTS = 6
 
 #: Seconds an Uno's bootloader takes after the port opens (DTR reset) before the sketch runs.
 UNO_BOOT_S = 2.0
@@ -487,7 +496,9 @@ class Connection:
         timeout : float
             Per attempt [s].
         retries : int, optional
-            Extra attempts when no reply comes; default 2 for `RETRY_SAFE` commands, else 0.
+            Extra attempts when no reply comes, each the same frame with the same sequence
+            number (the robot answers a repeat as the first); default
+            ``RETRY_SAFE_ATTEMPTS - 1`` for `RETRY_SAFE` commands, else 0.
         fields : dict, optional
             The message's fields (wire units).
 
@@ -504,13 +515,13 @@ class Connection:
         """
         mdef = self.codec.message_def(name)
         if retries is None:
-            retries = 2 if name in RETRY_SAFE else 0
-        seqs: set[int] = set()
+            retries = RETRY_SAFE_ATTEMPTS - 1 if name in RETRY_SAFE else 0
+        seq = self._next_seq()
+        frame = self.codec.encode_frame(name, seq, **(fields or {}))
         acked = reply != "ACK"  # the reply message is accepted once this is true
-        ack_seen = False  # once ACKed, only `then` is awaited: the command is not sent again
-        for attempt in range(retries + 1):
-            if attempt == 0 or not ack_seen:
-                seqs.add(self.send(name, **(fields or {})))
+        for _attempt in range(retries + 1):
+            # Again after an ACK whose `then` (PARAM_VALUE) was lost: the robot sends both again.
+            self._write(frame)
             end = time.monotonic() + timeout
             while time.monotonic() < end:
                 result: Message | None = None
@@ -522,12 +533,12 @@ class Connection:
                     elif (
                         msg.name in ("ACK", "NACK")
                         and msg["msg_id"] == mdef.id
-                        and (msg["seq"] in seqs)
+                        and msg["seq"] == seq
                     ):
                         if msg.name == "NACK":
                             refused = self._nack(name, msg)
                         else:
-                            acked = ack_seen = True
+                            acked = True
                             if name in ("ARM", "DISARM"):
                                 self._armed = name == "ARM"
                             if then is None:
@@ -544,8 +555,6 @@ class Connection:
                     raise refused
                 if result is not None:
                     return result
-            if acked and then is not None and attempt < retries:
-                continue
         what = f"{reply}" + (f" and {then}" if then else "")
         raise CommandTimeout(
             f"{name}: no {what} from the robot within {timeout:.2f} s x {retries + 1} attempt(s)"
