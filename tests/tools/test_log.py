@@ -99,6 +99,30 @@ def test_port_vanishes_mid_log_and_returns(
     assert "reconnects 1" in capsys.readouterr().err
 
 
+def test_an_outage_longer_than_the_stall_timeout_is_survived(tmp_path: Path) -> None:
+    """The no-telemetry clock restarts at the reconnect: a long outage is not a stall."""
+    link = tmp_path / "robot"
+    out = tmp_path / "outage.csv"
+    bot1 = SimBot(link=link, speed=5.0).start()
+    rc: list[int] = []
+    argv = ["log", "--port", str(link), "-o", str(out), "--stall-timeout", "0.5", "-q"]
+    th = threading.Thread(target=lambda: rc.append(run_cli([*argv, "--duration", "12"])))
+    th.start()
+    deadline = time.monotonic() + 20
+    while (not out.exists() or out.read_text().count("\n") < 30) and time.monotonic() < deadline:
+        time.sleep(0.02)  # until rows are logged
+    bot1.stop()
+    time.sleep(1.5)  # the outage under test: three stall timeouts long
+    bot2 = SimBot(link=link, speed=5.0).start()
+    th.join(30)
+    bot2.stop()
+    assert rc == [0]
+    cols, meta = read_log(out)
+    assert len(meta.gaps) == 1 and meta.gaps[0].end_s is not None
+    assert meta.gaps[0].end_s - meta.gaps[0].start_s >= 1.4
+    assert (cols["segment"] == 1).sum() > 100, "the log must go on after the reconnect"
+
+
 def test_killed_logger_leaves_a_valid_file(bot: SimBot, tmp_path: Path) -> None:
     out = tmp_path / "killed.csv"
     code = (

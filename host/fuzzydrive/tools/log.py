@@ -95,6 +95,7 @@ def record(
     (None: no limit). Returns an error text (stall or a port that never came back), else None.
     """
     last_rows, last_change = -1, time.monotonic()
+    reconnects = conn.stats.reconnects
     try:
         while duration is None or rec.elapsed_s < duration:
             give_up = None
@@ -107,8 +108,11 @@ def record(
             if stop is not None and stop(rec):
                 break
             now = time.monotonic()
-            if rec.telemetry_rows != last_rows:
+            # The stall clock restarts with every row and every reconnect (an outage is timed
+            # by the reconnect logic, not taken for a stalled stream once the port is back).
+            if rec.telemetry_rows != last_rows or conn.stats.reconnects != reconnects:
                 last_rows, last_change = rec.telemetry_rows, now
+                reconnects = conn.stats.reconnects
             elif now - last_change > stall_timeout and conn.port is not None:
                 return f"no telemetry for {stall_timeout:.1f} s (telemetry_divider = 0?)"
     except PortLost as exc:
