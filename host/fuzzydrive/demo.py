@@ -12,6 +12,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from fuzzydrive.argtypes import ensure_dir
 from fuzzydrive.compiler import compile_table, measure_error
 from fuzzydrive.fuzzy import Engine, read_fis
 
@@ -35,7 +36,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     rules = find_rules_dir()
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    if why := ensure_dir(out):
+        from fuzzydrive.cli import CliError
+
+        raise CliError(why)
 
     motor = read_fis(rules / "paper_motor.fis")
     engine = Engine(motor)

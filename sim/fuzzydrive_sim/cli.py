@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from fuzzydrive.tools._common import int_at_least
+from fuzzydrive.argtypes import cannot_write_text, int_at_least
 from fuzzydrive_sim.pacing import parse_speed
 from fuzzydrive_sim.plant import PRESETS
 from fuzzydrive_sim.robotfile import RobotFileError
@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         server = PtyServer(robot, speed=args.speed, link=args.link)
     except OSError as exc:
-        print(f"fuzzydrive sim: error: {exc}", file=sys.stderr)
+        print(f"fuzzydrive sim: error: {cannot_write_text(args.link, exc)}", file=sys.stderr)
         return 2
     return serve_forever(server)
 

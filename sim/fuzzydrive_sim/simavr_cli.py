@@ -24,6 +24,7 @@ import tty
 from pathlib import Path
 from typing import Any
 
+from fuzzydrive.argtypes import cannot_write_text, non_negative, positive
 from fuzzydrive_sim.simavr import SimAVR, SimAVRError
 
 __all__ = ["PtyBridge", "add_parser", "run"]
@@ -127,6 +128,9 @@ def _cmd(args: argparse.Namespace) -> int:
         return run(
             elf, Path(args.link) if args.link else None, args.speed, args.duration, bootloader=boot
         )
+    except OSError as exc:  # the --link symlink
+        print(f"fuzzydrive simavr: error: {cannot_write_text(args.link, exc)}", file=sys.stderr)
+        return 2
     except SimAVRError as exc:
         print(f"fuzzydrive simavr: error: {exc}", file=sys.stderr)
         return 2
@@ -157,13 +161,13 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--link", metavar="PATH", help="also create PATH as a symlink to the pty")
     p.add_argument(
         "--speed",
-        type=float,
+        type=non_negative,
         default=1.0,
         help="simulated seconds per wall second (0 = as fast as possible)",
     )
     p.add_argument(
         "--duration",
-        type=float,
+        type=positive,
         metavar="S",
         help="stop after S simulated seconds (default: until Ctrl-C)",
     )

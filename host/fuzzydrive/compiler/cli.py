@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from fuzzydrive.argtypes import cannot_write_text
 from fuzzydrive.compiler.header import render_header
 from fuzzydrive.compiler.table import (
     DEFAULT_EVAL_GRID,
@@ -93,8 +94,11 @@ def _cmd_compile(args: argparse.Namespace) -> int:
             status = "missing" if current is None else "out of date"
             code = 1
     else:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(text, encoding="utf-8")
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_text(text, encoding="utf-8")
+        except OSError as exc:
+            raise CliError(cannot_write_text(out_disp, exc)) from None
 
     summary: dict[str, Any] = {
         "source": src_disp,

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from fuzzydrive.argtypes import ensure_dir, positive_int
 from fuzzydrive.cli import CliError
 from fuzzydrive.client.params import ParamError, read_param_file
 from fuzzydrive.experiment.runner import CONTROLLERS, DISTURBANCES, RunSpec
@@ -21,7 +22,6 @@ from fuzzydrive.experiment.tune import (
     parse_seeds,
     tuning_seeds_of,
 )
-from fuzzydrive.tools._common import positive_int
 
 EXPERIMENT_EPILOG = """\
 examples:
@@ -300,6 +300,9 @@ def main_experiment(args: argparse.Namespace) -> int:
         gain_sets["tuned"] = tuned
     out_dir: Path | None = args.out
     log_dir = args.logs or (out_dir / "logs" if out_dir else Path("out/experiment/logs"))
+    for d in (out_dir, log_dir):  # before the first run, not after the last
+        if d is not None and (why := ensure_dir(d)):
+            raise CliError(why)
     plan = Plan(
         scenarios,
         controllers,
@@ -373,6 +376,8 @@ def main_tune(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     if args.budget < 1:
         raise CliError("--budget must be >= 1")
+    if why := ensure_dir(args.output):
+        raise CliError(why)
     try:
         res = tune_all(
             controllers,

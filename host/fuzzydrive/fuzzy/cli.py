@@ -7,6 +7,7 @@ import json
 import re
 from typing import Any
 
+from fuzzydrive.argtypes import cannot_write_text, finite
 from fuzzydrive.fuzzy.engine import DEFAULT_POINTS, Engine
 from fuzzydrive.fuzzy.fisfile import read_fis
 from fuzzydrive.fuzzy.model import FIS, FisError
@@ -129,7 +130,10 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     fis = _load(args.file)
     if args.points < 2:
         raise CliError("--points must be at least 2")
-    plot_fis(fis, args.output, points=args.points)
+    try:
+        plot_fis(fis, args.output, points=args.points)
+    except (OSError, ValueError) as exc:  # ValueError: an image format matplotlib lacks
+        raise CliError(cannot_write_text(args.output, exc)) from None
     print(f"wrote {args.output}")
     return 0
 
@@ -159,7 +163,7 @@ def add_parser(subparsers: Any) -> None:
         "--json", action="store_true", help="also print the outputs as a JSON list on the last line"
     )
     ev.add_argument("file", metavar="FILE", help="the .fis file")
-    ev.add_argument("inputs", metavar="X", type=float, nargs="+", help="one value per input")
+    ev.add_argument("inputs", metavar="X", type=finite, nargs="+", help="one value per input")
     ev.set_defaults(func=_cmd_eval)
     sh = sub.add_parser(
         "show",

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from fuzzydrive import __version__
+from fuzzydrive.argtypes import cannot_write_text
 from fuzzydrive.protocol.schema import (
     DEFINITION_REPO_PATH,
     FROZEN_CRC_SEED,
@@ -284,9 +285,13 @@ def write_or_check(path: Path, text: str, check: bool, command: str) -> int:
             print(f"{path} {state}; regenerate with: {command}", file=sys.stderr)
             return 1
         return 0
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if not path.exists() or path.read_text("utf-8") != text:
-        path.write_text(text, "utf-8")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if not path.exists() or path.read_text("utf-8") != text:
+            path.write_text(text, "utf-8")
+    except OSError as exc:
+        print(f"fuzzydrive: error: {cannot_write_text(path, exc)}", file=sys.stderr)
+        return 2
     return 0
 
 

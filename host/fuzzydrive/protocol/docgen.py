@@ -136,9 +136,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="exit 1 if the tables are stale")
     args = parser.parse_args(argv)
     path: Path = args.path
-    if not path.exists():
-        print(f"{path} not found", file=sys.stderr)
-        return 1
+    if not path.is_file():
+        print(
+            f"fuzzydrive: error: {path} not found (the page whose tables to update)",
+            file=sys.stderr,
+        )
+        return 2
     try:
         text = splice(path.read_text("utf-8"), render_tables(load_schema()))
     except ValueError as exc:

@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import math
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
+from fuzzydrive.argtypes import cannot_write_text, positive
 from fuzzydrive.cli import CliError
 from fuzzydrive.client import Connection, LinkError, PortError
 
@@ -19,44 +20,6 @@ PORT_HELP = (
     "port, loop://. Default: the first USB Arduino (Uno, CH340, FTDI, CP210x) found, named on "
     "stderr"
 )
-
-
-def _number(test: Callable[[float], bool], what: str) -> Callable[[str], float]:
-    def parse(text: str) -> float:
-        try:
-            x = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not (math.isfinite(x) and test(x)):
-            raise argparse.ArgumentTypeError(f"{text!r}: must be {what}")
-        return x
-
-    return parse
-
-
-#: argparse types: a finite float, > 0 or >= 0 (NaN, inf and the wrong sign refused).
-finite = _number(lambda x: True, "a finite number")
-positive = _number(lambda x: x > 0, "a number > 0")
-non_negative = _number(lambda x: x >= 0, "a number >= 0")
-
-
-def int_at_least(lo: int) -> Callable[[str], int]:
-    """argparse type: an integer >= ``lo``."""
-
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            v = lo - 1  # not an integer: the same message
-        if v < lo:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {lo}, got {text!r}")
-        return v
-
-    return parse
-
-
-#: argparse type: an integer >= 1.
-positive_int = int_at_least(1)
 
 
 def add_port(p: argparse.ArgumentParser) -> None:
@@ -96,9 +59,9 @@ def connected(args: argparse.Namespace) -> Iterator[Connection]:
         conn.close()
 
 
-def cannot_write(path: object, exc: OSError) -> CliError:
+def cannot_write(path: str | Path, exc: OSError) -> CliError:
     """The error for an output file that cannot be created or written."""
-    return CliError(f"cannot write {path}: {exc.strerror or exc}")
+    return CliError(cannot_write_text(path, exc))
 
 
 def print_json(obj: Any) -> None:

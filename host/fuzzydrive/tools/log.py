@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from fuzzydrive.argtypes import positive
 from fuzzydrive.cli import CliError
 from fuzzydrive.client import Connection, PortLost, SchemaMismatch
 from fuzzydrive.tools._common import (
@@ -16,7 +17,6 @@ from fuzzydrive.tools._common import (
     cannot_write,
     connected,
     formatter,
-    positive,
     print_json,
 )
 from fuzzydrive.tools.logfile import LogWriteError

@@ -7,6 +7,7 @@ import sys
 import time
 from typing import Any, TextIO
 
+from fuzzydrive.argtypes import positive
 from fuzzydrive.cli import CliError
 from fuzzydrive.client import Connection, LinkError, PortLost
 from fuzzydrive.protocol import Message
@@ -17,7 +18,6 @@ from fuzzydrive.tools._common import (
     connected,
     enum_name,
     formatter,
-    positive,
     print_json,
 )
 

@@ -8,8 +8,9 @@ from typing import Any
 
 import numpy as np
 
+from fuzzydrive.argtypes import cannot_write_text, positive_int
 from fuzzydrive.cli import CliError
-from fuzzydrive.tools._common import formatter, positive_int
+from fuzzydrive.tools._common import formatter
 from fuzzydrive.tools.logfile import Columns, LogMeta, read_log, robot_time_s
 
 EPILOG = """\
@@ -132,7 +133,6 @@ def main(args: argparse.Namespace) -> int:
         args.output.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(args.output, dpi=args.dpi)
     except (OSError, ValueError) as exc:  # ValueError: an image format matplotlib lacks
-        why = getattr(exc, "strerror", None) or exc
-        raise CliError(f"cannot write {args.output}: {why}") from None
+        raise CliError(cannot_write_text(args.output, exc)) from None
     print(f"fuzzydrive: wrote {args.output}")
     return 0

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from fuzzydrive.argtypes import finite, non_negative, positive
 from fuzzydrive.cli import CliError, Terminated
 from fuzzydrive.client import Connection, LinkError, PortError, PortLost
 from fuzzydrive.client.params import ParamError, read_param_file
@@ -18,10 +19,7 @@ from fuzzydrive.tools._common import (
     add_port,
     cannot_write,
     enum_name,
-    finite,
     formatter,
-    non_negative,
-    positive,
     print_json,
 )
 from fuzzydrive.tools.log import record
