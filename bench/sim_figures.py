@@ -70,17 +70,20 @@ def circle(disturbance: str, seed: int, laps: float) -> dict[str, np.ndarray]:
 
 
 def circles(out: Path, laps: float) -> None:
-    fig, axes = plt.subplots(1, 3, figsize=(11, 4))
+    fig, axes = plt.subplots(1, 3, figsize=(11, 4.4))
     for ax, dist in zip(axes, ("nominal", "slip", "odobias"), strict=True):
         d = circle(dist, seed=1, laps=laps)
         e_odo = np.hypot(d["ox"] - d["rx"], d["oy"] - d["ry"])
         e_gt = np.hypot(d["gx"] - d["rx"], d["gy"] - d["ry"])
         n = len(d["t"])
         last = slice(n - n // 4, n)
-        ax.plot(d["rx"], d["ry"], "k:", lw=1, label="reference")
-        ax.plot(d["ox"], d["oy"], "-", lw=1, label="odometry (controller)")
-        ax.plot(d["gx"], d["gy"], "-", lw=1, label="ground truth")
+        ax.plot(d["rx"], d["ry"], "k:", lw=1.4, label="reference")
+        ax.plot(
+            d["ox"], d["oy"], "C0-", lw=2.4, alpha=0.6, label="odometry (what the controller sees)"
+        )
+        ax.plot(d["gx"], d["gy"], "C3--", lw=1.1, label="ground truth (what a pen would draw)")
         ax.set_aspect("equal")
+        ax.set(xlabel="x [m]", ylabel="y [m]")
         ax.set_title(
             f"{dist}: mean err odo {e_odo.mean() * 100:.1f} cm, truth {e_gt.mean() * 100:.1f} cm",
             fontsize=9,
@@ -92,9 +95,18 @@ def circles(out: Path, laps: float) -> None:
             f"{e_odo[last].mean() * 1000:.1f} mm; truth {e_gt.mean() * 1000:.1f} / "
             f"{e_gt.max() * 1000:.1f} / {e_gt[last].mean() * 1000:.1f} mm"
         )
-    axes[0].legend(fontsize=7, loc="lower right")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(
+        handles,
+        labels,
+        loc="lower center",
+        ncol=3,
+        fontsize=8,
+        frameon=False,
+        bbox_to_anchor=(0.5, 0.0),
+    )
     fig.suptitle(f"Hybrid controller, circle r = 0.5 m at 0.2 m/s, {laps:g} laps, seed 1")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     fig.savefig(out / "sim-circle.png", dpi=110)
     plt.close(fig)
 

@@ -130,8 +130,17 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     fis = _load(args.file)
     if args.points < 2:
         raise CliError("--points must be at least 2")
+    units: dict[str, str] = {}
+    names = {v.name for v in (*fis.inputs, *fis.outputs)}
+    for item in args.unit:
+        name, sep, text = item.partition("=")
+        if not sep or name not in names:
+            raise CliError(
+                f"--unit {item!r}: expected NAME=UNIT with NAME one of {', '.join(sorted(names))}"
+            )
+        units[name] = text
     try:
-        plot_fis(fis, args.output, points=args.points)
+        plot_fis(fis, args.output, points=args.points, units=units)
     except (OSError, ValueError) as exc:  # ValueError: an image format matplotlib lacks
         raise CliError(cannot_write_text(args.output, exc)) from None
     print(f"wrote {args.output}")
@@ -177,9 +186,17 @@ def add_parser(subparsers: Any) -> None:
         "plot",
         help="draw membership functions and control surfaces",
         description="Draw the membership functions and each output's control surface. "
-        "Example: fuzzydrive fis plot rules/paper_gains.fis -o gains.png",
+        "Example: fuzzydrive fis plot rules/paper_motor.fis -o motor.png --unit rpm=RPM "
+        "--unit voltage=V",
     )
     pl.add_argument("file", metavar="FILE")
     pl.add_argument("-o", "--output", required=True, metavar="OUT.png")
     pl.add_argument("--points", type=int, default=DEFAULT_POINTS)
+    pl.add_argument(
+        "--unit",
+        action="append",
+        default=[],
+        metavar="NAME=UNIT",
+        help="unit of a variable's axis (a .fis file has none), e.g. rpm=RPM (repeatable)",
+    )
     pl.set_defaults(func=_cmd_plot)

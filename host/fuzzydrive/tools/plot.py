@@ -74,41 +74,52 @@ def plot_log(cols: Columns, meta: LogMeta, title: str = "") -> Any:
     a, b, c, d = ax[0, 0], ax[0, 1], ax[1, 0], ax[1, 1]
     x, y = cols["x_mm"] / 1000, cols["y_mm"] / 1000
     rx, ry = cols["ref_x_mm"] / 1000, cols["ref_y_mm"] / 1000
-    a.plot(rx, ry, "k--", lw=1.2, label="reference")
-    a.plot(x, y, "C0", lw=1.2, label="odometry (robot)")
+    # Odometry and ground truth often lie on each other: a wide solid line under a dashed one.
+    a.plot(rx, ry, color="k", ls=":", lw=1.4, label="reference")
+    a.plot(x, y, "C0", lw=2.2, alpha=0.7, label="odometry (robot)")
     gt = meta.has_ground_truth and bool(np.isfinite(cols["gt_x_um"]).any())
     if gt:
         gx, gy = cols["gt_x_um"] / 1e6, cols["gt_y_um"] / 1e6
-        a.plot(gx, gy, "C3", lw=1.0, alpha=0.8, label="ground truth (simulator)")
+        a.plot(gx, gy, "C3", ls="--", lw=1.1, label="ground truth (simulator)")
     a.set_aspect("equal", adjustable="datalim")
     a.set(xlabel="x [m]", ylabel="y [m]", title="(a) trajectory")
     a.legend(loc="best", fontsize=8)
 
     err = np.hypot(x - rx, y - ry) * 100
-    b.plot(t, err, "C0", label="position error (odometry)")
-    b.plot(t, cols["e_y_mm"] / 10, "C2", lw=0.8, alpha=0.8, label="cross-track e_y")
+    b.plot(t, err, "C0", lw=2.2, alpha=0.7, label="position error (odometry)")
+    b.plot(t, cols["e_y_mm"] / 10, "C2", ls="-.", lw=1.0, label="cross-track error e_y")
     if gt:
-        b.plot(t, np.hypot(gx - rx, gy - ry) * 100, "C3", lw=0.8, label="position error (truth)")
+        b.plot(
+            t,
+            np.hypot(gx - rx, gy - ry) * 100,
+            "C3",
+            ls="--",
+            lw=1.1,
+            label="position error (ground truth)",
+        )
     b.axhline(0, color="k", lw=0.5)
     b.set(xlabel="time [s]", ylabel="error [cm]", title="(b) tracking error")
     b.legend(loc="best", fontsize=8)
 
-    for name, lab, col in (
-        ("kp_milli", "Kp", "C0"),
-        ("ki_milli", "Ki", "C1"),
-        ("kd_milli", "Kd", "C2"),
-    ):
-        c.plot(t, cols[name] / 1000, col, label=lab)
-    c.set(xlabel="time [s]", ylabel="gain", title="(c) scheduled gains")
-    c.legend(loc="best", fontsize=8)
+    # Kp and Kd are in rad/s, Ki in rad/s^2: Ki on its own axis at the right.
+    lines = [
+        *c.plot(t, cols["kp_milli"] / 1000, "C0", label="Kp [rad/s]"),
+        *c.plot(t, cols["kd_milli"] / 1000, "C2", ls="--", label="Kd [rad/s]"),
+    ]
+    ci = c.twinx()
+    lines += ci.plot(t, cols["ki_milli"] / 1000, "C1", ls="-.", label="Ki [rad/s²] (right axis)")
+    c.set(xlabel="time [s]", ylabel="Kp, Kd [rad/s]", title="(c) scheduled gains")
+    ci.set_ylabel("Ki [rad/s²]", color="C1")
+    ci.tick_params(axis="y", colors="C1")
+    c.legend(handles=lines, loc="best", fontsize=8)
 
-    for name, lab, col in (
-        ("dkp_milli", "ΔKp", "C0"),
-        ("dki_milli", "ΔKi", "C1"),
-        ("dkd_milli", "ΔKd", "C2"),
+    for name, lab, col, ls in (
+        ("dkp_milli", "ΔKp", "C0", "-"),
+        ("dki_milli", "ΔKi", "C1", "-."),
+        ("dkd_milli", "ΔKd", "C2", "--"),
     ):
-        d.plot(t, cols[name] / 1000, col, label=lab)
-    d.set(xlabel="time [s]", ylabel="scale factor", title="(d) fuzzy scale factors")
+        d.plot(t, cols[name] / 1000, col, ls=ls, label=lab)
+    d.set(xlabel="time [s]", ylabel="factor on the base gain [-]", title="(d) fuzzy scale factors")
     d.legend(loc="best", fontsize=8)
 
     seg = cols.get("segment")
