@@ -276,3 +276,54 @@ def test_log_file_that_fills_up_disarms_and_keeps_the_rows(tmp_path: Path) -> No
     cols, meta = read_log(out)  # the cut-off last row is dropped
     assert meta.end is None and len(cols["t_ms"]) > 10
     assert np.all(np.diff(cols["t_ms"].astype(int)) == 20)
+
+
+@pytest.mark.parametrize(
+    ("argv", "why"),
+    [
+        (["-t", "line", "--speed", "1.5"], "above the robot's v_max 0.6 m/s"),
+        (["-t", "circle", "--radius", "0.1", "--speed", "0.5"], "turn rate of 5 rad/s"),
+    ],
+)
+def test_a_path_beyond_the_robots_limits_is_refused_before_arming(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], why: str
+) -> None:
+    sent: list[Message] = []
+    with _bot(tmp_path, sent) as bot:
+        rc = run_cli(["run", "--port", str(bot.link), *argv, "-o", str(tmp_path / "x.csv"), "-q"])
+    assert rc == 2
+    assert why in capsys.readouterr().err
+    assert not any(m.name in ("ARM", "START_TRAJECTORY") for m in sent)
+
+
+def test_a_raised_limit_lets_the_same_path_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    params = tmp_path / "fast.toml"
+    params.write_text("v_max = 1.6\n")  # m/s
+    with _bot(tmp_path, []) as bot:
+        rc = run_cli(
+            [
+                "run",
+                "--port",
+                str(bot.link),
+                "-t",
+                "line",
+                "--length",
+                "0.5",
+                "--speed",
+                "1.5",
+                "--params",
+                str(params),
+                "-o",
+                str(tmp_path / "x.csv"),
+                "-q",
+                "--json",
+            ]
+        )
+    assert rc == 0
+    out = capsys.readouterr()
+    summary = json.loads(out.out.strip().splitlines()[-1])
+    assert summary["tracking"]["odo_avg_error_cm"] >= 0
+    line = next(x for x in out.err.splitlines() if "tracking:" in x)
+    assert "average error" in line and "lost frames 0" in line

@@ -12,7 +12,7 @@ from typing import Any
 from fuzzydrive.argtypes import finite, non_negative, positive
 from fuzzydrive.cli import CliError, Terminated
 from fuzzydrive.client import Connection, LinkError, PortError, PortLost
-from fuzzydrive.client.params import ParamError, read_param_file
+from fuzzydrive.client.params import ParamError, lookup, read_param_file, to_physical
 from fuzzydrive.protocol import DEFAULT
 from fuzzydrive.tools._common import (
     add_json,
@@ -247,6 +247,67 @@ def _option_range(why: str) -> str:
     return ""
 
 
+def check_limits(conn: Connection, args: argparse.Namespace) -> None:
+    """Refuse (CliError) a path the robot's own limits cannot follow: ``--speed`` above
+    ``v_max``, or a circle/eight whose turn rate ``speed / radius`` is above ``omega_max``.
+
+    The limits are read from the robot, after ``--params`` was applied. Without this check the
+    robot saturates at its limit and the run ends "done" far from the path.
+    """
+    v_max = to_physical(lookup("v_max"), int(conn.param_get(lookup("v_max").id)["value"]))
+    w_max = to_physical(lookup("omega_max"), int(conn.param_get(lookup("omega_max").id)["value"]))
+    assert isinstance(v_max, float) and isinstance(w_max, float)
+    how = "lower it, or raise the robot's limit (`fuzzydrive param set {} VALUE`)"
+    if args.speed > v_max:
+        raise CliError(
+            f"--speed {args.speed:g} m/s is above the robot's v_max {v_max:g} m/s: "
+            + how.format("v_max")
+        )
+    if args.trajectory in ("circle", "eight") and args.speed / args.radius > w_max:
+        raise CliError(
+            f"--speed {args.speed:g} m/s on --radius {args.radius:g} m needs a turn rate of "
+            f"{args.speed / args.radius:.3g} rad/s, above the robot's omega_max {w_max:g} rad/s: "
+            + how.format("omega_max")
+        )
+
+
+def tracking_metrics(path: Path) -> dict[str, float | None] | str:
+    """The run's tracking metrics from its log, or why there are none."""
+    from fuzzydrive.experiment.metrics import log_metrics  # numpy work, only at the end
+
+    try:
+        m = log_metrics(path)
+    except (OSError, ValueError, KeyError) as exc:
+        return f"no tracking figures ({exc})"
+    if not m.get("duration_s"):
+        return "no tracking figures (the log has no running trajectory)"
+    return m
+
+
+def tracking_line(m: dict[str, float | None], lost_frames: int) -> str:
+    """One line on how the run tracked its path, for the end of `run`."""
+
+    def finite(key: str) -> float | None:
+        v = m.get(key)
+        return None if v is None or not math.isfinite(v) else v
+
+    def cm(key: str) -> str:
+        v = finite(key)
+        return "n/a" if v is None else f"{v:.1f} cm"
+
+    settle = finite("odo_settling_time_s")
+    settled = (
+        "never settled within 5 cm"
+        if settle is None
+        else f"settled within 5 cm after {settle:.1f} s"
+    )
+    truth = f", against ground truth {cm('gt_avg_error_cm')}" if finite("gt_avg_error_cm") else ""
+    return (
+        f"tracking: average error {cm('odo_avg_error_cm')}, max {cm('odo_max_error_cm')}, "
+        f"{settled}{truth}; lost frames {lost_frames}"
+    )
+
+
 def safe_disarm(conn: Connection, out: Any) -> bool:
     """Send DISARM (reopening a lost port first); True when ACKed."""
     for attempt in range(2):
@@ -288,6 +349,7 @@ def main(args: argparse.Namespace) -> int:
         if params:
             apply_values(conn, params)
             print(f"fuzzydrive: {len(params)} parameters from {args.params}", file=err)
+        check_limits(conn, args)
         meta = {
             "run": f"trajectory={args.trajectory} controller={args.controller} "
             f"inner={args.inner} speed_m_s={args.speed} radius_m={args.radius} "
@@ -346,6 +408,13 @@ def main(args: argparse.Namespace) -> int:
             print_summary(summary)
         conn.close()
     summary["outcome"] = outcome
+    if rec is not None and rec.writer is not None and outcome != "not started":
+        m = tracking_metrics(args.output)
+        if isinstance(m, str):
+            print(f"fuzzydrive: {m}", file=err)
+        else:
+            summary["tracking"] = m
+            print(f"fuzzydrive: {tracking_line(m, summary.get('lost_frames', 0))}", file=err)
     print(f"fuzzydrive: run ended: {outcome}", file=err)
     if args.json:
         print_json(summary)
