@@ -4,7 +4,7 @@
     .venv/bin/python bench/bench_experiment.py --seeds 5  # a quicker look
 
 Every run goes through the same path as `fuzzydrive experiment`: a `sim://` port, the
-recorder's CSV, `read_log`, the metrics. Target (issue 7): under 3 minutes on 2 cores.
+recorder's CSV, `read_log`, the metrics. Target: under 3 minutes on 2 cores.
 """
 
 from __future__ import annotations

@@ -112,7 +112,7 @@ def circles(out: Path, laps: float) -> None:
 
 
 def odobias_drift() -> None:
-    """Truth drift per lap with a 1 % diameter difference (brief: ~7 cm per lap)."""
+    """Truth drift per lap with a 1 % diameter difference (≈ 7 cm per lap for 1 %)."""
     r = build_robot(seed=1, disturbance="nominal", overrides=["wheels.diameter_error_right=0.01"])
     r.receive(commands())
     lap_s = 2 * math.pi * 0.5 / 0.2

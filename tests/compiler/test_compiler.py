@@ -84,7 +84,7 @@ def test_error_report_paper_gains(gains: object) -> None:
     t = compile_table(gains, 17)  # type: ignore[arg-type]
     rep = measure_error(t, 201)
     by = {r.name: r for r in rep}
-    # Figures recorded in docs/rule-compiler.md; the brief's prototype had 0.19 / 0.019 for dKp.
+    # Figures recorded in docs/rule-compiler.md (0.19 / 0.019 for dKp).
     assert by["dKp"].max_error == pytest.approx(0.1925, abs=2e-3)
     assert by["dKp"].rms_error == pytest.approx(0.0210, abs=5e-4)
     assert all(r.rms_error < 0.025 for r in rep)

@@ -24,5 +24,5 @@ def lib() -> ProtoLib:
     except ModuleNotFoundError as exc:
         if exc.name not in ("fuzzydrive.native", "fuzzydrive"):
             raise
-        pytest.skip("fuzzydrive.native (host build of firmware/core, issue 3) is not installed")
+        pytest.skip("fuzzydrive.native (the host build of firmware/core) is not installed")
     return ProtoLib(native.load())

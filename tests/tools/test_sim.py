@@ -1,4 +1,4 @@
-"""The host tools against the simulator (issue 5): through ``sim://`` and through its pty."""
+"""The host tools against the simulator: through ``sim://`` and through its pty."""
 
 from __future__ import annotations
 

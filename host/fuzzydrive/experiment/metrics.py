@@ -32,7 +32,7 @@ from fuzzydrive.tools.logfile import Columns, LogMeta, read_log, robot_time_s
 
 FloatArray = npt.NDArray[np.float64]
 
-#: Default settling band [m] (the brief: 5 cm unless told).
+#: Default settling band [m] (5 cm unless told).
 DEFAULT_BAND_M = 0.05
 #: Fraction of the window at its end used for the steady-state error.
 STEADY_FRACTION = 0.25
