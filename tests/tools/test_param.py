@@ -92,8 +92,35 @@ def test_firmware_nack_out_of_range_is_reported(
     # a host whose idea of the range is wider than the robot's: the NACK is reported
     import fuzzydrive.tools.param as param_tool
 
-    monkeypatch.setattr(param_tool, "to_wire", lambda p, v: 99_999)
+    monkeypatch.setattr(param_tool, "to_wire", lambda p, v, **_: 99_999)
     with SimBot(link=tmp_path / "robot") as bot:
         assert run_cli(["param", "set", "kp_base", "99.999", "--port", str(bot.link)]) == 2
     err = capsys.readouterr().err
     assert "refused by the robot: out_of_range" in err
+
+
+def test_every_unit_is_shown_in_si() -> None:
+    from fuzzydrive.client.params import KEPT_UNITS, SI_UNITS, host_unit
+
+    for p in SCHEMA.params:
+        assert p.unit in SI_UNITS or p.unit in KEPT_UNITS, f"{p.name}: no SI unit for {p.unit!r}"
+        assert host_unit(p) in KEPT_UNITS or host_unit(p) in {u for u, _ in SI_UNITS.values()}
+    assert host_unit(SCHEMA.param("omega_max")) == "rad/s"
+    assert host_unit(SCHEMA.param("wheel_diameter")) == "m"
+    assert host_unit(SCHEMA.param("wheel_corr_left")) == ""  # a ratio
+    assert to_physical(SCHEMA.param("wheel_diameter"), 85_000) == 0.085
+    assert to_wire(SCHEMA.param("omega_max"), "3.5") == 3500
+    assert to_wire(SCHEMA.param("host_timeout"), 1.0) == 1000  # s -> ms
+    assert to_physical(SCHEMA.param("wheel_corr_right"), 1_002_500) == 1.0025
+
+
+def test_rounding_is_reported() -> None:
+    notes: list[str] = []
+    assert to_wire(SCHEMA.param("ki_base"), "0.0035", notes=notes) == 4
+    assert notes == [
+        "ki_base: stored 0.004 rad/s^2 for 0.0035 rad/s^2: the nearest representable value "
+        "(resolution 0.001 rad/s^2)"
+    ]
+    notes.clear()
+    assert to_wire(SCHEMA.param("v_max"), "0.3", notes=notes) == 300
+    assert notes == []  # 0.3 / 0.001 in floating point is not 300 exactly, but it is stored so

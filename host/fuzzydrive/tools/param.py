@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +12,7 @@ from fuzzydrive.client import CommandRefused, Connection, LinkError
 from fuzzydrive.client.params import (
     ParamError,
     fmt,
+    host_unit,
     lookup,
     range_text,
     read_param_file,
@@ -39,8 +41,9 @@ examples:
   fuzzydrive param dump --port /dev/ttyACM0 -o robot.toml
   fuzzydrive param apply tuned.toml --port /dev/ttyACM0 [--save]
 
-Values are physical (the unit column); enumerations by name. Values outside the range are
-refused before anything is sent.
+Values are in SI units (m, rad, s, V; ratios as plain numbers: the unit column), enumerations
+by name. Values outside the range are refused before anything is sent; a value between two
+steps of a parameter's resolution is stored as the nearest one, and said so on stderr.
 """
 
 
@@ -115,7 +118,7 @@ def _row(name: str, wire: int, minv: int, maxv: int, default: int) -> dict[str, 
         "id": p.id,
         "value": to_physical(p, wire),
         "wire": wire,
-        "unit": p.unit,
+        "unit": host_unit(p),
         "min": to_physical(p, minv),
         "max": to_physical(p, maxv),
         "default": to_physical(p, default),
@@ -127,12 +130,13 @@ def main(args: argparse.Namespace) -> int:
     cmd = args.param_cmd
     # everything checkable is checked before the port is opened
     to_set: dict[str, int] = {}
+    notes: list[str] = []
     try:
         if cmd == "set":
             if len(args.pairs) % 2:
                 raise CliError("param set needs NAME VALUE pairs")
             for name, value in zip(args.pairs[::2], args.pairs[1::2], strict=True):
-                to_set[name] = to_wire(lookup(name), value)
+                to_set[name] = to_wire(lookup(name), value, notes=notes)
         elif cmd == "apply":
             to_set = read_param_file(args.file)
         elif cmd == "get":
@@ -140,6 +144,8 @@ def main(args: argparse.Namespace) -> int:
                 lookup(n)
     except ParamError as exc:
         raise CliError(str(exc)) from None
+    for note in notes:
+        print(f"fuzzydrive: {note}", file=sys.stderr)
 
     result: Any = None
     with connected(args) as conn:
@@ -163,7 +169,10 @@ def main(args: argparse.Namespace) -> int:
                 result = rows
                 if cmd == "list":
                     w = max(len(r["name"]) for r in rows)
-                    print(f"{'name':<{w}}  {'value':>10}  {'unit':<12} {'range':<22} default")
+                    print(
+                        f"{'name':<{w}}  {'value':>10}  {'unit':<10} {'range':<24} "
+                        f"{'default':>10}  description"
+                    )
                     for r, v in zip(rows, raw, strict=True):
                         p = lookup(r["name"])
                         rng = (
@@ -172,8 +181,8 @@ def main(args: argparse.Namespace) -> int:
                             else f"{fmt(p, v['min_value'])}..{fmt(p, v['max_value'])}"
                         )
                         print(
-                            f"{r['name']:<{w}}  {fmt(p, r['wire']):>10}  {p.unit:<12} "
-                            f"{rng:<22} {fmt(p, v['default_value'])}"
+                            f"{r['name']:<{w}}  {fmt(p, r['wire']):>10}  {host_unit(p):<10} "
+                            f"{rng:<24} {fmt(p, v['default_value']):>10}  {p.description}"
                         )
                         if (v["min_value"], v["max_value"], v["default_value"]) != (
                             p.min,
@@ -187,12 +196,12 @@ def main(args: argparse.Namespace) -> int:
                 else:
                     for r in rows:
                         p = lookup(r["name"])
-                        print(f"{r['name']} = {fmt(p, r['wire'])} {p.unit}".rstrip())
+                        print(f"{r['name']} = {fmt(p, r['wire'])} {host_unit(p)}".rstrip())
             elif cmd in ("set", "apply"):
                 got = apply_values(conn, to_set)
                 for n, w in got.items():
                     p = lookup(n)
-                    print(f"{n} = {fmt(p, w)} {p.unit}".rstrip())
+                    print(f"{n} = {fmt(p, w)} {host_unit(p)}".rstrip())
                 if cmd == "apply" and args.save:
                     conn.command("PARAM_SAVE", timeout=2.0)
                     print("saved to EEPROM")
