@@ -1,5 +1,6 @@
-"""The cascade (docs/control-law.md) closes a 22 cm start offset on the 1 m circle (R 0.5 m, 0.2 m/s) with an
-ideal plant, in every outer-loop mode; and the inner loop tracks wheel speed on a motor model."""
+"""The cascade (docs/control-law.md) closes a 22 cm start offset on the 1 m circle (R 0.5 m,
+0.2 m/s) with an ideal plant, in every outer-loop mode; and the inner loop tracks wheel speed on
+a motor model."""
 
 from __future__ import annotations
 

@@ -113,8 +113,8 @@ def test_eval_maps_signed_inputs(lib: ctypes.CDLL) -> None:
 
 
 def test_motor_flc_reproduces_paper_table5(lib: ctypes.CDLL) -> None:
-    # docs/rule-bases.md: 100 RPM -> 2.7276 V, 200 -> 2.4474 V, 350 (clipped to 300) -> 0.8167 V; the
-    # 17-node table interpolates these within a few 10 mV.
+    # docs/rule-bases.md: 100 RPM -> 2.7276 V, 200 -> 2.4474 V, 350 (clipped to 300) -> 0.8167 V;
+    # the 17-node table interpolates these within a few 10 mV.
     for rpm, volts in [(100, 2.7276), (200, 2.4474), (350, 0.8167)]:
         assert abs(lib.fd_motor_volts_q12(rpm * 16) / 4096 - volts) < 0.06
     assert lib.fd_motor_pos_q15(0) == 0

@@ -21,7 +21,13 @@ STATE = DEFAULT.enums["SafetyState"]
 
 def test_keys_and_arrows_map_to_actions() -> None:
     assert split_keys(b"ww\x1b[A s\x1b[Dq") == [
-        "faster", "faster", "faster", "stop", "slower", "left", "quit"
+        "faster",
+        "faster",
+        "faster",
+        "stop",
+        "slower",
+        "left",
+        "quit",
     ]
     assert split_keys(b"\x1b") == ["quit"]  # a lone Esc
     assert split_keys(b"xyz") == []

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -108,11 +109,9 @@ def test_an_outage_longer_than_the_stall_timeout_is_survived(tmp_path: Path) -> 
     argv = ["log", "--port", str(link), "-o", str(out), "--stall-timeout", "0.5", "-q"]
     th = threading.Thread(target=lambda: rc.append(run_cli([*argv, "--duration", "12"])))
     th.start()
-    deadline = time.monotonic() + 20
-    while (not out.exists() or out.read_text().count("\n") < 30) and time.monotonic() < deadline:
-        time.sleep(0.02)  # until rows are logged
+    wait_until(lambda: rows_in(out) >= 30, "rows in the log before the outage")
     bot1.stop()
-    time.sleep(1.5)  # the outage under test: three stall timeouts long
+    time.sleep(1.5)  # not a wait for anything: the outage under test, three stall timeouts long
     bot2 = SimBot(link=link, speed=5.0).start()
     th.join(30)
     bot2.stop()

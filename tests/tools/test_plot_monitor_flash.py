@@ -49,17 +49,20 @@ def circle_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_plot_panels_have_data(circle_log: Path, tmp_path: Path) -> None:
     cols, meta = read_log(circle_log)
     fig = plot_log(cols, meta, "test")
-    assert len(fig.axes) == 4
+    assert len(fig.axes) == 5  # the four panels, then (c)'s right axis for Ki [rad/s^2]
+    panels, ki_axis = fig.axes[:4], fig.axes[4]
+    assert [ln.get_label() for ln in ki_axis.get_lines()] == ["Ki [rad/s²] (right axis)"]
+    assert ki_axis.get_ylabel() == "Ki [rad/s²]" and panels[2].get_ylabel() == "Kp, Kd [rad/s]"
     labels = []
-    for ax in fig.axes:
-        lines = ax.get_lines()
+    for ax in panels:
+        lines = ax.get_lines() + (ki_axis.get_lines() if ax is panels[2] else [])
         data = [ln for ln in lines if len(np.asarray(ln.get_xdata())) > 50]
         assert len(data) >= 2, ax.get_title()
         for ln in data:
             y = np.asarray(ln.get_ydata(), dtype=float)
             assert np.isfinite(y).any()
         labels += [ln.get_label() for ln in lines]
-    assert "ground truth (simulator)" in labels and "position error (truth)" in labels
+    assert "ground truth (simulator)" in labels and "position error (ground truth)" in labels
     a = fig.axes[0]
     x = np.asarray(a.get_lines()[1].get_xdata())
     assert np.ptp(x) > 0.4  # the 0.25 m circle is there

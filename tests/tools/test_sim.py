@@ -86,7 +86,7 @@ def test_sim_url_run_matches_the_simulators_record(
     err = np.hypot(cols["gt_x_um"] / 1000 - cols["x_mm"], cols["gt_y_um"] / 1000 - cols["y_mm"])
     assert np.nanmax(err) < 100
     fig = plot_log(cols, meta)
-    assert all(len(ax.get_lines()) >= 2 for ax in fig.axes)
+    assert all(len(ax.get_lines()) >= 2 for ax in fig.axes[:4])  # the panels (5th: Ki's axis)
 
 
 def test_sim_url_info_param_monitor(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -50,7 +50,7 @@ def add_parser(sub: Any) -> None:
 
 
 def plot_log(cols: Columns, meta: LogMeta, title: str = "") -> Any:
-    """The four panels as a matplotlib Figure (axes in ``fig.axes``: a, b, c, d).
+    """The four panels as a matplotlib Figure (``fig.axes``: a, b, c, d, then c's right axis).
 
     Parameters
     ----------
