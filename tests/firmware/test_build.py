@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import configparser
 import os
 import re
 import shutil
@@ -58,42 +57,71 @@ def makefile_sources() -> set[str]:
     return set(make("firmware-sources").stdout.split())
 
 
-def platformio_sources() -> tuple[set[str], configparser.SectionProxy]:
-    cfg = configparser.ConfigParser()
-    cfg.read(ROOT / "platformio.ini")
-    env = cfg["env:uno"]
-    src_dir = cfg["platformio"]["src_dir"].strip()
+def pio_environments() -> dict[str, dict[str, object]]:
+    """Every ``[env:...]`` of platformio.ini as the real PlatformIO resolves it (``extends``
+    and ``${...}`` included): `pio project config --json-output` works offline."""
+    pytest.importorskip("platformio", reason="PlatformIO (the platformio package) not installed")
+    out = subprocess.run(
+        [sys.executable, "-m", "platformio", "project", "config", "--json-output"],
+        capture_output=True, text=True, check=True, cwd=ROOT,
+    ).stdout  # fmt: skip
+    import json
+
+    return {
+        sec.removeprefix("env:"): dict(items)
+        for sec, items in json.loads(out)
+        if sec.startswith("env:")
+    }
+
+
+def _flags(env: dict[str, object]) -> list[str]:
+    value = env["build_flags"]
+    return " ".join(value if isinstance(value, list) else [str(value)]).split()
+
+
+def _sources(env: dict[str, object]) -> set[str]:
+    filt = env["build_src_filter"]
+    text = " ".join(filt) if isinstance(filt, list) else str(filt)
     include, exclude = [], []
-    for tok in re.findall(r"([+-])<([^>]*)>", env["build_src_filter"]):
-        (include if tok[0] == "+" else exclude).append(tok[1])
-    base = ROOT / src_dir
+    for sign, pat in re.findall(r"([+-])<([^>]*)>", text):
+        (include if sign == "+" else exclude).append(pat)
     chosen: set[str] = set()
     for pat in include:
-        chosen |= {str(p.relative_to(ROOT)) for p in base.glob(pat) if p.is_file()}
+        chosen |= {str(p.relative_to(ROOT)) for p in ROOT.glob(pat) if p.is_file()}
     for pat in exclude:
-        chosen -= {str(p.relative_to(ROOT)) for p in base.glob(pat)}
-    return {s for s in chosen if s.endswith((".cpp", ".c"))}, env
+        chosen -= {str(p.relative_to(ROOT)) for p in ROOT.glob(pat)}
+    return {s for s in chosen if s.endswith((".cpp", ".c"))}
+
+
+DRIVERS = {"uno": "L298N", "uno_tb6612": "TB6612", "uno_drv8833": "DRV8833"}
+
+
+def test_platformio_has_one_environment_per_driver() -> None:
+    envs = pio_environments()
+    assert set(envs) == set(DRIVERS)
+    for name, env in envs.items():
+        assert env["platform"] == "atmelavr" and env["board"] == "uno", name
+        assert int(str(env["monitor_speed"])) == 115200
+        assert f"-DFD_MOTOR_DRIVER=FD_DRIVER_{DRIVERS[name]}" in _flags(env)
 
 
 def test_platformio_builds_the_same_sources() -> None:
-    pio, env = platformio_sources()
-    assert pio == makefile_sources()
-    assert env["platform"].strip() == "atmelavr"
-    assert env["board"].strip() == "uno"
-    assert env["monitor_speed"].strip() == "115200"
+    for name, env in pio_environments().items():
+        assert _sources(env) == makefile_sources(), name
 
 
-def test_platformio_flags_match_the_makefile() -> None:
-    _, env = platformio_sources()
-    pio = set(env["build_flags"].split())
+@pytest.mark.parametrize("env_name", sorted(DRIVERS))
+def test_platformio_flags_match_the_makefile(env_name: str) -> None:
+    pio = set(_flags(pio_environments()[env_name]))
     # The MCU and clock come from PlatformIO's board definition (board = uno, f_cpu).
     board = {"-mmcu=atmega328p", "-DF_CPU=16000000L"}
-    mk = [f for f in make("firmware-flags").stdout.split() if f not in board]
+    mk_out = make("firmware-flags", FW_DRIVER=DRIVERS[env_name]).stdout.split()
+    mk = [f for f in mk_out if f not in board]
     assert mk, "firmware-flags printed nothing"
     missing = [f for f in mk if f not in pio]
-    assert not missing, f"platformio.ini build_flags lack {missing}"
+    assert not missing, f"platformio.ini [env:{env_name}] build_flags lack {missing}"
     extra = sorted(f for f in pio if f not in mk)
-    assert not extra, f"platformio.ini build_flags have {extra}, firmware.mk does not"
+    assert not extra, f"platformio.ini [env:{env_name}] has {extra}, firmware.mk does not"
 
 
 def _apt_install(*pkgs: str, user: int | None = None) -> subprocess.CompletedProcess[str]:
