@@ -181,6 +181,36 @@ class SlipParams:
 
 
 @dataclass(frozen=True)
+class WiringParams:
+    """How the motors and encoders are connected: all False is a correctly wired robot.
+
+    Each flag is a wiring mistake a new robot can have, for `fuzzydrive check` to find.
+
+    Attributes
+    ----------
+    motors_swapped : bool
+        The firmware's left motor output drives the right motor, and the other way round.
+    motor_left_reversed, motor_right_reversed : bool
+        That motor's leads are swapped: a forward duty turns the wheel backwards.
+    encoders_swapped : bool
+        The left wheel's encoder is wired to the firmware's right encoder input, and vice versa.
+    encoder_left_reversed, encoder_right_reversed : bool
+        That encoder's A and B are swapped: forward travel counts down.
+    encoder_left_dead, encoder_right_dead : bool
+        That encoder gives no counts (unplugged, no supply).
+    """
+
+    motors_swapped: bool = False
+    motor_left_reversed: bool = False
+    motor_right_reversed: bool = False
+    encoders_swapped: bool = False
+    encoder_left_reversed: bool = False
+    encoder_right_reversed: bool = False
+    encoder_left_dead: bool = False
+    encoder_right_dead: bool = False
+
+
+@dataclass(frozen=True)
 class SimParams:
     """Simulation rates and the serial link.
 
@@ -213,6 +243,7 @@ class RobotParams:
     wheels: WheelParams = field(default_factory=WheelParams)
     encoder: EncoderParams = field(default_factory=EncoderParams)
     slip: SlipParams = field(default_factory=SlipParams)
+    wiring: WiringParams = field(default_factory=WiringParams)
     sim: SimParams = field(default_factory=SimParams)
 
     def with_updates(self, updates: dict[str, dict[str, Any]]) -> RobotParams:
@@ -412,12 +443,25 @@ class Plant:
         return d / 255.0 * self.v_full
 
     def encoder_counts(self) -> tuple[int, int]:
-        """Cumulative encoder counts (left, right) now [count]."""
+        """Cumulative counts at the firmware's (left, right) encoder inputs now [count]: the
+        wheels' encoders through the robot's wiring (`WiringParams`)."""
         k = self.cpr / TWO_PI
         ph = self.enc_phase
+        w = self.p.wiring
+        left = 0 if w.encoder_left_dead else math.floor(float(self.phi[0]) * k + float(ph[0]))
+        right = 0 if w.encoder_right_dead else math.floor(float(self.phi[1]) * k + float(ph[1]))
+        left = -left if w.encoder_left_reversed else left
+        right = -right if w.encoder_right_reversed else right
+        return (right, left) if w.encoders_swapped else (left, right)
+
+    def wired_duties(self, pwm_left: int, pwm_right: int) -> tuple[int, int]:
+        """The duties (left motor, right motor) the firmware's outputs put on the motors."""
+        w = self.p.wiring
+        if w.motors_swapped:
+            pwm_left, pwm_right = pwm_right, pwm_left
         return (
-            math.floor(float(self.phi[0]) * k + float(ph[0])),
-            math.floor(float(self.phi[1]) * k + float(ph[1])),
+            -pwm_left if w.motor_left_reversed else pwm_left,
+            -pwm_right if w.motor_right_reversed else pwm_right,
         )
 
     def pose(self) -> tuple[float, float, float]:
@@ -483,6 +527,7 @@ class Plant:
             self._noise = self.rng.standard_normal((_NOISE_BLOCK, 5)).tolist()
             self._noise.reverse()
         n = self._noise.pop()
+        pwm_left, pwm_right = self.wired_duties(pwm_left, pwm_right)
         vl = self.duty_to_voltage(pwm_left) + p.motor.noise_v * n[0]
         vr = self.duty_to_voltage(pwm_right) + p.motor.noise_v * n[1]
         self.voltage[0] = vl

@@ -1,7 +1,8 @@
 """Robot files (TOML): load and validate the simulated robot's parameters.
 
 A robot file has the sections of :class:`~fuzzydrive_sim.plant.RobotParams` (``motor``,
-``driver``, ``wheels``, ``encoder``, ``slip``, ``sim``) and an optional top-level ``name``;
+``driver``, ``wheels``, ``encoder``, ``slip``, ``wiring``, ``sim``) and an optional top-level
+``name``;
 every key is optional (missing keys keep the paper robot's defaults). Unknown sections or
 keys, wrong types and out-of-range values are refused with a :class:`RobotFileError` naming
 the key, e.g. ``motor.tau_s = -1.0: must be in (0, 10] s``.
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Final
 
@@ -83,6 +84,19 @@ RULES: Final[dict[str, dict[str, _Rule]]] = {
         "correlation_s": _Rule(F, 0, 100, False, "s"),
         "lateral_gain_s": _Rule(F, 0, 1, False, "s"),
         "lateral_noise_mm_s": _Rule(F, 0, 1000, False, "mm/s"),
+    },
+    "wiring": {
+        key: _Rule(B)
+        for key in (
+            "motors_swapped",
+            "motor_left_reversed",
+            "motor_right_reversed",
+            "encoders_swapped",
+            "encoder_left_reversed",
+            "encoder_right_reversed",
+            "encoder_left_dead",
+            "encoder_right_dead",
+        )
     },
     "sim": {
         "physics_hz": _Rule(N, 1000, 100000, False, "Hz"),
@@ -159,16 +173,7 @@ def validate(data: dict[str, Any], base: RobotParams | None = None) -> RobotPara
             updates.setdefault(section, {})[key] = _check_value(
                 f"{section}.{key}", rules[key], value
             )
-    params = base.with_updates(updates)
-    params = RobotParams(
-        name=name,
-        motor=params.motor,
-        driver=params.driver,
-        wheels=params.wheels,
-        encoder=params.encoder,
-        slip=params.slip,
-        sim=params.sim,
-    )
+    params = replace(base.with_updates(updates), name=name)
     _check_consistency(params)
     return params
 

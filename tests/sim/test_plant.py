@@ -184,3 +184,45 @@ def test_same_seed_same_trajectory() -> None:
             q.advance(140, 160)
     assert a.pose() == b.pose()
     assert a.pose() != c.pose()
+
+
+@pytest.mark.parametrize(
+    ("fault", "counts"),
+    [
+        ({}, lambda l, r: (l, r)),  # the correctly wired robot
+        ({"motors_swapped": True}, lambda l, r: (r, l)),
+        ({"motor_left_reversed": True}, lambda l, r: (-l, r)),
+        ({"motor_right_reversed": True}, lambda l, r: (l, -r)),
+        ({"encoders_swapped": True}, lambda l, r: (r, l)),
+        ({"encoder_left_reversed": True}, lambda l, r: (-l, r)),
+        ({"encoder_right_reversed": True}, lambda l, r: (l, -r)),
+        ({"encoder_left_dead": True}, lambda l, r: (0, r)),
+        ({"encoder_right_dead": True}, lambda l, r: (l, 0)),
+    ],
+    ids=lambda v: next(iter(v), "correct") if isinstance(v, dict) else "",
+)
+def test_wiring_faults_act_where_the_wires_are(fault: dict[str, bool], counts: object) -> None:
+    """Left motor forward at 200, right at 100, for 0.5 s: what the firmware's inputs count."""
+    base = apply_disturbance(RobotParams(), "nominal")
+    base = replace(base, encoder=replace(base.encoder, random_phase=False))
+    good, wired = plant(base), plant(replace(base, wiring=replace(base.wiring, **fault)))
+    for _ in range(25):
+        good.advance(200, 100)
+        wired.advance(200, 100)
+    left, right = good.encoder_counts()
+    assert left > right > 100  # the left wheel turned faster
+    want = counts(left, right)  # type: ignore[operator]
+    got = wired.encoder_counts()
+    # a wheel turning backwards counts floor(-x) = -floor(x) - 1 where the other counts floor(x)
+    assert all(abs(g - w) <= 1 for g, w in zip(got, want, strict=True)), (got, want)
+
+
+def test_wiring_from_a_robot_file_and_an_override() -> None:
+    from fuzzydrive_sim.robotfile import RobotFileError, parse_override, validate
+
+    p = validate({"wiring": {"motor_left_reversed": True}})
+    assert p.wiring.motor_left_reversed and not p.wiring.motors_swapped
+    section, key, value = parse_override("wiring.encoder_right_dead=true")
+    assert validate({section: {key: value}}).wiring.encoder_right_dead
+    with pytest.raises(RobotFileError, match="wiring.motors_swapped"):
+        validate({"wiring": {"motors_swapped": 1}})
