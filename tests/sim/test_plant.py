@@ -189,15 +189,15 @@ def test_same_seed_same_trajectory() -> None:
 @pytest.mark.parametrize(
     ("fault", "counts"),
     [
-        ({}, lambda l, r: (l, r)),  # the correctly wired robot
-        ({"motors_swapped": True}, lambda l, r: (r, l)),
-        ({"motor_left_reversed": True}, lambda l, r: (-l, r)),
-        ({"motor_right_reversed": True}, lambda l, r: (l, -r)),
-        ({"encoders_swapped": True}, lambda l, r: (r, l)),
-        ({"encoder_left_reversed": True}, lambda l, r: (-l, r)),
-        ({"encoder_right_reversed": True}, lambda l, r: (l, -r)),
-        ({"encoder_left_dead": True}, lambda l, r: (0, r)),
-        ({"encoder_right_dead": True}, lambda l, r: (l, 0)),
+        ({}, lambda lt, rt: (lt, rt)),  # the correctly wired robot
+        ({"motors_swapped": True}, lambda lt, rt: (rt, lt)),
+        ({"motor_left_reversed": True}, lambda lt, rt: (-lt, rt)),
+        ({"motor_right_reversed": True}, lambda lt, rt: (lt, -rt)),
+        ({"encoders_swapped": True}, lambda lt, rt: (rt, lt)),
+        ({"encoder_left_reversed": True}, lambda lt, rt: (-lt, rt)),
+        ({"encoder_right_reversed": True}, lambda lt, rt: (lt, -rt)),
+        ({"encoder_left_dead": True}, lambda lt, rt: (0, rt)),
+        ({"encoder_right_dead": True}, lambda lt, rt: (lt, 0)),
     ],
     ids=lambda v: next(iter(v), "correct") if isinstance(v, dict) else "",
 )
@@ -224,5 +224,5 @@ def test_wiring_from_a_robot_file_and_an_override() -> None:
     assert p.wiring.motor_left_reversed and not p.wiring.motors_swapped
     section, key, value = parse_override("wiring.encoder_right_dead=true")
     assert validate({section: {key: value}}).wiring.encoder_right_dead
-    with pytest.raises(RobotFileError, match="wiring.motors_swapped"):
+    with pytest.raises(RobotFileError, match=r"wiring\.motors_swapped"):
         validate({"wiring": {"motors_swapped": 1}})
