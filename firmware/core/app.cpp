@@ -13,30 +13,14 @@ namespace {
 
 using params::ParamId;
 
-// The compiler may assume cond (no side effects) from here on: GCC and Clang drop the checks it
-// makes no-ops; other compilers ignore it.
-#if defined(__GNUC__)
-#define FD_ASSUME(cond)               \
-    do {                              \
-        if (!(cond)) {                \
-            __builtin_unreachable();  \
-        }                             \
-    } while (0)
-#else
-#define FD_ASSUME(cond) ((void)0)
-#endif
-
 // A parameter's value by id, the table index resolved at compile time (params::index_of is
 // constexpr): a direct load instead of a lookup call per use. The value is within its table
-// range (params_set and params_load store no other, params_defaults the defaults), and the
-// compiler is told so: the checks and clamps that range makes no-ops fold away (-92 B on the
-// AVR: odometry_config's geometry checks, the mode and supply clamps, ...).
+// range (params_set and params_load store no other, params_defaults the defaults).
 template <ParamId kId>
 int32_t P(const App* a) {
     constexpr int16_t kIndex = params::index_of((uint8_t)kId);
     static_assert(kIndex >= 0, "unknown parameter id");
     const int32_t v = a->params.values[kIndex];
-    FD_ASSUME(v >= params::kTable[kIndex].min && v <= params::kTable[kIndex].max);
     return v;
 }
 
@@ -47,45 +31,6 @@ int32_t P(const App* a) {
 // the plain form does on both targets.
 int32_t q10_to_mm(int32_t v) { return fx_asr(v + 512, 10); }
 // sat16(q10_to_mm(v)): (v + 512) >> 10 fits 16 bits iff (v + 512) >> 16 is in [-512, 512).
-#if defined(__AVR__)
-// On the AVR a register-only leaf (the C form shifted all four bytes, and moved them first: ~8
-// cycles a call more, six calls a tick): + 512 at byte 1, the tests on the high word, then the
-// result = bits 10..25 from bytes 1..3 shifted right by 2. avr-gcc ABI: v in r25:r22, result
-// r25:r24; only call-clobbered registers. tests/firmware/test_telemetry_avr.py checks it in
-// simavr against the plain form.
-__attribute__((naked, noinline)) int16_t q10_to_mm16(int32_t v) {
-    (void)v;
-    __asm__ volatile(
-        "subi r23, 0xFE\n\t"  // x = v + 512 = 0x200 (mod 2^32)
-        "sbci r24, 0xFF\n\t"
-        "sbci r25, 0xFF\n\t"
-        "cp   r24, r1\n\t"    // h = r25:r24 < -512 = 0xFE00: -32768
-        "ldi  r18, 0xFE\n\t"
-        "cpc  r25, r18\n\t"
-        "brlt 1f\n\t"
-        "cp   r24, r1\n\t"    // h >= 512 = 0x0200: 32767
-        "ldi  r18, 0x02\n\t"
-        "cpc  r25, r18\n\t"
-        "brge 2f\n\t"
-        "asr  r25\n\t"        // bits 10..25: (r25 r24 r23) >> 2, the low two bytes
-        "ror  r24\n\t"
-        "ror  r23\n\t"
-        "asr  r25\n\t"
-        "ror  r24\n\t"
-        "ror  r23\n\t"
-        "mov  r25, r24\n\t"
-        "mov  r24, r23\n\t"
-        "ret\n"
-        "1:\n\t"
-        "ldi  r24, 0x00\n\t"
-        "ldi  r25, 0x80\n\t"
-        "ret\n"
-        "2:\n\t"
-        "ldi  r24, 0xFF\n\t"
-        "ldi  r25, 0x7F\n\t"
-        "ret\n\t");
-}
-#else
 int16_t q10_to_mm16(int32_t v) {
     const int32_t x = (int32_t)((uint32_t)v + 512U);
     const int16_t h = (int16_t)(x >> 16);
@@ -93,68 +38,8 @@ int16_t q10_to_mm16(int32_t v) {
     if (h >= 512) return 32767;
     return (int16_t)fx_asr(x, 10);
 }
-#endif
 // clamp((k * 1000 + 2048) >> 12, 0, 65535): x >> 12 > 65535 iff x >= 2^28; else the result
 // is bits 12..27 of x, assembled from nibbles (swap/andi on the AVR, no 32-bit shift).
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-// On the AVR a register-only leaf (the C form paid a libgcc 32 x 16 product, ~85 cycles a
-// call): x's bytes 1..3 from seven 8 x 8 products (k 1000 mod 2^32; byte 0 is the low byte of
-// k0 1000's low product alone, so only that product's high byte is kept), + 2048 at byte 1, then
-// the C form's tests and nibbles. avr-gcc ABI: k in r25:r22, result r25:r24; only
-// call-clobbered registers, r1 zero on return. tests/firmware/test_telemetry_avr.py checks it
-// in simavr against the plain form.
-__attribute__((naked, noinline)) uint16_t q12_to_milli(int32_t k) {
-    (void)k;
-    __asm__ volatile(
-        "clr  r27\n\t"       // zero
-        "ldi  r20, 0xE8\n\t" // 1000 = 0x03E8 (M1 M0)
-        "ldi  r21, 0x03\n\t"
-        "mul  r22, r20\n\t"  // k0 M0 @0: its high byte is X1 (r18)
-        "mov  r18, r1\n\t"
-        "mul  r23, r21\n\t"  // k1 M1 @2 -> X3 X2 = r31 r30
-        "movw r30, r0\n\t"
-        "mul  r22, r21\n\t"  // k0 M1 @1
-        "add  r18, r0\n\t"
-        "adc  r30, r1\n\t"
-        "adc  r31, r27\n\t"
-        "mul  r23, r20\n\t"  // k1 M0 @1
-        "add  r18, r0\n\t"
-        "adc  r30, r1\n\t"
-        "adc  r31, r27\n\t"
-        "mul  r24, r20\n\t"  // k2 M0 @2
-        "add  r30, r0\n\t"
-        "adc  r31, r1\n\t"
-        "mul  r24, r21\n\t"  // k2 M1 @3
-        "add  r31, r0\n\t"
-        "mul  r25, r20\n\t"  // k3 M0 @3
-        "add  r31, r0\n\t"
-        "clr  r1\n\t"
-        "subi r18, 0xF8\n\t" // + 2048 = 0x08 at X1
-        "sbci r30, 0xFF\n\t"
-        "sbci r31, 0xFF\n\t"
-        "ldi  r24, 0\n\t"    // x < 0 (b3 bit 7): 0
-        "ldi  r25, 0\n\t"
-        "sbrc r31, 7\n\t"
-        "ret\n\t"
-        "ser  r24\n\t"       // b3 >= 16: 65535
-        "ser  r25\n\t"
-        "cpi  r31, 16\n\t"
-        "brlo 1f\n\t"
-        "ret\n"
-        "1:\n\t"
-        "swap r18\n\t"       // lo = (b2 << 4) | (b1 >> 4), hi = (b3 << 4) | (b2 >> 4)
-        "andi r18, 0x0F\n\t"
-        "swap r30\n\t"
-        "mov  r24, r30\n\t"
-        "andi r24, 0xF0\n\t"
-        "or   r24, r18\n\t"
-        "andi r30, 0x0F\n\t"
-        "swap r31\n\t"       // b3 < 16: its high nibble is 0
-        "mov  r25, r31\n\t"
-        "or   r25, r30\n\t"
-        "ret\n\t");
-}
-#else
 uint16_t q12_to_milli(int32_t k) {
     const uint32_t x = (uint32_t)fx_mul32x16u(k, 1000) + 2048U;
     const uint8_t b3 = (uint8_t)(x >> 24);
@@ -168,7 +53,6 @@ uint16_t q12_to_milli(int32_t k) {
     const uint8_t hi = (uint8_t)((uint8_t)(b3 << 4) | (s2 & 0x0FU));
     return (uint16_t)((uint16_t)hi << 8 | lo);
 }
-#endif
 // clamp((f * 1000 + 4096) >> 13, 0, 65535) for a Q13 int16: 0 for f <= 0, else
 // (8000 f + 32768) >> 16 (< 2^28, no clamp: 16 x 16 product, the high word). Out of line with
 // the product inline (three inlined copies each called libgcc's __usmulhisi3).
@@ -182,34 +66,7 @@ __attribute__((noinline)) uint16_t q13_to_milli(int16_t f) {
 // 2^14 at byte 1, then bits 15..30 (bytes 1..3 shifted left by 1, taking bytes 2, 3).
 // tests/firmware/test_telemetry_avr.py checks it in simavr for every int16.
 inline int16_t duty_q15_to_255(int16_t d) {
-#if defined(__AVR__)
-    uint16_t r;
-    uint8_t x1;
-    uint8_t sg;
-    __asm__(
-        "mov  %[sg], %B[d]\n\t"  // S = 0 or 0xFF
-        "lsl  %[sg]\n\t"
-        "sbc  %[sg], %[sg]\n\t"
-        "clr  %A[r]\n\t"         // X0 = 0 - dL: only its borrow
-        "sub  %A[r], %A[d]\n\t"
-        "mov  %[x1], %A[d]\n\t"  // X1 = dL - dH
-        "sbc  %[x1], %B[d]\n\t"
-        "mov  %A[r], %B[d]\n\t"  // X2 = dH - S
-        "sbc  %A[r], %[sg]\n\t"
-        "mov  %B[r], %[sg]\n\t"  // X3 = S - S
-        "sbc  %B[r], %[sg]\n\t"
-        "subi %[x1], 0xC0\n\t"   // + 2^14 = 0x40 at X1
-        "sbci %A[r], 0xFF\n\t"
-        "sbci %B[r], 0xFF\n\t"
-        "lsl  %[x1]\n\t"         // bits 15..30
-        "rol  %A[r]\n\t"
-        "rol  %B[r]"
-        : [r] "=&d"(r), [x1] "=&d"(x1), [sg] "=&r"(sg)
-        : [d] "r"(d));
-    return (int16_t)r;
-#else
     return (int16_t)fx_asr(fx_mul16(d, 255) + 16384, 15);
-#endif
 }
 // The link's 32-bit counters into TELEMETRY's u8 and STATUS's u16 fields, saturating (a plain
 // conversion would wrap: 65,536 errors would read 0).
@@ -376,7 +233,6 @@ __attribute__((noinline)) void send_telemetry(App* a) {
 static_assert((uint8_t)proto::NackCode::kOutOfRange != 0 && (uint8_t)proto::NackCode::kBadEnum != 0,
               "NackCodes are nonzero");
 __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTrajectory& m) {
-    FD_OPAQUE(a);  // field access through the pointer (ldd/std), not lds/sts: -48 B on the AVR
     constexpr uint8_t kOutOfRange = (uint8_t)proto::NackCode::kOutOfRange;
     if (m.speed_mm_s < -2000 || m.speed_mm_s > 2000 || m.direction < -1 || m.direction > 1 ||
         m.offset_heading_mrad < -3142 || m.offset_heading_mrad > 3142) {
@@ -853,7 +709,6 @@ __attribute__((noinline)) int32_t rpm_factor(int32_t diam, int32_t corr) {
 
 uint8_t app_apply_params(App* a) {
     // Field access through a pointer (ldd/std) instead of absolute lds/sts: -380 B on the AVR.
-    FD_OPAQUE(a);
     const int32_t diam = P<ParamId::kWheelDiameter>(a);
     const int32_t base = P<ParamId::kWheelbase>(a);
     const int32_t cl = P<ParamId::kWheelCorrLeft>(a) - 1000000;

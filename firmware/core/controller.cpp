@@ -22,107 +22,6 @@ inline int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
 // its final clamp to [-32768, 32768], which cannot bind: k = floor(2^30 / max) (both set by
 // controller_configure, max in [1, 2^30)), so |c k| <= 2^30 and (c k + 2^14) >> 15 is in
 // [-32768, 32768].
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-// On the AVR a register-only leaf (the C form saved ten registers around a libgcc 32 x 16
-// product, ~155 cycles a call): the clamp to +-max as pid_step's (A > max: max; A < 0 and
-// A + max < 0: A - (A + max) = -max), then the product of fx_norm_q15i (max < 2^15: k times c
-// as a signed 16-bit value, else c times k as an unsigned 16-bit one): the low 32 bits of A B
-// from seven 8 x 8 products of A's bytes and B's unsigned bytes (byte 0 is the low byte of a0 b0
-// alone, so only its high byte is kept), less 2^16 A for a negative signed B; exact, as the
-// product fits 31 bits. Then + 2^14 and >> 15 (bytes 1..3 shifted left by 1, the sign from the
-// carry). avr-gcc ABI: x in r25:r22, mk in r21:r20, result r25:r22; only call-clobbered
-// registers (T used), r1 zero on return. tests/firmware/test_controller_avr.py checks it in
-// simavr against fx_norm_q15.
-__attribute__((naked, noinline)) int32_t norm_q15(int32_t x, const int32_t* mk) {
-    (void)x;
-    (void)mk;
-    __asm__ volatile(
-        "movw r30, r20\n\t"  // Z = mk
-        "ld   r18, Z\n\t"    // B = max
-        "ldd  r19, Z+1\n\t"
-        "ldd  r20, Z+2\n\t"
-        "ldd  r21, Z+3\n\t"
-        "clt\n\t"            // T = max < 2^15 (max >= 1: bytes 3..1 below 0x000080)
-        "cpi  r19, 0x80\n\t"
-        "cpc  r20, r1\n\t"
-        "cpc  r21, r1\n\t"
-        "brcc 1f\n\t"
-        "set\n"
-        "1:\n\t"
-        "sbrc r25, 7\n\t"    // c = clamp(x, -max, max) in r25:r22
-        "rjmp 2f\n\t"
-        "cp   r18, r22\n\t"
-        "cpc  r19, r23\n\t"
-        "cpc  r20, r24\n\t"
-        "cpc  r21, r25\n\t"
-        "brge 3f\n\t"        // x <= max
-        "movw r22, r18\n\t"
-        "movw r24, r20\n\t"
-        "rjmp 3f\n"
-        "2:\n\t"
-        "add  r18, r22\n\t"  // x < 0: x + max (no overflow)
-        "adc  r19, r23\n\t"
-        "adc  r20, r24\n\t"
-        "adc  r21, r25\n\t"
-        "brpl 3f\n\t"        // x >= -max
-        "sub  r22, r18\n\t"  // x - (x + max) = -max
-        "sbc  r23, r19\n\t"
-        "sbc  r24, r20\n\t"
-        "sbc  r25, r21\n"
-        "3:\n\t"
-        "brts 4f\n\t"
-        "movw r18, r22\n\t"  // max >= 2^15: A = c, B = k (<= 2^15, unsigned)
-        "movw r20, r24\n\t"
-        "ldd  r26, Z+4\n\t"
-        "ldd  r27, Z+5\n\t"
-        "rjmp 5f\n"
-        "4:\n\t"
-        "movw r26, r22\n\t"  // max < 2^15: A = k, B = c (|c| < 2^15, signed)
-        "ldd  r18, Z+4\n\t"
-        "ldd  r19, Z+5\n\t"
-        "ldd  r20, Z+6\n\t"
-        "ldd  r21, Z+7\n"
-        "5:\n\t"
-        "clr  r23\n\t"       // zero
-        "mul  r18, r26\n\t"  // a0 b0 @0: its high byte is P1 (r22)
-        "mov  r22, r1\n\t"
-        "mul  r20, r26\n\t"  // a2 b0 @2 -> P3 P2 = r25 r24
-        "movw r24, r0\n\t"
-        "mul  r19, r26\n\t"  // a1 b0 @1
-        "add  r22, r0\n\t"
-        "adc  r24, r1\n\t"
-        "adc  r25, r23\n\t"
-        "mul  r18, r27\n\t"  // a0 b1 @1
-        "add  r22, r0\n\t"
-        "adc  r24, r1\n\t"
-        "adc  r25, r23\n\t"
-        "mul  r21, r26\n\t"  // a3 b0 @3 (low byte)
-        "add  r25, r0\n\t"
-        "mul  r19, r27\n\t"  // a1 b1 @2
-        "add  r24, r0\n\t"
-        "adc  r25, r1\n\t"
-        "mul  r20, r27\n\t"  // a2 b1 @3 (low byte)
-        "add  r25, r0\n\t"
-        "clr  r1\n\t"
-        "brtc 6f\n\t"
-        "sbrs r27, 7\n\t"
-        "rjmp 6f\n\t"
-        "sub  r24, r18\n\t"  // signed B < 0: - 2^16 A
-        "sbc  r25, r19\n"
-        "6:\n\t"
-        "subi r22, 0xC0\n\t" // + 2^14 = 0x40 at P1
-        "sbci r24, 0xFF\n\t"
-        "sbci r25, 0xFF\n\t"
-        "lsl  r22\n\t"       // >> 15: C:P3:P2 = bits 31..15
-        "rol  r24\n\t"
-        "rol  r25\n\t"
-        "mov  r22, r24\n\t"
-        "mov  r23, r25\n\t"
-        "sbc  r24, r24\n\t"  // the sign (bit 31)
-        "mov  r25, r24\n\t"
-        "ret\n\t");
-}
-#else
 __attribute__((noinline)) int32_t norm_q15(int32_t x, const int32_t* mk) {
     const int32_t max = mk[0];
     const int32_t k = mk[1];
@@ -131,7 +30,6 @@ __attribute__((noinline)) int32_t norm_q15(int32_t x, const int32_t* mk) {
     const int32_t ck = max < 32768 ? fx_mul32x16(k, (int16_t)c) : fx_mul32x16u(c, (uint16_t)k);
     return fx_asr(ck + INT32_C(16384), 15);
 }
-#endif
 
 int32_t rate_limit(int32_t prev, int32_t next, int32_t step) {
     if (next > prev + step) {
@@ -226,9 +124,7 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         // clamp(floor(ex / 64), +-16000) = floor(clamp(ex, +-1024000) / 64) (1024000 = 16000 2^6),
         // and for |x| < 2^20 floor(x / 64) = (4 x) >> 8: two 1-bit steps and a byte move, not six
         uint32_t u = (uint32_t)fx_clampi(s->err.ex_mm_q10, -1024000, 1024000);
-        FD_OPAQUE(u);
         u <<= 1;
-        FD_OPAQUE(u);
         u <<= 1;
         const int32_t ex_q4 = (int32_t)u >> 8;
         // |ex_q4| <= 16000 and k_x in [0, 65535] (app_apply_params' clamp): a 16 x 16 product,

@@ -15,21 +15,6 @@ namespace fd {
 static_assert((-3 >> 1) == -2, "arithmetic right shift of negative integers required");
 static_assert(sizeof(int32_t) == 4 && sizeof(int16_t) == 2, "fixed-width integers");
 
-// ---- Cheap constant shifts on the AVR --------------------------------------------------------
-// avr-gcc compiles a 32-bit shift by a constant that is not a multiple of 8 as a loop of 1-bit
-// steps (7 cycles per bit: >> 15 is ~110 cycles). fx_asr / fx_lsr give the same result (floor
-// shift) from byte moves plus at most 4 single-bit steps; FD_OPAQUE stops gcc from folding the
-// steps back into one looping shift. On other targets (and in the host build) they are plain
-// shifts; tests/core builds the byte-move variant on the host too (FD_FORCE_BYTE_SHIFTS) and
-// checks it against the plain shift.
-#if defined(__AVR__) || defined(FD_FORCE_BYTE_SHIFTS)
-#define FD_BYTE_SHIFTS 1
-#define FD_OPAQUE(v) __asm__("" : "+r"(v))
-#else
-#define FD_BYTE_SHIFTS 0
-#define FD_OPAQUE(v) ((void)0)
-#endif
-
 // floor(x / 2^n), n a compile-time constant in [0, 31] (always inlined; the branches fold).
 // n = q + r (q a multiple of 8, r < 8). For q in {8, 16} and r >= 5: (x >> q) << (8 - r) >> 8,
 // i.e. byte moves, 8 - r <= 3 single-bit left steps and byte moves again (floor(floor(x / 2^q)
@@ -37,52 +22,12 @@ static_assert(sizeof(int32_t) == 4 && sizeof(int16_t) == 2, "fixed-width integer
 // former form or-ed in the dropped byte shifted right by r, which avr-gcc 5.4 compiled as a
 // 16-bit loop of r steps (~5 cycles a step). Otherwise byte moves and r single-bit steps.
 __attribute__((always_inline)) static inline int32_t fx_asr(int32_t x, uint8_t n) {
-#if FD_BYTE_SHIFTS
-    const uint8_t r = n & 7U;
-    const uint8_t q = (uint8_t)(n & 24U);
-    if (r >= 5U && (q == 8U || q == 16U)) {
-        uint32_t u = (uint32_t)(x >> q);
-        for (uint8_t i = r; i < 8U; ++i) {
-            FD_OPAQUE(u);
-            u <<= 1;
-        }
-        FD_OPAQUE(u);
-        return (int32_t)u >> 8;
-    }
-    int32_t y = x >> q;
-    for (uint8_t i = 0; i < r; ++i) {
-        FD_OPAQUE(y);
-        y >>= 1;
-    }
-    return y;
-#else
     return x >> n;
-#endif
 }
 
 // Logical shift of an unsigned value, same technique (x >> q < 2^24 for q >= 8).
 __attribute__((always_inline)) static inline uint32_t fx_lsr(uint32_t x, uint8_t n) {
-#if FD_BYTE_SHIFTS
-    const uint8_t r = n & 7U;
-    const uint8_t q = (uint8_t)(n & 24U);
-    if (r >= 5U && (q == 8U || q == 16U)) {
-        uint32_t u = x >> q;
-        for (uint8_t i = r; i < 8U; ++i) {
-            FD_OPAQUE(u);
-            u <<= 1;
-        }
-        FD_OPAQUE(u);
-        return u >> 8;
-    }
-    uint32_t y = x >> q;
-    for (uint8_t i = 0; i < r; ++i) {
-        FD_OPAQUE(y);
-        y >>= 1;
-    }
-    return y;
-#else
     return x >> n;
-#endif
 }
 
 // 16 x 16 -> 32 products. avr-gcc 5.4 often widens these to a 32 x 32 __mulsi3 call (~60
@@ -90,89 +35,17 @@ __attribute__((always_inline)) static inline uint32_t fx_lsr(uint32_t x, uint8_t
 // Atmel's AVR201 (~20 cycles). Elsewhere plain C; the results are identical by construction
 // (exact products, no overflow possible).
 __attribute__((always_inline)) static inline int32_t fx_mul16(int16_t a, int16_t b) {  // signed x signed
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-    int32_t r;
-    uint8_t z;
-    __asm__(
-        "clr  %[z]\n\t"
-        "muls %B[a], %B[b]\n\t"
-        "movw %C[r], r0\n\t"
-        "mul  %A[a], %A[b]\n\t"
-        "movw %A[r], r0\n\t"
-        "mulsu %B[a], %A[b]\n\t"
-        "sbc  %D[r], %[z]\n\t"
-        "add  %B[r], r0\n\t"
-        "adc  %C[r], r1\n\t"
-        "adc  %D[r], %[z]\n\t"
-        "mulsu %B[b], %A[a]\n\t"
-        "sbc  %D[r], %[z]\n\t"
-        "add  %B[r], r0\n\t"
-        "adc  %C[r], r1\n\t"
-        "adc  %D[r], %[z]\n\t"
-        "clr  __zero_reg__"
-        : [r] "=&r"(r), [z] "=&r"(z)
-        : [a] "a"(a), [b] "a"(b));
-    return r;
-#else
     return (int32_t)a * (int32_t)b;
-#endif
 }
 
 __attribute__((always_inline)) static inline int32_t fx_mulsu16(int16_t a, uint16_t b) {  // signed x unsigned
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-    int32_t r;
-    uint8_t z;
-    __asm__(
-        "clr  %[z]\n\t"
-        "mulsu %B[a], %B[b]\n\t"
-        "movw %C[r], r0\n\t"
-        "mul  %A[a], %A[b]\n\t"
-        "movw %A[r], r0\n\t"
-        "mulsu %B[a], %A[b]\n\t"
-        "sbc  %D[r], %[z]\n\t"
-        "add  %B[r], r0\n\t"
-        "adc  %C[r], r1\n\t"
-        "adc  %D[r], %[z]\n\t"
-        "mul  %B[b], %A[a]\n\t"
-        "add  %B[r], r0\n\t"
-        "adc  %C[r], r1\n\t"
-        "adc  %D[r], %[z]\n\t"
-        "clr  __zero_reg__"
-        : [r] "=&r"(r), [z] "=&r"(z)
-        : [a] "a"(a), [b] "a"(b));
-    return r;
-#else
     return (int32_t)a * (int32_t)b;
-#endif
 }
 
 // unsigned 16 x 16 -> 32 (exact): the four hardware multiplies inline (avr-gcc calls
 // __umulhisi3 for these once an operand has been 32 bits wide).
 __attribute__((always_inline)) static inline uint32_t fx_mulu16(uint16_t a, uint16_t b) {
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-    uint32_t r;
-    uint8_t z;
-    __asm__(
-        "clr  %[z]\n\t"
-        "mul  %B[a], %B[b]\n\t"
-        "movw %C[r], r0\n\t"
-        "mul  %A[a], %A[b]\n\t"
-        "movw %A[r], r0\n\t"
-        "mul  %B[a], %A[b]\n\t"
-        "add  %B[r], r0\n\t"
-        "adc  %C[r], r1\n\t"
-        "adc  %D[r], %[z]\n\t"
-        "mul  %B[b], %A[a]\n\t"
-        "add  %B[r], r0\n\t"
-        "adc  %C[r], r1\n\t"
-        "adc  %D[r], %[z]\n\t"
-        "clr  __zero_reg__"
-        : [r] "=&r"(r), [z] "=&r"(z)
-        : [a] "r"(a), [b] "r"(b));
-    return r;
-#else
     return (uint32_t)a * (uint32_t)b;
-#endif
 }
 
 // 32 x 8 products: the low 32 bits of a * b for an 8-bit signed b, as the 32 x 32 product gives
@@ -180,68 +53,13 @@ __attribute__((always_inline)) static inline uint32_t fx_mulu16(uint16_t a, uint
 // the product mod 2^32 of a and -|b| is the negated product mod 2^32). ~20 cycles inline
 // against ~50 for a __mulshisi3 call.
 __attribute__((always_inline)) static inline int32_t fx_mul32x8(int32_t a, int8_t b) {
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-    int32_t r;
-    uint8_t m;
-    uint8_t z;
-    __asm__(
-        "mov  %[m], %[b]\n\t"
-        "sbrc %[b], 7\n\t"
-        "neg  %[m]\n\t"      // |b| (0x80 -> 128 unsigned)
-        "clr  %[z]\n\t"
-        "mul  %A[a], %[m]\n\t"
-        "movw %A[r], r0\n\t"
-        "mul  %C[a], %[m]\n\t"
-        "movw %C[r], r0\n\t"
-        "mul  %B[a], %[m]\n\t"
-        "add  %B[r], r0\n\t"
-        "adc  %C[r], r1\n\t"
-        "adc  %D[r], %[z]\n\t"
-        "mul  %D[a], %[m]\n\t"
-        "add  %D[r], r0\n\t"
-        "clr  __zero_reg__\n\t"
-        "sbrs %[b], 7\n\t"
-        "rjmp 1f\n\t"
-        "com  %D[r]\n\t"
-        "com  %C[r]\n\t"
-        "com  %B[r]\n\t"
-        "neg  %A[r]\n\t"
-        "sbci %B[r], 0xFF\n\t"
-        "sbci %C[r], 0xFF\n\t"
-        "sbci %D[r], 0xFF\n\t"
-        "1:"
-        : [r] "=&d"(r), [m] "=&r"(m), [z] "=&r"(z)
-        : [a] "r"(a), [b] "r"(b));
-    return r;
-#else
     return (int32_t)((uint32_t)a * (uint32_t)(int32_t)b);
-#endif
 }
 
 // The low 32 bits of a * b for an unsigned 8-bit b (four hardware multiplies, no sign step:
 // ~16 cycles inline against ~45 for a __muluhisi3 call with its argument moves).
 __attribute__((always_inline)) static inline uint32_t fx_mul32x8u(uint32_t a, uint8_t b) {
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-    uint32_t r;
-    __asm__(
-        "mul  %A[a], %[b]\n\t"
-        "movw %A[r], r0\n\t"
-        "mul  %C[a], %[b]\n\t"
-        "movw %C[r], r0\n\t"
-        "mul  %B[a], %[b]\n\t"
-        "add  %B[r], r0\n\t"
-        "adc  %C[r], r1\n\t"
-        "clr  __zero_reg__\n\t"
-        "adc  %D[r], __zero_reg__\n\t"
-        "mul  %D[a], %[b]\n\t"
-        "add  %D[r], r0\n\t"
-        "clr  __zero_reg__"
-        : [r] "=&r"(r)
-        : [a] "r"(a), [b] "r"(b));
-    return r;
-#else
     return a * (uint32_t)b;
-#endif
 }
 
 // 32 x 16 products: the low 32 bits of a * b, for a 16-bit b (the call site says why it fits).
@@ -250,26 +68,10 @@ __attribute__((always_inline)) static inline uint32_t fx_mul32x8u(uint32_t a, ui
 // __muluhisi3, ~40 cycles; R25:R22 = R27:R26 * R21:R18, clobber r0 only, r1 cleared), the
 // routines gcc uses when it sees the 16-bit operand. Same product, so the same bits.
 __attribute__((always_inline)) static inline int32_t fx_mul32x16(int32_t a, int16_t b) {
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-    register int32_t r __asm__("r22");
-    register int32_t ra __asm__("r18") = a;
-    register int16_t rb __asm__("r26") = b;
-    __asm__("call __mulshisi3" : "=r"(r) : "r"(ra), "r"(rb) : "r0");
-    return r;
-#else
     return a * (int32_t)b;
-#endif
 }
 __attribute__((always_inline)) static inline int32_t fx_mul32x16u(int32_t a, uint16_t b) {
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-    register int32_t r __asm__("r22");
-    register int32_t ra __asm__("r18") = a;
-    register uint16_t rb __asm__("r26") = b;
-    __asm__("call __muluhisi3" : "=r"(r) : "r"(ra), "r"(rb) : "r0");
-    return r;
-#else
     return a * (int32_t)b;
-#endif
 }
 
 // The helpers are out of line (fixed.cpp): on the AVR every inlined 32-bit clamp costs ~30 bytes

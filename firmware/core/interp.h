@@ -87,51 +87,8 @@ __attribute__((always_inline)) static inline InterpAxis interp_axis_signed_q15(i
 // product's lowest byte never reaches bit 15 (no other partial product adds to it), so it is not
 // kept.
 __attribute__((always_inline)) static inline int16_t interp_lerp16(int16_t a, int16_t b, uint16_t f) {
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-    uint16_t d;
-    uint16_t r;
-    uint8_t p1;
-    __asm__(
-        "movw %A[d], %A[b]\n\t"
-        "sub  %A[d], %A[a]\n\t"
-        "sbc  %B[d], %B[a]\n\t"
-        "clt\n\t"
-        "brge 1f\n\t"
-        "set\n"  // T: b - a < 0
-        "1:\n\t"
-        "mul  %A[d], %A[f]\n\t"
-        "mov  %[p1], r1\n\t"
-        "mul  %B[d], %B[f]\n\t"
-        "movw %A[r], r0\n\t"
-        "mul  %A[d], %B[f]\n\t"
-        "add  %[p1], r0\n\t"
-        "adc  %A[r], r1\n\t"
-        "clr  __zero_reg__\n\t"
-        "adc  %B[r], __zero_reg__\n\t"
-        "mul  %B[d], %A[f]\n\t"
-        "add  %[p1], r0\n\t"
-        "adc  %A[r], r1\n\t"
-        "clr  __zero_reg__\n\t"
-        "adc  %B[r], __zero_reg__\n\t"
-        "brtc 2f\n\t"
-        "sub  %A[r], %A[f]\n\t"
-        "sbc  %B[r], %B[f]\n"
-        "2:\n\t"
-        "subi %[p1], 0xC0\n\t"  // + 2^14
-        "sbci %A[r], 0xFF\n\t"
-        "sbci %B[r], 0xFF\n\t"
-        "lsl  %[p1]\n\t"  // bits 15..30
-        "rol  %A[r]\n\t"
-        "rol  %B[r]\n\t"
-        "add  %A[r], %A[a]\n\t"
-        "adc  %B[r], %B[a]"
-        : [r] "=&d"(r), [d] "=&r"(d), [p1] "=&d"(p1)
-        : [a] "r"(a), [b] "r"(b), [f] "r"(f));
-    return (int16_t)r;
-#else
     const int32_t p = ((int32_t)b - (int32_t)a) * (int32_t)f;
     return (int16_t)(uint16_t)((uint32_t)a + ((uint32_t)(p + 16384) >> 15));
-#endif
 }
 
 __attribute__((always_inline)) static inline int32_t interp_lerp(int32_t a, int32_t b, uint16_t f) {

@@ -180,38 +180,8 @@ __attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload
     return false;
   }
   uint16_t crc = proto::crc_seed(msg_id, fingerprint_);
-#if defined(__AVR__) && defined(__OPTIMIZE__)
-  {  // crc16_step of msg_id, then seq, as in the payload loop below (the second with the CRC's
-     // bytes in swapped registers, so they end in place): 22 cycles instead of ~56.
-    uint8_t lo = static_cast<uint8_t>(crc);
-    uint8_t hi = static_cast<uint8_t>(crc >> 8);
-    __asm__(
-        "eor  %[hi], %[id]\n\t"
-        "mul  %[hi], %[k16]\n\t"
-        "eor  %[hi], r1\n\t"
-        "mul  %[hi], %[k16]\n\t"
-        "eor  %[lo], r0\n\t"
-        "mul  %[hi], %[k32]\n\t"
-        "eor  %[lo], r1\n\t"
-        "eor  %[hi], r0\n\t"
-        "eor  %[lo], %[seq]\n\t"
-        "mul  %[lo], %[k16]\n\t"
-        "eor  %[lo], r1\n\t"
-        "mul  %[lo], %[k16]\n\t"
-        "eor  %[hi], r0\n\t"
-        "mul  %[lo], %[k32]\n\t"
-        "eor  %[hi], r1\n\t"
-        "eor  %[lo], r0\n\t"
-        "clr  r1\n\t"
-        : [lo] "+r"(lo), [hi] "+r"(hi)
-        : [id] "r"(msg_id), [seq] "r"(seq), [k16] "r"(uint8_t{16}), [k32] "r"(uint8_t{32})
-        : "r0");
-    crc = static_cast<uint16_t>(static_cast<uint16_t>(hi) << 8 | lo);
-  }
-#else
   crc = crc16_step(crc, msg_id);
   crc = crc16_step(crc, seq);
-#endif
   // COBS encode (frame < 254 bytes: no 0xFF blocks) into the ring; the code byte of each block
   // is written when the block ends. tx_head_ moves only once the frame is complete. The ring
   // position wraps by a compare (no division); the payload loop also folds the CRC in.
@@ -223,122 +193,11 @@ __attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload
   if (++pos == cap) pos = 0;
   cobs_put(buf, cap, &pos, &code_pos, &code, msg_id);
   cobs_put(buf, cap, &pos, &code_pos, &code, seq);
-#if defined(__AVR__) && defined(__OPTIMIZE__)  // (-O0 has too few free registers for it)
-  // The payload loop in assembly, ~19 cycles a byte (the C form below is ~48): the CRC step of
-  // crc16_step with the hardware multiplier (y * 16 gives y >> 4 and y << 4, x * 32 gives x >> 3
-  // and x << 5 in r1:r0), COBS on pointers. The code byte is not counted per byte: a block's
-  // code is X - Y at its end, Y = the block's first data byte (its code byte is at Y - 1, written
-  // by st -Y); `yv` is Y's low byte, less cap once X has wrapped past Y (so the low bytes'
-  // difference stays the block's length). The loop is unrolled twice with the
-  // CRC's two bytes swapping registers (no move per byte); it runs in at most two segments (to the
-  // ring's end, then from its start), so there is no wrap test per byte. Every frame the firmware
-  // sends is CRC-checked and COBS-decoded by the Python codec in the simavr tests, and
-  // tests/firmware/test_link_avr.py checks this path against the C form at every ring position.
-  if (len != 0) {
-    const uint16_t to_end = static_cast<uint16_t>(cap - pos);
-    uint8_t n = len;
-    uint8_t n2 = 0;
-    if (len > to_end) {
-      n = static_cast<uint8_t>(to_end);
-      n2 = static_cast<uint8_t>(len - to_end);
-    }
-    const uint8_t* src = payload;
-    uint8_t* p = buf + pos;
-    uint8_t* blk = buf + code_pos + 1;
-    uint8_t lo = static_cast<uint8_t>(crc);
-    uint8_t hi = static_cast<uint8_t>(crc >> 8);
-    // The open block's code byte is before the wrap already when the header bytes wrapped.
-    uint8_t yv = static_cast<uint8_t>(reinterpret_cast<uintptr_t>(blk));
-    if (pos < code_pos) yv = static_cast<uint8_t>(yv - static_cast<uint8_t>(cap));
-    uint8_t b;
-    uint8_t t;
-    __asm__ volatile(
-        "1:\n\t"  // A: lo, hi in their own registers
-        "ld   %[b], Z+\n\t"
-        "st   X+, %[b]\n\t"
-        "eor  %[hi], %[b]\n\t"    // y = hi ^ b
-        "mul  %[hi], %[k16]\n\t"
-        "eor  %[hi], r1\n\t"      // x = y ^ (y >> 4)
-        "mul  %[hi], %[k16]\n\t"
-        "eor  %[lo], r0\n\t"      // lo ^ (x << 4)
-        "mul  %[hi], %[k32]\n\t"
-        "eor  %[lo], r1\n\t"      // ^ (x >> 3): the new high byte
-        "eor  %[hi], r0\n\t"      // x ^ (x << 5): the new low byte
-        "tst  %[b]\n\t"
-        "breq 5f\n\t"
-        "2:\n\t"
-        "dec  %[n]\n\t"
-        "breq 7f\n\t"
-        "3:\n\t"  // B: the same with the registers swapped
-        "ld   %[b], Z+\n\t"
-        "st   X+, %[b]\n\t"
-        "eor  %[lo], %[b]\n\t"
-        "mul  %[lo], %[k16]\n\t"
-        "eor  %[lo], r1\n\t"
-        "mul  %[lo], %[k16]\n\t"
-        "eor  %[hi], r0\n\t"
-        "mul  %[lo], %[k32]\n\t"
-        "eor  %[hi], r1\n\t"
-        "eor  %[lo], r0\n\t"
-        "tst  %[b]\n\t"
-        "breq 6f\n\t"
-        "4:\n\t"
-        "dec  %[n]\n\t"
-        "brne 1b\n\t"
-        "10:\n\t"
-        "clt\n\t"  // the next byte is an A
-        "rjmp 8f\n\t"
-        "5:\n\t"  // a zero (A) ends the block: its code X - Y goes to Y - 1
-        "mov  %[t], r26\n\t"
-        "sub  %[t], %[yv]\n\t"
-        "st   -Y, %[t]\n\t"
-        "movw r28, r26\n\t"
-        "mov  %[yv], r26\n\t"
-        "dec  %[n]\n\t"  // the loop's count test, here to save a jump
-        "brne 3b\n\t"
-        "rjmp 7f\n\t"
-        "6:\n\t"  // the same for a zero in B
-        "mov  %[t], r26\n\t"
-        "sub  %[t], %[yv]\n\t"
-        "st   -Y, %[t]\n\t"
-        "movw r28, r26\n\t"
-        "mov  %[yv], r26\n\t"
-        "dec  %[n]\n\t"
-        "brne 1b\n\t"
-        "rjmp 10b\n\t"
-        "7:\n\t"
-        "set\n\t"  // the next byte is a B
-        "8:\n\t"  // end of a segment: wrap to the ring's start if bytes remain
-        "tst  %[n2]\n\t"
-        "breq 9f\n\t"
-        "movw r26, %[start]\n\t"
-        "sub  %[yv], %[caplo]\n\t"
-        "mov  %[n], %[n2]\n\t"
-        "clr  %[n2]\n\t"
-        "brts 3b\n\t"
-        "rjmp 1b\n\t"
-        "9:\n\t"
-        "clr  r1\n\t"
-        : [src] "+z"(src), [p] "+x"(p), [blk] "+y"(blk), [lo] "+r"(lo), [hi] "+r"(hi),
-          [n] "+r"(n), [n2] "+r"(n2), [yv] "+r"(yv), [b] "=&r"(b), [t] "=&r"(t)
-        : [start] "r"(buf), [caplo] "r"(static_cast<uint8_t>(cap)), [k16] "r"(uint8_t{16}),
-          [k32] "r"(uint8_t{32})
-        : "r0", "memory");
-    // len odd: the last step was an A, which leaves the high byte in `lo`.
-    crc = (len & 1u) ? static_cast<uint16_t>(static_cast<uint16_t>(lo) << 8 | hi)
-                     : static_cast<uint16_t>(static_cast<uint16_t>(hi) << 8 | lo);
-    pos = static_cast<uint16_t>(p - buf);
-    if (pos == cap) pos = 0;
-    code_pos = static_cast<uint16_t>(blk - 1 - buf);
-    code = static_cast<uint8_t>(static_cast<uint8_t>(reinterpret_cast<uintptr_t>(p)) - yv + 1u);
-  }
-#else
   for (uint8_t i = 0; i < len; ++i) {
     const uint8_t b = payload[i];
     crc = crc16_step(crc, b);
     cobs_put(buf, cap, &pos, &code_pos, &code, b);
   }
-#endif
   cobs_put(buf, cap, &pos, &code_pos, &code, static_cast<uint8_t>(crc & 0xFFu));
   cobs_put(buf, cap, &pos, &code_pos, &code, static_cast<uint8_t>(crc >> 8));
   buf[code_pos] = code;
@@ -347,7 +206,7 @@ __attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload
   tx_head_ = static_cast<uint8_t>(pos);
   // Publish the frame: every byte of it is in the ring before the count moves (a consumer in
   // another context reads only below tx_wr_).
-  __asm__ __volatile__("" ::: "memory");
+  __atomic_signal_fence(__ATOMIC_SEQ_CST);
   tx_wr_ = static_cast<uint8_t>(tx_wr_ + need);
   return true;
 }
@@ -357,22 +216,7 @@ __attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload
 // every frame through it.
 __attribute__((always_inline)) static inline uint8_t* copy_bytes(uint8_t* d, const uint8_t* s,
                                                                  uint16_t n) {
-#if defined(__AVR__) && defined(__OPTIMIZE__)
-  if (n != 0) {
-    uint8_t t;
-    __asm__ volatile(
-        "1:\n\t"
-        "ld   %[t], Z+\n\t"
-        "st   X+, %[t]\n\t"
-        "sbiw %[n], 1\n\t"
-        "brne 1b\n\t"
-        : [d] "+x"(d), [s] "+z"(s), [n] "+w"(n), [t] "=&r"(t)
-        :
-        : "memory");
-  }
-#else
   for (; n != 0; --n) *d++ = *s++;
-#endif
   return d;
 }
 
@@ -390,7 +234,7 @@ uint16_t Link::tx_pop(uint8_t* buf, uint16_t cap) {
   const uint16_t rest = static_cast<uint16_t>(n - first);
   copy_bytes(buf, tx_buf_ + tail, rest);
   tx_tail_ = static_cast<uint8_t>(tail + rest);
-  __asm__ __volatile__("" ::: "memory");  // the bytes are copied before the slots are freed
+  __atomic_signal_fence(__ATOMIC_SEQ_CST);  // the bytes are copied before the slots are freed
   tx_rd_ = static_cast<uint8_t>(rd + n);
   return n;
 }

@@ -21,42 +21,7 @@ namespace fd {
 // top half, inline with free register allocation (the AVR pid_step has the same sequence as a
 // subroutine); plain C elsewhere. tests/firmware/test_pid_avr.py checks it in simavr.
 __attribute__((always_inline)) static inline int32_t pid_mul_lo(int32_t a, int32_t b) {
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-    uint32_t r;
-    __asm__(
-        "mul  %A[a], %A[b]\n\t"  // a0 b0 @0
-        "movw %A[r], r0\n\t"
-        "mul  %C[a], %A[b]\n\t"  // a2 b0 @16
-        "movw %C[r], r0\n\t"
-        "mul  %B[a], %A[b]\n\t"  // a1 b0 @8
-        "add  %B[r], r0\n\t"
-        "adc  %C[r], r1\n\t"
-        "clr  __zero_reg__\n\t"
-        "adc  %D[r], __zero_reg__\n\t"
-        "mul  %A[a], %B[b]\n\t"  // a0 b1 @8
-        "add  %B[r], r0\n\t"
-        "adc  %C[r], r1\n\t"
-        "clr  __zero_reg__\n\t"
-        "adc  %D[r], __zero_reg__\n\t"
-        "mul  %D[a], %A[b]\n\t"  // a3 b0 @24 (low byte)
-        "add  %D[r], r0\n\t"
-        "mul  %C[a], %B[b]\n\t"  // a2 b1 @24 (low byte)
-        "add  %D[r], r0\n\t"
-        "mul  %B[a], %B[b]\n\t"  // a1 b1 @16
-        "add  %C[r], r0\n\t"
-        "adc  %D[r], r1\n\t"
-        "clr  __zero_reg__\n\t"
-        "sbrs %D[b], 7\n\t"
-        "rjmp 1f\n\t"
-        "sub  %C[r], %A[a]\n\t"  // b < 0: - 2^16 a
-        "sbc  %D[r], %B[a]\n"
-        "1:"
-        : [r] "=&r"(r)
-        : [a] "r"(a), [b] "r"(b));
-    return (int32_t)r;
-#else
     return (int32_t)((uint32_t)a * (uint32_t)b);
-#endif
 }
 
 struct PidGains {  // in Q(PidConfig::gain_shift)
@@ -101,24 +66,12 @@ int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
 // (unfiltered), so d = 0 and the rest is P and I with constant shifts.
 // On the AVR an entry into pid_step's assembly (tests/firmware/test_pid_avr.py checks it in
 // simavr against the host build's pid_step); elsewhere (and with FD_PID_STEP_C) pid_step itself.
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__) && !defined(FD_PID_STEP_C)
-extern "C" int32_t fd_pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t e);
-static inline int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g,
-                                   int32_t e) {
-    return fd_pid_step_pi8(s, c, g, e);
-}
-#else
 int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t e);
-#endif
 
 // Bumpless transfer: set the integral so that the next output equals u_target with the new
 // gains and the same error (clamped to +-i_max). Used on controller mode changes.
 // On the AVR pid_preload calls fd_pid_preload, part of pid_step's assembly (test_pid_avr.py
 // checks it in simavr against the C form's arithmetic).
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__) && !defined(FD_PID_STEP_C)
-extern "C" void fd_pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e,
-                               int32_t u_target);
-#endif
 void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t u_target);
 
 // Clear the integral (and derivative memory) only, e.g. on a command timeout.

@@ -22,23 +22,7 @@ struct SinCos {
     int32_t s;
     int32_t c;
 };
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-// The AVR routine (trig.cpp) is called from inline assembly with its own register contract
-// (angle r25:r22 in; s r21:r18, c r25:r22 out; clobbers r0 r26 r27 r30 r31): no 8-byte struct
-// return, which avr-gcc 5.4 copies through the stack (~50 cycles a call).
-extern "C" void fd_trig_sincos_q15_asm();
-__attribute__((always_inline)) static inline SinCos trig_sincos_q15(uint32_t angle_b32) {
-    register uint32_t a __asm__("r22") = angle_b32;
-    register int32_t s __asm__("r18");
-    __asm__("call fd_trig_sincos_q15_asm" : "=r"(s), "+r"(a) : : "r0", "r26", "r27", "r30", "r31");
-    SinCos r;
-    r.s = s;
-    r.c = (int32_t)a;
-    return r;
-}
-#else
 SinCos trig_sincos_q15(uint32_t angle_b32);
-#endif
 
 // atan2(y, x) as a binary angle; atan2(0, 0) = 0. Any int32 inputs.
 uint32_t trig_atan2_b32(int32_t y, int32_t x);

@@ -147,3 +147,18 @@ def test_bench_firmware_all_modes_table(firmware_elf: Path) -> None:
     }
     worst = max(int(w) for *_, w in rows)
     assert re.search(rf"^worst over all modes: {worst} cycles", out, re.M), out
+
+
+# What the portable core must not contain: inline assembly, naked functions, and the tricks that
+# turn an out-of-range value into undefined behaviour instead of a saturation.
+FORBIDDEN_IN_CORE = re.compile(r"\basm\b|__asm__|\bnaked\b|__builtin_unreachable|__builtin_assume")
+
+
+def test_core_has_no_assembly() -> None:
+    hits = []
+    for path in sorted((ROOT / "firmware" / "core").iterdir()):
+        for n, line in enumerate(path.read_text().splitlines(), 1):
+            code = line.split("//", 1)[0]
+            if FORBIDDEN_IN_CORE.search(code):
+                hits.append(f"{path.relative_to(ROOT)}:{n}: {line.strip()}")
+    assert not hits, "\n".join(hits)

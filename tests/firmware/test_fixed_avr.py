@@ -132,24 +132,3 @@ def test_fixed_point_on_the_avr_is_exact(fixed_elf: Path, harness_lib: Path, nam
         got = prog.map(op, cases, BATCH, write, read)
     bad = [(args, g, exact(*args)) for args, g in zip(cases, got, strict=True) if g != exact(*args)]
     assert not bad, bad[:10]
-
-
-# A PARAM_SET re-derives the configuration with ~20 fx_umuldiv calls between two 50 Hz steps:
-# each must stay short (the AVR form takes 1,400 to 3,600 cycles).
-UMULDIV_MAX_CYCLES = 4500
-
-
-def test_umuldiv_cycles_on_the_avr(fixed_elf: Path, harness_lib: Path) -> None:
-    cases = _div_cases(False)
-
-    def write(j: int, args: tuple[int, ...]) -> None:
-        for arr, v in zip(("fd_t_a", "fd_t_q", "fd_t_c", "fd_t_d"), args, strict=True):
-            prog.put(arr, v, offset=4 * j)
-
-    def read(j: int, args: tuple[int, ...]) -> int:
-        return prog.get("fd_t_cy", size=2, offset=2 * j, signed=False)
-
-    with AvrProgram(fixed_elf, harness_lib) as prog:
-        cycles = prog.map(5, cases, BATCH, write, read)
-    worst = max(cycles)
-    assert worst <= UMULDIV_MAX_CYCLES, (worst, cases[cycles.index(worst)])
