@@ -186,9 +186,7 @@ void stop_motion(App* a, uint8_t traj_state) {
 __attribute__((noinline)) void send_telemetry(App* a) {
     proto::Telemetry m;
     const ControllerState& c = a->ctrl;
-    // ticks 20 mod 2^32 (as the 32 x 32 product): 32 x 8 inline, not a libgcc 32 x 16 call
-    static_assert(1000U / kLoopRateHz <= 255U, "ms per tick fits 8 bits");
-    m.t_ms = fx_mul32x8u(a->ticks, (uint8_t)(1000U / kLoopRateHz));
+    m.t_ms = (a->ticks - 1U) * (1000U / kLoopRateHz);  // the tick app_control just ran
     m.controller = a->ctrl_cfg.mode;
     m.inner = a->ctrl_cfg.wheel.inner_mode;
     m.state = a->safety.state;
@@ -765,8 +763,8 @@ void app_feed(App* a, const uint8_t* data, uint16_t len) {
     }
 }
 
-void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
-              int16_t* pwm_r) {
+void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
+                 int16_t* pwm_r) {
     a->exec_us = prev_exec_us;
     if (prev_exec_us > a->exec_max_us) {
         a->exec_max_us = prev_exec_us;
@@ -838,13 +836,21 @@ void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16
     a->tlm_flags = flags;
     *pwm_l = a->pwm_l;
     *pwm_r = a->pwm_r;
+    ++a->ticks;
+}
 
+void app_report(App* a) {
     const uint8_t div = (uint8_t)P<ParamId::kTelemetryDivider>(a);
     if (div != 0 && ++a->tlm_count >= div) {
         a->tlm_count = 0;
         send_telemetry(a);
     }
-    ++a->ticks;
+}
+
+void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
+              int16_t* pwm_r) {
+    app_control(a, enc_l, enc_r, prev_exec_us, pwm_l, pwm_r);
+    app_report(a);
 }
 
 uint16_t app_take_tx(App* a, uint8_t* buf, uint16_t cap) { return a->link.tx_pop(buf, cap); }
@@ -853,10 +859,11 @@ uint16_t app_take_tx(App* a, uint8_t* buf, uint16_t cap) { return a->link.tx_pop
 // fingerprint); app_init sets the rest. A second call re-runs it with the same values.
 void fd_app_init(const AppInit* init) { app_init(new (g_app_mem, InPlace()) App, init); }
 void fd_app_feed(const uint8_t* data, uint16_t len) { app_feed(g_app(), data, len); }
-void fd_app_step(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
-                 int16_t* pwm_r) {
-    app_step(g_app(), enc_l, enc_r, prev_exec_us, pwm_l, pwm_r);
+void fd_app_control(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
+                    int16_t* pwm_r) {
+    app_control(g_app(), enc_l, enc_r, prev_exec_us, pwm_l, pwm_r);
 }
+void fd_app_report() { app_report(g_app()); }
 App* fd_app_instance() { return g_app(); }
 
 }  // namespace fd

@@ -63,8 +63,15 @@ struct App {
 
 void app_init(App* a, const AppInit* init);
 void app_feed(App* a, const uint8_t* data, uint16_t len);
-// One control tick. enc_*: cumulative encoder counts; prev_exec_us: measured duration of the
-// previous step (0 when unknown). Returns the motor commands in duty/255 (+-255).
+// One control tick, in two halves so that nothing delays actuation:
+//   app_control: odometry, safety, reference, controller -> the motor commands in duty/255
+//     (+-255). enc_*: cumulative encoder counts; prev_exec_us: measured duration of the previous
+//     tick (0 when unknown). The HAL writes the PWM as soon as this returns.
+//   app_report: then the telemetry of the tick (encoding and framing into the TX ring).
+// app_step runs both (the host builds, which have no PWM register to write in between).
+void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
+                 int16_t* pwm_r);
+void app_report(App* a);
 void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
               int16_t* pwm_r);
 uint16_t app_take_tx(App* a, uint8_t* buf, uint16_t cap);
@@ -76,8 +83,9 @@ uint8_t app_apply_params(App* a);
 // The same entry points on one static instance, for the HALs.
 void fd_app_init(const AppInit* init);
 void fd_app_feed(const uint8_t* data, uint16_t len);
-void fd_app_step(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
-                 int16_t* pwm_r);
+void fd_app_control(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
+                    int16_t* pwm_r);
+void fd_app_report();
 // The static instance itself (HAL diagnostics, on-target benchmarks). It is constructed by
 // fd_app_init (no static constructor): use it only after that.
 App* fd_app_instance();

@@ -59,10 +59,10 @@
 #endif
 
 // ---- Watchdog --------------------------------------------------------------------------------
-// Timeout of the AVR watchdog (avr/wdt.h WDTO_*). The loop resets it every iteration; EEPROM
-// writes (3.4 ms a byte) reset it per byte.
+// Timeout of the AVR watchdog (avr/wdt.h WDTO_*). Only a completed 50 Hz step resets it, so
+// 120 ms is six periods without one; EEPROM writes (3.4 ms a byte) reset it per byte.
 #ifndef FD_WATCHDOG_TIMEOUT
-#define FD_WATCHDOG_TIMEOUT WDTO_250MS
+#define FD_WATCHDOG_TIMEOUT WDTO_120MS
 #endif
 
 // ---- Power ---------------------------------------------------------------------------------

@@ -2,12 +2,15 @@
 //
 //   boot: save reset cause (.init3) -> pins, Timer0 PWM, encoders, UART, Timer1 tick -> core init
 //         (loads parameters from EEPROM, queues HELLO) -> watchdog on.
-//   loop: kick the watchdog; feed received bytes to the core; on a tick, run the step; start
-//         the UART's UDRE interrupt when the core queued frames (it sends them straight from the
-//         core's frame ring); sleep (idle) until the next interrupt.
+//   loop: feed received bytes to the core; on a tick, run the step; start the UART's UDRE
+//         interrupt when the core queued frames (it sends them straight from the core's frame
+//         ring); sleep (idle) until the next interrupt.
+//   step: encoders -> fd::fd_app_control -> motor outputs (PWM written) -> fd::fd_app_report
+//         (telemetry framing) -> kick the watchdog (only a completed step does).
 //
-// The step (encoder read, fd::fd_app_step, motor outputs) is timed with Timer1 counts (0.5 us)
-// and D13 is high while it runs, so a logic analyser or the simavr harness can time it exactly.
+// The step is timed with Timer1 counts (0.5 us) and D13 is high while it runs, D11 from the
+// encoder read until both PWM registers are written, so a logic analyser or the simavr harness
+// can time the whole step and the actuation latency exactly.
 // The measured duration goes to the core with the next step (telemetry exec_us / exec_max_us).
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -40,6 +43,7 @@ void feed_rx(void) {
 void step(uint8_t missed) {
     const uint32_t t0 = tick_now_counts();
     FD_TIMING_PORT |= _BV(FD_TIMING_BIT);
+    FD_LATENCY_PORT |= _BV(FD_LATENCY_BIT);
     int32_t enc_l;
     int32_t enc_r;
     encoder_read(&enc_l, &enc_r);
@@ -51,10 +55,16 @@ void step(uint8_t missed) {
     if (missed && prev <= fd::kLoopPeriodUs) {
         prev = fd::kLoopPeriodUs + 1;
     }
-    fd::fd_app_step(enc_l, enc_r, prev, &pwm_l, &pwm_r);
+    // Encoders -> control -> PWM first; telemetry after: framing never delays actuation.
+    fd::fd_app_control(enc_l, enc_r, prev, &pwm_l, &pwm_r);
     motor_set(pwm_l, pwm_r);
+    FD_LATENCY_PORT &= (uint8_t)~_BV(FD_LATENCY_BIT);
+    fd::fd_app_report();
     uart_tx_kick();  // the telemetry frame goes out from the core's ring, byte by byte
     FD_TIMING_PORT &= (uint8_t)~_BV(FD_TIMING_BIT);
+    // Only a completed tick feeds the watchdog: if the ticks stop (a stopped timer, a lost
+    // interrupt, a hung step) the board resets within FD_WATCHDOG_TIMEOUT and boots disarmed.
+    watchdog_kick();
     // Modulo the 256-tick window (256 x 40000 counts), not 2^32: a step that straddles the
     // tick where the u8 tick counter wraps would otherwise read as ~4.3e9 counts.
     uint32_t dt = tick_now_counts() - t0;
@@ -70,6 +80,8 @@ void step(uint8_t missed) {
 int main(void) {
     FD_TIMING_PORT &= (uint8_t)~_BV(FD_TIMING_BIT);
     FD_TIMING_DDR |= _BV(FD_TIMING_BIT);
+    FD_LATENCY_PORT &= (uint8_t)~_BV(FD_LATENCY_BIT);
+    FD_LATENCY_DDR |= _BV(FD_LATENCY_BIT);
     motor_init();
     encoder_init();
     uart_init();
@@ -89,7 +101,6 @@ int main(void) {
     watchdog_start();
 
     for (;;) {
-        watchdog_kick();
         feed_rx();
         uint8_t missed;
         if (tick_take(&missed)) {

@@ -12,10 +12,12 @@
 //  D8       PB0   left direction 1                     IN1     AIN1       AIN2
 //  D9       PB1   left direction 2                     IN2     AIN2       -
 //  D10      PB2   right direction 1                    IN3     BIN1       BIN2
+//  D11      PB3   actuation latency output (high from the encoder read to both PWM registers
+//                 written)
 //  D12      PB4   right direction 2                    IN4     BIN2       -
 //  D13      PB5   step timing output (high during the 50 Hz step; the on-board LED)
 //  A0       PC0   driver enable                        -       STBY       nSLEEP
-//  D11 (OC2A) is left free; D3's OC2B is taken by INT1, so Timer2 has no usable PWM pair.
+//  D3's OC2B is taken by INT1, so Timer2 has no usable PWM pair (D11 = OC2A is the latency pin).
 #pragma once
 #include <avr/io.h>
 
@@ -64,6 +66,10 @@
 #define FD_TIMING_DDR DDRB
 #define FD_TIMING_PORT PORTB
 #define FD_TIMING_BIT PB5
+// ---- Actuation latency output: D11 (PB3) -----------------------------------------------------
+#define FD_LATENCY_DDR DDRB
+#define FD_LATENCY_PORT PORTB
+#define FD_LATENCY_BIT PB3
 
 // ---- Vectors of the tick and the UART ----------------------------------------------------------
 #define FD_TICK_VECT TIMER1_COMPA_vect

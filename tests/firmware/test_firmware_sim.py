@@ -209,9 +209,33 @@ def test_watchdog_resets_a_hung_loop(fw: FwLink, firmware_elf: Path) -> None:
         sim.run(16_000)
         assert sim.cycle - start < 16_000 * 600, "no watchdog reset within 600 ms"
     hung_ms = (sim.cycle - start) / 16_000
-    assert 200 <= hung_ms <= 400  # WDTO_250MS
+    assert 100 <= hung_ms <= 200  # WDTO_120MS
     hello = fw.wait_for(lambda m: m.name == "HELLO")
     assert hello["reset_cause"] == DEFAULT.enums["ResetCause"]["WATCHDOG"]
+
+
+def test_watchdog_resets_when_the_ticks_stop(fw: FwLink) -> None:
+    # The main loop keeps running (RX, sleep) but no step completes: the tick interrupt is
+    # disabled, as a lost interrupt or a corrupted TIMSK1 would leave it. Only a completed step feeds the watchdog, so the board
+    # resets, and comes back disarmed, naming the watchdog, with the motors off.
+    sim = fw.sim
+    fw.ack("ARM")
+    fw.run_ms(40)
+    assert fw.telemetry()["state"] == DEFAULT.enums["SafetyState"]["ARMED"]
+    sim.write("TIMSK1", 0)  # no more tick interrupts
+    start = sim.cycle
+    while sim.reset_count == 0:
+        # The loop keeps waking and running: a host polling STATUS (a loop-pass kick would
+        # keep the watchdog fed by these alone).
+        fw.send("STATUS_REQUEST")
+        fw.run_ms(10)
+        assert sim.cycle - start < 16_000 * 400, "no watchdog reset within 400 ms of the last tick"
+    assert (sim.cycle - start) / 16_000 <= 200  # WDTO_120MS after the last kick
+    hello = fw.wait_for(lambda m: m.name == "HELLO")
+    assert hello["reset_cause"] == DEFAULT.enums["ResetCause"]["WATCHDOG"]
+    t = fw.telemetry()
+    assert t["state"] == DEFAULT.enums["SafetyState"]["DISARMED"]
+    assert t["pwm_l"] == 0 and t["pwm_r"] == 0
 
 
 def test_simulated_reset_reports_external_reset(fw: FwLink) -> None:
