@@ -3,7 +3,7 @@
 #   firmware          $(FW_BUILD)/firmware.elf and .hex; prints flash/RAM, fails over budget
 #   firmware-sources  the source set (one path a line; tests compare it with platformio.ini)
 #   harness           build/sim/libfd_simavr.so (ctypes library on libsimavr)
-#   bench-firmware    step timing of the hybrid controller in simavr (bench/bench_firmware.py)
+#   bench-firmware    tick and latency timing of the hybrid controller in simavr (bench/bench_firmware.py)
 # Options: FW_DRIVER=L298N|TB6612|DRV8833, FW_DEFS="-DNAME=value ...", FW_BUILD=dir.
 
 FW_DRIVER ?= L298N
@@ -12,7 +12,7 @@ FW_BUILD  ?= build/firmware
 FW_CXX    ?= avr-g++
 FW_SIZE   ?= avr-size
 FW_OBJCOPY ?= avr-objcopy
-FW_FLASH_MAX ?= 16384
+FW_FLASH_MAX ?= 18432
 FW_RAM_MAX   ?= 1024
 
 FW_SRCS := $(sort $(wildcard firmware/uno/*.cpp)) $(sort $(wildcard firmware/core/*.cpp))

@@ -143,6 +143,7 @@ void send_status(App* a) {
     m.param_source = a->params.source;
     m.last_nack = a->last_nack;
     m.reset_cause = a->reset_cause;
+    m.fault = a->safety.state == kSafetyFault ? a->safety.fault : (uint8_t)kFaultNone;
     a->link.send_msg(m);
 }
 
@@ -187,36 +188,43 @@ __attribute__((noinline)) void send_telemetry(App* a) {
     proto::Telemetry m;
     const ControllerState& c = a->ctrl;
     m.t_ms = (a->ticks - 1U) * (1000U / kLoopRateHz);  // the tick app_control just ran
-    m.controller = a->ctrl_cfg.mode;
-    m.inner = a->ctrl_cfg.wheel.inner_mode;
     m.state = a->safety.state;
-    m.traj_kind = a->traj.kind;
     m.traj_state = a->traj_state;
-    m.flags = a->tlm_flags;
-    m.x_mm = q10_to_mm(a->odo.x_mm_q10);
-    m.y_mm = q10_to_mm(a->odo.y_mm_q10);
-    m.theta_mrad = trig_b32_to_mrad((int32_t)a->odo.theta_b32);  // an AVR leaf (trig.cpp)
-    m.ref_x_mm = q10_to_mm(a->ref.x_mm_q10);
-    m.ref_y_mm = q10_to_mm(a->ref.y_mm_q10);
+    m.x_mm = q10_to_mm16(a->odo.x_mm_q10);
+    m.y_mm = q10_to_mm16(a->odo.y_mm_q10);
+    m.theta_mrad = trig_b32_to_mrad((int32_t)a->odo.theta_b32);
+    m.ref_x_mm = q10_to_mm16(a->ref.x_mm_q10);
+    m.ref_y_mm = q10_to_mm16(a->ref.y_mm_q10);
     m.ref_theta_mrad = trig_b32_to_mrad((int32_t)a->ref.theta_b32);
-    m.e_x_mm = q10_to_mm16(c.err.ex_mm_q10);
     m.e_y_mm = q10_to_mm16(c.err.ey_mm_q10);
-    // eth_rad_q15 = trig_b32_to_rad_q15(eth_b32) (tracking_errors; both 0 otherwise): the
-    // conversion's second half only
-    m.e_theta_mrad = trig_rad_q15_to_mrad(c.err.eth_rad_q15);
-    m.e_comp_mm = (uint16_t)fx_clampi(q10_to_mm(c.err.e_comp_mm_q10), 0, 65535);
-    m.v_meas_l_mm_s = q10_to_mm16(a->odo.v_l_mm_s_q10);
-    m.v_meas_r_mm_s = q10_to_mm16(a->odo.v_r_mm_s_q10);
     m.v_cmd_l_mm_s = q10_to_mm16(c.vl_target_mm_s_q10);
     m.v_cmd_r_mm_s = q10_to_mm16(c.vr_target_mm_s_q10);
-    m.pwm_l = a->pwm_l;
-    m.pwm_r = a->pwm_r;
     m.kp_milli = q12_to_milli(c.k.kp);
     m.ki_milli = q12_to_milli(c.k.ki);
     m.kd_milli = q12_to_milli(c.k.kd);
     m.dkp_milli = q13_to_milli(c.gf.kp_q13);
     m.dki_milli = q13_to_milli(c.gf.ki_q13);
     m.dkd_milli = q13_to_milli(c.gf.kd_q13);
+    a->link.send_msg(m);
+}
+
+__attribute__((noinline)) void send_diag(App* a) {
+    proto::TelemetryDiag m;
+    const ControllerState& c = a->ctrl;
+    m.controller = a->ctrl_cfg.mode;
+    m.inner = a->ctrl_cfg.wheel.inner_mode;
+    m.traj_kind = a->traj.kind;
+    m.fault = a->safety.state == kSafetyFault ? a->safety.fault : (uint8_t)kFaultNone;
+    m.flags = a->diag_flags;
+    m.e_x_mm = q10_to_mm16(c.err.ex_mm_q10);
+    // eth_rad_q15 = trig_b32_to_rad_q15(eth_b32) (tracking_errors; both 0 otherwise): the
+    // conversion's second half only
+    m.e_theta_mrad = trig_rad_q15_to_mrad(c.err.eth_rad_q15);
+    m.e_comp_mm = (uint16_t)fx_clampi(q10_to_mm(c.err.e_comp_mm_q10), 0, 65535);
+    m.v_meas_l_mm_s = q10_to_mm16(a->odo.v_l_mm_s_q10);
+    m.v_meas_r_mm_s = q10_to_mm16(a->odo.v_r_mm_s_q10);
+    m.pwm_l = a->pwm_l;
+    m.pwm_r = a->pwm_r;
     m.exec_us = a->exec_us;
     m.exec_max_us = a->exec_max_us;
     const LinkCounters& lc = a->link.counters();
@@ -224,6 +232,21 @@ __attribute__((noinline)) void send_telemetry(App* a) {
     m.overruns = sat8(a->tick_overruns);
     m.dropped_tx = sat8(lc.dropped_tx);
     a->link.send_msg(m);
+}
+
+// The stall / encoder-loss fault: a wheel that was driven at stall_duty or more during the last
+// period (prev_pwm, the command applied since the previous tick) and moved at most one count
+// adds a tick; any other tick starts the count again. stall_limit_ticks of them in a row fault.
+uint8_t stall_step(uint16_t* ticks, int16_t prev_pwm, int16_t d_counts, uint8_t duty,
+                   uint16_t limit) {
+    const int16_t p = prev_pwm < 0 ? (int16_t)-prev_pwm : prev_pwm;
+    const int16_t d = d_counts < 0 ? (int16_t)-d_counts : d_counts;
+    if (duty == 0 || limit == 0 || p < duty || d > 1) {
+        *ticks = 0;
+        return 0;
+    }
+    if (*ticks < 0xFFFFU) ++*ticks;
+    return *ticks >= limit;
 }
 
 // 0 when started, else the NackCode of the refusal (no code is 0; returned, not stored through
@@ -723,6 +746,15 @@ uint8_t app_apply_params(App* a) {
                       P<ParamId::kOmegaRateMax>(a) > 0 ? P<ParamId::kOmegaRateMax>(a) : 1000000,
                       kLoopRateHz);
     a->host_timeout_ticks = (uint16_t)ms_to_ticks((uint32_t)P<ParamId::kHostTimeout>(a));
+    a->stall_limit_ticks = (uint16_t)ms_to_ticks((uint32_t)P<ParamId::kStallTime>(a));
+    a->stall_duty = (uint8_t)P<ParamId::kStallDuty>(a);
+    // The encoder-rate fault limit from the fastest a wheel is commanded: v_max plus the turn
+    // at omega_max (omega b / 2) [mm/s]; omega_max <= 8000 mrad/s, b <= 1.1 m (params table):
+    // the product fits 32 bits
+    const uint32_t turn_mm_s =
+        ((uint32_t)P<ParamId::kOmegaMax>(a) * (uint32_t)(base / 1000) + 1000U) / 2000U;
+    const uint32_t wheel_max = (uint32_t)P<ParamId::kVMax>(a) + turn_mm_s;
+    odometry_set_speed_limit(&a->odo_cfg, (uint16_t)(wheel_max > 32767U ? 32767U : wheel_max));
     return 1;
 }
 
@@ -777,6 +809,18 @@ void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, in
     odometry_update(&a->odo, &a->odo_cfg, enc_l, enc_r);
     if (a->odo.fault && a->safety.state != kSafetyFault) {
         safety_fault(&a->safety, kFaultEncoder);
+    }
+    if (safety_motors_enabled(&a->safety)) {
+        const uint8_t sl = stall_step(&a->stall_ticks_l, a->pwm_l, a->odo.d_l_counts,
+                                      a->stall_duty, a->stall_limit_ticks);
+        const uint8_t sr = stall_step(&a->stall_ticks_r, a->pwm_r, a->odo.d_r_counts,
+                                      a->stall_duty, a->stall_limit_ticks);
+        if (sl || sr) {
+            safety_fault(&a->safety, kFaultStall);
+        }
+    } else {
+        a->stall_ticks_l = 0;
+        a->stall_ticks_r = 0;
     }
     const uint8_t was_armed = safety_motors_enabled(&a->safety);
     safety_step(&a->safety, a->host_timeout_ticks, overrun);
@@ -834,6 +878,7 @@ void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, in
     a->pwm_l = duty_q15_to_255(dl);
     a->pwm_r = duty_q15_to_255(dr);
     a->tlm_flags = flags;
+    a->diag_flags |= flags;
     *pwm_l = a->pwm_l;
     *pwm_r = a->pwm_r;
     ++a->ticks;
@@ -844,6 +889,22 @@ void app_report(App* a) {
     if (div != 0 && ++a->tlm_count >= div) {
         a->tlm_count = 0;
         send_telemetry(a);
+    }
+    // TELEMETRY_DIAG every diag_divider ticks, and at once when a mode or state it reports
+    // changed (a log then carries the right values forward from that tick on)
+    const uint8_t key[5] = {a->ctrl_cfg.mode, a->ctrl_cfg.wheel.inner_mode, a->traj.kind,
+                            a->traj_state, a->safety.state};
+    uint8_t changed = 0;
+    for (uint8_t i = 0; i < sizeof key; ++i) {
+        changed |= (uint8_t)(key[i] != a->diag_key[i]);
+        a->diag_key[i] = key[i];
+    }
+    const uint8_t ddiv = (uint8_t)P<ParamId::kDiagDivider>(a);
+    ++a->diag_count;
+    if (changed || a->ticks == 1U || (ddiv != 0 && a->diag_count >= ddiv)) {
+        a->diag_count = 0;
+        send_diag(a);
+        a->diag_flags = 0;
     }
 }
 

@@ -59,6 +59,17 @@ struct App {
     uint8_t hello_flags;
     uint8_t reset_cause;
     uint8_t build_flags;
+    // TELEMETRY_DIAG: ticks since the last one, the TelemetryFlags seen since, and what the
+    // last one reported of the modes and states (a change sends the next one at once)
+    uint8_t diag_count;
+    uint8_t diag_flags;
+    uint8_t diag_key[5];
+    // Stall / encoder-loss fault: the limit [ticks] and duty [duty/255] (0 = off), and how many
+    // consecutive ticks each wheel was driven at that duty or more with at most 1 count
+    uint16_t stall_limit_ticks;
+    uint8_t stall_duty;
+    uint16_t stall_ticks_l;
+    uint16_t stall_ticks_r;
 };
 
 void app_init(App* a, const AppInit* init);

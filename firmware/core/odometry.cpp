@@ -13,13 +13,14 @@ namespace {
 
 int32_t apply_ppm(int32_t v, int32_t ppm) { return fx_muldiv(v, 1000000 + ppm, 1000000); }
 
-int32_t clamp_delta(int32_t now, int32_t prev, uint8_t* fault) {
+// now - prev (the counters wrap modulo 2^32), limited to +-lim; beyond it a fault.
+int16_t clamp_delta(int32_t now, int32_t prev, int16_t lim, uint8_t* fault) {
     const int32_t d = (int32_t)((uint32_t)now - (uint32_t)prev);
-    if (d > kOdometryMaxCountsPerTick || d < -kOdometryMaxCountsPerTick) {
+    if (d > lim || d < -lim) {
         *fault = 1;
-        return fx_clampi(d, -kOdometryMaxCountsPerTick, kOdometryMaxCountsPerTick);
+        return d > 0 ? lim : (int16_t)-lim;
     }
-    return d;
+    return (int16_t)d;
 }
 
 // v u for v a sin/cos value in [-32768, 32768] and u <= 32768 (sinc): exact (|v u| <= 2^30);
@@ -51,8 +52,9 @@ uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t count
     // heading per count = (pi D / cpr) / b [rad] = D * 2^31 / (cpr * b) [binary angle]
     // (dl_um, dr_um, b_um > 0: diameters and wheelbase >= 1000 um, corrections >= -50 %)
     // One loop over the four factors (ml, mr, al, ar): each must fit 31 bits and keep the
-    // per-tick products (<= 64 counts) inside 31 bits; the travels must be >= 1.
-    const int32_t lim = INT32_C(0x7FFFFFFF) / (kOdometryMaxCountsPerTick * 2);
+    // per-tick products inside 31 bits up to kOdometryMinCountsPerTickCap counts; the travels
+    // must be >= 1.
+    const int32_t lim = INT32_C(0x7FFFFFFF) / kOdometryMinCountsPerTickCap;
     int32_t k[4];
     for (uint8_t i = 0; i < 4; ++i) {
         const uint8_t heading = i >= 2;
@@ -75,7 +77,30 @@ uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t count
     __builtin_memcpy(c, k, sizeof k);
     c->wheelbase_mm_q10 = fx_muldiv(b_um, 1024, 1000);
     c->rate_hz = rate_hz;
+    odometry_set_speed_limit(c, kOdometryDefaultWheelSpeedMmS);
     return 1;
+}
+
+void odometry_set_speed_limit(OdometryConfig* c, uint16_t wheel_speed_max_mm_s) {
+    // counts a tick at speed v = v / rate / (mm per count) = 2 v 2^20 / (rate mm_q20) for twice
+    // v, with the smaller wheel's travel per count (it counts faster); rounded half up, + 2.
+    const int32_t mm_q20 = c->mm_q20_per_count_l < c->mm_q20_per_count_r ? c->mm_q20_per_count_l
+                                                                          : c->mm_q20_per_count_r;
+    uint8_t ovf;
+    const uint32_t n = fx_umuldiv(2U * (uint32_t)wheel_speed_max_mm_s, UINT32_C(1) << 20,
+                                  c->rate_hz, (uint32_t)mm_q20, &ovf);
+    // saturate where a delta times the largest per-count factor would leave 31 bits (the
+    // factors are positive except the heading ones, whose magnitude counts), and at int16
+    const int32_t k[4] = {c->mm_q20_per_count_l, c->mm_q20_per_count_r, c->b32_per_count_l,
+                          c->b32_per_count_r};
+    int32_t k_max = 1;
+    for (uint8_t i = 0; i < 4; ++i) {
+        const int32_t a = fx_abs(k[i]);
+        if (a > k_max) k_max = a;
+    }
+    uint32_t cap = (uint32_t)(INT32_C(0x7FFFFFFF) / k_max);
+    if (cap > 32767U) cap = 32767U;
+    c->max_counts_per_tick = (int16_t)((ovf || n + 2U > cap) ? cap : n + 2U);
 }
 
 void odometry_reset(OdometryState* s) {
@@ -95,27 +120,28 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
         s->has_prev = 1;
         return;
     }
-    const int32_t dl = clamp_delta(enc_l, s->enc_prev_l, &s->fault);
-    const int32_t dr = clamp_delta(enc_r, s->enc_prev_r, &s->fault);
+    const int16_t lim = c->max_counts_per_tick;
+    const int16_t dl = clamp_delta(enc_l, s->enc_prev_l, lim, &s->fault);
+    const int16_t dr = clamp_delta(enc_r, s->enc_prev_r, lim, &s->fault);
     s->enc_prev_l = enc_l;
     s->enc_prev_r = enc_r;
+    s->d_l_counts = dl;
+    s->d_r_counts = dr;
 
-    // |dl|, |dr| <= kOdometryMaxCountsPerTick = 64 (clamp_delta): 32 x 8 products, the same
-    // low 32 bits as the 32 x 32 ones (fx_mul32x8)
-    static_assert(kOdometryMaxCountsPerTick <= 127, "count deltas are int8_t");
-    const int32_t sl_q20 = fx_mul32x8(c->mm_q20_per_count_l, (int8_t)dl);
-    const int32_t sr_q20 = fx_mul32x8(c->mm_q20_per_count_r, (int8_t)dr);
+    // |dl|, |dr| <= kOdometryCountsPerTickCap and each factor <= 2^31 / that cap
+    // (odometry_config): the travels fit 31 bits
+    const int32_t sl_q20 = c->mm_q20_per_count_l * dl;
+    const int32_t sr_q20 = c->mm_q20_per_count_r * dr;
     // the speeds first (the travels and dth are then not held across the calls below)
-    // rate_hz < 256 (odometry_config): 32 x 8 products inline (fx_mul32x8u, the same low 32
-    // bits; the libgcc 32 x 16 calls took ~45 cycles each with the argument moves)
-    const uint8_t rate = (uint8_t)c->rate_hz;
-    s->v_l_mm_s_q10 = (int32_t)fx_mul32x8u((uint32_t)fx_asr(sl_q20 + 512, 10), rate);
-    s->v_r_mm_s_q10 = (int32_t)fx_mul32x8u((uint32_t)fx_asr(sr_q20 + 512, 10), rate);
+    const int32_t rate = c->rate_hz;
+    s->v_l_mm_s_q10 = fx_asr(sl_q20 + 512, 10) * rate;
+    s->v_r_mm_s_q10 = fx_asr(sr_q20 + 512, 10) * rate;
     const int32_t s_q10 = fx_asr(sl_q20 + sr_q20 + 1024, 11);  // mean travel
-    const uint32_t dth = (uint32_t)fx_mul32x8(c->b32_per_count_r, (int8_t)dr) -
-                         (uint32_t)fx_mul32x8(c->b32_per_count_l, (int8_t)dl);
+    // the heading change as a binary angle (modulo 2^32: the products may wrap, the angle too)
+    const uint32_t dth = (uint32_t)c->b32_per_count_r * (uint32_t)(int32_t)dr -
+                         (uint32_t)c->b32_per_count_l * (uint32_t)(int32_t)dl;
     const int32_t half = (int32_t)dth >> 1;
-    s->omega_rad_s_q15 = (int32_t)fx_mul32x8u((uint32_t)trig_b32_to_rad_q15((int32_t)dth), rate);
+    s->omega_rad_s_q15 = (int32_t)((uint32_t)trig_b32_to_rad_q15((int32_t)dth) * (uint32_t)rate);
 
     const uint32_t mid = s->theta_b32 + (uint32_t)half;
     const SinCos sc = trig_sincos_q15(mid);

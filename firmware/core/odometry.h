@@ -11,8 +11,13 @@
 
 namespace fd {
 
-// Count deltas beyond this per tick are treated as an encoder fault (350 RPM no-load is 42).
-constexpr int32_t kOdometryMaxCountsPerTick = 64;
+// The encoder-rate fault: a count delta per tick beyond max_counts_per_tick is a fault. The limit
+// is derived from the wheel's speed limit (odometry_set_speed_limit): twice the counts a wheel at
+// that speed gives in one tick, plus 2 for quantisation; odometry_config sets it for
+// kOdometryDefaultWheelSpeedMmS. It saturates where the per-tick products (count delta times a
+// per-count factor) would leave 31 bits, which is never below kOdometryMinCountsPerTickCap.
+constexpr uint16_t kOdometryDefaultWheelSpeedMmS = 2000;
+constexpr int32_t kOdometryMinCountsPerTickCap = 128;
 
 struct OdometryConfig {
     int32_t mm_q20_per_count_l;  // wheel travel per count, mm Q20
@@ -21,6 +26,7 @@ struct OdometryConfig {
     int32_t b32_per_count_r;
     int32_t wheelbase_mm_q10;  // effective wheelbase
     uint16_t rate_hz;
+    int16_t max_counts_per_tick;  // encoder-rate fault limit [counts], 2..32767
 };
 
 struct OdometryState {
@@ -34,7 +40,9 @@ struct OdometryState {
     int32_t v_r_mm_s_q10;
     int32_t omega_rad_s_q15;     // body rate
     uint8_t has_prev;
-    uint8_t fault;  // a count delta exceeded kOdometryMaxCountsPerTick (sticky until reset)
+    uint8_t fault;  // a count delta exceeded max_counts_per_tick (sticky until reset)
+    int16_t d_l_counts;  // the last tick's count deltas (after the fault clamp)
+    int16_t d_r_counts;
 };
 
 // Geometry: wheel diameter [um], encoder counts per wheel revolution, wheelbase [um], and
@@ -44,6 +52,9 @@ struct OdometryState {
 uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t counts_per_rev,
                         int32_t wheelbase_um, int32_t corr_l_ppm, int32_t corr_r_ppm,
                         int32_t corr_b_ppm, uint16_t rate_hz);
+
+// The encoder-rate fault limit from the fastest a wheel may go [mm/s] (see above).
+void odometry_set_speed_limit(OdometryConfig* c, uint16_t wheel_speed_max_mm_s);
 
 void odometry_reset(OdometryState* s);
 void odometry_set_pose(OdometryState* s, int32_t x_mm_q10, int32_t y_mm_q10, uint32_t theta_b32);

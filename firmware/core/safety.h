@@ -18,10 +18,12 @@ enum SafetyStateCode : uint8_t {
     kSafetyFault = 3,
 };
 
+// The codes of proto::FaultCode (messages.toml), which the host prints.
 enum SafetyFault : uint8_t {
     kFaultNone = 0,
-    kFaultEncoder = 1,      // encoder count jump beyond kOdometryMaxCountsPerTick
-    kFaultOverrunStorm = 2, // too many consecutive tick overruns
+    kFaultEncoder = 1,       // encoder count jump beyond OdometryConfig::max_counts_per_tick
+    kFaultOverrunStorm = 2,  // too many consecutive tick overruns
+    kFaultStall = 3,         // a wheel driven at stall_duty or more without counts for stall_time
 };
 
 constexpr uint8_t kSafetyOverrunStorm = 10;  // consecutive overruns that raise a fault

@@ -19,6 +19,7 @@ MODES = {"pid": 0, "flc": 1, "hybrid": 2}
 def _circle_run(mode: str, seconds: float = 30.0) -> tuple[list[float], list[dict[str, int]]]:
     core = Core()
     assert core.param_set(param_id("controller_mode"), MODES[mode]) == 0
+    assert core.param_set(param_id("host_timeout"), 0) == 0  # on purpose: no host sends frames
     assert core.arm()
     plant = IdealPlant(core)
     plant.tick()
@@ -86,6 +87,7 @@ def test_inner_loop_tracks_wheel_speed(inner: int) -> None:
     core = Core()
     assert core.param_set(param_id("inner_mode"), inner) == 0
     assert core.param_set(param_id("twist_timeout"), 10000) == 0
+    assert core.param_set(param_id("host_timeout"), 0) == 0  # on purpose: no host sends frames
     core.arm()
     plant = MotorPlant(core, v_per_duty=1.2 * 1560 / 255)  # 20 % off the feed-forward model
     plant.tick()

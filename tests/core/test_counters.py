@@ -1,4 +1,4 @@
-"""Link counters saturate in TELEMETRY (u8) and STATUS (u16) instead of wrapping."""
+"""Link counters saturate in TELEMETRY_DIAG (u8) and STATUS (u16) instead of wrapping."""
 
 from __future__ import annotations
 
@@ -24,5 +24,5 @@ def test_crc_errors_saturate_past_16_bits() -> None:
     status = s.send("STATUS_REQUEST")[0]
     assert status["crc_errors"] == 0xFFFF
     s.core.step(0, 0)
-    (tlm,) = [m for m in s.read() if m.name == "TELEMETRY"]
+    (tlm,) = [m for m in s.read() if m.name == "TELEMETRY_DIAG"]
     assert tlm["crc_errors"] == 255

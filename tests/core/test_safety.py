@@ -65,6 +65,8 @@ def test_arm_drive_estop() -> None:
 def test_twist_timeout_zeroes_targets_and_integrators() -> None:
     s = Session()
     assert s.reply("PARAM_SET", id=param_id("twist_timeout"), value=200).name == "ACK"
+    # the host goes silent for longer than the default host_timeout: off, on purpose
+    assert s.reply("PARAM_SET", id=param_id("host_timeout"), value=0).name == "ACK"
     s.read()
     plant = IdealPlant(s.core)
     plant.tick()
@@ -143,3 +145,105 @@ def test_overrun_storm_faults() -> None:
     s.core.step(0, 0, prev_exec_us=25000)
     assert s.core.state()["state"] == 3
     assert s.core.state()["tick_overruns"] == 10
+
+
+def test_host_timeout_is_on_by_default() -> None:
+    # A host that goes silent while the robot drives an endless circle: disarmed after the
+    # default 1 s (50 ticks), motors off; still armed just before.
+    s = Session()
+    s.core.step(0, 0)
+    s.reply("ARM")
+    s.reply("START_TRAJECTORY", kind=2, speed_mm_s=200, radius_mm=500, length_mm=0, direction=1,
+            laps=0, duration_ms=0, offset_x_mm=0, offset_y_mm=0, offset_heading_mrad=0)  # fmt: skip
+    plant = IdealPlant(s.core)
+    states = [plant.tick() for _ in range(52)]
+    armed = [st["state"] == 1 for st in states]
+    assert all(armed[:48]) and not armed[-1]
+    assert s.core.step(0, 0) == (0, 0)
+
+
+def _stall_session(**params: int) -> Session:
+    s = Session()
+    for name, value in {"host_timeout": 0, **params}.items():
+        assert s.reply("PARAM_SET", id=param_id(name), value=value).name == "ACK"
+    s.core.step(0, 0)
+    s.reply("ARM")
+    s.reply("TWIST", v_mm_s=300, omega_mrad_s=0)
+    assert s.reply("PARAM_SET", id=param_id("twist_timeout"), value=10000).name == "ACK"
+    return s
+
+
+def test_stall_faults_within_stall_time() -> None:
+    # Encoders that never count (unplugged) while the wheel PI drives the motors up to full duty:
+    # a stall fault, motors off, the code in STATUS and TELEMETRY_DIAG.
+    s = _stall_session(stall_time=500, stall_duty=100)
+    s.read()
+    pwms, states, diags = [], [], []
+    for _ in range(60):
+        pwms.append(s.core.step(0, 0))
+        states.append(s.core.state()["state"])
+        diags += [m for m in s.read() if m.name == "TELEMETRY_DIAG"]  # drained as a UART would
+    assert states[-1] == 3 and pwms[-1] == (0, 0)
+    first_high = next(i for i, p in enumerate(pwms) if abs(p[0]) >= 100)
+    fault_tick = states.index(3)
+    # 500 ms = 25 ticks driven at or above stall_duty (counted from the tick after the command)
+    assert 24 <= fault_tick - first_high <= 27, (first_high, fault_tick)
+    assert all(p == (0, 0) for p in pwms[fault_tick:])
+    assert int(diags[-1]["fault"]) == 3  # FaultCode.STALL, sent on the change of state
+    status = [m for m in s.send("STATUS_REQUEST") if m.name == "STATUS"]
+    assert int(status[0]["fault"]) == 3
+    assert s.reply("CLEAR_FAULT").name == "ACK"
+
+
+def test_no_stall_fault_when_the_wheel_turns_or_the_check_is_off() -> None:
+    # The same drive with the wheels following the command (an ideal plant) never faults, and
+    # stall_time 0 turns the check off even with dead encoders.
+    s = _stall_session()
+    plant = IdealPlant(s.core)
+    assert all(plant.tick()["state"] == 1 for _ in range(150))
+    s = _stall_session(stall_time=0)
+    _step_n(s.core, 150)
+    assert s.core.state()["state"] == 1
+
+
+def test_encoder_rate_limit_follows_counts_per_rev_and_v_max() -> None:
+    # 1440 counts/rev (x4 decoding of a 360-PPR encoder) at v_max 600 mm/s is ~65 counts a
+    # tick: the former fixed limit of 64 faulted below v_max. The derived limit
+    # (2 (v_max + omega_max b / 2) at the default limits) lets the wheel reach it and more.
+    s = Session()
+    for name, value in {"host_timeout": 0, "encoder_cpr": 1440, "twist_timeout": 10000}.items():
+        assert s.reply("PARAM_SET", id=param_id(name), value=value).name == "ACK"
+    s.core.step(0, 0)
+    s.reply("ARM")
+    per_tick = 600 / (3.141592653589793 * 85) * 1440 / 50  # counts a tick at v_max
+    assert per_tick > 64
+    enc = 0.0
+    for _ in range(100):
+        enc += 1.5 * per_tick  # 1.5 v_max: a fast wheel, not a fault
+        s.core.step(int(enc), int(enc))
+    assert s.core.state()["state"] == 1
+    # 2 x (600 + 3 rad/s x 125 mm) = 1950 mm/s of travel a tick, + 2 counts: beyond it, a fault
+    limit = 1950 / (3.141592653589793 * 85) * 1440 / 50 + 2
+    s.core.step(int(enc) + int(limit) + 2, int(enc))
+    assert s.core.state()["state"] == 3
+
+
+def test_encoder_rate_limit_saturates_for_a_fine_encoder() -> None:
+    # odometry_config's default limit (a 2 m/s wheel, x2): 1 count = 0.74 mm at 360 counts/rev,
+    # so 2 x 2000 / 50 / 0.742 + 2 = 110 counts; a 65535-count encoder on a 300 mm wheel would
+    # ask for 2 x 2000 / 50 / 0.0144 ~ 5,560: within int16, taken as computed.
+    from fuzzydrive.native.core import Odometry
+
+    def faults_at(n: int, **geo: int) -> bool:
+        odo = Odometry(**geo)
+        odo.update(0, 0)
+        odo.update(n, 0)
+        return bool(odo.read()["fault"])
+
+    mm = 3.141592653589793 * 85 / 360
+    lim = int(2 * 2000 / 50 / mm + 0.5) + 2
+    assert not faults_at(lim) and faults_at(lim + 1)
+    fine = {"counts_per_rev": 65535, "wheel_diam_um": 300000}
+    mm_fine = 3.141592653589793 * 300 / 65535
+    lim_fine = int(2 * 2000 / 50 / mm_fine + 0.5) + 2
+    assert not faults_at(lim_fine, **fine) and faults_at(lim_fine + 2, **fine)

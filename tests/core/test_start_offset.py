@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from .helpers import IdealPlant, Session
+from .helpers import IdealPlant, Session, param_id
 
 CIRCLE = {"kind": 2, "speed_mm_s": 200, "radius_mm": 500, "length_mm": 0, "direction": 1,
           "laps": 0, "duration_ms": 0}  # fmt: skip
@@ -48,8 +48,12 @@ def test_bad_offset_heading_is_refused() -> None:
 
 def test_cascade_closes_the_paper_offset() -> None:
     s = Session()
+    # the test sends nothing for 20 s: the host timeout off, on purpose
+    assert s.reply("PARAM_SET", id=param_id("host_timeout"), value=0).name == "ACK"
     plant = IdealPlant(s.core)
     _start(s, offset_y_mm=-220)
-    errs = [abs(plant.tick()["ey_mm_q10"]) / 1024 for _ in range(50 * 20)]
+    states = [plant.tick() for _ in range(50 * 20)]
+    assert all(st["state"] == 1 for st in states)  # armed throughout
+    errs = [abs(st["ey_mm_q10"]) / 1024 for st in states]
     assert errs[0] > 200
     assert max(errs[-250:]) < 20  # closed to under 2 cm within 15 s

@@ -70,6 +70,18 @@ class FwLink:
     def telemetry(self, timeout_ms: float = 100) -> Message:
         return self.wait_for(lambda m: m.name == "TELEMETRY", timeout_ms)
 
+    def diag(self, timeout_ms: float = 600) -> Message:
+        """The next TELEMETRY_DIAG (every 25 ticks by default, or on a change of state)."""
+        return self.wait_for(lambda m: m.name == "TELEMETRY_DIAG", timeout_ms)
+
+    def set_param(self, name: str, value: int) -> None:
+        self.ack("PARAM_SET", id=self.param_id(name), value=value)
+
+    def without_encoders(self) -> None:
+        """Turn the stall fault off, for a test that drives the motors with the encoders idle
+        (it would otherwise stop them, rightly, after stall_time)."""
+        self.set_param("stall_time", 0)
+
     def status(self) -> Message:
         self.send("STATUS_REQUEST")
         return self.wait_for(lambda m: m.name == "STATUS")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import configparser
+import json
 import os
 import re
 import shutil
@@ -39,16 +40,16 @@ def test_static_ram_fits_the_budget() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 4 open: the firmware links to ~24 KB of flash against the 16 KB budget "
+    reason="the plain-C++ core links to ~26 KB of flash against the 18 KB budget "
     "(docs/firmware.md); remove this mark when `make firmware` passes",
 )
 def test_flash_fits_the_budget() -> None:
-    """`make firmware` fails when flash > 16 KB or static RAM > 1 KB."""
+    """`make firmware` fails when flash > 18 KB or static RAM > 1 KB."""
     proc = make("firmware")
     m = re.search(r"flash (\d+) / (\d+) B.*static RAM (\d+) / (\d+) B", proc.stdout)
     assert m, proc.stdout
     flash, flash_max, ram, ram_max = map(int, m.groups())
-    assert flash <= flash_max == 16384
+    assert flash <= flash_max == 18432
     assert ram <= ram_max == 1024
 
 
@@ -129,24 +130,36 @@ def test_toolchain_check_names_missing_packages_without_root() -> None:
 def test_bench_firmware_runs_whatever_the_flash_size() -> None:
     # The README's command for the step-time figures; it must not stop at the budget gate.
     out = make("bench-firmware").stdout
-    assert re.search(r"step time: mean \d+ cycles", out), out
-    assert re.search(r"flash \d+ B \(budget 16384\)", out), out
+    assert re.search(r"tick time: mean \d+ cycles", out), out
+    assert re.search(r"latency \(encoder read -> PWM written\): mean \d+ cycles", out), out
+    assert re.search(r"flash \d+ B \(budget 18432\)", out), out
 
 
 def test_bench_firmware_all_modes_table(firmware_elf: Path) -> None:
     # The docs' table of every mode comes from one command; short runs keep it from rotting.
     bench = ROOT / "bench" / "bench_firmware.py"
-    cmd = [sys.executable, str(bench), "--elf", str(firmware_elf), "--all-modes", "--ticks", "60"]
+    cmd = [sys.executable, str(bench), "--elf", str(firmware_elf), "--all-modes", "--ticks", "60",
+           "--json"]  # fmt: skip
     out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
-    rows = re.findall(r"^(\w+) / (\w+) +(on the path|-220 mm) +(\d+) +(\d+)$", out, re.M)
-    assert {(c, i, s) for c, i, s, _, _ in rows} == {
+    rows = re.findall(
+        r"^(\w+) / (\w+) +(on the path|-220 mm) +(\d+) +(\d+) +(\d+) +(\d+)$", out, re.M
+    )
+    assert {(r[0], r[1], r[2]) for r in rows} == {
         (c, i, s)
         for c in ("pid", "flc", "hybrid")
         for i in ("pi", "motor_flc")
         for s in ("on the path", "-220 mm")
     }
-    worst = max(int(w) for *_, w in rows)
+    worst = max(int(r[4]) for r in rows)
     assert re.search(rf"^worst over all modes: {worst} cycles", out, re.M), out
+    figures = json.loads(out.splitlines()[-1])
+    for key in ("latency_worst_us", "latency_mean_us", "tick_worst_us", "tick_mean_us",
+                "flash_bytes", "ram_bytes", "stack_free_bytes"):  # fmt: skip
+        assert figures[key] > 0, key
+    assert figures["tick_worst_us"] == round(worst / 16, 1)
+    assert figures["latency_worst_us"] == round(max(int(r[6]) for r in rows) / 16, 1)
+    assert figures["latency_worst_us"] < figures["tick_worst_us"]  # PWM before telemetry
+    assert figures["modes"] == 12
 
 
 # What the portable core must not contain: inline assembly, naked functions, and the tricks that

@@ -19,6 +19,7 @@ def drive(elf: Path, v: int, w: int) -> tuple[SimAVR, FwLink]:
     sim = SimAVR(elf)
     fw = FwLink(sim)
     fw.boot()
+    fw.without_encoders()
     fw.ack("ARM")
     fw.stream_twist(v, w, 800)
     return sim, fw
@@ -67,6 +68,7 @@ def test_tb6612_direct_reversal_has_a_dead_time(driver_elf: Callable[[str], Path
         sim = SimAVR(elf)
         fw = FwLink(sim)
         fw.boot()
+        fw.without_encoders()
         fw.ack("ARM")
         fw.stream_twist(295, 0, 400)
         sim.watch_pin(pin)

@@ -77,13 +77,14 @@ def test_disarmed_motors_off_and_twist_refused(fw: FwLink) -> None:
 
 
 def test_twist_drives_pwm_in_the_commanded_direction(fw: FwLink) -> None:
+    fw.without_encoders()
     fw.ack("ARM")
     fw.ack("TWIST", v_mm_s=300, omega_mrad_s=0)
     fw.run_ms(200)
     m = motors(fw.sim)
     assert m["on_l"] and m["on_r"] and m["ocr_l"] > 0 and m["ocr_r"] > 0, m
     assert (m["l1"], m["l2"], m["r1"], m["r2"]) == (1, 0, 1, 0), m  # forward
-    t = fw.telemetry()
+    t = fw.diag()
     assert t["pwm_l"] > 0 and t["pwm_r"] > 0
 
     fw.stream_twist(-300, 0, 800)  # through zero at the acceleration limit
@@ -103,8 +104,9 @@ def test_encoder_rate_reported_as_wheel_speed(fw: FwLink) -> None:
     edges_l, edges_r = 1000.0, -2000.0  # x4 edges/s: 250 and -500 counts/s
     sim.quad_rate(0, edges_l)
     sim.quad_rate(1, edges_r)
+    fw.set_param("diag_divider", 1)  # the diagnostic frame every tick: rates are parameters
     fw.run_ms(300)
-    samples = [fw.telemetry() for _ in range(10)]
+    samples = [fw.diag(timeout_ms=30) for _ in range(10)]
     mm_per_count = math.pi * WHEEL_MM / COUNTS_PER_REV
     want_l = edges_l / 4 * mm_per_count
     want_r = edges_r / 4 * mm_per_count
@@ -124,13 +126,15 @@ def test_estop_stops_the_motors(fw: FwLink) -> None:
     fw.run_ms(25)  # the next tick
     assert stopped(motors(fw.sim))
     t = fw.telemetry()
-    assert t["pwm_l"] == 0 and t["pwm_r"] == 0
     assert t["state"] == DEFAULT.enums["SafetyState"]["ESTOP"]
+    d = fw.diag()
+    assert d["pwm_l"] == 0 and d["pwm_r"] == 0
     r = fw.command("TWIST", v_mm_s=300, omega_mrad_s=0)
     assert r.name == "NACK"
 
 
 def test_twist_timeout_stops_the_motors(fw: FwLink) -> None:
+    fw.without_encoders()
     fw.ack("ARM")
     fw.ack("TWIST", v_mm_s=300, omega_mrad_s=0)
     fw.run_ms(200)
@@ -143,7 +147,7 @@ def test_twist_timeout_stops_the_motors(fw: FwLink) -> None:
         if stopped(motors(fw.sim)):
             break
     assert stopped(motors(fw.sim))
-    t = fw.telemetry()
+    t = fw.diag()
     assert t["pwm_l"] == 0 and t["pwm_r"] == 0
 
 
@@ -185,7 +189,7 @@ def test_telemetry_reports_step_time(fw: FwLink) -> None:
     edges = fw.sim.edges()
     highs = [(a[0], b[0]) for a, b in itertools.pairwise(edges) if a[1] == 1 and b[1] == 0]
     assert len(highs) >= 8
-    t = fw.telemetry()
+    t = fw.diag()
     widest_us = max(b - a for a, b in highs) / 16
     # exec_us is TCNT1-timed (0.5 us) around the same code as the D13 pulse.
     assert 0 < t["exec_us"] <= t["exec_max_us"]
@@ -216,8 +220,9 @@ def test_watchdog_resets_a_hung_loop(fw: FwLink, firmware_elf: Path) -> None:
 
 def test_watchdog_resets_when_the_ticks_stop(fw: FwLink) -> None:
     # The main loop keeps running (RX, sleep) but no step completes: the tick interrupt is
-    # disabled, as a lost interrupt or a corrupted TIMSK1 would leave it. Only a completed step feeds the watchdog, so the board
-    # resets, and comes back disarmed, naming the watchdog, with the motors off.
+    # disabled, as a lost interrupt or a corrupted TIMSK1 would leave it. Only a completed step
+    # feeds the watchdog, so the board resets, and comes back disarmed, naming the watchdog,
+    # with the motors off.
     sim = fw.sim
     fw.ack("ARM")
     fw.run_ms(40)
@@ -233,9 +238,9 @@ def test_watchdog_resets_when_the_ticks_stop(fw: FwLink) -> None:
     assert (sim.cycle - start) / 16_000 <= 200  # WDTO_120MS after the last kick
     hello = fw.wait_for(lambda m: m.name == "HELLO")
     assert hello["reset_cause"] == DEFAULT.enums["ResetCause"]["WATCHDOG"]
-    t = fw.telemetry()
-    assert t["state"] == DEFAULT.enums["SafetyState"]["DISARMED"]
-    assert t["pwm_l"] == 0 and t["pwm_r"] == 0
+    assert fw.telemetry()["state"] == DEFAULT.enums["SafetyState"]["DISARMED"]
+    d = fw.diag()
+    assert d["pwm_l"] == 0 and d["pwm_r"] == 0
 
 
 def test_simulated_reset_reports_external_reset(fw: FwLink) -> None:
@@ -270,7 +275,7 @@ def test_step_time_across_the_tick_counter_wrap(fw: FwLink, firmware_elf: Path) 
     while sim.read("PORTB") & 0x20:
         sim.run(200)
     fw.run_ms(45)  # the next step reports it (exec_us is the previous step's)
-    t = [m for m in fw.messages if m.name == "TELEMETRY"][-1]
+    t = fw.diag()
     # One period (the counter advanced a tick) plus the step's own ~0.7 ms.
     assert 20_000 < t["exec_max_us"] < 22_000, t["exec_max_us"]
 
@@ -285,11 +290,13 @@ def test_direct_reversal_coasts_until_the_new_duty_is_loaded(firmware_elf: Path)
         sim = SimAVR(firmware_elf)
         fw = FwLink(sim)
         fw.boot()
+        fw.without_encoders()
+        fw.set_param("diag_divider", 1)  # pwm and exec_us every tick
         fw.ack("ARM")
         fw.stream_twist(295, 0, 400)  # 295 is not a multiple of the ramp step: no zero step
         sim.watch_pin(pin)
         fw.stream_twist(-300, 0, 800)
-        tel = [m for m in fw.messages if m.name == "TELEMETRY"]
+        tel = [m for m in fw.messages if m.name == "TELEMETRY_DIAG"]
         edges = sim.edges()
         sim.close()
         return edges, tel

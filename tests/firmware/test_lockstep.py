@@ -1,6 +1,6 @@
 """Lock step: the firmware in simavr and the host-built core send the same messages.
 
-The AVR build (avr-gcc, assembly fast paths, LTO) and the host build of the same core must be
+The AVR build (avr-gcc, LTO) and the host build of the same C++ core must be
 bit-identical: that is what lets the simulator stand in for the robot. Both are driven through
 one scenario of commands and encoder motion; every message either side sends (telemetry at 50 Hz,
 ACK/NACK, PARAM_VALUE) must decode to the same fields. Only the measured step time (exec_us,
@@ -64,6 +64,10 @@ def mode(controller: str, inner: str = "PI") -> tuple[str, dict[str, int]]:
 
 # tick -> commands sent after that tick's step (they arrive before the next one)
 SCENARIO: dict[int, list[tuple[str, dict[str, int]]]] = {
+    # This host sends only at the scenario's ticks (up to 1.7 s apart): the host timeout off, on
+    # purpose; the diagnostic frame every tick (then every 7 from tick 400), so both frames of
+    # every tick are compared.
+    2: [pset("host_timeout", 0), pset("diag_divider", 1)],
     3: [("ARM", {})],
     4: [start("circle", offset_y_mm=-220)],  # the paper's 0.22 m start offset, hybrid
     90: [mode("pid")],
@@ -73,6 +77,7 @@ SCENARIO: dict[int, list[tuple[str, dict[str, int]]]] = {
     260: [start("eight", radius_mm=400, speed_mm_s=300, direction=-1, offset_heading_mrad=400)],
     330: [mode("hybrid", "pi"), pset("wheel_kp", 900)],
     360: [start("line", length_mm=600, speed_mm_s=-250, offset_y_mm=150)],
+    400: [pset("diag_divider", 7)],
     430: [("TWIST", {"v_mm_s": 150, "omega_mrad_s": -900})],
     440: [("TWIST", {"v_mm_s": -300, "omega_mrad_s": 2500})],
     450: [pset("kp_base", 999_999_999), ("PARAM_GET", {"id": PARAM["kp_base"]})],  # NACK
@@ -168,12 +173,13 @@ def test_avr_and_host_core_send_identical_messages(sim: SimAVR) -> None:
 
     a, h = comparable(avr_msgs), comparable(host_msgs)
     tlm = [f for n, f in h if n == "TELEMETRY"]
+    diag = [f for n, f in h if n == "TELEMETRY_DIAG"]
     # The scenario did what it says (otherwise the comparison proves little).
-    assert len(tlm) >= TICKS - 5
-    assert {f["controller"] for f in tlm} >= {0, 1, 2} and {f["inner"] for f in tlm} == {0, 1}
+    assert len(tlm) >= TICKS - 5 and len(diag) >= 400
+    assert {f["controller"] for f in diag} >= {0, 1, 2} and {f["inner"] for f in diag} == {0, 1}
     assert max(abs(f["e_y_mm"]) for f in tlm) >= 150
     assert len({f["dkp_milli"] for f in tlm}) > 50  # the gain table off its nodes
-    assert any(f["flags"] & 3 for f in tlm)  # PWM saturation seen
+    assert any(f["flags"] & 3 for f in diag)  # PWM saturation seen
     names = [n for n, _ in h]
     assert "NACK" in names and "PARAM_VALUE" in names and names.count("ACK") >= 15
     for i, (x, y) in enumerate(zip(a, h, strict=False)):

@@ -208,10 +208,15 @@ def test_hello_is_readable_across_schemas(codec: Codec) -> None:
     ]
 
 
-def test_telemetry_fits_the_budget(codec: Codec) -> None:
-    size, share = telemetry_budget(codec.schema)
-    assert size == codec.wire_size("TELEMETRY") <= 80
-    assert share < 40.0, f"{size} B at 50 Hz is {share:.1f} % of 115200 baud"
+def test_telemetry_fits_a_38400_baud_link(codec: Codec) -> None:
+    # Both telemetry frames at their default rates (50 Hz and every diag_divider ticks) within
+    # 60 % of a Bluetooth serial module's 38,400 baud.
+    fast, diag, diag_hz, share = telemetry_budget(codec.schema)
+    assert fast == codec.wire_size("TELEMETRY") and diag == codec.wire_size("TELEMETRY_DIAG")
+    assert 0 < diag_hz <= 5
+    by_hand = (fast * 50 + diag * diag_hz) * 10 / 38400 * 100
+    assert abs(share - by_hand) < 1e-9
+    assert share <= 60.0, f"{fast} B at 50 Hz + {diag} B at {diag_hz} Hz: {share:.1f} % of 38,400"
     assert codec.schema.max_payload() < 250
 
 

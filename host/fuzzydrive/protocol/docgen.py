@@ -16,9 +16,11 @@ REGEN_COMMAND = "python -m fuzzydrive.protocol.docgen docs/protocol.md"
 BEGIN = "<!-- BEGIN GENERATED TABLES (fuzzydrive.protocol.docgen) — do not edit by hand -->"
 END = "<!-- END GENERATED TABLES -->"
 
-#: Link speed and rate the telemetry budget is stated for.
-BAUD = 115200
+#: Link speed and rate the telemetry budget is stated for: a Bluetooth serial module (HC-05/HC-06)
+#: at its usual 38,400 baud, the 50 Hz loop; the load must stay at or below 60 %.
+BAUD = 38400
 TELEMETRY_HZ = 50
+LOAD_MAX_PERCENT = 60.0
 
 
 def wire_size(m: MessageDef) -> int:
@@ -31,24 +33,33 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
-def telemetry_budget(schema: Schema) -> tuple[int, float]:
-    """TELEMETRY wire size [bytes] and its share of 115200 baud 8N1 at 50 Hz [%]."""
-    size = wire_size(schema.message("TELEMETRY"))
-    return size, 100.0 * size * 10 * TELEMETRY_HZ / BAUD
+def _default(schema: Schema, param: str) -> int:
+    return int(next(p.default for p in schema.params if p.name == param))
+
+
+def telemetry_budget(schema: Schema) -> tuple[int, int, float, float]:
+    """Wire sizes of TELEMETRY and TELEMETRY_DIAG [bytes], the diagnostic frame's rate at the
+    default diag_divider [Hz], and both streams' share of BAUD (8N1) at 50 Hz [%]."""
+    fast = wire_size(schema.message("TELEMETRY"))
+    diag = wire_size(schema.message("TELEMETRY_DIAG"))
+    div = _default(schema, "diag_divider")
+    diag_hz = TELEMETRY_HZ / div if div else 0.0
+    bytes_s = fast * TELEMETRY_HZ / _default(schema, "telemetry_divider") + diag * diag_hz
+    return fast, diag, diag_hz, 100.0 * bytes_s * 10 / BAUD
 
 
 def render_tables(schema: Schema) -> str:
     """Markdown of the generated section (between the BEGIN/END markers, markers included)."""
     out: list[str] = [BEGIN, ""]
-    size, share = telemetry_budget(schema)
+    fast, diag, diag_hz, share = telemetry_budget(schema)
     out += [
         f"Protocol version {schema.protocol_version}; schema hash `0x{schema.hash32:08X}`; "
         f"CRC seed (fingerprint) `0x{schema.fingerprint16:04X}`; frozen seed "
         f"`0x{FROZEN_CRC_SEED:04X}`; largest firmware payload {schema.max_payload()} B.",
         "",
-        f"TELEMETRY: {schema.message('TELEMETRY').size} B payload, **{size} B on the wire**; at "
-        f"{TELEMETRY_HZ} Hz that is {size * TELEMETRY_HZ} B/s = **{share:.1f} %** of {BAUD} baud "
-        f"(8N1, {BAUD // 10} B/s).",
+        f"Telemetry at the default rates: TELEMETRY {fast} B on the wire at {TELEMETRY_HZ} Hz, "
+        f"TELEMETRY_DIAG {diag} B at {diag_hz:g} Hz: **{share:.1f} %** of {BAUD} baud "
+        f"(8N1, {BAUD // 10} B/s; the budget is {LOAD_MAX_PERCENT:g} %).",
         "",
         "### Messages",
         "",
