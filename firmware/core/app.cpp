@@ -885,13 +885,8 @@ void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, in
 }
 
 void app_report(App* a) {
-    const uint8_t div = (uint8_t)P<ParamId::kTelemetryDivider>(a);
-    if (div != 0 && ++a->tlm_count >= div) {
-        a->tlm_count = 0;
-        send_telemetry(a);
-    }
     // TELEMETRY_DIAG every diag_divider ticks, and at once when a mode or state it reports
-    // changed (a log then carries the right values forward from that tick on)
+    // changed; before the tick's TELEMETRY, so that a log row has the values of its own tick
     const uint8_t key[5] = {a->ctrl_cfg.mode, a->ctrl_cfg.wheel.inner_mode, a->traj.kind,
                             a->traj_state, a->safety.state};
     uint8_t changed = 0;
@@ -905,6 +900,11 @@ void app_report(App* a) {
         a->diag_count = 0;
         send_diag(a);
         a->diag_flags = 0;
+    }
+    const uint8_t div = (uint8_t)P<ParamId::kTelemetryDivider>(a);
+    if (div != 0 && ++a->tlm_count >= div) {
+        a->tlm_count = 0;
+        send_telemetry(a);
     }
 }
 

@@ -185,7 +185,8 @@ def test_schema_mismatch_frames_are_rejected(codec: Codec) -> None:
 def test_hello_is_readable_across_schemas(codec: Codec) -> None:
     other = other_codec()
     fields = {
-        "fw_major": 0, "fw_minor": 3, "fw_patch": 1, "protocol_version": 1,
+        "fw_major": 0, "fw_minor": 3, "fw_patch": 1,
+        "protocol_version": codec.schema.protocol_version,  # the same version, another schema
         "schema_hash": other.schema.hash32, "gain_table_hash": 0xDEADBEEF, "loop_rate_hz": 50,
         "reset_cause": 3, "flags": 1, "build_flags": 0,
     }  # fmt: skip

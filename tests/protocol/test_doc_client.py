@@ -161,9 +161,11 @@ def test_a_client_from_the_page_drives_the_simulator(sim_pty: str) -> None:
     for _ in range(40):  # 0.2 m/s straight ahead for about 2 s of simulated time
         c.acked("TWIST", c.send("TWIST", struct.pack("<hh", 200, 0)))
         tel = c.wait("TELEMETRY")
-        _t, _c, _i, state, kind, traj_state, _f, x_mm = struct.unpack_from("<IBBBBBBi", tel)
+        _t, state, traj_state, x_mm = struct.unpack_from("<IBBh", tel)
         x0 = x_mm if x0 is None else x0
-    assert (state, kind, traj_state) == (1, 4, 1)  # armed, twist, running
+    assert (state, traj_state) == (1, 1)  # armed, running
+    _controller, _inner, kind, fault = struct.unpack_from("<BBBB", c.wait("TELEMETRY_DIAG"))
+    assert (kind, fault) == (4, 0)  # twist, no fault
     assert x_mm - x0 > 100
     c.acked("DISARM", c.send("DISARM"))
     assert _status(c)[10] == 0 and c.bad_crc == 0
@@ -171,4 +173,4 @@ def test_a_client_from_the_page_drives_the_simulator(sim_pty: str) -> None:
 
 def _status(c: DocClient) -> tuple[int, ...]:
     c.send("STATUS_REQUEST")
-    return struct.unpack("<IIHHHHHHHHBBBB", c.wait("STATUS"))
+    return struct.unpack("<IIHHHHHHHHBBBBB", c.wait("STATUS"))

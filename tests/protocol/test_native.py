@@ -94,10 +94,11 @@ def test_schema_mismatch_is_rejected_by_cpp(lib: ProtoLib, codec: Codec) -> None
 def test_link_tx_drops_whole_frames_and_counts(lib: ProtoLib, codec: Codec) -> None:
     tele = codec.schema.message("TELEMETRY")
     wire_size = codec.wire_size("TELEMETRY")
-    assert lib.link_reset(200, codec.schema.fingerprint16) == 0
+    cap = 2 * wire_size + wire_size // 2
+    assert lib.link_reset(cap, codec.schema.fingerprint16) == 0
     payload = bytes(range(tele.size))
     sent = [lib.link_send(tele.id, payload) for _ in range(4)]
-    assert sent == [True, True, False, False]  # 2 x 75 B fit in 200 B, the third does not
+    assert sent == [True, True, False, False]  # 2 frames fit in 2.5 frames' room, a third not
     assert lib.link_tx_available() == 2 * wire_size
     assert lib.link_counters()["dropped_tx"] == 2
     # Drain in odd chunks, wrapping the ring; every frame stays whole and seq shows the gaps.

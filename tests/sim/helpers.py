@@ -34,10 +34,18 @@ def frame(name: str, seq: int = 0, **fields: int) -> bytes:
     return CODEC.encode_frame(name, seq, **fields)
 
 
+def silent_host() -> bytes:
+    """PARAM_SET host_timeout = 0: the scripts below send their commands once and then only
+    listen, so the robot's host timeout (default 1 s) is turned off first, on purpose."""
+    host_timeout = CODEC.schema.param("host_timeout").id
+    return frame("PARAM_SET", 0, id=host_timeout, value=0)
+
+
 def circle_commands(radius_mm: int = 500, speed_mm_s: int = 200) -> bytes:
-    """ARM, SET_MODE hybrid, START_TRAJECTORY circle."""
+    """host_timeout off, ARM, SET_MODE hybrid, START_TRAJECTORY circle."""
     return (
-        frame("ARM", 1)
+        silent_host()
+        + frame("ARM", 1)
         + frame("SET_MODE", 2, controller=int(E["ControllerMode"]["HYBRID"]), inner=0)
         + frame(
             "START_TRAJECTORY",
@@ -57,20 +65,24 @@ def circle_commands(radius_mm: int = 500, speed_mm_s: int = 200) -> bytes:
 
 
 def line_commands(length_mm: int, speed_mm_s: int = 200) -> bytes:
-    """ARM, START_TRAJECTORY line."""
-    return frame("ARM", 1) + frame(
-        "START_TRAJECTORY",
-        2,
-        kind=int(E["TrajectoryKind"]["LINE"]),
-        speed_mm_s=speed_mm_s,
-        radius_mm=0,
-        length_mm=length_mm,
-        direction=1,
-        laps=0,
-        duration_ms=0,
-        offset_x_mm=0,
-        offset_y_mm=0,
-        offset_heading_mrad=0,
+    """host_timeout off, ARM, START_TRAJECTORY line."""
+    return (
+        silent_host()
+        + frame("ARM", 1)
+        + frame(
+            "START_TRAJECTORY",
+            2,
+            kind=int(E["TrajectoryKind"]["LINE"]),
+            speed_mm_s=speed_mm_s,
+            radius_mm=0,
+            length_mm=length_mm,
+            direction=1,
+            laps=0,
+            duration_ms=0,
+            offset_x_mm=0,
+            offset_y_mm=0,
+            offset_heading_mrad=0,
+        )
     )
 
 

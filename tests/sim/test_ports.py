@@ -56,7 +56,7 @@ def test_url_commands_and_virtual_time() -> None:
         msgs = decode(data)
         tlm = named(msgs, "TELEMETRY")
         assert 99 <= len(tlm) <= 101
-        assert [m["msg_id"] for m in named(msgs, "ACK")] == [0x11, 0x15, 0x16]
+        assert [m["msg_id"] for m in named(msgs, "ACK")] == [0x21, 0x11, 0x15, 0x16]
         assert tlm[-1]["state"] == CODEC.enums["SafetyState"]["ARMED"]
         s.timeout = 0
         assert s.in_waiting > 0  # runs a tick when nothing is waiting

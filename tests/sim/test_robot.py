@@ -23,7 +23,9 @@ def test_boots_disarmed_with_hello_flagged_simulator() -> None:
     tlm = named(msgs, "TELEMETRY")
     assert len(tlm) == 50
     assert all(m["state"] == E["SafetyState"]["DISARMED"] for m in tlm)
-    assert all(m["pwm_l"] == 0 and m["pwm_r"] == 0 for m in tlm)
+    diag = named(msgs, "TELEMETRY_DIAG")
+    assert len(diag) == 2  # the first tick's and the 25th's
+    assert all(m["pwm_l"] == 0 and m["pwm_r"] == 0 for m in diag)
     assert r.plant.pose() == (0.0, 0.0, 0.0)
 
 
@@ -36,7 +38,10 @@ def test_ground_truth_follows_each_telemetry_at_the_same_instant() -> None:
         for a, b in itertools.pairwise(msgs)
         if a.name == "TELEMETRY" and b.name == "SIM_GROUND_TRUTH"
     ]
-    assert len(pairs) == 200
+    # 200 ticks; the first tick's TELEMETRY does not fit the TX ring behind the replies to the
+    # start-up burst (HELLO, four ACKs, PARAM_VALUE, TELEMETRY_DIAG) and is dropped, counted
+    assert len(pairs) == 199
+    assert named(msgs, "TELEMETRY_DIAG")[-1]["dropped_tx"] == 1
     for tlm, gt in pairs:
         assert gt["t_ms"] == tlm["t_ms"]
         # nominal robot: odometry and truth agree to a few mm
@@ -77,7 +82,7 @@ def test_garbage_is_counted_and_ignored() -> None:
     st = status[0]
     assert (st["rx_overruns"], st["framing_errors"], st["crc_errors"]) == (1, 1, 1)
     acks = named(msgs, "ACK")
-    assert [a["msg_id"] for a in acks] == [0x11, 0x15, 0x16]
+    assert [a["msg_id"] for a in acks] == [0x21, 0x11, 0x15, 0x16]
     assert named(msgs, "TELEMETRY")[-1]["state"] == E["SafetyState"]["ARMED"]
 
 

@@ -221,6 +221,8 @@ def test_an_error_inside_the_with_block_disarms_the_robot(bot: SimBot) -> None:
         raise RuntimeError("script bug")
     assert bot.core_state()["state"] == 0
     with Connection(str(bot.link)) as c:  # without an error nothing is sent on the way out
+        # silent afterwards, on purpose: the host timeout would disarm it after 1 s of robot time
+        c.command("PARAM_SET", id=DEFAULT.schema.param("host_timeout").id, value=0)
         c.command("ARM")
     time.sleep(0.2)
     assert bot.core_state()["state"] == 1

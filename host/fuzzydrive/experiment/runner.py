@@ -141,7 +141,7 @@ def run_one(spec: RunSpec, progress: TextIO | None = None) -> RunResult:
     """
     from fuzzydrive.tools.log import record
     from fuzzydrive.tools.recorder import Recorder
-    from fuzzydrive.tools.run import TrajectoryWatch, safe_disarm
+    from fuzzydrive.tools.run import KEEPALIVE_ROWS, TrajectoryWatch, safe_disarm
 
     enums = DEFAULT.enums
     sc = spec.scenario
@@ -181,7 +181,7 @@ def run_one(spec: RunSpec, progress: TextIO | None = None) -> RunResult:
             # a robot that restarted (watchdog, brown-out) boots idle and never reports done
             return watch(r) or r.restarts > 0
 
-        problem = record(conn, rec, limit, 5.0, stop)
+        problem = record(conn, rec, limit, 5.0, stop, keepalive_rows=KEEPALIVE_ROWS)
         outcome = watch.outcome
         if rec.restarts and outcome == "running":
             outcome = "restarted"

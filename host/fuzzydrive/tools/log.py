@@ -88,15 +88,22 @@ def record(
     stop: Any = None,
     *,
     port_return_s: float | None = None,
+    keepalive_rows: int | None = None,
 ) -> str | None:
     """Pump ``rec`` until ``duration`` (robot time) or ``stop(rec)`` is true.
 
     A vanished port is waited for until ``duration`` is used up, and at most ``port_return_s``
-    (None: no limit). Returns an error text (stall or a port that never came back), else None.
+    (None: no limit). With ``keepalive_rows``, a STATUS_REQUEST goes out every that many
+    telemetry rows (robot time), so that a robot driving for this host does not take it for
+    lost (host_timeout). Returns an error text (stall or a port that never came back), else None.
     """
     last_rows, last_change = -1, time.monotonic()
+    kept_at = 0
     try:
         while duration is None or rec.elapsed_s < duration:
+            if keepalive_rows and rec.telemetry_rows - kept_at >= keepalive_rows and conn.port:
+                kept_at = rec.telemetry_rows
+                conn.send("STATUS_REQUEST")
             give_up = None
             if duration is not None:
                 give_up = time.monotonic() + max(0.0, duration - rec.elapsed_s)

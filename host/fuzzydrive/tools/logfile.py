@@ -51,10 +51,12 @@ class Column:
 
 
 def telemetry_columns(schema: Schema = SCHEMA, ground_truth: bool = True) -> list[Column]:
-    """The log's columns from the definition: host columns, TELEMETRY, then sim-only messages."""
+    """The log's columns from the definition: host columns, TELEMETRY, TELEMETRY_DIAG (its latest
+    values carried forward to each row), then sim-only messages."""
     cols = [Column(n, u, "host", n, d) for n, u, d in HOST_COLUMNS]
-    tel = schema.message("TELEMETRY")
-    cols += [Column(f.name, _unit(f.unit), "TELEMETRY", f.name, f.description) for f in tel.fields]
+    for name in ("TELEMETRY", "TELEMETRY_DIAG"):
+        m = schema.message(name)
+        cols += [Column(f.name, _unit(f.unit), name, f.name, f.description) for f in m.fields]
     if ground_truth:
         for m in schema.messages:
             if getattr(m, "sim_only", False) and m.direction == "to_host":

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 from typing import Any, TextIO
 
 from fuzzydrive.cli import CliError
@@ -65,7 +66,7 @@ def add_parser(sub: Any) -> None:
 
 
 def view_lines(t: Message, conn: Connection, gt: Message | None = None) -> list[str]:
-    """The monitor's text for one TELEMETRY frame."""
+    """The monitor's text for one TELEMETRY frame (with the latest TELEMETRY_DIAG's fields)."""
 
     def m(v: int) -> str:
         return f"{v / 1000:8.3f}"
@@ -119,7 +120,8 @@ def main(args: argparse.Namespace, out: TextIO | None = None) -> int:
     tty = out.isatty()
     rate = args.rate if args.rate is not None else (5.0 if tty else 1.0)
     period = 1.0 / max(0.1, rate)
-    last: Message | None = None
+    last: Message | None = None  # the latest TELEMETRY with the latest TELEMETRY_DIAG's fields
+    diag: Message | None = None
     gt: Message | None = None
     with connected(args) as conn:
         end = None if args.duration is None else time.monotonic() + args.duration
@@ -128,8 +130,11 @@ def main(args: argparse.Namespace, out: TextIO | None = None) -> int:
             while end is None or time.monotonic() < end:
                 try:
                     for msg in conn.poll(0.02):
-                        if msg.name == "TELEMETRY":
-                            last, last_seen = msg, time.monotonic()
+                        if msg.name == "TELEMETRY_DIAG":
+                            diag = msg
+                        elif msg.name == "TELEMETRY" and diag is not None:
+                            fields = {**diag.fields, **msg.fields}
+                            last, last_seen = replace(msg, fields=fields), time.monotonic()
                         elif msg.name == "SIM_GROUND_TRUTH":
                             gt = msg
                 except PortLost as exc:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from dataclasses import dataclass, field
@@ -72,6 +73,7 @@ class Recorder:
     _no_gt_rows: int = 0
     _early: list[tuple[Received, int]] = field(default_factory=list)  # rows before that line
     _hello: Message | None = None
+    _diag: Message | None = None  # the latest TELEMETRY_DIAG of this segment
 
     def start(self) -> None:
         assert self.conn.hello is not None
@@ -140,7 +142,15 @@ class Recorder:
             self._lost_acc += r.lost_before
         if msg.name == "HELLO":
             self._hello = msg
+        elif msg.name == "TELEMETRY_DIAG":
+            # the slow frame, sent just before its tick's TELEMETRY: its values go with that
+            # row and the following ones until the next
+            self._diag = msg
         elif msg.name == "TELEMETRY":
+            if self._diag is not None:
+                merged = {**self._diag.fields, **msg.fields}
+                r = dataclasses.replace(r, msg=dataclasses.replace(msg, fields=merged))
+                msg = r.msg
             self._flush_held()
             t = int(msg["t_ms"])
             last_ms = self._seg_last_ms
@@ -238,6 +248,7 @@ class Recorder:
         self.writer.gap(start, end, f"port_lost ({why}); reopened: {hello_text(hello)}")
         self._new_segment()
         self._hello = None
+        self._diag = None
         self._lost_acc = 0
         if self.progress is not None:
             print(f"fuzzydrive: reconnected after {end - start:.1f} s", file=self.progress)

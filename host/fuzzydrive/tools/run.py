@@ -49,6 +49,10 @@ END_STATES = {"done", "aborted", "timeout"}
 #: re-enumerates and an Uno reboots within it; the robot is then disarmed and the run over).
 PORT_RETURN_S = 5.0
 
+#: A STATUS_REQUEST every this many telemetry rows (10: every 0.2 s of robot time at 50 Hz) keeps
+#: the robot's host_timeout (default 1 s) from disarming it while this host only listens.
+KEEPALIVE_ROWS = 10
+
 
 class TrajectoryWatch:
     """Tells from telemetry when a trajectory has ended, then waits a tail; the `record` stop.
@@ -322,7 +326,9 @@ def main(args: argparse.Namespace) -> int:
             return ended
 
         limit = None if args.duration is None else args.duration + args.tail
-        problem = record(conn, rec, limit, 5.0, stop, port_return_s=PORT_RETURN_S)
+        problem = record(
+            conn, rec, limit, 5.0, stop, port_return_s=PORT_RETURN_S, keepalive_rows=KEEPALIVE_ROWS
+        )
         if outcome == "running":
             outcome = "duration reached" if problem is None else "interrupted"
         if problem is not None:
