@@ -118,7 +118,9 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
             }
             s->mode_active = mode;
         }
-        s->omega_fb_q15 = pid_step(&s->outer, &c->outer, &s->k, s->e_q15, s->de_q15, 1);
+        // anti-windup on the command actually applied: omega_r + the PID, limited at omega_max
+        s->omega_fb_q15 = pid_step_ff(&s->outer, &c->outer, &s->k, s->e_q15, s->de_q15, 1,
+                                      ref->omega_rad_s_q15, c->omega_max_q15);
         w = ref->omega_rad_s_q15 + s->omega_fb_q15;
         // v = v_r cos(e_theta) + k_x e_x, with e_x in mm Q4 (|.| <= 2^14) times k_x Q12
         // clamp(floor(ex / 64), +-16000) = floor(clamp(ex, +-1024000) / 64) (1024000 = 16000 2^6),

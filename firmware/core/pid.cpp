@@ -68,6 +68,11 @@ void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, 
 
 int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t de,
                  uint8_t has_de) {
+    return pid_step_ff(s, c, g, e, de, has_de, 0, c->out_max);
+}
+
+int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t de,
+                    uint8_t has_de, int32_t ff, int32_t cmd_max) {
     e = fx_clampi(e, -c->in_max, c->in_max);
     const int32_t kp = fx_clampi(g->kp, -c->k_max, c->k_max);
     const int32_t ki = fx_clampi(g->ki, -c->k_max, c->k_max);
@@ -102,11 +107,14 @@ int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
     const int32_t inc_q8 = fx_mul32x16u(rate, c->dt_q16) >> 8;  // |.| <= 2^20 * 2^11 / 2^8
     const int32_t i_lim_q8 = c->i_max * 256;
     const int32_t i_now = s->i_q8 >> 8;
-    const int32_t u_unsat = p + i_now + d;
-    // Conditional integration: hold the integral while the output is saturated and the
-    // increment would push it further into saturation.
-    const uint8_t hold = (u_unsat > c->out_max && inc_q8 > 0) ||
-                         (u_unsat < -c->out_max && inc_q8 < 0);
+    // Conditional integration on the final command: hold the integral while the command the
+    // caller applies (ff + PID, or the PID output at its own limit) saturates and the increment
+    // would push it further in. |ff| is a clamped command and |p|, |i|, |d| <= 2^22 here: the
+    // sums fit 31 bits.
+    const int32_t u_pid = p + i_now + d;
+    const int32_t u_cmd = ff + u_pid;
+    const uint8_t hold = ((u_cmd > cmd_max || u_pid > c->out_max) && inc_q8 > 0) ||
+                         ((u_cmd < -cmd_max || u_pid < -c->out_max) && inc_q8 < 0);
     if (!hold) {
         s->i_q8 = fx_clampi(s->i_q8 + inc_q8, -i_lim_q8, i_lim_q8);
     }
@@ -114,7 +122,6 @@ int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
     return fx_clampi(p + i + d, -c->out_max, c->out_max);
 }
 
-// The C form is pid_step itself (the AVR entry is in pid_step's assembly above).
 int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t e) {
     return pid_step(s, c, g, e, 0, 1);
 }

@@ -58,6 +58,12 @@ void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, 
 // One step. de: supplied derivative when has_de != 0, else the backward difference is used.
 int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t de,
                  uint8_t has_de);
+// The same for a PID whose output the caller adds to a feed-forward ff and saturates at
+// +-cmd_max: the integral also holds while ff + output is saturated in the increment's direction
+// (anti-windup on the final command, feed-forward included). pid_step is ff = 0, cmd_max =
+// out_max.
+int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t de,
+                    uint8_t has_de, int32_t ff, int32_t cmd_max);
 
 // pid_step(s, c, g, e, 0, 1) for the wheel PI's configuration: the same result and state, for
 // c from pid_config with gain_shift 8, n_milli 0 (d_alpha 32767: unfiltered) and in_max <= 32768,

@@ -48,8 +48,12 @@
 #endif
 
 // ---- Serial ----------------------------------------------------------------------------------
+// The link's baud rate (U2X mode). 115200 for the USB serial: UBRR = 16, actual 117647 baud
+// (+2.1 %, as the Arduino core). For a Bluetooth serial module (HC-05/HC-06) build with
+// FW_DEFS="-DFD_BAUD=38400UL" (UBRR = 51, 38462 baud, +0.2 %) or 57600UL (UBRR = 34, 57143 baud,
+// -0.8 %); the default telemetry takes 56 % of 38,400 baud (docs/protocol.md).
 #ifndef FD_BAUD
-#define FD_BAUD 115200UL  // U2X mode: UBRR = 16, actual 117647 baud (+2.1 %, as the Arduino core)
+#define FD_BAUD 115200UL
 #endif
 // UART RX ring [bytes], a power of two in 16..128: 64 B last 5.6 ms at 115200 baud, far longer
 // than one step. There is no UART TX ring: the UDRE interrupt sends straight from the core's
@@ -90,6 +94,10 @@
 #endif
 #if (FD_UART_RX_SIZE & (FD_UART_RX_SIZE - 1)) || FD_UART_RX_SIZE > 128 || FD_UART_RX_SIZE < 16
 #error "FD_UART_RX_SIZE must be a power of two in 16..128"
+#endif
+#if FD_BAUD != 115200UL && FD_BAUD != 57600UL && FD_BAUD != 38400UL && FD_BAUD != 19200UL && \
+    FD_BAUD != 9600UL
+#error "FD_BAUD must be 9600, 19200, 38400, 57600 or 115200 (UL)"
 #endif
 #if F_CPU != 16000000L
 #error "the Uno firmware assumes a 16 MHz clock (UBRR, Timer1 TOP, exec-time units)"

@@ -24,9 +24,11 @@ volatile uint16_t rx_lost;
 
 void uart_init(void) {
     constexpr uint16_t ubrr = (uint16_t)((F_CPU / 8 + FD_BAUD / 2) / FD_BAUD - 1);  // U2X
+    // U2X before UBRR: the order does not matter to the chip, but simavr derives the byte time
+    // when UBRR is written, from the U2X bit at that moment (the link would run at half speed)
+    UCSR0A = _BV(U2X0);
     UBRR0H = (uint8_t)(ubrr >> 8);
     UBRR0L = (uint8_t)ubrr;
-    UCSR0A = _BV(U2X0);
     UCSR0C = _BV(UCSZ01) | _BV(UCSZ00);  // 8N1
     UCSR0B = _BV(RXEN0) | _BV(TXEN0) | _BV(RXCIE0);
 }

@@ -7,9 +7,12 @@ import math
 import re
 from pathlib import Path
 
+import pytest
+
 from fuzzydrive.protocol import DEFAULT
 from fuzzydrive_sim.simavr import SimAVR
 
+from .conftest import make
 from .fwlink import FwLink
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -348,3 +351,61 @@ def test_stack_headroom(firmware_elf: Path) -> None:
     low = next(a for a in range(end, 0x900) if sim.read(a) != 0xA5)
     assert low - end >= 384, f"{low - end} B between .noinit and the deepest stack"
     assert low < 0x8F0 - 200  # the paint was reached (the measurement measured something)
+
+
+def test_unplugged_encoders_fault_within_stall_time(fw: FwLink) -> None:
+    # The run that used to end "done" with both PWMs at 255: encoders unplugged (no edges), a
+    # twist commanded. Within stall_time of the first tick at stall_duty or more, the robot
+    # faults (STALL), the motors are off, and the code is in STATUS.
+    stall_ms = DEFAULT.schema.param("stall_time").default
+    stall_duty = DEFAULT.schema.param("stall_duty").default
+    fw.set_param("diag_divider", 1)  # the PWM of every tick
+    fw.ack("ARM")
+    fw.ack("TWIST", v_mm_s=300, omega_mrad_s=0)
+    fault = DEFAULT.enums["SafetyState"]["FAULT"]
+    diags = []
+    while not diags or diags[-1]["state_code"] != fault:
+        for m in fw.run_ms(20):
+            if m.name == "TELEMETRY_DIAG":
+                diags.append({"pwm": max(abs(m["pwm_l"]), abs(m["pwm_r"])), "state_code": None})
+            elif m.name == "TELEMETRY" and diags:
+                diags[-1]["state_code"] = m["state"]
+        assert len(diags) < 200, "no stall fault within 4 s"
+    first_high = next(i for i, d in enumerate(diags) if d["pwm"] >= stall_duty)
+    assert (len(diags) - 1 - first_high) * 20 <= stall_ms + 40
+    assert stopped(motors(fw.sim))
+    st = fw.status()
+    assert st["state"] == fault and st["fault"] == DEFAULT.enums["FaultCode"]["STALL"]
+
+
+@pytest.mark.parametrize("baud", [38400, 57600])
+def test_telemetry_fits_a_bluetooth_link(baud: int, harness_lib: Path) -> None:
+    # Built for a Bluetooth serial module's baud rate (FD_BAUD), simavr's UART sending at that
+    # rate: 5 s armed at 50 Hz with the default telemetry rates, every frame arrives (no seq
+    # gap, no TX drop) and the stream stays within 60 % of the link.
+    build = f"build/firmware-{baud}"
+    make("firmware-elf", FW_DEFS=f"-DFD_BAUD={baud}UL", FW_BUILD=build)
+    sim = SimAVR(ROOT / build / "firmware.elf", lib=harness_lib)
+    fw = FwLink(sim)
+    fw.boot()
+    fw.without_encoders()
+    fw.set_param("host_timeout", 0)  # the test only listens from here on
+    fw.ack("ARM")
+    fw.ack("TWIST", v_mm_s=200, omega_mrad_s=500)
+    fw.set_param("twist_timeout", 10_000)
+    sim.uart_read()
+    start = len(fw.messages)
+    fw.run_ms(1)
+    t0 = sim.uart_tx_total
+    fw.run_ms(5000)
+    sent = sim.uart_tx_total - t0
+    msgs = fw.messages[start:]
+    tlm = [m for m in msgs if m.name == "TELEMETRY"]
+    assert 249 <= len(tlm) <= 251
+    seqs = [m.seq for m in msgs]
+    assert all((b - a) & 0xFF == 1 for a, b in itertools.pairwise(seqs)), "a frame was lost"
+    assert all(m["dropped_tx"] == 0 for m in msgs if m.name == "TELEMETRY_DIAG")
+    assert all(m["state"] == DEFAULT.enums["SafetyState"]["ARMED"] for m in tlm)
+    load = 100 * sent * 10 / 5.0 / baud
+    assert load <= 60.0, f"{load:.1f} % of {baud} baud"
+    sim.close()

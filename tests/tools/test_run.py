@@ -276,3 +276,21 @@ def test_log_file_that_fills_up_disarms_and_keeps_the_rows(tmp_path: Path) -> No
     cols, meta = read_log(out)  # the cut-off last row is dropped
     assert meta.end is None and len(cols["t_ms"]) > 10
     assert np.all(np.diff(cols["t_ms"].astype(int)) == 20)
+
+
+def test_a_stalled_wheel_ends_the_run_with_the_fault_and_exit_1(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Static friction above the supply voltage: the wheels never turn whatever the duty, as
+    # with the encoders unplugged. The robot's stall fault stops the motors; the run names it
+    # and fails instead of ending "done".
+    out = tmp_path / "stall.csv"
+    with SimBot(link=tmp_path / "robot", speed=8.0, overrides=("motor.static_v=30",)) as bot:
+        args = ["run", "--port", str(bot.link), "-t", "line", "--length", "1", "--speed", "0.3"]
+        rc = run_cli([*args, "-o", str(out), "--tail", "0.1", "--json", "-q"])
+        assert bot.core_state()["state"] == 3  # fault, motors off
+    assert rc == 1
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out.strip().splitlines()[-1])
+    assert summary["outcome"] == "fault (stall)"
+    assert "run ended: fault (stall)" in captured.err

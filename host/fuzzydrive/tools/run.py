@@ -81,6 +81,8 @@ class TrajectoryWatch:
         ):
             self._ended_at = r.elapsed_s
             self.outcome = state if state in ("estop", "fault") else ts
+            if state == "fault" and "fault" in t.fields:  # the code, from TELEMETRY_DIAG
+                self.outcome = f"fault ({enum_name('FaultCode', t['fault'])})"
         return self._ended_at is not None and r.elapsed_s >= self._ended_at + self.tail_s
 
 
