@@ -15,63 +15,69 @@ namespace fd {
 static_assert((-3 >> 1) == -2, "arithmetic right shift of negative integers required");
 static_assert(sizeof(int32_t) == 4 && sizeof(int16_t) == 2, "fixed-width integers");
 
-// floor(x / 2^n), n a compile-time constant in [0, 31] (always inlined; the branches fold).
-// n = q + r (q a multiple of 8, r < 8). For q in {8, 16} and r >= 5: (x >> q) << (8 - r) >> 8,
-// i.e. byte moves, 8 - r <= 3 single-bit left steps and byte moves again (floor(floor(x / 2^q)
-// 2^(8-r) / 2^8) = floor(x / 2^n); |x >> q| < 2^23, so the left steps cannot overflow). The
-// former form or-ed in the dropped byte shifted right by r, which avr-gcc 5.4 compiled as a
-// 16-bit loop of r steps (~5 cycles a step). Otherwise byte moves and r single-bit steps.
+// ---- Shifts the AVR does cheaply -------------------------------------------------------------
+// avr-gcc compiles a 32-bit shift by a constant that is not a multiple of 8 as a loop of 1-bit
+// steps over four bytes (~5 cycles a bit: >> 15 is ~80 cycles), and folds (x >> 8) >> 2 back
+// into that loop. fx_asr / fx_lsr give the same floor(x / 2^n) from the two 16-bit halves,
+// which it compiles as byte moves and short 16-bit steps:
+//   x = hi 2^16 + lo (hi = floor(x / 2^16), 0 <= lo < 2^16), so for 8 <= n < 16
+//   floor(x / 2^n) = hi 2^(16 - n) + floor(lo / 2^n)        (hi 2^(16 - n) is an integer)
+//   and for 16 <= n < 32: floor(x / 2^n) = floor(hi / 2^(n - 16))   (a 16-bit shift).
+// n is a constant at every call site (the branches fold away). Plain C on every target:
+// tests/core checks both against the plain shift.
 __attribute__((always_inline)) static inline int32_t fx_asr(int32_t x, uint8_t n) {
-    return x >> n;
+    if (n < 8) {
+        return x >> n;
+    }
+    const int16_t hi = (int16_t)(x >> 16);
+    if (n >= 16) {
+        return (int32_t)(int16_t)(hi >> (n - 16));
+    }
+    const uint16_t lo = (uint16_t)x;
+    return (int32_t)hi * (INT32_C(1) << (16 - n)) + (int32_t)(uint16_t)(lo >> n);
 }
 
-// Logical shift of an unsigned value, same technique (x >> q < 2^24 for q >= 8).
+// The same for an unsigned x (floor(x / 2^n), logical).
 __attribute__((always_inline)) static inline uint32_t fx_lsr(uint32_t x, uint8_t n) {
-    return x >> n;
+    if (n < 8) {
+        return x >> n;
+    }
+    const uint16_t hi = (uint16_t)(x >> 16);
+    if (n >= 16) {
+        return (uint32_t)(uint16_t)(hi >> (n - 16));
+    }
+    const uint16_t lo = (uint16_t)x;
+    return (uint32_t)hi * (UINT32_C(1) << (16 - n)) + (uint32_t)(uint16_t)(lo >> n);
 }
 
-// 16 x 16 -> 32 products. avr-gcc 5.4 often widens these to a 32 x 32 __mulsi3 call (~60
-// cycles with the register shuffling); on the AVR they are the hardware-multiply sequences of
-// Atmel's AVR201 (~20 cycles). Elsewhere plain C; the results are identical by construction
-// (exact products, no overflow possible).
-__attribute__((always_inline)) static inline int32_t fx_mul16(int16_t a, int16_t b) {  // signed x signed
+// 16 x 16 -> 32 products, exact (no overflow possible): avr-gcc 5.4 calls its 16 x 16 -> 32
+// routines (~20-25 cycles) when both operands are visibly 16 bits.
+__attribute__((always_inline)) static inline int32_t fx_mul16(int16_t a, int16_t b) {
     return (int32_t)a * (int32_t)b;
 }
 
-__attribute__((always_inline)) static inline int32_t fx_mulsu16(int16_t a, uint16_t b) {  // signed x unsigned
+__attribute__((always_inline)) static inline int32_t fx_mulsu16(int16_t a, uint16_t b) {
     return (int32_t)a * (int32_t)b;
 }
 
-// unsigned 16 x 16 -> 32 (exact): the four hardware multiplies inline (avr-gcc calls
-// __umulhisi3 for these once an operand has been 32 bits wide).
 __attribute__((always_inline)) static inline uint32_t fx_mulu16(uint16_t a, uint16_t b) {
     return (uint32_t)a * (uint32_t)b;
 }
 
-// 32 x 8 products: the low 32 bits of a * b for an 8-bit signed b, as the 32 x 32 product gives
-// for any a (on the AVR: |b| times the four bytes of a, four hardware multiplies, then the sign;
-// the product mod 2^32 of a and -|b| is the negated product mod 2^32). ~20 cycles inline
-// against ~50 for a __mulshisi3 call.
+// 32 x 16 and 32 x 8 products: the low 32 bits of a b (the call site says why b fits).
+// Written as the plain product: splitting a into 16-bit halves by hand measured slower and
+// larger with avr-gcc 5.4 (it calls __mulsi3 either way once a is 32 bits wide).
+__attribute__((always_inline)) static inline int32_t fx_mul32x16(int32_t a, int16_t b) {
+    return (int32_t)((uint32_t)a * (uint32_t)(int32_t)b);
+}
+__attribute__((always_inline)) static inline int32_t fx_mul32x16u(int32_t a, uint16_t b) {
+    return (int32_t)((uint32_t)a * (uint32_t)b);
+}
 __attribute__((always_inline)) static inline int32_t fx_mul32x8(int32_t a, int8_t b) {
     return (int32_t)((uint32_t)a * (uint32_t)(int32_t)b);
 }
-
-// The low 32 bits of a * b for an unsigned 8-bit b (four hardware multiplies, no sign step:
-// ~16 cycles inline against ~45 for a __muluhisi3 call with its argument moves).
 __attribute__((always_inline)) static inline uint32_t fx_mul32x8u(uint32_t a, uint8_t b) {
     return a * (uint32_t)b;
-}
-
-// 32 x 16 products: the low 32 bits of a * b, for a 16-bit b (the call site says why it fits).
-// avr-gcc 5.4 with LTO calls the 32 x 32 __mulsi3 (~70 cycles) for these once b has been an
-// int32_t; on the AVR they call libgcc's own 16 x 32 routines directly (__mulshisi3 /
-// __muluhisi3, ~40 cycles; R25:R22 = R27:R26 * R21:R18, clobber r0 only, r1 cleared), the
-// routines gcc uses when it sees the 16-bit operand. Same product, so the same bits.
-__attribute__((always_inline)) static inline int32_t fx_mul32x16(int32_t a, int16_t b) {
-    return a * (int32_t)b;
-}
-__attribute__((always_inline)) static inline int32_t fx_mul32x16u(int32_t a, uint16_t b) {
-    return a * (int32_t)b;
 }
 
 // The helpers are out of line (fixed.cpp): on the AVR every inlined 32-bit clamp costs ~30 bytes
