@@ -60,11 +60,8 @@ __attribute__((noinline)) uint16_t q13_to_milli(int16_t f) {
     if (f <= 0) return 0;
     return (uint16_t)((fx_mulu16((uint16_t)f, 8000U) + 32768U) >> 16);
 }
-// The motor command in duty/255: (d * 255 + 16384) >> 15 for a Q15 duty (|d 255| < 2^23).
-// On the AVR d 255 = d 2^8 - d from byte subtractions (the C form's 16 x 16 product, the add
-// and the shift took ~43 cycles): x = (S, dH, dL, 0) - (S, S, dH, dL) for S d's sign byte, +
-// 2^14 at byte 1, then bits 15..30 (bytes 1..3 shifted left by 1, taking bytes 2, 3).
-// tests/firmware/test_telemetry_avr.py checks it in simavr for every int16.
+// The motor command in duty/255: (d * 255 + 16384) >> 15 for a Q15 duty (|d 255| < 2^23), a
+// 16 x 16 product. tests/firmware/test_telemetry_avr.py checks the AVR build for every int16.
 inline int16_t duty_q15_to_255(int16_t d) {
     return (int16_t)fx_asr(fx_mul16(d, 255) + 16384, 15);
 }

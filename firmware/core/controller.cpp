@@ -11,7 +11,7 @@ namespace fd {
 namespace {
 
 // K_base (Q12, in [0, 32767]: app_apply_params' clamp) times a factor (Q13, int16_t): a 16 x 16
-// product (exact, so the same as the 32 x 32 one): fx_mul16_q13, on the AVR a register-only leaf.
+// product (exact, so the same as the 32 x 32 one): fx_mul16_q13.
 inline int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
     return fx_mul16_q13((int16_t)k_q12, f_q13);
 }

@@ -30,9 +30,9 @@ __attribute__((always_inline)) inline int32_t mul_q15_small(int32_t a, int32_t q
 
 }  // namespace
 
-// |q| >= 2^15. Kept out of fx_mul_q15 so that the common path stays a small leaf (no
-// -mcall-prologues register save on every call). C linkage: the AVR fx_mul_q15 jumps here.
-extern "C" __attribute__((noinline, used)) int32_t fd_mul_q15_rest(int32_t a, int32_t q) {
+// |q| >= 2^15. Kept out of fx_mul_q15 so that the common path stays a small function (no
+// -mcall-prologues register save on every call).
+__attribute__((noinline)) int32_t mul_q15_rest(int32_t a, int32_t q) {
     // |q| in [2^15, 3 * 2^15): a q / 2^15 = +-a + a (q -+ 2^15) / 2^15 with +-a an exact
     // integer, so the rounding is that of the remainder (cos = 32768 and the circle's
     // 32768 - cos <= 65536 land here; formerly two 32-bit __mulsi3 calls).
@@ -51,7 +51,7 @@ int32_t fx_mul_q15(int32_t a, int32_t q) {
     if (q > -32768 && q < 32768) {
         return mul_q15_small(a, q);
     }
-    return fd_mul_q15_rest(a, q);
+    return mul_q15_rest(a, q);
 }
 
 int32_t fx_norm_q15(int32_t x, int32_t max, int32_t k) { return fx_norm_q15i(x, max, k); }
@@ -98,7 +98,7 @@ uint32_t fx_umuldiv(uint32_t n1, uint32_t n2, uint32_t d1, uint32_t d2, uint8_t*
     // floor(n / d) by long division in base 2^32: the high quotient word is n.hi / d when d fits
     // 32 bits (0 when it does not: d > n.hi), the remainder then takes the 32 bits of n.lo one
     // at a time. Two loops on purpose: with a 32-bit divisor the remainder fits 32 bits and the
-    // loop is about twice as fast as the 64-bit one. (The AVR build uses the assembly above.)
+    // loop is about twice as fast as the 64-bit one.
     uint32_t q_hi = 0;
     uint32_t q_lo = 0;
     if (d.hi == 0) {

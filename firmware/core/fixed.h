@@ -96,7 +96,7 @@ int16_t fx_sat16(int32_t v);
 void fx_zero(void* p, uint16_t n);
 
 // round(a * q / 2^15) (half up) computed exactly for |a| < 2^30, |q| <= 2^16, without a 64-bit
-// product: 16 x 16 products in C, on the AVR a register-only assembly routine (fixed.cpp).
+// product: from 16 x 16 products (fixed.cpp says how).
 int32_t fx_mul_q15(int32_t a, int32_t q);
 
 // Saturating normalisation to Q15: sat(x / max) with k = floor(2^30 / max) precomputed,
@@ -116,7 +116,6 @@ __attribute__((always_inline)) static inline int32_t fx_norm_q15i(int32_t x, int
 int32_t fx_norm_k(int32_t max);
 
 // floor((a b + 2^12) / 2^13): a Q12 gain times a Q13 factor, rounded (exact 16 x 16 product).
-// On the AVR a register-only leaf (fixed.cpp).
 int32_t fx_mul16_q13(int16_t a, int16_t b);
 
 // floor((n1 n2 + floor(d1 d2 / 2)) / (d1 d2)): round half up of n1 n2 / (d1 d2) with exact

@@ -82,10 +82,6 @@ __attribute__((always_inline)) static inline InterpAxis interp_axis_signed_q15(i
 // shift of the rest. One product instead of two: |b - a| <= 65535 (17 bits signed) times
 // f <= 2^15 is below 2^31 in magnitude. The result lies between a and b (a blend with weights
 // summing to 2^15, rounded), so it is int16 and the sum can be taken mod 2^16.
-// On the AVR one assembly sequence: b - a with its sign in T, the 17 x 16-bit product from four
-// 8 x 8 multiplies (low half times f, then - 2^16 f for b < a), + 2^14, bits 15..30, + a. The
-// product's lowest byte never reaches bit 15 (no other partial product adds to it), so it is not
-// kept.
 __attribute__((always_inline)) static inline int16_t interp_lerp16(int16_t a, int16_t b, uint16_t f) {
     const int32_t p = ((int32_t)b - (int32_t)a) * (int32_t)f;
     return (int16_t)(uint16_t)((uint32_t)a + ((uint32_t)(p + 16384) >> 15));

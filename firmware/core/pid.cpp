@@ -9,8 +9,8 @@ namespace fd {
 
 namespace {
 
-// x >> sh for the two shifts in use (12: outer loop, 8: wheel PI) without a looping shift (the
-// C forms' only: the AVR assembly has its own).
+// x >> sh for the two shifts in use (12: outer loop, 8: wheel PI) as constant shifts (a
+// variable shift loops on the AVR).
 int32_t asr_gain(int32_t x, uint8_t sh) {
     if (sh == 12U) {
         return fx_asr(x, 12);

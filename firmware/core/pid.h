@@ -70,14 +70,13 @@ int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int32_t 
 // g->kd == 0 and |g->kp|, |g->ki| <= c->k_max (known at configuration time, so no per-tick gain
 // clamp: controller_configure's static_assert for the wheels). pid_step there: de = clamp(0) = 0, d_raw = (kd de + 128) >> 8 = 0, d_filt = d_raw = 0
 // (unfiltered), so d = 0 and the rest is P and I with constant shifts.
-// On the AVR an entry into pid_step's assembly (tests/firmware/test_pid_avr.py checks it in
-// simavr against the host build's pid_step); elsewhere (and with FD_PID_STEP_C) pid_step itself.
+// It is pid_step itself (tests/firmware/test_pid_avr.py checks the AVR build against the host
+// build).
 int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t e);
 
 // Bumpless transfer: set the integral so that the next output equals u_target with the new
 // gains and the same error (clamped to +-i_max). Used on controller mode changes.
-// On the AVR pid_preload calls fd_pid_preload, part of pid_step's assembly (test_pid_avr.py
-// checks it in simavr against the C form's arithmetic).
+
 void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t u_target);
 
 // Clear the integral (and derivative memory) only, e.g. on a command timeout.

@@ -5,10 +5,8 @@
 #include "fixed.h"
 
 // kSinQ15[i] = round(32768 * sin(i * (pi/2) / 128)), i = 0..128 (python3: see docs/control-law.md).
-// C linkage: the AVR trig_sincos_q15 (assembly) reads it by name. Increasing, and consecutive
-// entries differ by 2 ... 402 (< 2^9): the interpolation's difference fits 9 bits. Entry 129
-// (32768 again) is a pad: the assembly interpolates at idx 128 too (r = 2^30, frac 0: t0
-// exactly) instead of testing for it; the C form never reads it.
+// Increasing, and consecutive entries differ by 2 ... 402 (< 2^9): the interpolation's
+// difference fits 9 bits. Entry 129 (32768 again) is a pad that trig_sin_q15 never reads.
 extern "C" {
 extern const uint16_t fd_sin_q15_tab[130];
 __attribute__((used)) const uint16_t fd_sin_q15_tab[130] FD_PROGMEM = {

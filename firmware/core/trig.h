@@ -17,7 +17,7 @@ constexpr uint32_t kB32QuarterTurn = 0x40000000UL;
 // sin/cos in Q15; the result is in [-32768, 32768] (32768 = exactly 1.0, hence int32_t).
 int32_t trig_sin_q15(uint32_t angle_b32);
 int32_t trig_cos_q15(uint32_t angle_b32);
-// Both of one angle (the same values as the two calls; on the AVR one register-only routine).
+// Both of one angle (the same values as the two calls).
 struct SinCos {
     int32_t s;
     int32_t c;

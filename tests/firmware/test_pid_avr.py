@@ -185,7 +185,7 @@ def _pi8_configs(rng: random.Random) -> list[tuple[int, ...]]:
 
 
 def test_pid_step_pi8_on_the_avr_equals_pid_step(pid_elf: Path, harness_lib: Path) -> None:
-    """The AVR wheel-PI entry (fd_pid_step_pi8) against the host build's pid_step(e, de 0,
+    """The AVR build of pid_step_pi8 against the host build's pid_step(e, de 0,
     has_de 1, kd 0), gains within +-k_max (its precondition), output and state."""
     rng = random.Random(15)
     with AvrProgram(pid_elf, harness_lib) as prog:
