@@ -176,6 +176,7 @@ void stop_motion(App* a, uint8_t traj_state) {
     }
     traj_reset(&a->traj);
     a->traj_end_tick = 0;
+    a->test_ticks = 0;
     controller_reset(&a->ctrl);
 }
 
@@ -286,6 +287,21 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
             }
             break;
         }
+        case kTrajSquare: {
+            // corners turned in place with the wheels at the path speed: omega = 2 v / b,
+            // within omega_max [mrad/s]; b from the odometry's wheelbase [um]
+            const int32_t b_mm = P<ParamId::kWheelbase>(a) / 1000;
+            int32_t turn = b_mm > 0 ? fx_muldiv(m.speed_mm_s, 2000, b_mm) : 0;
+            if (turn > P<ParamId::kOmegaMax>(a)) {
+                turn = P<ParamId::kOmegaMax>(a);
+            }
+            if (!traj_start_square(&a->traj, x0, y0, th0, m.length_mm, m.speed_mm_s,
+                                   (int8_t)(m.direction < 0 ? -1 : 1), m.laps, turn,
+                                   kLoopRateHz)) {
+                return kOutOfRange;
+            }
+            break;
+        }
         case kTrajTwist:
             traj_start_twist(&a->traj);
             break;
@@ -305,6 +321,7 @@ union CommandPayload {
     proto::SetMode set_mode;
     proto::StartTrajectory start;
     proto::Twist twist;
+    proto::MotorTest motor_test;
     proto::ParamGet param_get;
     proto::ParamSet param_set;
 };
@@ -313,6 +330,7 @@ template <class T>
 constexpr bool payload_matches() {
     return proto::payload_size(T::kId) == T::kSize;
 }
+static_assert(payload_matches<proto::MotorTest>(), "generated sizes disagree");
 static_assert(payload_matches<proto::SetMode>() && payload_matches<proto::StartTrajectory>() &&
                   payload_matches<proto::Twist>() && payload_matches<proto::ParamGet>() &&
                   payload_matches<proto::ParamSet>(),
@@ -455,6 +473,26 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             }
             traj_twist_command(&a->traj, m.v_mm_s, m.omega_mrad_s);
             a->traj_state = (uint8_t)proto::TrajectoryState::kRunning;
+            break;
+        }
+        case MsgId::kMotorTest: {
+            const proto::MotorTest& m = p.motor_test;
+            if (!safety_motors_enabled(&a->safety)) {
+                send_nack(a, f, NackCode::kNotArmed);
+                return;
+            }
+            const int16_t lim = (int16_t)P<ParamId::kPwmLimit>(a);
+            if (m.left_duty < -lim || m.left_duty > lim || m.right_duty < -lim ||
+                m.right_duty > lim || m.duration_ms < 20 || m.duration_ms > 10000) {
+                send_nack(a, f, NackCode::kOutOfRange);
+                return;
+            }
+            stop_motion(a, (uint8_t)proto::TrajectoryState::kAborted);
+            a->traj.kind = kTrajMotorTest;
+            a->traj_state = (uint8_t)proto::TrajectoryState::kRunning;
+            a->test_duty_l = m.left_duty;
+            a->test_duty_r = m.right_duty;
+            a->test_ticks = (uint16_t)ms_to_ticks(m.duration_ms);
             break;
         }
         case MsgId::kParamGet: {
@@ -745,6 +783,12 @@ uint8_t app_apply_params(App* a) {
     a->host_timeout_ticks = (uint16_t)ms_to_ticks((uint32_t)P<ParamId::kHostTimeout>(a));
     a->stall_limit_ticks = (uint16_t)ms_to_ticks((uint32_t)P<ParamId::kStallTime>(a));
     a->stall_duty = (uint8_t)P<ParamId::kStallDuty>(a);
+    a->wiring = (uint8_t)((P<ParamId::kMotorsSwapped>(a) ? kWireMotorsSwapped : 0) |
+                          (P<ParamId::kMotorLeftReversed>(a) ? kWireMotorLeftReversed : 0) |
+                          (P<ParamId::kMotorRightReversed>(a) ? kWireMotorRightReversed : 0) |
+                          (P<ParamId::kEncodersSwapped>(a) ? kWireEncodersSwapped : 0) |
+                          (P<ParamId::kEncoderLeftReversed>(a) ? kWireEncoderLeftReversed : 0) |
+                          (P<ParamId::kEncoderRightReversed>(a) ? kWireEncoderRightReversed : 0));
     // The encoder-rate fault limit from the fastest a wheel is commanded: v_max plus the turn
     // at omega_max (omega b / 2) [mm/s]; omega_max <= 8000 mrad/s, b <= 1.1 m (params table):
     // the product fits 32 bits
@@ -792,6 +836,20 @@ void app_feed(App* a, const uint8_t* data, uint16_t len) {
     }
 }
 
+namespace {
+
+// The wheels' duties (a->pwm_l, a->pwm_r) onto the outputs through the wiring parameters: each
+// wheel's sign, then the outputs swapped if the motors are.
+__attribute__((noinline)) void wire_outputs(const App* a, int16_t* out_l, int16_t* out_r) {
+    const uint8_t w = a->wiring;
+    const int16_t ml = (w & kWireMotorLeftReversed) ? (int16_t)-a->pwm_l : a->pwm_l;
+    const int16_t mr = (w & kWireMotorRightReversed) ? (int16_t)-a->pwm_r : a->pwm_r;
+    *out_l = (w & kWireMotorsSwapped) ? mr : ml;
+    *out_r = (w & kWireMotorsSwapped) ? ml : mr;
+}
+
+}  // namespace
+
 void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
                  int16_t* pwm_r) {
     a->exec_us = prev_exec_us;
@@ -803,7 +861,21 @@ void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, in
         ++a->tick_overruns;
     }
 
-    odometry_update(&a->odo, &a->odo_cfg, enc_l, enc_r);
+    // The wiring parameters: the inputs' increments mapped to the wheels (swapped inputs first,
+    // then each wheel's sign), so that changing a parameter never makes the counts jump.
+    const int32_t din_l = a->enc_started ? (int32_t)((uint32_t)enc_l - (uint32_t)a->enc_in_l) : 0;
+    const int32_t din_r = a->enc_started ? (int32_t)((uint32_t)enc_r - (uint32_t)a->enc_in_r) : 0;
+    a->enc_in_l = enc_l;
+    a->enc_in_r = enc_r;
+    a->enc_started = 1;
+    const uint8_t w = a->wiring;
+    int32_t dw_l = (w & kWireEncodersSwapped) ? din_r : din_l;
+    int32_t dw_r = (w & kWireEncodersSwapped) ? din_l : din_r;
+    if (w & kWireEncoderLeftReversed) dw_l = -dw_l;
+    if (w & kWireEncoderRightReversed) dw_r = -dw_r;
+    a->enc_l = (int32_t)((uint32_t)a->enc_l + (uint32_t)dw_l);
+    a->enc_r = (int32_t)((uint32_t)a->enc_r + (uint32_t)dw_r);
+    odometry_update(&a->odo, &a->odo_cfg, a->enc_l, a->enc_r);
     if (a->odo.fault && a->safety.state != kSafetyFault) {
         safety_fault(&a->safety, kFaultEncoder);
     }
@@ -845,6 +917,25 @@ void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, in
 
     int16_t dl = 0;
     int16_t dr = 0;
+    if (a->traj.kind == kTrajMotorTest) {
+        // MOTOR_TEST: the duties as given, the controller bypassed, until the time is up
+        if (a->test_ticks > 0 && safety_motors_enabled(&a->safety)) {
+            --a->test_ticks;
+            a->pwm_l = a->test_duty_l;
+            a->pwm_r = a->test_duty_r;
+        } else {
+            a->pwm_l = 0;
+            a->pwm_r = 0;
+            traj_reset(&a->traj);
+            a->traj_state = (uint8_t)proto::TrajectoryState::kDone;
+        }
+        controller_reset(&a->ctrl);
+        a->tlm_flags = flags;
+        a->diag_flags |= flags;
+        wire_outputs(a, pwm_l, pwm_r);
+        ++a->ticks;
+        return;
+    }
     if (safety_motors_enabled(&a->safety)) {
         const int32_t w_prev = a->ctrl.omega_cmd_rad_s_q15;
         controller_step(&a->ctrl, &a->ctrl_cfg, &a->ref, &a->odo);
@@ -876,8 +967,7 @@ void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, in
     a->pwm_r = duty_q15_to_255(dr);
     a->tlm_flags = flags;
     a->diag_flags |= flags;
-    *pwm_l = a->pwm_l;
-    *pwm_r = a->pwm_r;
+    wire_outputs(a, pwm_l, pwm_r);
     ++a->ticks;
 }
 

@@ -28,6 +28,16 @@ constexpr uint8_t kFwMajor = 0;
 constexpr uint8_t kFwMinor = 1;
 constexpr uint8_t kFwPatch = 0;
 
+// The wiring parameters (motors_swapped ... encoder_right_reversed) as bits of App::wiring.
+enum : uint8_t {
+    kWireMotorsSwapped = 0x01,
+    kWireMotorLeftReversed = 0x02,
+    kWireMotorRightReversed = 0x04,
+    kWireEncodersSwapped = 0x08,
+    kWireEncoderLeftReversed = 0x10,
+    kWireEncoderRightReversed = 0x20,
+};
+
 struct AppInit {
     uint8_t reset_cause;  // proto::ResetCause
     uint8_t build_flags;  // proto::BuildFlags bits
@@ -70,6 +80,15 @@ struct App {
     uint8_t stall_duty;
     uint16_t stall_ticks_l;
     uint16_t stall_ticks_r;
+    // Wiring: the kWire* bits of the parameters; the last raw encoder inputs and the wheels'
+    // counts built from their increments (enc_started: the inputs were seen once).
+    uint8_t wiring;
+    uint8_t enc_started;
+    int32_t enc_in_l, enc_in_r;
+    int32_t enc_l, enc_r;
+    // MOTOR_TEST: the duties [duty/255] and the ticks left
+    int16_t test_duty_l, test_duty_r;
+    uint16_t test_ticks;
 };
 
 void app_init(App* a, const AppInit* init);

@@ -146,6 +146,58 @@ uint8_t traj_start_eight(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uin
     return 1;
 }
 
+uint8_t traj_start_square(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
+                          int32_t side_mm, int32_t speed_mm_s, int8_t dir, uint16_t laps,
+                          int32_t turn_mrad_s, uint16_t rate_hz) {
+    if (side_mm <= 0 || speed_mm_s <= 0 || turn_mrad_s <= 0 || rate_hz == 0) {
+        return 0;
+    }
+    // The first side is a line from the origin; traj_start_line resets the state.
+    traj_start_line(t, x0_mm_q10, y0_mm_q10, theta0_b32, speed_mm_s, side_mm, rate_hz);
+    t->kind = kTrajSquare;
+    t->dir = dir >= 0 ? 1 : -1;
+    t->laps = laps;
+    const int32_t w_q15 = traj_mrad_s_to_q15(fx_clampi(turn_mrad_s, 1, 60000));
+    t->turn_rad_s_q15 = t->dir > 0 ? w_q15 : -w_q15;
+    // the turn's binary angle per tick: w [rad/s] * 2^32 / (2 pi) / rate
+    t->dphase_b32 = fx_umuldiv((uint32_t)fx_clampi(turn_mrad_s, 1, 60000), kB32PerRad / 1000U,
+                               1U, rate_hz, nullptr);
+    return 1;
+}
+
+namespace {
+
+// The square at a corner: the reference stays at the corner (the end of the side, placed by
+// traj_step_to) and turns in place by a quarter turn at turn_rad_s_q15; then the next side
+// starts from the corner with the new heading (set_origin). Out of line: called once a tick
+// only while turning.
+constexpr uint32_t kQuarterB32 = 0x40000000UL;
+
+__attribute__((noinline)) void square_corner(TrajState* t, TrajRef* r) {
+    const uint32_t turned = t->phase_b32 + t->dphase_b32;
+    if (turned < kQuarterB32) {
+        r->omega_rad_s_q15 = t->turn_rad_s_q15;
+        r->theta_b32 = t->dir > 0 ? t->theta0_b32 + t->phase_b32 : t->theta0_b32 - t->phase_b32;
+        t->phase_b32 = turned;
+        return;
+    }
+    const uint32_t th = t->dir > 0 ? t->theta0_b32 + kQuarterB32 : t->theta0_b32 - kQuarterB32;
+    r->theta_b32 = th;
+    set_origin(t, r->x_mm_q10, r->y_mm_q10, th);
+    t->turning = 0;
+    t->phase_b32 = 0;
+    t->s_mm_q10 = 0;
+    t->s_frac_q16 = 0;
+    if (++t->side == 4) {
+        t->side = 0;
+        if (t->laps != 0 && ++t->laps_done >= t->laps) {
+            t->done = 1;
+        }
+    }
+}
+
+}  // namespace
+
 void traj_start_twist(TrajState* t) {
     traj_reset(t);
     t->kind = kTrajTwist;
@@ -177,7 +229,13 @@ __attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
     int32_t lx = 0;  // the path point in the origin's frame (line, circle, eight)
     int32_t ly = 0;
     switch (t->kind) {
-        case kTrajLine: {
+        case kTrajLine:
+        case kTrajSquare: {  // a square's side is the line from its corner
+            if (t->turning) {  // at the corner: the end of the side, turned below (after place)
+                lx = t->length_mm_q10;
+                r.has_pose = 1;
+                break;
+            }
             lx = t->s_mm_q10;
             r.theta_b32 = t->theta0_b32;
             r.has_pose = 1;
@@ -188,7 +246,11 @@ __attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
                 t->s_mm_q10 += t->ds_mm_q10 + (int32_t)(f >> 16);
                 if (t->length_mm_q10 > 0 && fx_abs(t->s_mm_q10) >= t->length_mm_q10) {
                     t->s_mm_q10 = t->s_mm_q10 < 0 ? -t->length_mm_q10 : t->length_mm_q10;
-                    t->done = 1;
+                    if (t->kind == kTrajSquare) {
+                        t->turning = 1;  // the side's end: the corner comes next
+                    } else {
+                        t->done = 1;
+                    }
                 }
             }
             break;
@@ -248,6 +310,9 @@ __attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
     }
     if (r.has_pose) {
         place(t, lx, ly, &r);
+        if (t->kind == kTrajSquare && t->turning) {
+            square_corner(t, &r);
+        }
     } else {
         r.x_mm_q10 = 0;
         r.y_mm_q10 = 0;

@@ -1,6 +1,7 @@
 // trajectory.h: on-board reference trajectories generated from time (tick count) in fixed point:
 // straight line, circle (radius, speed, direction), figure eight (two tangent circles, CCW then
-// CW), and a host-streamed twist (v, omega) with a command timeout that ramps to zero.
+// CW), a square with turns in place (UMBmark), and a host-streamed twist (v, omega) with a
+// command timeout that ramps to zero.
 //
 // Paths are laid out in the odometry frame from an origin pose (x0, y0, theta0); at t = 0 the
 // reference is at the origin, heading theta0. Circle/eight, with phase phi(t) = (v / R) t:
@@ -17,6 +18,8 @@ enum TrajKind : uint8_t {
     kTrajCircle = 2,
     kTrajEight = 3,
     kTrajTwist = 4,   // host-streamed (v, omega); no pose reference
+    kTrajSquare = 5,  // sides as lines, turns in place at the corners
+    kTrajMotorTest = 6,  // open-loop duties (the app's MOTOR_TEST): no reference at all
 };
 
 struct TrajRef {
@@ -46,8 +49,11 @@ struct TrajState {
     uint16_t ds_frac_q16;   // line: per tick, fraction (of 1/1024 mm) in Q16
     uint16_t s_frac_q16;
     int32_t length_mm_q10;  // line: 0 = endless
-    uint16_t laps;          // circle / eight: 0 = endless
+    uint16_t laps;          // circle / eight / square: 0 = endless
     uint16_t laps_done;
+    uint8_t side;           // square: 0..3, the side being driven or the corner after it
+    uint8_t turning;        // square: turning in place at the end of `side`
+    int32_t turn_rad_s_q15; // square: turn rate at the corners (the sign of dir)
     uint32_t ticks;
     // twist
     int32_t tw_v_target, tw_w_target;  // mm/s Q10, rad/s Q15
@@ -71,6 +77,13 @@ uint8_t traj_start_circle(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, ui
                           uint16_t rate_hz);
 uint8_t traj_start_eight(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
                          int32_t radius_mm, int32_t speed_mm_s, uint16_t laps, uint16_t rate_hz);
+// A square of side_mm (> 0) at speed_mm_s (> 0); the corners turn 90 degrees in place at
+// turn_mrad_s (> 0), dir +1 CCW (left turns), -1 CW; laps squares (0 = endless). Returns 0 on
+// invalid arguments. Each side is the line trajectory from the corner where the last ended, so
+// the reference stays exact over any number of sides.
+uint8_t traj_start_square(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
+                          int32_t side_mm, int32_t speed_mm_s, int8_t dir, uint16_t laps,
+                          int32_t turn_mrad_s, uint16_t rate_hz);
 void traj_start_twist(TrajState* t);
 // A streamed twist command: v [mm/s], omega [mrad/s]; restarts the timeout.
 void traj_twist_command(TrajState* t, int32_t v_mm_s, int32_t omega_mrad_s);
