@@ -1,6 +1,6 @@
 """`fuzzydrive run` on a noisy link: how many of N attempts start and complete.
 
-A simulated robot on a pty (``fuzzydrive sim``, 8x real time), behind
+A simulated robot on a pty (``fuzzydrive sim``, in real time), behind
 :class:`fuzzydrive_sim.faults.FaultyLink` dropping and corrupting bytes each way (1 % + 1 % by
 default); each attempt is a separate ``fuzzydrive run`` process driving a 0.6 m line, with its
 own fault seed. Prints one line an attempt and a JSON object last.
@@ -32,7 +32,7 @@ def main() -> int:
     ap.add_argument("--corrupt", type=float, default=0.01)
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="fd-noisy-"))
-    server = PtyServer(build_robot(seed=1), speed=8.0, link=tmp / "robot")
+    server = PtyServer(build_robot(seed=1), speed=1.0, link=tmp / "robot")
     thread = threading.Thread(target=server.serve, daemon=True)
     thread.start()
     completed = 0

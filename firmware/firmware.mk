@@ -4,7 +4,7 @@
 #   firmware-sources  the source set (one path a line; tests compare it with platformio.ini)
 #   harness           build/sim/libfd_simavr.so (ctypes library on libsimavr)
 #   bootloader        build/bootloader/optiboot_atmega328.hex (the Uno's Optiboot, for simavr)
-#   bench-firmware    step timing of the hybrid controller in simavr (bench/bench_firmware.py)
+#   bench-firmware    tick and latency timing of the hybrid controller in simavr (bench/bench_firmware.py)
 # Options: FW_DRIVER=L298N|TB6612|DRV8833, FW_DEFS="-DNAME=value ...", FW_BUILD=dir.
 
 FW_DRIVER ?= L298N
@@ -14,7 +14,7 @@ FW_CXX    ?= avr-g++
 FW_CC     ?= avr-gcc
 FW_SIZE   ?= avr-size
 FW_OBJCOPY ?= avr-objcopy
-FW_FLASH_MAX ?= 16384
+FW_FLASH_MAX ?= 18432
 FW_RAM_MAX   ?= 1024
 
 FW_SRCS := $(sort $(wildcard firmware/uno/*.cpp)) $(sort $(wildcard firmware/core/*.cpp))

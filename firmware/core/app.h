@@ -32,6 +32,16 @@ constexpr uint8_t kFwMajor = 0;
 constexpr uint8_t kFwMinor = 1;
 constexpr uint8_t kFwPatch = 0;
 
+// The wiring parameters (motors_swapped ... encoder_right_reversed) as bits of App::wiring.
+enum : uint8_t {
+    kWireMotorsSwapped = 0x01,
+    kWireMotorLeftReversed = 0x02,
+    kWireMotorRightReversed = 0x04,
+    kWireEncodersSwapped = 0x08,
+    kWireEncoderLeftReversed = 0x10,
+    kWireEncoderRightReversed = 0x20,
+};
+
 struct AppInit {
     uint8_t reset_cause;  // proto::ResetCause
     uint8_t build_flags;  // proto::BuildFlags bits
@@ -65,12 +75,39 @@ struct App {
     uint8_t hello_flags;
     uint8_t reset_cause;
     uint8_t build_flags;
+    // TELEMETRY_DIAG: ticks since the last one, the TelemetryFlags seen since, and what the
+    // last one reported of the modes and states (a change sends the next one at once)
+    uint8_t diag_count;
+    uint8_t diag_flags;
+    uint8_t diag_key[5];
+    // Stall / encoder-loss fault: the limit [ticks] and duty [duty/255] (0 = off), and how many
+    // consecutive ticks each wheel was driven at that duty or more with at most 1 count
+    uint16_t stall_limit_ticks;
+    uint8_t stall_duty;
+    uint16_t stall_ticks_l;
+    uint16_t stall_ticks_r;
+    // Wiring: the kWire* bits of the parameters; the last raw encoder inputs and the wheels'
+    // counts built from their increments (enc_started: the inputs were seen once).
+    uint8_t wiring;
+    uint8_t enc_started;
+    int32_t enc_in_l, enc_in_r;
+    int32_t enc_l, enc_r;
+    // MOTOR_TEST: the duties [duty/255] and the ticks left
+    int16_t test_duty_l, test_duty_r;
+    uint16_t test_ticks;
 };
 
 void app_init(App* a, const AppInit* init);
 void app_feed(App* a, const uint8_t* data, uint16_t len);
-// One control tick. enc_*: cumulative encoder counts; prev_exec_us: measured duration of the
-// previous step (0 when unknown). Returns the motor commands in duty/255 (+-255).
+// One control tick, in two halves so that nothing delays actuation:
+//   app_control: odometry, safety, reference, controller -> the motor commands in duty/255
+//     (+-255). enc_*: cumulative encoder counts; prev_exec_us: measured duration of the previous
+//     tick (0 when unknown). The HAL writes the PWM as soon as this returns.
+//   app_report: then the telemetry of the tick (encoding and framing into the TX ring).
+// app_step runs both (the host builds, which have no PWM register to write in between).
+void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
+                 int16_t* pwm_r);
+void app_report(App* a);
 void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
               int16_t* pwm_r);
 uint16_t app_take_tx(App* a, uint8_t* buf, uint16_t cap);
@@ -82,8 +119,9 @@ uint8_t app_apply_params(App* a);
 // The same entry points on one static instance, for the HALs.
 void fd_app_init(const AppInit* init);
 void fd_app_feed(const uint8_t* data, uint16_t len);
-void fd_app_step(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
-                 int16_t* pwm_r);
+void fd_app_control(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
+                    int16_t* pwm_r);
+void fd_app_report();
 // The static instance itself (HAL diagnostics, on-target benchmarks). It is constructed by
 // fd_app_init (no static constructor): use it only after that.
 App* fd_app_instance();

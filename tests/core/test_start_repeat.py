@@ -5,7 +5,7 @@ from __future__ import annotations
 from fuzzydrive.protocol import DEFAULT as CODEC
 from fuzzydrive.protocol import Message
 
-from .helpers import IdealPlant, Session
+from .helpers import IdealPlant, Session, param_id
 
 RUNNING = int(CODEC.enums["TrajectoryState"]["RUNNING"])
 LINE = {
@@ -32,6 +32,9 @@ def send_seq(s: Session, seq: int, name: str, **fields: int) -> Message:
 
 def started_line(plant_ticks: int = 25) -> tuple[Session, IdealPlant]:
     s = Session()
+    # no host traffic while the path runs: the host timeout (1 s by default) would disarm
+    assert send_seq(s, 9, "PARAM_SET", id=param_id("host_timeout"), value=0).name == "ACK"
+    s.read()
     plant = IdealPlant(s.core)
     plant.tick()
     assert send_seq(s, 10, "ARM").name == "ACK"

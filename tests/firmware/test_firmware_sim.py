@@ -12,6 +12,7 @@ import pytest
 from fuzzydrive.protocol import DEFAULT
 from fuzzydrive_sim.simavr import SimAVR
 
+from .conftest import make
 from .fwlink import FwLink
 
 pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
@@ -81,13 +82,14 @@ def test_disarmed_motors_off_and_twist_refused(fw: FwLink) -> None:
 
 
 def test_twist_drives_pwm_in_the_commanded_direction(fw: FwLink) -> None:
+    fw.without_encoders()
     fw.ack("ARM")
     fw.ack("TWIST", v_mm_s=300, omega_mrad_s=0)
     fw.run_ms(200)
     m = motors(fw.sim)
     assert m["on_l"] and m["on_r"] and m["ocr_l"] > 0 and m["ocr_r"] > 0, m
     assert (m["l1"], m["l2"], m["r1"], m["r2"]) == (1, 0, 1, 0), m  # forward
-    t = fw.telemetry()
+    t = fw.diag()
     assert t["pwm_l"] > 0 and t["pwm_r"] > 0
 
     fw.stream_twist(-300, 0, 800)  # through zero at the acceleration limit
@@ -107,8 +109,9 @@ def test_encoder_rate_reported_as_wheel_speed(fw: FwLink) -> None:
     edges_l, edges_r = 1000.0, -2000.0  # x4 edges/s: 250 and -500 counts/s
     sim.quad_rate(0, edges_l)
     sim.quad_rate(1, edges_r)
+    fw.set_param("diag_divider", 1)  # the diagnostic frame every tick: rates are parameters
     fw.run_ms(300)
-    samples = [fw.telemetry() for _ in range(10)]
+    samples = [fw.diag(timeout_ms=30) for _ in range(10)]
     mm_per_count = math.pi * WHEEL_MM / COUNTS_PER_REV
     want_l = edges_l / 4 * mm_per_count
     want_r = edges_r / 4 * mm_per_count
@@ -128,13 +131,15 @@ def test_estop_stops_the_motors(fw: FwLink) -> None:
     fw.run_ms(25)  # the next tick
     assert stopped(motors(fw.sim))
     t = fw.telemetry()
-    assert t["pwm_l"] == 0 and t["pwm_r"] == 0
     assert t["state"] == DEFAULT.enums["SafetyState"]["ESTOP"]
+    d = fw.diag()
+    assert d["pwm_l"] == 0 and d["pwm_r"] == 0
     r = fw.command("TWIST", v_mm_s=300, omega_mrad_s=0)
     assert r.name == "NACK"
 
 
 def test_twist_timeout_stops_the_motors(fw: FwLink) -> None:
+    fw.without_encoders()
     fw.ack("ARM")
     fw.ack("TWIST", v_mm_s=300, omega_mrad_s=0)
     fw.run_ms(200)
@@ -147,7 +152,7 @@ def test_twist_timeout_stops_the_motors(fw: FwLink) -> None:
         if stopped(motors(fw.sim)):
             break
     assert stopped(motors(fw.sim))
-    t = fw.telemetry()
+    t = fw.diag()
     assert t["pwm_l"] == 0 and t["pwm_r"] == 0
 
 
@@ -189,7 +194,7 @@ def test_telemetry_reports_step_time(fw: FwLink) -> None:
     edges = fw.sim.edges()
     highs = [(a[0], b[0]) for a, b in itertools.pairwise(edges) if a[1] == 1 and b[1] == 0]
     assert len(highs) >= 8
-    t = fw.telemetry()
+    t = fw.diag()
     widest_us = max(b - a for a, b in highs) / 16
     # exec_us is TCNT1-timed (0.5 us) around the same code as the D13 pulse.
     assert 0 < t["exec_us"] <= t["exec_max_us"]
@@ -213,9 +218,34 @@ def test_watchdog_resets_a_hung_loop(fw: FwLink, firmware_elf: Path) -> None:
         sim.run(16_000)
         assert sim.cycle - start < 16_000 * 600, "no watchdog reset within 600 ms"
     hung_ms = (sim.cycle - start) / 16_000
-    assert 200 <= hung_ms <= 400  # WDTO_250MS
+    assert 100 <= hung_ms <= 200  # WDTO_120MS
     hello = fw.wait_for(lambda m: m.name == "HELLO")
     assert hello["reset_cause"] == DEFAULT.enums["ResetCause"]["WATCHDOG"]
+
+
+def test_watchdog_resets_when_the_ticks_stop(fw: FwLink) -> None:
+    # The main loop keeps running (RX, sleep) but no step completes: the tick interrupt is
+    # disabled, as a lost interrupt or a corrupted TIMSK1 would leave it. Only a completed step
+    # feeds the watchdog, so the board resets, and comes back disarmed, naming the watchdog,
+    # with the motors off.
+    sim = fw.sim
+    fw.ack("ARM")
+    fw.run_ms(40)
+    assert fw.telemetry()["state"] == DEFAULT.enums["SafetyState"]["ARMED"]
+    sim.write("TIMSK1", 0)  # no more tick interrupts
+    start = sim.cycle
+    while sim.reset_count == 0:
+        # The loop keeps waking and running: a host polling STATUS (a loop-pass kick would
+        # keep the watchdog fed by these alone).
+        fw.send("STATUS_REQUEST")
+        fw.run_ms(10)
+        assert sim.cycle - start < 16_000 * 400, "no watchdog reset within 400 ms of the last tick"
+    assert (sim.cycle - start) / 16_000 <= 200  # WDTO_120MS after the last kick
+    hello = fw.wait_for(lambda m: m.name == "HELLO")
+    assert hello["reset_cause"] == DEFAULT.enums["ResetCause"]["WATCHDOG"]
+    assert fw.telemetry()["state"] == DEFAULT.enums["SafetyState"]["DISARMED"]
+    d = fw.diag()
+    assert d["pwm_l"] == 0 and d["pwm_r"] == 0
 
 
 def test_simulated_reset_reports_external_reset(fw: FwLink) -> None:
@@ -250,7 +280,7 @@ def test_step_time_across_the_tick_counter_wrap(fw: FwLink, firmware_elf: Path) 
     while sim.read("PORTB") & 0x20:
         sim.run(200)
     fw.run_ms(45)  # the next step reports it (exec_us is the previous step's)
-    t = [m for m in fw.messages if m.name == "TELEMETRY"][-1]
+    t = fw.diag()
     # One period (the counter advanced a tick) plus the step's own ~0.7 ms.
     assert 20_000 < t["exec_max_us"] < 22_000, t["exec_max_us"]
 
@@ -265,11 +295,13 @@ def test_direct_reversal_coasts_until_the_new_duty_is_loaded(firmware_elf: Path)
         sim = SimAVR(firmware_elf)
         fw = FwLink(sim)
         fw.boot()
+        fw.without_encoders()
+        fw.set_param("diag_divider", 1)  # pwm and exec_us every tick
         fw.ack("ARM")
         fw.stream_twist(295, 0, 400)  # 295 is not a multiple of the ramp step: no zero step
         sim.watch_pin(pin)
         fw.stream_twist(-300, 0, 800)
-        tel = [m for m in fw.messages if m.name == "TELEMETRY"]
+        tel = [m for m in fw.messages if m.name == "TELEMETRY_DIAG"]
         edges = sim.edges()
         sim.close()
         return edges, tel
@@ -321,3 +353,61 @@ def test_stack_headroom(firmware_elf: Path) -> None:
     low = next(a for a in range(end, 0x900) if sim.read(a) != 0xA5)
     assert low - end >= 384, f"{low - end} B between .noinit and the deepest stack"
     assert low < 0x8F0 - 200  # the paint was reached (the measurement measured something)
+
+
+def test_unplugged_encoders_fault_within_stall_time(fw: FwLink) -> None:
+    # The run that used to end "done" with both PWMs at 255: encoders unplugged (no edges), a
+    # twist commanded. Within stall_time of the first tick at stall_duty or more, the robot
+    # faults (STALL), the motors are off, and the code is in STATUS.
+    stall_ms = DEFAULT.schema.param("stall_time").default
+    stall_duty = DEFAULT.schema.param("stall_duty").default
+    fw.set_param("diag_divider", 1)  # the PWM of every tick
+    fw.ack("ARM")
+    fw.ack("TWIST", v_mm_s=300, omega_mrad_s=0)
+    fault = DEFAULT.enums["SafetyState"]["FAULT"]
+    diags = []
+    while not diags or diags[-1]["state_code"] != fault:
+        for m in fw.run_ms(20):
+            if m.name == "TELEMETRY_DIAG":
+                diags.append({"pwm": max(abs(m["pwm_l"]), abs(m["pwm_r"])), "state_code": None})
+            elif m.name == "TELEMETRY" and diags:
+                diags[-1]["state_code"] = m["state"]
+        assert len(diags) < 200, "no stall fault within 4 s"
+    first_high = next(i for i, d in enumerate(diags) if d["pwm"] >= stall_duty)
+    assert (len(diags) - 1 - first_high) * 20 <= stall_ms + 40
+    assert stopped(motors(fw.sim))
+    st = fw.status()
+    assert st["state"] == fault and st["fault"] == DEFAULT.enums["FaultCode"]["STALL"]
+
+
+@pytest.mark.parametrize("baud", [38400, 57600])
+def test_telemetry_fits_a_bluetooth_link(baud: int, harness_lib: Path) -> None:
+    # Built for a Bluetooth serial module's baud rate (FD_BAUD), simavr's UART sending at that
+    # rate: 5 s armed at 50 Hz with the default telemetry rates, every frame arrives (no seq
+    # gap, no TX drop) and the stream stays within 60 % of the link.
+    build = f"build/firmware-{baud}"
+    make("firmware-elf", FW_DEFS=f"-DFD_BAUD={baud}UL", FW_BUILD=build)
+    sim = SimAVR(ROOT / build / "firmware.elf", lib=harness_lib)
+    fw = FwLink(sim)
+    fw.boot()
+    fw.without_encoders()
+    fw.set_param("host_timeout", 0)  # the test only listens from here on
+    fw.ack("ARM")
+    fw.ack("TWIST", v_mm_s=200, omega_mrad_s=500)
+    fw.set_param("twist_timeout", 10_000)
+    sim.uart_read()
+    start = len(fw.messages)
+    fw.run_ms(1)
+    t0 = sim.uart_tx_total
+    fw.run_ms(5000)
+    sent = sim.uart_tx_total - t0
+    msgs = fw.messages[start:]
+    tlm = [m for m in msgs if m.name == "TELEMETRY"]
+    assert 249 <= len(tlm) <= 251
+    seqs = [m.seq for m in msgs]
+    assert all((b - a) & 0xFF == 1 for a, b in itertools.pairwise(seqs)), "a frame was lost"
+    assert all(m["dropped_tx"] == 0 for m in msgs if m.name == "TELEMETRY_DIAG")
+    assert all(m["state"] == DEFAULT.enums["SafetyState"]["ARMED"] for m in tlm)
+    load = 100 * sent * 10 / 5.0 / baud
+    assert load <= 60.0, f"{load:.1f} % of {baud} baud"
+    sim.close()

@@ -2,8 +2,9 @@
 
 The proxy is :class:`fuzzydrive_sim.faults.FaultyLink`, a real pty in front of the simulator's
 pty. At these rates about one command or reply in six is lost: a run starts and completes only
-because commands are repeated (same frame, same sequence number) until answered, and the robot
-takes a repeated START_TRAJECTORY as the one it already runs. The 20-attempt figure is
+because commands are repeated (same frame, same sequence number) until answered, the robot
+takes a repeated START_TRAJECTORY as the one it already runs, and a robot that its host_timeout
+disarmed between ARM and START_TRAJECTORY is armed again. The 20-attempt figure is
 ``bench/bench_noisy_link.py``.
 """
 
@@ -28,7 +29,9 @@ def test_run_starts_and_completes_on_a_noisy_link(tmp_path: Path, fault_seed: in
     received: list[Message] = []
     out = tmp_path / "line.csv"
     with (
-        SimBot(link=tmp_path / "robot", speed=8.0, on_frame=received.append) as bot,
+        # at 2x real time: the robot's host_timeout (1 s of its time) stays longer than the
+        # host's repeat period (0.25 s of wall time), as on a real link
+        SimBot(link=tmp_path / "robot", speed=2.0, on_frame=received.append) as bot,
         faults.FaultyLink(
             str(bot.link), tmp_path / "noisy", drop=0.01, corrupt=0.01, seed=fault_seed
         ) as proxy,
@@ -53,10 +56,12 @@ def test_run_starts_and_completes_on_a_noisy_link(tmp_path: Path, fault_seed: in
         assert proxy.to_robot.dropped + proxy.to_robot.corrupted > 0, "no fault was injected"
         assert proxy.to_host.dropped + proxy.to_host.corrupted > 0
     assert rc == 0
-    starts = [m for m in received if m.name == "START_TRAJECTORY"]
-    assert starts and len({m.seq for m in starts}) == 1, "a repeat must reuse the sequence number"
+    assert any(m.name == "START_TRAJECTORY" for m in received)
     assert bot.core_state()["state"] == 0, "the run must end disarmed"
     cols, _meta = read_log(out)
     running = cols["traj_state"] == int(DEFAULT.enums["TrajectoryState"]["RUNNING"])
     assert running.any(), "the log shows no running trajectory"
     assert cols["x_mm"].max() > 400, "the robot did not drive the line"
+    # started once: a repeated START that restarted the path would set its reference back
+    ref = cols["ref_x_mm"][running]
+    assert (ref[1:] >= ref[:-1] - 1).all(), "the reference went back: the path was restarted"

@@ -322,3 +322,21 @@ def test_a_raised_limit_lets_the_same_path_run(
     assert summary["tracking"]["odo_avg_error_cm"] >= 0
     line = next(x for x in out.err.splitlines() if "tracking:" in x)
     assert "average error" in line and "lost frames 0" in line
+
+
+def test_a_stalled_wheel_ends_the_run_with_the_fault_and_exit_1(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Static friction above the supply voltage: the wheels never turn whatever the duty, as
+    # with the encoders unplugged. The robot's stall fault stops the motors; the run names it
+    # and fails instead of ending "done".
+    out = tmp_path / "stall.csv"
+    with SimBot(link=tmp_path / "robot", speed=8.0, overrides=("motor.static_v=30",)) as bot:
+        args = ["run", "--port", str(bot.link), "-t", "line", "--length", "1", "--speed", "0.3"]
+        rc = run_cli([*args, "-o", str(out), "--tail", "0.1", "--json", "-q"])
+        assert bot.core_state()["state"] == 3  # fault, motors off
+    assert rc == 1
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out.strip().splitlines()[-1])
+    assert summary["outcome"] == "fault (stall)"
+    assert "run ended: fault (stall)" in captured.err

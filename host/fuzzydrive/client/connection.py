@@ -21,11 +21,13 @@ from fuzzydrive.protocol import DEFAULT, Codec, Message, hello_mismatch
 
 #: Commands that can be repeated when their ACK is lost: doing them twice is doing them once.
 #: ARM while armed is ACKed and changes nothing; a START_TRAJECTORY repeated with its sequence
-#: number while the path it started runs (3 s at most) is ACKed without a restart.
+#: number while the path it started runs (3 s at most) is ACKed without a restart; a repeated
+#: MOTOR_TEST starts its time again (by one reply timeout).
 RETRY_SAFE = frozenset(
     {
         "ARM",
         "START_TRAJECTORY",
+        "MOTOR_TEST",
         "STATUS_REQUEST",
         "HELLO_REQUEST",
         "PARAM_GET",
@@ -41,10 +43,16 @@ RETRY_SAFE = frozenset(
     }
 )
 
-#: Attempts of a `RETRY_SAFE` command before it times out (one every ``timeout``, 0.5 s by
-#: default: 3 s in all). On a link that loses one frame in six each way (1 % of the bytes dropped
-#: and 1 % corrupted) a round trip fails one time in three, six attempts one time in 700.
-RETRY_SAFE_ATTEMPTS = 6
+#: How long a command waits for its reply before it is sent again [s]. A robot answers within a
+#: tick or two (20-40 ms) and a round trip on a USB or Bluetooth serial link adds tens of ms;
+#: 0.25 s also keeps two repeats inside the robot's host_timeout (1 s by default), so a lost
+#: frame between two commands does not disarm it.
+REPLY_TIMEOUT_S = 0.25
+
+#: Attempts of a `RETRY_SAFE` command before it times out (one every ``timeout``: 3 s in all).
+#: On a link that loses one frame in six each way (1 % of the bytes dropped and 1 % corrupted)
+#: a round trip fails one time in three, twelve attempts one time in 500,000.
+RETRY_SAFE_ATTEMPTS = 12
 
 #: Seconds an Uno's bootloader takes after the port opens (DTR reset) before the sketch runs.
 UNO_BOOT_S = 2.0
@@ -486,7 +494,7 @@ class Connection:
         *,
         match: Callable[[Message], bool] | None = None,
         then: str | None = None,
-        timeout: float = 0.5,
+        timeout: float = REPLY_TIMEOUT_S,
         retries: int | None = None,
         fields: Mapping[str, int] | None = None,
     ) -> Message:
@@ -569,20 +577,26 @@ class Connection:
         )
 
     def command(
-        self, name: str, /, *, timeout: float = 0.5, retries: int | None = None, **fields: int
+        self,
+        name: str,
+        /,
+        *,
+        timeout: float = REPLY_TIMEOUT_S,
+        retries: int | None = None,
+        **fields: int,
     ) -> Message:
         """Send a command and wait for its ACK (NACK → `CommandRefused`)."""
         return self.request(name, "ACK", timeout=timeout, retries=retries, fields=fields)
 
-    def status(self, timeout: float = 0.5) -> Message:
+    def status(self, timeout: float = REPLY_TIMEOUT_S) -> Message:
         """STATUS_REQUEST → STATUS."""
         return self.request("STATUS_REQUEST", "STATUS", timeout=timeout)
 
-    def hello_request(self, timeout: float = 0.5) -> Message:
+    def hello_request(self, timeout: float = REPLY_TIMEOUT_S) -> Message:
         """HELLO_REQUEST → HELLO."""
         return self.request("HELLO_REQUEST", "HELLO", timeout=timeout)
 
-    def param_get(self, param_id: int, timeout: float = 0.5) -> Message:
+    def param_get(self, param_id: int, timeout: float = REPLY_TIMEOUT_S) -> Message:
         """PARAM_GET → PARAM_VALUE (wire units)."""
         return self.request(
             "PARAM_GET",
@@ -592,7 +606,7 @@ class Connection:
             fields={"id": param_id},
         )
 
-    def param_set(self, param_id: int, value: int, timeout: float = 0.5) -> Message:
+    def param_set(self, param_id: int, value: int, timeout: float = REPLY_TIMEOUT_S) -> Message:
         """PARAM_SET → ACK, PARAM_VALUE (wire units); NACK out_of_range → `CommandRefused`."""
         return self.request(
             "PARAM_SET",

@@ -142,14 +142,19 @@ def raw_keys(stream: TextIO) -> Iterator[int]:
         termios.tcsetattr(fd, termios.TCSADRAIN, old)
 
 
-def status_line(j: Jog, t: Message | None) -> str:
+def status_line(j: Jog, t: Message | None, diag: Message | None) -> str:
+    """The command, the wheels (measured, from TELEMETRY_DIAG), the pose and the state."""
     cmd = f"cmd v {j.v:+.2f} m/s w {j.w:+.2f} rad/s (steps {j.v_step:g}, {j.w_step:g})"
     if t is None:
         return cmd + " | no telemetry yet"
     state = enum_name("SafetyState", int(t["state"]))
+    wheels = (
+        f" | wheels {diag['v_meas_l_mm_s'] / 1000:+.2f} {diag['v_meas_r_mm_s'] / 1000:+.2f} m/s"
+        if diag is not None
+        else ""
+    )
     return (
-        f"{cmd} | wheels {t['v_meas_l_mm_s'] / 1000:+.2f} {t['v_meas_r_mm_s'] / 1000:+.2f} m/s"
-        f" | pose {t['x_mm'] / 1000:+.2f} {t['y_mm'] / 1000:+.2f} m "
+        f"{cmd}{wheels} | pose {t['x_mm'] / 1000:+.2f} {t['y_mm'] / 1000:+.2f} m "
         f"{math.degrees(t['theta_mrad'] / 1000):+.0f} deg | {state}"
     )
 
@@ -177,6 +182,7 @@ def main(args: argparse.Namespace) -> int:
         )
         tty_out = out.isatty()
         last: Message | None = None
+        diag: Message | None = None
         reason = "quit"
         try:
             with raw_keys(sys.stdin) as fd:
@@ -206,8 +212,10 @@ def main(args: argparse.Namespace) -> int:
                     for m in conn.poll(0.0):
                         if m.name == "TELEMETRY":
                             last = m
+                        elif m.name == "TELEMETRY_DIAG":
+                            diag = m
                     if now >= next_draw:
-                        line = status_line(jog, last)
+                        line = status_line(jog, last, diag)
                         print(
                             f"\r{line}\x1b[K" if tty_out else line,
                             end="" if tty_out else "\n",

@@ -11,7 +11,7 @@ from typing import Any
 
 from fuzzydrive.argtypes import finite, non_negative, positive
 from fuzzydrive.cli import CliError, Terminated
-from fuzzydrive.client import Connection, LinkError, PortError, PortLost
+from fuzzydrive.client import CommandRefused, Connection, LinkError, PortError, PortLost
 from fuzzydrive.client.params import ParamError, lookup, read_param_file, to_physical
 from fuzzydrive.protocol import DEFAULT
 from fuzzydrive.tools._common import (
@@ -47,6 +47,11 @@ END_STATES = {"done", "aborted", "timeout"}
 #: re-enumerates and an Uno reboots within it; the robot is then disarmed and the run over).
 PORT_RETURN_S = 5.0
 
+#: A STATUS_REQUEST every this many seconds of robot time keeps the robot's host_timeout (default
+#: 1 s) from disarming it while this host only listens; four in a host_timeout, so that three in a
+#: row may be lost on a noisy link.
+KEEPALIVE_S = 0.2
+
 
 class TrajectoryWatch:
     """Tells from telemetry when a trajectory has ended, then waits a tail; the `record` stop.
@@ -75,6 +80,8 @@ class TrajectoryWatch:
         ):
             self._ended_at = r.elapsed_s
             self.outcome = state if state in ("estop", "fault") else ts
+            if state == "fault" and "fault" in t.fields:  # the code, from TELEMETRY_DIAG
+                self.outcome = f"fault ({enum_name('FaultCode', t['fault'])})"
         return self._ended_at is not None and r.elapsed_s >= self._ended_at + self.tail_s
 
 
@@ -308,13 +315,35 @@ def tracking_line(m: dict[str, float | None], lost_frames: int) -> str:
     )
 
 
+#: How long `arm_and_start` keeps trying [s].
+START_DEADLINE_S = 5.0
+
+
+def arm_and_start(conn: Connection, fields: dict[str, int]) -> None:
+    """ARM, then START_TRAJECTORY; again from ARM if the robot disarmed in between.
+
+    On a link that loses frames, the robot's host_timeout can disarm it between the two
+    commands (its NACK is then not_armed): the run has not started, so arming again is what the
+    user asked for. Any other refusal (e-stop, a fault, a bad field) is raised at once.
+    """
+    deadline = time.monotonic() + START_DEADLINE_S
+    while True:
+        conn.command("ARM")
+        try:
+            conn.command("START_TRAJECTORY", **fields)
+            return
+        except CommandRefused as exc:
+            if exc.code_name != "not_armed" or time.monotonic() > deadline:
+                raise
+
+
 def safe_disarm(conn: Connection, out: Any) -> bool:
     """Send DISARM (reopening a lost port first); True when ACKed."""
     for attempt in range(2):
         try:
             if conn.port is None:
                 conn.reopen(give_up_at=time.monotonic() + 3.0)
-            conn.command("DISARM", timeout=0.5, retries=3)
+            conn.command("DISARM")
             print("fuzzydrive: disarmed", file=out)
             return True
         except (LinkError, PortError, OSError) as exc:
@@ -363,9 +392,8 @@ def main(args: argparse.Namespace) -> int:
             rec.start()
         except OSError as exc:
             raise cannot_write(args.output, exc) from None
-        conn.command("ARM")
+        arm_and_start(conn, fields)
         print("fuzzydrive: armed", file=err)
-        conn.command("START_TRAJECTORY", **fields)
         print(f"fuzzydrive: {args.trajectory} started ({args.controller}/{args.inner})", file=err)
         outcome = "running"
         watch = TrajectoryWatch(args.tail)
@@ -382,7 +410,9 @@ def main(args: argparse.Namespace) -> int:
             return ended
 
         limit = None if args.duration is None else args.duration + args.tail
-        problem = record(conn, rec, limit, 5.0, stop, port_return_s=PORT_RETURN_S)
+        problem = record(
+            conn, rec, limit, 5.0, stop, port_return_s=PORT_RETURN_S, keepalive_s=KEEPALIVE_S
+        )
         if outcome == "running":
             outcome = "duration reached" if problem is None else "interrupted"
         if problem is not None:

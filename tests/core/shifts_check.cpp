@@ -1,7 +1,6 @@
-// byte_shifts_check.cpp: fx_asr / fx_lsr (firmware/core/fixed.h) as the AVR compiles them (the
-// byte-move forms, FD_FORCE_BYTE_SHIFTS) against the plain shifts, for every shift count 0..31
-// on edge values and a pseudo-random stream. Built and run on the host by test_byte_shifts.py;
-// prints the number of mismatches and exits non-zero on any.
+// shifts_check.cpp: fx_asr / fx_lsr (firmware/core/fixed.h: the two-halves forms) against the
+// plain shifts, for every shift count 0..31 on edge values and a pseudo-random stream. Built and
+// run on the host by test_shifts.py; prints the number of mismatches and exits non-zero on any.
 #include <stdint.h>
 #include <stdio.h>
 
