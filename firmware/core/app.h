@@ -25,7 +25,7 @@ constexpr uint16_t kLoopPeriodUs = 20000;
 #endif
 constexpr uint16_t kAppTxCapacity = FD_APP_TX_CAPACITY;
 constexpr uint8_t kFwMajor = 0;
-constexpr uint8_t kFwMinor = 1;
+constexpr uint8_t kFwMinor = 2;  // 0.2: protocol 2 (split telemetry, fault codes), the plain-C++ core
 constexpr uint8_t kFwPatch = 0;
 
 struct AppInit {

@@ -34,7 +34,8 @@ __attribute__((always_inline)) static inline int32_t fx_asr(int32_t x, uint8_t n
         return (int32_t)(int16_t)(hi >> (n - 16));
     }
     const uint16_t lo = (uint16_t)x;
-    return (int32_t)hi * (INT32_C(1) << (16 - n)) + (int32_t)(uint16_t)(lo >> n);
+    // hi 2^(16 - n) as an unsigned shift (defined for a negative hi, the same bits)
+    return (int32_t)((uint32_t)(int32_t)hi << (16 - n)) + (int32_t)(uint16_t)(lo >> n);
 }
 
 // The same for an unsigned x (floor(x / 2^n), logical).
@@ -47,7 +48,7 @@ __attribute__((always_inline)) static inline uint32_t fx_lsr(uint32_t x, uint8_t
         return (uint32_t)(uint16_t)(hi >> (n - 16));
     }
     const uint16_t lo = (uint16_t)x;
-    return (uint32_t)hi * (UINT32_C(1) << (16 - n)) + (uint32_t)(uint16_t)(lo >> n);
+    return ((uint32_t)hi << (16 - n)) + (uint32_t)(uint16_t)(lo >> n);
 }
 
 // 16 x 16 -> 32 products, exact (no overflow possible): avr-gcc 5.4 calls its 16 x 16 -> 32

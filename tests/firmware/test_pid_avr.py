@@ -1,5 +1,5 @@
-"""The AVR build's pid_step (register-only assembly, firmware/core/pid.cpp) equals the host build
-of the portable C on the same configurations, states and inputs, output and state, step by step;
+"""The AVR build of pid_step (firmware/core/pid.cpp) equals the host build of the same C
+on the same configurations, states and inputs, output and state, step by step;
 the AVR wheel-PI entry pid_step_pi8 equals the host pid_step for its configurations and
 pid_preload its C form's arithmetic; the AVR table blend interp_lerp16 (firmware/core/interp.h)
 equals the exact two-product formula and pid_mul_lo (firmware/core/pid.h) the low 32 bits of
