@@ -409,3 +409,26 @@ def test_telemetry_fits_a_bluetooth_link(baud: int, harness_lib: Path) -> None:
     load = 100 * sent * 10 / 5.0 / baud
     assert load <= 60.0, f"{load:.1f} % of {baud} baud"
     sim.close()
+
+
+def test_silent_host_disarms_after_the_default_host_timeout(fw: FwLink) -> None:
+    # The endless circle that kept driving 8 s after the host went silent: with the default
+    # host_timeout (1 s) the robot disarms 1 s after the last frame it received, motors off.
+    timeout_ms = DEFAULT.schema.param("host_timeout").default
+    assert timeout_ms == 1000
+    fw.without_encoders()
+    fw.ack("ARM")
+    fw.ack("START_TRAJECTORY", kind=2, speed_mm_s=200, radius_mm=500, length_mm=0, direction=1,
+           laps=0, duration_ms=0, offset_x_mm=0, offset_y_mm=0, offset_heading_mrad=0)  # fmt: skip
+    last_frame = fw.sim.cycle  # the ACK came after the robot took the frame
+    armed = DEFAULT.enums["SafetyState"]["ARMED"]
+    t = fw.telemetry()
+    while t["state"] == armed:
+        t = fw.telemetry()
+        assert fw.sim.cycle - last_frame < 16_000 * 2 * timeout_ms, "still armed after 2 s"
+    silent_ms = (fw.sim.cycle - last_frame) / 16_000
+    assert timeout_ms - 60 <= silent_ms <= timeout_ms + 60
+    assert t["state"] == DEFAULT.enums["SafetyState"]["DISARMED"]
+    assert t["traj_state"] == DEFAULT.enums["TrajectoryState"]["ABORTED"]
+    fw.run_ms(30)
+    assert stopped(motors(fw.sim))
