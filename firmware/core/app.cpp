@@ -726,7 +726,6 @@ __attribute__((noinline)) int32_t rpm_factor(int32_t diam, int32_t corr) {
 }  // namespace
 
 uint8_t app_apply_params(App* a) {
-    // Field access through a pointer (ldd/std) instead of absolute lds/sts: -380 B on the AVR.
     const int32_t diam = P<ParamId::kWheelDiameter>(a);
     const int32_t base = P<ParamId::kWheelbase>(a);
     const int32_t cl = P<ParamId::kWheelCorrLeft>(a) - 1000000;

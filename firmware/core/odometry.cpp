@@ -37,7 +37,7 @@ __attribute__((always_inline)) inline int32_t mul_sc_sinc(int32_t v, uint16_t u)
 uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t counts_per_rev,
                         int32_t wheelbase_um, int32_t corr_l_ppm, int32_t corr_r_ppm,
                         int32_t corr_b_ppm, uint16_t rate_hz) {
-    // rate_hz < 256 (the loop runs at 50 Hz): the tick's speed products are 32 x 8
+    // rate_hz < 256 (the loop runs at 50 Hz): keeps the tick's speed products small
     if (wheel_diam_um < 1000 || counts_per_rev < 1 || wheelbase_um < 10000 || rate_hz < 1 ||
         rate_hz > 255) {
         return 0;

@@ -47,7 +47,7 @@ struct OdometryState {
 
 // Geometry: wheel diameter [um], encoder counts per wheel revolution, wheelbase [um], and
 // correction factors in ppm (0 = nominal; e.g. +1000 = +0.1 %) for each wheel diameter and the
-// wheelbase, and the update rate [Hz, 1..255: the tick's speed products are 32 x 8]. Returns 0
+// wheelbase, and the update rate [Hz, 1..255]. Returns 0
 // when the geometry or the rate is unusable (the config is left unchanged).
 uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t counts_per_rev,
                         int32_t wheelbase_um, int32_t corr_l_ppm, int32_t corr_r_ppm,

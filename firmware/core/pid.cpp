@@ -21,10 +21,8 @@ int32_t asr_gain(int32_t x, uint8_t sh) {
     return x >> sh;
 }
 
-// k * x (the low 32 bits, as the plain product). The inputs are clamped to +-in_max, which the
-// app sets to 32768 (outer loop) or kMaxWheelErrMmS = 1024 (wheel PI): |x| fits 16 bits
-// unsigned, so on the AVR a 32 x 16 product of |x| negated for x < 0 (-(k |x|) = k x mod
-// 2^32), with the 32 x 32 product kept for a larger in_max.
+// k * x. The inputs are clamped to +-in_max and the gains to +-k_max = (2^31 - 1) / in_max
+// (pid_config), so the product fits 31 bits.
 __attribute__((always_inline)) inline int32_t mul_in(int32_t k, int32_t x) {
     return k * x;
 }

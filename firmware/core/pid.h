@@ -14,12 +14,9 @@
 
 namespace fd {
 
-// The low 32 bits of a * b (what the plain 32 x 32 product gives) for b in [-65536, 65535]: a
-// 32 x 17-bit signed product (the call site says why b fits). With b = bl - 2^16 bh (bl = b mod
-// 2^16, bh = 1 for b < 0), a b = a bl - 2^16 a bh mod 2^32: on the AVR seven hardware multiplies
-// for the partial products of a bl below 2^32 and, for b < 0, a's low half subtracted from the
-// top half, inline with free register allocation (the AVR pid_step has the same sequence as a
-// subroutine); plain C elsewhere. tests/firmware/test_pid_avr.py checks it in simavr.
+// The low 32 bits of a * b (what the plain 32 x 32 product gives, computed modulo 2^32 so that
+// it is defined for any a, b); the call site says why b fits. tests/firmware/test_pid_avr.py
+// checks the AVR build against the host build.
 __attribute__((always_inline)) static inline int32_t pid_mul_lo(int32_t a, int32_t b) {
     return (int32_t)((uint32_t)a * (uint32_t)b);
 }
