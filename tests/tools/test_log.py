@@ -153,7 +153,20 @@ def test_port_that_never_returns_is_recorded(
         )
     )
     th.start()
-    time.sleep(0.4)
+
+    def data_rows() -> int:
+        try:
+            lines = out.read_text().splitlines()
+        except OSError:
+            return 0
+        return sum(1 for ln in lines[1:] if ln and not ln.startswith("#"))
+
+    # The port vanishes once the log is running: waited for as a condition (a fixed sleep left
+    # a single row on a loaded machine).
+    deadline = time.monotonic() + 20
+    while data_rows() <= 20:
+        assert time.monotonic() < deadline, "the log did not start"
+        time.sleep(0.02)
     bot.stop()
     th.join(30)
     assert rc == [2]
