@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-TOOLS = ("info", "log", "monitor", "param", "run", "plot", "flash", "stop", "jog")
+TOOLS = ("info", "log", "monitor", "param", "run", "plot", "flash", "stop", "jog", "check")
 
 
 def add_all(subparsers: Any) -> None:
