@@ -103,7 +103,12 @@ def test_overshoot() -> None:
     assert M.overshoot_m(np.zeros(3)) == 0.0
 
 
-def _write_log(path: Path, ground_truth: bool) -> None:
+def _write_log(
+    path: Path, ground_truth: bool, truth_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+) -> None:
+    """Odometry 3 cm left of a straight reference; the truth starts there too and drifts to
+    9 cm by the end (mean 6 cm). ``truth_offset`` (x [m], y [m], heading [rad]) moves the whole
+    true path, as the drift of earlier runs on the same robot does."""
     cols = telemetry_columns(ground_truth=ground_truth)
     w = LogWriter(path, cols, {"run": "synthetic"})
     for k in range(-5, 501):
@@ -120,7 +125,15 @@ def _write_log(path: Path, ground_truth: bool) -> None:
             exec_us=0,
         )
         if ground_truth:
-            row.update(gt_t_ms=20 * (k + 5), gt_x_um=round(200_000 * t), gt_y_um=-60_000)
+            gx, gy = 0.2 * t, 0.03 + 0.006 * t
+            ox, oy, oth = truth_offset
+            c, s_ = math.cos(oth), math.sin(oth)
+            row.update(
+                gt_t_ms=20 * (k + 5),
+                gt_x_um=round(1e6 * (ox + c * gx - s_ * gy)),
+                gt_y_um=round(1e6 * (oy + s_ * gx + c * gy)),
+                gt_theta_urad=round(1e6 * oth),
+            )
         w.row(row)
     w.close({"rows": 506})
 
@@ -135,6 +148,11 @@ def test_log_metrics_odometry_and_truth(tmp_path: Path) -> None:
     assert m["gt_settling_time_s"] is not None and math.isnan(m["gt_settling_time_s"])
     assert m["duration_s"] == pytest.approx(10.0)
     assert m["exec_us_mean"] is None  # the simulator's host build reports 0: n/a, not 0
+    # the same run after earlier ones drifted the robot's odometry: the truth, measured from
+    # where this run started, gives the same figures
+    p3 = tmp_path / "c.csv"
+    _write_log(p3, ground_truth=True, truth_offset=(1.5, -0.7, 0.4))
+    assert M.log_metrics(p3)["gt_avg_error_cm"] == pytest.approx(6.0, abs=0.01)
     p2 = tmp_path / "b.csv"
     _write_log(p2, ground_truth=False)
     m2 = M.log_metrics(p2)

@@ -200,6 +200,23 @@ class Window:
     e_y: FloatArray  #: cross-track error as the firmware reports it [m]
 
 
+def _truth_in_odometry_frame(  # noqa: PLR0917  (the arrays are positional by nature)
+    gx: FloatArray, gy: FloatArray, gth: FloatArray, x: FloatArray, y: FloatArray, th: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The true path moved rigidly so that it starts where the odometry starts the run.
+
+    The simulator's truth and the odometry share the frame of the robot's boot pose, but only
+    until the odometry has drifted: after earlier runs (a calibration, say) on the same robot
+    the two frames differ by the drift so far, and comparing the truth with the reference would
+    measure that, not the run. Aligned at the run's first row, the truth is what a pen on the
+    floor draws from where this run started (the identity for a robot's first run).
+    """
+    d = float(th[0] - gth[0])
+    c, s = math.cos(d), math.sin(d)
+    dx, dy = gx - gx[0], gy - gy[0]
+    return x[0] + c * dx - s * dy, y[0] + s * dx + c * dy, wrap_angle(gth + d)
+
+
 def window(cols: Columns, meta: LogMeta, wheelbase_m: float = 0.25) -> Window:
     """Select the rows where the trajectory runs and convert them to SI units.
 
@@ -226,6 +243,12 @@ def window(cols: Columns, meta: LogMeta, wheelbase_m: float = 0.25) -> Window:
         return out
 
     gt = meta.has_ground_truth and bool(np.isfinite(cols["gt_x_um"][sel]).any())
+    gt_x = gt_y = gt_th = None
+    if gt:
+        gt_x, gt_y, gt_th = _truth_in_odometry_frame(
+            c("gt_x_um", 1e-6), c("gt_y_um", 1e-6), c("gt_theta_urad", 1e-6),
+            c("x_mm", 1e-3), c("y_mm", 1e-3), c("theta_mrad", 1e-3),
+        )  # fmt: skip
     return Window(
         t=t,
         ref_x=c("ref_x_mm", 1e-3),
@@ -234,9 +257,9 @@ def window(cols: Columns, meta: LogMeta, wheelbase_m: float = 0.25) -> Window:
         x=c("x_mm", 1e-3),
         y=c("y_mm", 1e-3),
         th=c("theta_mrad", 1e-3),
-        gt_x=c("gt_x_um", 1e-6) if gt else None,
-        gt_y=c("gt_y_um", 1e-6) if gt else None,
-        gt_th=c("gt_theta_urad", 1e-6) if gt else None,
+        gt_x=gt_x,
+        gt_y=gt_y,
+        gt_th=gt_th,
         exec_us=c("exec_us", 1.0),
         exec_max_us=c("exec_max_us", 1.0),
         omega_cmd=(c("v_cmd_r_mm_s", 1e-3) - c("v_cmd_l_mm_s", 1e-3)) / wheelbase_m,

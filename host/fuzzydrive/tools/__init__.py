@@ -8,7 +8,19 @@ from __future__ import annotations
 
 from typing import Any
 
-TOOLS = ("info", "log", "monitor", "param", "run", "plot", "flash", "stop", "jog", "check")
+TOOLS = (
+    "info",
+    "log",
+    "monitor",
+    "param",
+    "run",
+    "plot",
+    "flash",
+    "stop",
+    "jog",
+    "check",
+    "calibrate",
+)
 
 
 def add_all(subparsers: Any) -> None:

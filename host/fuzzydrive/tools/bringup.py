@@ -22,6 +22,7 @@ import numpy.typing as npt
 from fuzzydrive.client import CommandRefused, Connection
 from fuzzydrive.client.params import lookup, to_physical, to_wire
 from fuzzydrive.protocol import DEFAULT, Message
+from fuzzydrive.tools.run import arm_and_start
 
 FloatArray = npt.NDArray[np.float64]
 TSTATE = DEFAULT.enums["TrajectoryState"]
@@ -160,18 +161,18 @@ class Session:
         raise BringupError(f"no telemetry from {self.conn.url} for {limit_s:.0f} s of robot time")
 
     def motor_test(self, left: int, right: int, seconds: float) -> Recording:
-        """Drive the outputs open loop (MOTOR_TEST) and record until the test is done."""
+        """Arm, drive the outputs open loop (MOTOR_TEST) and record until the test is done."""
+        fields = {"left_duty": left, "right_duty": right, "duration_ms": round(seconds * 1000)}
         try:
-            self.conn.command("MOTOR_TEST", left_duty=left, right_duty=right,
-                              duration_ms=round(seconds * 1000))  # fmt: skip
+            arm_and_start(self.conn, fields, "MOTOR_TEST")
         except CommandRefused as exc:
             raise BringupError(str(exc)) from None
         return self.record_until(_ran_then_stopped(), seconds + 2.0)
 
     def trajectory(self, fields: dict[str, int], limit_s: float) -> Recording:
-        """START_TRAJECTORY and record until it is no longer running (then 0.5 s)."""
+        """Arm, START_TRAJECTORY and record until it is no longer running (then 0.5 s)."""
         try:
-            self.conn.command("START_TRAJECTORY", **fields)
+            arm_and_start(self.conn, fields)
         except CommandRefused as exc:
             raise BringupError(str(exc)) from None
         return self.record_until(_ran_then_stopped(), limit_s, settle_s=0.5)

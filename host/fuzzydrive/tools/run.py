@@ -319,18 +319,22 @@ def tracking_line(m: dict[str, float | None], lost_frames: int) -> str:
 START_DEADLINE_S = 5.0
 
 
-def arm_and_start(conn: Connection, fields: dict[str, int]) -> None:
-    """ARM, then START_TRAJECTORY; again from ARM if the robot disarmed in between.
+def arm_and_start(
+    conn: Connection, fields: dict[str, int], command: str = "START_TRAJECTORY"
+) -> None:
+    """ARM, then ``command`` (START_TRAJECTORY, MOTOR_TEST); again from ARM if the robot
+    disarmed in between.
 
-    On a link that loses frames, the robot's host_timeout can disarm it between the two
-    commands (its NACK is then not_armed): the run has not started, so arming again is what the
-    user asked for. Any other refusal (e-stop, a fault, a bad field) is raised at once.
+    On a link that loses frames, or a simulator that runs ahead of its reader, the robot's
+    host_timeout can disarm it between the two commands (its NACK is then not_armed): nothing
+    has started, so arming again is what the user asked for. Any other refusal (e-stop, a
+    fault, a bad field) is raised at once.
     """
     deadline = time.monotonic() + START_DEADLINE_S
     while True:
         conn.command("ARM")
         try:
-            conn.command("START_TRAJECTORY", **fields)
+            conn.command(command, **fields)
             return
         except CommandRefused as exc:
             if exc.code_name != "not_armed" or time.monotonic() > deadline:
