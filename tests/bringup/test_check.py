@@ -66,7 +66,7 @@ def test_two_mistakes_at_once(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_apply_fixes_a_robot_for_good(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """The fixes are saved in the robot's EEPROM: the next check, and the next boot, find it right."""
+    """The fixes are saved in the robot's EEPROM: the next check finds the robot right."""
     with SimBot(
         link=tmp_path / "robot", speed=8.0,
         overrides=("wiring.motor_right_reversed=true", "wiring.encoders_swapped=true"),
@@ -75,8 +75,8 @@ def test_apply_fixes_a_robot_for_good(tmp_path: Path, capsys: pytest.CaptureFixt
         assert rc == 1 and len(rep["findings"]) == 2
         rc, rep = check(str(bot.link), capsys)
         assert rc == 0 and rep["findings"] == [], rep
-        assert main(["param", "get", "motor_right_reversed", "encoders_swapped", "ff_deadband",
-                     "diag_divider", "stall_duty", "--port", str(bot.link), "--json"]) == 0  # fmt: skip
+        names = ["motor_right_reversed", "encoders_swapped", "ff_deadband", "diag_divider"]
+        assert main(["param", "get", *names, "stall_duty", "--port", str(bot.link), "--json"]) == 0
         got = {r["name"]: r["value"] for r in json.loads(capsys.readouterr().out.splitlines()[-1])}
         assert got["motor_right_reversed"] == 1 and got["encoders_swapped"] == 1
         assert 20 <= got["ff_deadband"] <= 50

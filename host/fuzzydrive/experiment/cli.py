@@ -40,6 +40,7 @@ TUNE_EPILOG = """\
 examples:
   fuzzydrive tune -o params/                                      # every controller, budget 80
   fuzzydrive tune --controllers pid,hybrid --budget 20 --jobs 2 -o params/
+  fuzzydrive tune --robot myrobot.toml -o params/myrobot/          # a robot from `identify`
   fuzzydrive tune --tuning-seeds 2000-2007 --scenario circle -o /tmp/tuned
 
 Writes params/tuned_<controller>.toml (load with `fuzzydrive param apply` or
@@ -241,6 +242,12 @@ def add_parser(subparsers: Any) -> None:
     t.add_argument("--speed", type=_speed, default=0.2, metavar="M/S")
     t.add_argument("--offset", type=_offset, default=0.22, metavar="M")
     t.add_argument("--budget", type=int, default=80, metavar="N", help="cost evaluations (80)")
+    t.add_argument(
+        "--robot",
+        default=None,
+        metavar="FILE.toml",
+        help="simulator robot file (e.g. from `fuzzydrive identify`; default: the paper's robot)",
+    )
     t.add_argument("--jobs", "-j", type=positive_int, default=1, metavar="J")
     t.add_argument("-o", "--output", type=Path, required=True, metavar="DIR")
     t.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -349,6 +356,7 @@ def main_experiment(args: argparse.Namespace) -> int:
     print(f"fuzzydrive: {n} runs, {args.jobs} job(s); logs in {log_dir}", file=err)
     agg, results = run_experiment(
         plan,
+        progress=err,
         jobs=1 if args.port else args.jobs,
         before_each=before,
         command=_command(),
@@ -376,6 +384,8 @@ def main_tune(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     if args.budget < 1:
         raise CliError("--budget must be >= 1")
+    if args.robot is not None and not Path(args.robot).is_file():
+        raise CliError(f"--robot {args.robot}: no such file")
     if why := ensure_dir(args.output):
         raise CliError(why)
     try:
@@ -388,6 +398,8 @@ def main_tune(args: argparse.Namespace) -> int:
             disturbance=args.disturbance,
             jobs=args.jobs,
             command=_command(),
+            robot=args.robot,
+            progress=sys.stderr,
         )
     except RuntimeError as exc:
         raise CliError(str(exc)) from None

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
@@ -102,7 +101,7 @@ def run_experiment(
     *,
     jobs: int = 1,
     executor_factory: ExecutorFactory | None = None,
-    progress: TextIO | None = sys.stderr,
+    progress: TextIO | None = None,
     before_each: Any = None,
     command: str = "",
 ) -> tuple[dict[str, Any], list[RunResult]]:

@@ -74,6 +74,7 @@ def run_demo(out_dir: str | Path, jobs: int | None = None) -> int:
             params_dir,
             jobs=jobs,
             command=f"run_demo (budget {DEMO_TUNE_BUDGET})",
+            progress=sys.stderr,
         )
     tuned = {}
     try:
@@ -93,7 +94,9 @@ def run_demo(out_dir: str | Path, jobs: int | None = None) -> int:
     )
     n = len(plan.specs())
     print(f"fuzzydrive: {n} simulator runs on {jobs} worker(s)", file=sys.stderr)
-    agg, results = run_experiment(plan, jobs=jobs, command="fuzzydrive demo (run_demo)")
+    agg, results = run_experiment(
+        plan, jobs=jobs, command="fuzzydrive demo (run_demo)", progress=sys.stderr
+    )
     agg["wall_time_s"] = round(time.monotonic() - t0, 2)
     print(
         "\nThe paper's comparison (Table 6), short version: "

@@ -27,7 +27,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import sys
 import tempfile
 from concurrent.futures import Executor
 from dataclasses import dataclass
@@ -168,8 +167,10 @@ class CostFunction:
         jobs: int,
         executor: Executor | None,
         log_dir: Path,
+        robot: str | None = None,
     ) -> None:
         self.controller = controller
+        self.robot = robot  # a simulator robot file (None: the paper's robot)
         self.scenarios = scenarios
         self.seeds = seeds
         self.disturbance = disturbance
@@ -199,6 +200,7 @@ class CostFunction:
                 log_path=self.log_dir / f"{self.controller}_{sc.name}_{s}.csv",
                 params=key,
                 gains="tuning",
+                robot=self.robot,
             )
             for sc in self.scenarios
             for s in self.seeds
@@ -241,6 +243,7 @@ def tune_controller(
     jobs: int = 1,
     executor: Executor | None = None,
     progress: TextIO | None = None,
+    robot: str | None = None,
 ) -> TuneResult:
     """Tune one controller's base gains (Nelder-Mead, at most ``budget`` cost evaluations).
 
@@ -255,7 +258,9 @@ def tune_controller(
     names = TUNED[controller]
     start = default_gains(controller)
     with tempfile.TemporaryDirectory(prefix="fd-tune-") as tmp:
-        f = CostFunction(controller, scenarios, seeds, disturbance, jobs, executor, Path(tmp))
+        f = CostFunction(
+            controller, scenarios, seeds, disturbance, jobs, executor, Path(tmp), robot
+        )
         cost0 = f(start)
         if f.last_failures:  # the firmware defaults must run: else the setup is broken
             raise RuntimeError(
@@ -309,8 +314,9 @@ def tune_all(
     disturbance: str = DEFAULT_TUNING_DISTURBANCE,
     jobs: int = 1,
     executor_factory: ExecutorFactory | None = None,
-    progress: TextIO | None = sys.stderr,
+    progress: TextIO | None = None,
     command: str = "",
+    robot: str | None = None,
 ) -> list[TuneResult]:
     """Tune each controller and write ``out_dir/tuned_<controller>.toml`` and a summary.
 
@@ -333,6 +339,7 @@ def tune_all(
                 jobs=jobs,
                 executor=ex,
                 progress=progress,
+                robot=robot,
             )
             params = dict(r.after)
             params["omega_rate_max"] = SMOOTHNESS_OMEGA_RATE_MAX

@@ -20,6 +20,7 @@ TOOLS = (
     "jog",
     "check",
     "calibrate",
+    "identify",
 )
 
 
