@@ -88,6 +88,7 @@ OUTPUT_RUNS: dict[tuple[str, ...], list[str]] = {
     ("experiment",): ["--seeds", "1", "--scenario", "line", "--out", "BAD"],
     ("tune",): ["--budget", "2", "--scenario", "line", "-o", "BAD"],
     ("demo",): ["--out", "BAD", "--no-experiment"],
+    ("identify",): ["--port", URL, "-o", "BAD", "--yes"],
 }
 
 OUTPUT_OPTIONS = {"-o", "--output", "--out", "--logs", "--link"}

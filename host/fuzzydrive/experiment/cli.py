@@ -213,6 +213,7 @@ def add_parser(subparsers: Any) -> None:
         "--jobs", "-j", type=positive_int, default=1, metavar="J", help="parallel runs (1)"
     )
     p.add_argument("--out", type=Path, default=None, metavar="DIR", help="write report + figures")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     p.add_argument("--logs", type=Path, default=None, metavar="DIR", help="run logs (OUT/logs)")
     p.add_argument("--json", action="store_true", help="print one JSON object with every figure")
     p.set_defaults(func=main_experiment)
@@ -242,6 +243,7 @@ def add_parser(subparsers: Any) -> None:
     t.add_argument("--speed", type=_speed, default=0.2, metavar="M/S")
     t.add_argument("--offset", type=_offset, default=0.22, metavar="M")
     t.add_argument("--budget", type=int, default=80, metavar="N", help="cost evaluations (80)")
+    t.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     t.add_argument(
         "--robot",
         default=None,
@@ -356,7 +358,7 @@ def main_experiment(args: argparse.Namespace) -> int:
     print(f"fuzzydrive: {n} runs, {args.jobs} job(s); logs in {log_dir}", file=err)
     agg, results = run_experiment(
         plan,
-        progress=err,
+        progress=None if args.quiet else err,
         jobs=1 if args.port else args.jobs,
         before_each=before,
         command=_command(),
@@ -399,7 +401,7 @@ def main_tune(args: argparse.Namespace) -> int:
             jobs=args.jobs,
             command=_command(),
             robot=args.robot,
-            progress=sys.stderr,
+            progress=None if args.quiet else sys.stderr,
         )
     except RuntimeError as exc:
         raise CliError(str(exc)) from None

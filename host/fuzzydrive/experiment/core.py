@@ -111,7 +111,7 @@ def run_experiment(
         specs,
         jobs=jobs,
         executor_factory=executor_factory,
-        progress=progress if progress is not None and progress.isatty() else None,
+        progress=progress,
         before_each=before_each,
     )
     if progress is not None:

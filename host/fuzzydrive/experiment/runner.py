@@ -34,6 +34,7 @@ from fuzzydrive.client import CommandRefused, Connection, LinkError, PortError, 
 from fuzzydrive.client.params import lookup
 from fuzzydrive.experiment.metrics import DEFAULT_BAND_M, log_metrics
 from fuzzydrive.experiment.scenarios import Scenario
+from fuzzydrive.progress import progress_bar
 from fuzzydrive.protocol import DEFAULT
 
 CONTROLLERS = ("pid", "flc", "hybrid")
@@ -253,7 +254,7 @@ def run_many(
         ``factory(jobs) -> concurrent.futures.Executor`` (default `default_executor`); e.g.
         ``lambda n: dask_client.get_executor()``.
     progress : TextIO, optional
-        A line per finished run (stderr).
+        Where to show progress with an ETA (`fuzzydrive.progress`; None: quiet).
     before_each : callable, optional
         Called before each run when running sequentially (e.g. prompt the user to reposition a
         real robot).
@@ -261,19 +262,20 @@ def run_many(
         An executor to use (and not shut down), e.g. one shared by the tuner's evaluations.
     """
     out: list[RunResult] = []
+    bar = progress_bar(len(specs), "runs", progress)
 
     def report(i: int, r: RunResult) -> None:
-        if progress is None:
-            return
         s = r.spec
         m = r.metrics.get("odo_avg_error_cm")
         what = f"avg {m:.2f} cm" if isinstance(m, float) else (r.error or r.outcome)
-        print(
-            f"  [{i}/{len(specs)}] {s.gains} {s.scenario.name} {s.disturbance} {s.controller} "
-            f"seed {s.seed}: {r.outcome}, {what.splitlines()[0]}",
-            file=progress,
-            flush=True,
+        bar.set_postfix_str(
+            f"{s.scenario.name} {s.disturbance} {s.controller} seed {s.seed}: "
+            f"{what.splitlines()[0]}",
+            refresh=False,
         )
+        bar.update(1)
+        if i == len(specs):
+            bar.close()
 
     if executor is None and (jobs <= 1 or before_each is not None or len(specs) <= 1):
         for i, s in enumerate(specs, 1):

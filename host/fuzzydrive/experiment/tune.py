@@ -39,6 +39,7 @@ import numpy.typing as npt
 from fuzzydrive.client.params import lookup, to_physical, to_wire, write_param_file
 from fuzzydrive.experiment.runner import ExecutorFactory, RunSpec, default_executor, run_many
 from fuzzydrive.experiment.scenarios import Scenario
+from fuzzydrive.progress import progress_bar
 
 #: Gains tuned per controller.
 TUNED: dict[str, tuple[str, ...]] = {
@@ -268,15 +269,19 @@ def tune_controller(
                 f"(first: {f.last_failures[0].splitlines()[0]}); nothing to tune from"
             )
         best = [cost0, start]
+        bar = progress_bar(budget, f"tune {controller}", progress, unit="evaluation")
+        bar.update(1)
+        bar.set_postfix_str(f"J {cost0:.3f} (defaults)", refresh=False)
 
         def obj(u: npt.NDArray[np.float64]) -> float:
             g = _to_gains(names, u)
+            evaluated = f.evaluations
             c = f(g)
+            bar.update(f.evaluations - evaluated)  # a cached point costs nothing
             if c < best[0]:  # type: ignore[operator]
                 best[0], best[1] = c, g
-                if progress is not None:
-                    txt = ", ".join(f"{k}={to_physical(lookup(k), v)}" for k, v in g.items())
-                    print(f"  {controller}: J = {c:.3f} at {txt}", file=progress, flush=True)
+                txt = ", ".join(f"{k}={to_physical(lookup(k), v)}" for k, v in g.items())
+                bar.set_postfix_str(f"best J {c:.3f} at {txt}", refresh=False)
             return c
 
         u0 = _to_unit(names, start)
@@ -299,6 +304,7 @@ def tune_controller(
                 },
             )
         evaluations = f.evaluations
+        bar.close()
     cost_best = float(best[0])  # type: ignore[arg-type]
     gains_best: dict[str, int] = best[1]  # type: ignore[assignment]
     return TuneResult(controller, start, gains_best, cost0, cost_best, evaluations)
