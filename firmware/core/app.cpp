@@ -13,30 +13,14 @@ namespace {
 
 using params::ParamId;
 
-// The compiler may assume cond (no side effects) from here on: GCC and Clang drop the checks it
-// makes no-ops; other compilers ignore it.
-#if defined(__GNUC__)
-#define FD_ASSUME(cond)               \
-    do {                              \
-        if (!(cond)) {                \
-            __builtin_unreachable();  \
-        }                             \
-    } while (0)
-#else
-#define FD_ASSUME(cond) ((void)0)
-#endif
-
 // A parameter's value by id, the table index resolved at compile time (params::index_of is
 // constexpr): a direct load instead of a lookup call per use. The value is within its table
-// range (params_set and params_load store no other, params_defaults the defaults), and the
-// compiler is told so: the checks and clamps that range makes no-ops fold away (-92 B on the
-// AVR: odometry_config's geometry checks, the mode and supply clamps, ...).
+// range (params_set and params_load store no other, params_defaults the defaults).
 template <ParamId kId>
 int32_t P(const App* a) {
     constexpr int16_t kIndex = params::index_of((uint8_t)kId);
     static_assert(kIndex >= 0, "unknown parameter id");
     const int32_t v = a->params.values[kIndex];
-    FD_ASSUME(v >= params::kTable[kIndex].min && v <= params::kTable[kIndex].max);
     return v;
 }
 
@@ -47,45 +31,6 @@ int32_t P(const App* a) {
 // the plain form does on both targets.
 int32_t q10_to_mm(int32_t v) { return fx_asr(v + 512, 10); }
 // sat16(q10_to_mm(v)): (v + 512) >> 10 fits 16 bits iff (v + 512) >> 16 is in [-512, 512).
-#if defined(__AVR__)
-// On the AVR a register-only leaf (the C form shifted all four bytes, and moved them first: ~8
-// cycles a call more, six calls a tick): + 512 at byte 1, the tests on the high word, then the
-// result = bits 10..25 from bytes 1..3 shifted right by 2. avr-gcc ABI: v in r25:r22, result
-// r25:r24; only call-clobbered registers. tests/firmware/test_telemetry_avr.py checks it in
-// simavr against the plain form.
-__attribute__((naked, noinline)) int16_t q10_to_mm16(int32_t v) {
-    (void)v;
-    __asm__ volatile(
-        "subi r23, 0xFE\n\t"  // x = v + 512 = 0x200 (mod 2^32)
-        "sbci r24, 0xFF\n\t"
-        "sbci r25, 0xFF\n\t"
-        "cp   r24, r1\n\t"    // h = r25:r24 < -512 = 0xFE00: -32768
-        "ldi  r18, 0xFE\n\t"
-        "cpc  r25, r18\n\t"
-        "brlt 1f\n\t"
-        "cp   r24, r1\n\t"    // h >= 512 = 0x0200: 32767
-        "ldi  r18, 0x02\n\t"
-        "cpc  r25, r18\n\t"
-        "brge 2f\n\t"
-        "asr  r25\n\t"        // bits 10..25: (r25 r24 r23) >> 2, the low two bytes
-        "ror  r24\n\t"
-        "ror  r23\n\t"
-        "asr  r25\n\t"
-        "ror  r24\n\t"
-        "ror  r23\n\t"
-        "mov  r25, r24\n\t"
-        "mov  r24, r23\n\t"
-        "ret\n"
-        "1:\n\t"
-        "ldi  r24, 0x00\n\t"
-        "ldi  r25, 0x80\n\t"
-        "ret\n"
-        "2:\n\t"
-        "ldi  r24, 0xFF\n\t"
-        "ldi  r25, 0x7F\n\t"
-        "ret\n\t");
-}
-#else
 int16_t q10_to_mm16(int32_t v) {
     const int32_t x = (int32_t)((uint32_t)v + 512U);
     const int16_t h = (int16_t)(x >> 16);
@@ -93,68 +38,8 @@ int16_t q10_to_mm16(int32_t v) {
     if (h >= 512) return 32767;
     return (int16_t)fx_asr(x, 10);
 }
-#endif
 // clamp((k * 1000 + 2048) >> 12, 0, 65535): x >> 12 > 65535 iff x >= 2^28; else the result
 // is bits 12..27 of x, assembled from nibbles (swap/andi on the AVR, no 32-bit shift).
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-// On the AVR a register-only leaf (the C form paid a libgcc 32 x 16 product, ~85 cycles a
-// call): x's bytes 1..3 from seven 8 x 8 products (k 1000 mod 2^32; byte 0 is the low byte of
-// k0 1000's low product alone, so only that product's high byte is kept), + 2048 at byte 1, then
-// the C form's tests and nibbles. avr-gcc ABI: k in r25:r22, result r25:r24; only
-// call-clobbered registers, r1 zero on return. tests/firmware/test_telemetry_avr.py checks it
-// in simavr against the plain form.
-__attribute__((naked, noinline)) uint16_t q12_to_milli(int32_t k) {
-    (void)k;
-    __asm__ volatile(
-        "clr  r27\n\t"       // zero
-        "ldi  r20, 0xE8\n\t" // 1000 = 0x03E8 (M1 M0)
-        "ldi  r21, 0x03\n\t"
-        "mul  r22, r20\n\t"  // k0 M0 @0: its high byte is X1 (r18)
-        "mov  r18, r1\n\t"
-        "mul  r23, r21\n\t"  // k1 M1 @2 -> X3 X2 = r31 r30
-        "movw r30, r0\n\t"
-        "mul  r22, r21\n\t"  // k0 M1 @1
-        "add  r18, r0\n\t"
-        "adc  r30, r1\n\t"
-        "adc  r31, r27\n\t"
-        "mul  r23, r20\n\t"  // k1 M0 @1
-        "add  r18, r0\n\t"
-        "adc  r30, r1\n\t"
-        "adc  r31, r27\n\t"
-        "mul  r24, r20\n\t"  // k2 M0 @2
-        "add  r30, r0\n\t"
-        "adc  r31, r1\n\t"
-        "mul  r24, r21\n\t"  // k2 M1 @3
-        "add  r31, r0\n\t"
-        "mul  r25, r20\n\t"  // k3 M0 @3
-        "add  r31, r0\n\t"
-        "clr  r1\n\t"
-        "subi r18, 0xF8\n\t" // + 2048 = 0x08 at X1
-        "sbci r30, 0xFF\n\t"
-        "sbci r31, 0xFF\n\t"
-        "ldi  r24, 0\n\t"    // x < 0 (b3 bit 7): 0
-        "ldi  r25, 0\n\t"
-        "sbrc r31, 7\n\t"
-        "ret\n\t"
-        "ser  r24\n\t"       // b3 >= 16: 65535
-        "ser  r25\n\t"
-        "cpi  r31, 16\n\t"
-        "brlo 1f\n\t"
-        "ret\n"
-        "1:\n\t"
-        "swap r18\n\t"       // lo = (b2 << 4) | (b1 >> 4), hi = (b3 << 4) | (b2 >> 4)
-        "andi r18, 0x0F\n\t"
-        "swap r30\n\t"
-        "mov  r24, r30\n\t"
-        "andi r24, 0xF0\n\t"
-        "or   r24, r18\n\t"
-        "andi r30, 0x0F\n\t"
-        "swap r31\n\t"       // b3 < 16: its high nibble is 0
-        "mov  r25, r31\n\t"
-        "or   r25, r30\n\t"
-        "ret\n\t");
-}
-#else
 uint16_t q12_to_milli(int32_t k) {
     const uint32_t x = (uint32_t)fx_mul32x16u(k, 1000) + 2048U;
     const uint8_t b3 = (uint8_t)(x >> 24);
@@ -168,7 +53,6 @@ uint16_t q12_to_milli(int32_t k) {
     const uint8_t hi = (uint8_t)((uint8_t)(b3 << 4) | (s2 & 0x0FU));
     return (uint16_t)((uint16_t)hi << 8 | lo);
 }
-#endif
 // clamp((f * 1000 + 4096) >> 13, 0, 65535) for a Q13 int16: 0 for f <= 0, else
 // (8000 f + 32768) >> 16 (< 2^28, no clamp: 16 x 16 product, the high word). Out of line with
 // the product inline (three inlined copies each called libgcc's __usmulhisi3).
@@ -176,40 +60,10 @@ __attribute__((noinline)) uint16_t q13_to_milli(int16_t f) {
     if (f <= 0) return 0;
     return (uint16_t)((fx_mulu16((uint16_t)f, 8000U) + 32768U) >> 16);
 }
-// The motor command in duty/255: (d * 255 + 16384) >> 15 for a Q15 duty (|d 255| < 2^23).
-// On the AVR d 255 = d 2^8 - d from byte subtractions (the C form's 16 x 16 product, the add
-// and the shift took ~43 cycles): x = (S, dH, dL, 0) - (S, S, dH, dL) for S d's sign byte, +
-// 2^14 at byte 1, then bits 15..30 (bytes 1..3 shifted left by 1, taking bytes 2, 3).
-// tests/firmware/test_telemetry_avr.py checks it in simavr for every int16.
+// The motor command in duty/255: (d * 255 + 16384) >> 15 for a Q15 duty (|d 255| < 2^23), a
+// 16 x 16 product. tests/firmware/test_telemetry_avr.py checks the AVR build for every int16.
 inline int16_t duty_q15_to_255(int16_t d) {
-#if defined(__AVR__)
-    uint16_t r;
-    uint8_t x1;
-    uint8_t sg;
-    __asm__(
-        "mov  %[sg], %B[d]\n\t"  // S = 0 or 0xFF
-        "lsl  %[sg]\n\t"
-        "sbc  %[sg], %[sg]\n\t"
-        "clr  %A[r]\n\t"         // X0 = 0 - dL: only its borrow
-        "sub  %A[r], %A[d]\n\t"
-        "mov  %[x1], %A[d]\n\t"  // X1 = dL - dH
-        "sbc  %[x1], %B[d]\n\t"
-        "mov  %A[r], %B[d]\n\t"  // X2 = dH - S
-        "sbc  %A[r], %[sg]\n\t"
-        "mov  %B[r], %[sg]\n\t"  // X3 = S - S
-        "sbc  %B[r], %[sg]\n\t"
-        "subi %[x1], 0xC0\n\t"   // + 2^14 = 0x40 at X1
-        "sbci %A[r], 0xFF\n\t"
-        "sbci %B[r], 0xFF\n\t"
-        "lsl  %[x1]\n\t"         // bits 15..30
-        "rol  %A[r]\n\t"
-        "rol  %B[r]"
-        : [r] "=&d"(r), [x1] "=&d"(x1), [sg] "=&r"(sg)
-        : [d] "r"(d));
-    return (int16_t)r;
-#else
     return (int16_t)fx_asr(fx_mul16(d, 255) + 16384, 15);
-#endif
 }
 // The link's 32-bit counters into TELEMETRY's u8 and STATUS's u16 fields, saturating (a plain
 // conversion would wrap: 65,536 errors would read 0).
@@ -286,6 +140,7 @@ void send_status(App* a) {
     m.param_source = a->params.source;
     m.last_nack = a->last_nack;
     m.reset_cause = a->reset_cause;
+    m.fault = a->safety.state == kSafetyFault ? a->safety.fault : (uint8_t)kFaultNone;
     a->link.send_msg(m);
 }
 
@@ -321,6 +176,7 @@ void stop_motion(App* a, uint8_t traj_state) {
     }
     traj_reset(&a->traj);
     a->traj_end_tick = 0;
+    a->test_ticks = 0;
     controller_reset(&a->ctrl);
 }
 
@@ -329,39 +185,44 @@ void stop_motion(App* a, uint8_t traj_state) {
 __attribute__((noinline)) void send_telemetry(App* a) {
     proto::Telemetry m;
     const ControllerState& c = a->ctrl;
-    // ticks 20 mod 2^32 (as the 32 x 32 product): 32 x 8 inline, not a libgcc 32 x 16 call
-    static_assert(1000U / kLoopRateHz <= 255U, "ms per tick fits 8 bits");
-    m.t_ms = fx_mul32x8u(a->ticks, (uint8_t)(1000U / kLoopRateHz));
-    m.controller = a->ctrl_cfg.mode;
-    m.inner = a->ctrl_cfg.wheel.inner_mode;
+    m.t_ms = (a->ticks - 1U) * (1000U / kLoopRateHz);  // the tick app_control just ran
     m.state = a->safety.state;
-    m.traj_kind = a->traj.kind;
     m.traj_state = a->traj_state;
-    m.flags = a->tlm_flags;
-    m.x_mm = q10_to_mm(a->odo.x_mm_q10);
-    m.y_mm = q10_to_mm(a->odo.y_mm_q10);
-    m.theta_mrad = trig_b32_to_mrad((int32_t)a->odo.theta_b32);  // an AVR leaf (trig.cpp)
-    m.ref_x_mm = q10_to_mm(a->ref.x_mm_q10);
-    m.ref_y_mm = q10_to_mm(a->ref.y_mm_q10);
+    m.x_mm = q10_to_mm16(a->odo.x_mm_q10);
+    m.y_mm = q10_to_mm16(a->odo.y_mm_q10);
+    m.theta_mrad = trig_b32_to_mrad((int32_t)a->odo.theta_b32);
+    m.ref_x_mm = q10_to_mm16(a->ref.x_mm_q10);
+    m.ref_y_mm = q10_to_mm16(a->ref.y_mm_q10);
     m.ref_theta_mrad = trig_b32_to_mrad((int32_t)a->ref.theta_b32);
-    m.e_x_mm = q10_to_mm16(c.err.ex_mm_q10);
     m.e_y_mm = q10_to_mm16(c.err.ey_mm_q10);
-    // eth_rad_q15 = trig_b32_to_rad_q15(eth_b32) (tracking_errors; both 0 otherwise): the
-    // conversion's second half only
-    m.e_theta_mrad = trig_rad_q15_to_mrad(c.err.eth_rad_q15);
-    m.e_comp_mm = (uint16_t)fx_clampi(q10_to_mm(c.err.e_comp_mm_q10), 0, 65535);
-    m.v_meas_l_mm_s = q10_to_mm16(a->odo.v_l_mm_s_q10);
-    m.v_meas_r_mm_s = q10_to_mm16(a->odo.v_r_mm_s_q10);
     m.v_cmd_l_mm_s = q10_to_mm16(c.vl_target_mm_s_q10);
     m.v_cmd_r_mm_s = q10_to_mm16(c.vr_target_mm_s_q10);
-    m.pwm_l = a->pwm_l;
-    m.pwm_r = a->pwm_r;
     m.kp_milli = q12_to_milli(c.k.kp);
     m.ki_milli = q12_to_milli(c.k.ki);
     m.kd_milli = q12_to_milli(c.k.kd);
     m.dkp_milli = q13_to_milli(c.gf.kp_q13);
     m.dki_milli = q13_to_milli(c.gf.ki_q13);
     m.dkd_milli = q13_to_milli(c.gf.kd_q13);
+    a->link.send_msg(m);
+}
+
+__attribute__((noinline)) void send_diag(App* a) {
+    proto::TelemetryDiag m;
+    const ControllerState& c = a->ctrl;
+    m.controller = a->ctrl_cfg.mode;
+    m.inner = a->ctrl_cfg.wheel.inner_mode;
+    m.traj_kind = a->traj.kind;
+    m.fault = a->safety.state == kSafetyFault ? a->safety.fault : (uint8_t)kFaultNone;
+    m.flags = a->diag_flags;
+    m.e_x_mm = q10_to_mm16(c.err.ex_mm_q10);
+    // eth_rad_q15 = trig_b32_to_rad_q15(eth_b32) (tracking_errors; both 0 otherwise): the
+    // conversion's second half only
+    m.e_theta_mrad = trig_rad_q15_to_mrad(c.err.eth_rad_q15);
+    m.e_comp_mm = (uint16_t)fx_clampi(q10_to_mm(c.err.e_comp_mm_q10), 0, 65535);
+    m.v_meas_l_mm_s = q10_to_mm16(a->odo.v_l_mm_s_q10);
+    m.v_meas_r_mm_s = q10_to_mm16(a->odo.v_r_mm_s_q10);
+    m.pwm_l = a->pwm_l;
+    m.pwm_r = a->pwm_r;
     m.exec_us = a->exec_us;
     m.exec_max_us = a->exec_max_us;
     const LinkCounters& lc = a->link.counters();
@@ -371,12 +232,26 @@ __attribute__((noinline)) void send_telemetry(App* a) {
     a->link.send_msg(m);
 }
 
+// The stall / encoder-loss fault: a wheel that was driven at stall_duty or more during the last
+// period (prev_pwm, the command applied since the previous tick) and moved at most one count
+// adds a tick; any other tick starts the count again. stall_limit_ticks of them in a row fault.
+uint8_t stall_step(uint16_t* ticks, int16_t prev_pwm, int16_t d_counts, uint8_t duty,
+                   uint16_t limit) {
+    const int16_t p = prev_pwm < 0 ? (int16_t)-prev_pwm : prev_pwm;
+    const int16_t d = d_counts < 0 ? (int16_t)-d_counts : d_counts;
+    if (duty == 0 || limit == 0 || p < duty || d > 1) {
+        *ticks = 0;
+        return 0;
+    }
+    if (*ticks < 0xFFFFU) ++*ticks;
+    return *ticks >= limit;
+}
+
 // 0 when started, else the NackCode of the refusal (no code is 0; returned, not stored through
 // a pointer into the caller's frame).
 static_assert((uint8_t)proto::NackCode::kOutOfRange != 0 && (uint8_t)proto::NackCode::kBadEnum != 0,
               "NackCodes are nonzero");
 __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTrajectory& m) {
-    FD_OPAQUE(a);  // field access through the pointer (ldd/std), not lds/sts: -48 B on the AVR
     constexpr uint8_t kOutOfRange = (uint8_t)proto::NackCode::kOutOfRange;
     if (m.speed_mm_s < -2000 || m.speed_mm_s > 2000 || m.direction < -1 || m.direction > 1 ||
         m.offset_heading_mrad < -3142 || m.offset_heading_mrad > 3142) {
@@ -412,6 +287,21 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
             }
             break;
         }
+        case kTrajSquare: {
+            // corners turned in place with the wheels at the path speed: omega = 2 v / b,
+            // within omega_max [mrad/s]; b from the odometry's wheelbase [um]
+            const int32_t b_mm = P<ParamId::kWheelbase>(a) / 1000;
+            int32_t turn = b_mm > 0 ? fx_muldiv(m.speed_mm_s, 2000, b_mm) : 0;
+            if (turn > P<ParamId::kOmegaMax>(a)) {
+                turn = P<ParamId::kOmegaMax>(a);
+            }
+            if (!traj_start_square(&a->traj, x0, y0, th0, m.length_mm, m.speed_mm_s,
+                                   (int8_t)(m.direction < 0 ? -1 : 1), m.laps, turn,
+                                   kLoopRateHz)) {
+                return kOutOfRange;
+            }
+            break;
+        }
         case kTrajTwist:
             traj_start_twist(&a->traj);
             break;
@@ -431,6 +321,7 @@ union CommandPayload {
     proto::SetMode set_mode;
     proto::StartTrajectory start;
     proto::Twist twist;
+    proto::MotorTest motor_test;
     proto::ParamGet param_get;
     proto::ParamSet param_set;
 };
@@ -439,6 +330,7 @@ template <class T>
 constexpr bool payload_matches() {
     return proto::payload_size(T::kId) == T::kSize;
 }
+static_assert(payload_matches<proto::MotorTest>(), "generated sizes disagree");
 static_assert(payload_matches<proto::SetMode>() && payload_matches<proto::StartTrajectory>() &&
                   payload_matches<proto::Twist>() && payload_matches<proto::ParamGet>() &&
                   payload_matches<proto::ParamSet>(),
@@ -549,11 +441,17 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
                 send_nack(a, f, NackCode::kNotArmed);
                 return;
             }
+            if (a->traj_state == (uint8_t)proto::TrajectoryState::kRunning &&
+                f->seq == a->start_seq && a->ticks - a->start_tick < kStartRepeatTicks) {
+                break;  // a repeat (its ACK was lost): ACK again, keep the path it started
+            }
             const uint8_t code = start_trajectory(a, m);
             if (code != 0) {
                 send_nack(a, f, (NackCode)code);
                 return;
             }
+            a->start_seq = f->seq;
+            a->start_tick = a->ticks;
             break;
         }
         case MsgId::kStopTrajectory:
@@ -581,6 +479,26 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             }
             traj_twist_command(&a->traj, m.v_mm_s, m.omega_mrad_s);
             a->traj_state = (uint8_t)proto::TrajectoryState::kRunning;
+            break;
+        }
+        case MsgId::kMotorTest: {
+            const proto::MotorTest& m = p.motor_test;
+            if (!safety_motors_enabled(&a->safety)) {
+                send_nack(a, f, NackCode::kNotArmed);
+                return;
+            }
+            const int16_t lim = (int16_t)P<ParamId::kPwmLimit>(a);
+            if (m.left_duty < -lim || m.left_duty > lim || m.right_duty < -lim ||
+                m.right_duty > lim || m.duration_ms < 20 || m.duration_ms > 10000) {
+                send_nack(a, f, NackCode::kOutOfRange);
+                return;
+            }
+            stop_motion(a, (uint8_t)proto::TrajectoryState::kAborted);
+            a->traj.kind = kTrajMotorTest;
+            a->traj_state = (uint8_t)proto::TrajectoryState::kRunning;
+            a->test_duty_l = m.left_duty;
+            a->test_duty_r = m.right_duty;
+            a->test_ticks = (uint16_t)ms_to_ticks(m.duration_ms);
             break;
         }
         case MsgId::kParamGet: {
@@ -852,8 +770,6 @@ __attribute__((noinline)) int32_t rpm_factor(int32_t diam, int32_t corr) {
 }  // namespace
 
 uint8_t app_apply_params(App* a) {
-    // Field access through a pointer (ldd/std) instead of absolute lds/sts: -380 B on the AVR.
-    FD_OPAQUE(a);
     const int32_t diam = P<ParamId::kWheelDiameter>(a);
     const int32_t base = P<ParamId::kWheelbase>(a);
     const int32_t cl = P<ParamId::kWheelCorrLeft>(a) - 1000000;
@@ -870,6 +786,21 @@ uint8_t app_apply_params(App* a) {
                       P<ParamId::kOmegaRateMax>(a) > 0 ? P<ParamId::kOmegaRateMax>(a) : 1000000,
                       kLoopRateHz);
     a->host_timeout_ticks = (uint16_t)ms_to_ticks((uint32_t)P<ParamId::kHostTimeout>(a));
+    a->stall_limit_ticks = (uint16_t)ms_to_ticks((uint32_t)P<ParamId::kStallTime>(a));
+    a->stall_duty = (uint8_t)P<ParamId::kStallDuty>(a);
+    a->wiring = (uint8_t)((P<ParamId::kMotorsSwapped>(a) ? kWireMotorsSwapped : 0) |
+                          (P<ParamId::kMotorLeftReversed>(a) ? kWireMotorLeftReversed : 0) |
+                          (P<ParamId::kMotorRightReversed>(a) ? kWireMotorRightReversed : 0) |
+                          (P<ParamId::kEncodersSwapped>(a) ? kWireEncodersSwapped : 0) |
+                          (P<ParamId::kEncoderLeftReversed>(a) ? kWireEncoderLeftReversed : 0) |
+                          (P<ParamId::kEncoderRightReversed>(a) ? kWireEncoderRightReversed : 0));
+    // The encoder-rate fault limit from the fastest a wheel is commanded: v_max plus the turn
+    // at omega_max (omega b / 2) [mm/s]; omega_max <= 8000 mrad/s, b <= 1.1 m (params table):
+    // the product fits 32 bits
+    const uint32_t turn_mm_s =
+        ((uint32_t)P<ParamId::kOmegaMax>(a) * (uint32_t)(base / 1000) + 1000U) / 2000U;
+    const uint32_t wheel_max = (uint32_t)P<ParamId::kVMax>(a) + turn_mm_s;
+    odometry_set_speed_limit(&a->odo_cfg, (uint16_t)(wheel_max > 32767U ? 32767U : wheel_max));
     return 1;
 }
 
@@ -910,8 +841,22 @@ void app_feed(App* a, const uint8_t* data, uint16_t len) {
     }
 }
 
-void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
-              int16_t* pwm_r) {
+namespace {
+
+// The wheels' duties (a->pwm_l, a->pwm_r) onto the outputs through the wiring parameters: each
+// wheel's sign, then the outputs swapped if the motors are.
+__attribute__((noinline)) void wire_outputs(const App* a, int16_t* out_l, int16_t* out_r) {
+    const uint8_t w = a->wiring;
+    const int16_t ml = (w & kWireMotorLeftReversed) ? (int16_t)-a->pwm_l : a->pwm_l;
+    const int16_t mr = (w & kWireMotorRightReversed) ? (int16_t)-a->pwm_r : a->pwm_r;
+    *out_l = (w & kWireMotorsSwapped) ? mr : ml;
+    *out_r = (w & kWireMotorsSwapped) ? ml : mr;
+}
+
+}  // namespace
+
+void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
+                 int16_t* pwm_r) {
     a->exec_us = prev_exec_us;
     if (prev_exec_us > a->exec_max_us) {
         a->exec_max_us = prev_exec_us;
@@ -921,9 +866,35 @@ void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16
         ++a->tick_overruns;
     }
 
-    odometry_update(&a->odo, &a->odo_cfg, enc_l, enc_r);
+    // The wiring parameters: the inputs' increments mapped to the wheels (swapped inputs first,
+    // then each wheel's sign), so that changing a parameter never makes the counts jump.
+    const int32_t din_l = a->enc_started ? (int32_t)((uint32_t)enc_l - (uint32_t)a->enc_in_l) : 0;
+    const int32_t din_r = a->enc_started ? (int32_t)((uint32_t)enc_r - (uint32_t)a->enc_in_r) : 0;
+    a->enc_in_l = enc_l;
+    a->enc_in_r = enc_r;
+    a->enc_started = 1;
+    const uint8_t w = a->wiring;
+    int32_t dw_l = (w & kWireEncodersSwapped) ? din_r : din_l;
+    int32_t dw_r = (w & kWireEncodersSwapped) ? din_l : din_r;
+    if (w & kWireEncoderLeftReversed) dw_l = -dw_l;
+    if (w & kWireEncoderRightReversed) dw_r = -dw_r;
+    a->enc_l = (int32_t)((uint32_t)a->enc_l + (uint32_t)dw_l);
+    a->enc_r = (int32_t)((uint32_t)a->enc_r + (uint32_t)dw_r);
+    odometry_update(&a->odo, &a->odo_cfg, a->enc_l, a->enc_r);
     if (a->odo.fault && a->safety.state != kSafetyFault) {
         safety_fault(&a->safety, kFaultEncoder);
+    }
+    if (safety_motors_enabled(&a->safety)) {
+        const uint8_t sl = stall_step(&a->stall_ticks_l, a->pwm_l, a->odo.d_l_counts,
+                                      a->stall_duty, a->stall_limit_ticks);
+        const uint8_t sr = stall_step(&a->stall_ticks_r, a->pwm_r, a->odo.d_r_counts,
+                                      a->stall_duty, a->stall_limit_ticks);
+        if (sl || sr) {
+            safety_fault(&a->safety, kFaultStall);
+        }
+    } else {
+        a->stall_ticks_l = 0;
+        a->stall_ticks_r = 0;
     }
     const uint8_t was_armed = safety_motors_enabled(&a->safety);
     safety_step(&a->safety, a->host_timeout_ticks, overrun);
@@ -951,6 +922,25 @@ void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16
 
     int16_t dl = 0;
     int16_t dr = 0;
+    if (a->traj.kind == kTrajMotorTest) {
+        // MOTOR_TEST: the duties as given, the controller bypassed, until the time is up
+        if (a->test_ticks > 0 && safety_motors_enabled(&a->safety)) {
+            --a->test_ticks;
+            a->pwm_l = a->test_duty_l;
+            a->pwm_r = a->test_duty_r;
+        } else {
+            a->pwm_l = 0;
+            a->pwm_r = 0;
+            traj_reset(&a->traj);
+            a->traj_state = (uint8_t)proto::TrajectoryState::kDone;
+        }
+        controller_reset(&a->ctrl);
+        a->tlm_flags = flags;
+        a->diag_flags |= flags;
+        wire_outputs(a, pwm_l, pwm_r);
+        ++a->ticks;
+        return;
+    }
     if (safety_motors_enabled(&a->safety)) {
         const int32_t w_prev = a->ctrl.omega_cmd_rad_s_q15;
         controller_step(&a->ctrl, &a->ctrl_cfg, &a->ref, &a->odo);
@@ -981,15 +971,39 @@ void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16
     a->pwm_l = duty_q15_to_255(dl);
     a->pwm_r = duty_q15_to_255(dr);
     a->tlm_flags = flags;
-    *pwm_l = a->pwm_l;
-    *pwm_r = a->pwm_r;
+    a->diag_flags |= flags;
+    wire_outputs(a, pwm_l, pwm_r);
+    ++a->ticks;
+}
 
+void app_report(App* a) {
+    // TELEMETRY_DIAG every diag_divider ticks, and at once when a mode or state it reports
+    // changed; before the tick's TELEMETRY, so that a log row has the values of its own tick
+    const uint8_t key[5] = {a->ctrl_cfg.mode, a->ctrl_cfg.wheel.inner_mode, a->traj.kind,
+                            a->traj_state, a->safety.state};
+    uint8_t changed = 0;
+    for (uint8_t i = 0; i < sizeof key; ++i) {
+        changed |= (uint8_t)(key[i] != a->diag_key[i]);
+        a->diag_key[i] = key[i];
+    }
+    const uint8_t ddiv = (uint8_t)P<ParamId::kDiagDivider>(a);
+    ++a->diag_count;
+    if (changed || a->ticks == 1U || (ddiv != 0 && a->diag_count >= ddiv)) {
+        a->diag_count = 0;
+        send_diag(a);
+        a->diag_flags = 0;
+    }
     const uint8_t div = (uint8_t)P<ParamId::kTelemetryDivider>(a);
     if (div != 0 && ++a->tlm_count >= div) {
         a->tlm_count = 0;
         send_telemetry(a);
     }
-    ++a->ticks;
+}
+
+void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
+              int16_t* pwm_r) {
+    app_control(a, enc_l, enc_r, prev_exec_us, pwm_l, pwm_r);
+    app_report(a);
 }
 
 uint16_t app_take_tx(App* a, uint8_t* buf, uint16_t cap) { return a->link.tx_pop(buf, cap); }
@@ -998,10 +1012,11 @@ uint16_t app_take_tx(App* a, uint8_t* buf, uint16_t cap) { return a->link.tx_pop
 // fingerprint); app_init sets the rest. A second call re-runs it with the same values.
 void fd_app_init(const AppInit* init) { app_init(new (g_app_mem, InPlace()) App, init); }
 void fd_app_feed(const uint8_t* data, uint16_t len) { app_feed(g_app(), data, len); }
-void fd_app_step(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
-                 int16_t* pwm_r) {
-    app_step(g_app(), enc_l, enc_r, prev_exec_us, pwm_l, pwm_r);
+void fd_app_control(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
+                    int16_t* pwm_r) {
+    app_control(g_app(), enc_l, enc_r, prev_exec_us, pwm_l, pwm_r);
 }
+void fd_app_report() { app_report(g_app()); }
 App* fd_app_instance() { return g_app(); }
 
 }  // namespace fd

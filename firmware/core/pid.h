@@ -14,49 +14,11 @@
 
 namespace fd {
 
-// The low 32 bits of a * b (what the plain 32 x 32 product gives) for b in [-65536, 65535]: a
-// 32 x 17-bit signed product (the call site says why b fits). With b = bl - 2^16 bh (bl = b mod
-// 2^16, bh = 1 for b < 0), a b = a bl - 2^16 a bh mod 2^32: on the AVR seven hardware multiplies
-// for the partial products of a bl below 2^32 and, for b < 0, a's low half subtracted from the
-// top half, inline with free register allocation (the AVR pid_step has the same sequence as a
-// subroutine); plain C elsewhere. tests/firmware/test_pid_avr.py checks it in simavr.
+// The low 32 bits of a * b (what the plain 32 x 32 product gives, computed modulo 2^32 so that
+// it is defined for any a, b); the call site says why b fits. tests/firmware/test_pid_avr.py
+// checks the AVR build against the host build.
 __attribute__((always_inline)) static inline int32_t pid_mul_lo(int32_t a, int32_t b) {
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__)
-    uint32_t r;
-    __asm__(
-        "mul  %A[a], %A[b]\n\t"  // a0 b0 @0
-        "movw %A[r], r0\n\t"
-        "mul  %C[a], %A[b]\n\t"  // a2 b0 @16
-        "movw %C[r], r0\n\t"
-        "mul  %B[a], %A[b]\n\t"  // a1 b0 @8
-        "add  %B[r], r0\n\t"
-        "adc  %C[r], r1\n\t"
-        "clr  __zero_reg__\n\t"
-        "adc  %D[r], __zero_reg__\n\t"
-        "mul  %A[a], %B[b]\n\t"  // a0 b1 @8
-        "add  %B[r], r0\n\t"
-        "adc  %C[r], r1\n\t"
-        "clr  __zero_reg__\n\t"
-        "adc  %D[r], __zero_reg__\n\t"
-        "mul  %D[a], %A[b]\n\t"  // a3 b0 @24 (low byte)
-        "add  %D[r], r0\n\t"
-        "mul  %C[a], %B[b]\n\t"  // a2 b1 @24 (low byte)
-        "add  %D[r], r0\n\t"
-        "mul  %B[a], %B[b]\n\t"  // a1 b1 @16
-        "add  %C[r], r0\n\t"
-        "adc  %D[r], r1\n\t"
-        "clr  __zero_reg__\n\t"
-        "sbrs %D[b], 7\n\t"
-        "rjmp 1f\n\t"
-        "sub  %C[r], %A[a]\n\t"  // b < 0: - 2^16 a
-        "sbc  %D[r], %B[a]\n"
-        "1:"
-        : [r] "=&r"(r)
-        : [a] "r"(a), [b] "r"(b));
-    return (int32_t)r;
-#else
     return (int32_t)((uint32_t)a * (uint32_t)b);
-#endif
 }
 
 struct PidGains {  // in Q(PidConfig::gain_shift)
@@ -93,32 +55,25 @@ void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, 
 // One step. de: supplied derivative when has_de != 0, else the backward difference is used.
 int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t de,
                  uint8_t has_de);
+// The same for a PID whose output the caller adds to a feed-forward ff and saturates at
+// +-cmd_max: the integral also holds while ff + output is saturated in the increment's direction
+// (anti-windup on the final command, feed-forward included). pid_step is ff = 0, cmd_max =
+// out_max.
+int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t de,
+                    uint8_t has_de, int32_t ff, int32_t cmd_max);
 
 // pid_step(s, c, g, e, 0, 1) for the wheel PI's configuration: the same result and state, for
 // c from pid_config with gain_shift 8, n_milli 0 (d_alpha 32767: unfiltered) and in_max <= 32768,
 // g->kd == 0 and |g->kp|, |g->ki| <= c->k_max (known at configuration time, so no per-tick gain
 // clamp: controller_configure's static_assert for the wheels). pid_step there: de = clamp(0) = 0, d_raw = (kd de + 128) >> 8 = 0, d_filt = d_raw = 0
 // (unfiltered), so d = 0 and the rest is P and I with constant shifts.
-// On the AVR an entry into pid_step's assembly (tests/firmware/test_pid_avr.py checks it in
-// simavr against the host build's pid_step); elsewhere (and with FD_PID_STEP_C) pid_step itself.
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__) && !defined(FD_PID_STEP_C)
-extern "C" int32_t fd_pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t e);
-static inline int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g,
-                                   int32_t e) {
-    return fd_pid_step_pi8(s, c, g, e);
-}
-#else
+// It is pid_step itself (tests/firmware/test_pid_avr.py checks the AVR build against the host
+// build).
 int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t e);
-#endif
 
 // Bumpless transfer: set the integral so that the next output equals u_target with the new
 // gains and the same error (clamped to +-i_max). Used on controller mode changes.
-// On the AVR pid_preload calls fd_pid_preload, part of pid_step's assembly (test_pid_avr.py
-// checks it in simavr against the C form's arithmetic).
-#if defined(__AVR__) && defined(__AVR_HAVE_MUL__) && !defined(FD_PID_STEP_C)
-extern "C" void fd_pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e,
-                               int32_t u_target);
-#endif
+
 void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t u_target);
 
 // Clear the integral (and derivative memory) only, e.g. on a command timeout.

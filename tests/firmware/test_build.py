@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import configparser
+import json
 import os
 import re
 import shutil
@@ -41,16 +41,16 @@ def test_static_ram_fits_the_budget() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 4 open: the firmware links to ~24 KB of flash against the 16 KB budget "
+    reason="the plain-C++ core links to ~26 KB of flash against the 18 KB budget "
     "(docs/firmware.md); remove this mark when `make firmware` passes",
 )
 def test_flash_fits_the_budget() -> None:
-    """`make firmware` fails when flash > 16 KB or static RAM > 1 KB."""
+    """`make firmware` fails when flash > 18 KB or static RAM > 1 KB."""
     proc = make("firmware")
     m = re.search(r"flash (\d+) / (\d+) B.*static RAM (\d+) / (\d+) B", proc.stdout)
     assert m, proc.stdout
     flash, flash_max, ram, ram_max = map(int, m.groups())
-    assert flash <= flash_max == 16384
+    assert flash <= flash_max == 18432
     assert ram <= ram_max == 1024
 
 
@@ -58,42 +58,69 @@ def makefile_sources() -> set[str]:
     return set(make("firmware-sources").stdout.split())
 
 
-def platformio_sources() -> tuple[set[str], configparser.SectionProxy]:
-    cfg = configparser.ConfigParser()
-    cfg.read(ROOT / "platformio.ini")
-    env = cfg["env:uno"]
-    src_dir = cfg["platformio"]["src_dir"].strip()
+def pio_environments() -> dict[str, dict[str, object]]:
+    """Every ``[env:...]`` of platformio.ini as the real PlatformIO resolves it (``extends``
+    and ``${...}`` included): `pio project config --json-output` works offline."""
+    pytest.importorskip("platformio", reason="PlatformIO (the platformio package) not installed")
+    out = subprocess.run(
+        [sys.executable, "-m", "platformio", "project", "config", "--json-output"],
+        capture_output=True, text=True, check=True, cwd=ROOT,
+    ).stdout  # fmt: skip
+    return {
+        sec.removeprefix("env:"): dict(items)
+        for sec, items in json.loads(out)
+        if sec.startswith("env:")
+    }
+
+
+def _flags(env: dict[str, object]) -> list[str]:
+    value = env["build_flags"]
+    return " ".join(value if isinstance(value, list) else [str(value)]).split()
+
+
+def _sources(env: dict[str, object]) -> set[str]:
+    filt = env["build_src_filter"]
+    text = " ".join(filt) if isinstance(filt, list) else str(filt)
     include, exclude = [], []
-    for tok in re.findall(r"([+-])<([^>]*)>", env["build_src_filter"]):
-        (include if tok[0] == "+" else exclude).append(tok[1])
-    base = ROOT / src_dir
+    for sign, pat in re.findall(r"([+-])<([^>]*)>", text):
+        (include if sign == "+" else exclude).append(pat)
     chosen: set[str] = set()
     for pat in include:
-        chosen |= {str(p.relative_to(ROOT)) for p in base.glob(pat) if p.is_file()}
+        chosen |= {str(p.relative_to(ROOT)) for p in ROOT.glob(pat) if p.is_file()}
     for pat in exclude:
-        chosen -= {str(p.relative_to(ROOT)) for p in base.glob(pat)}
-    return {s for s in chosen if s.endswith((".cpp", ".c"))}, env
+        chosen -= {str(p.relative_to(ROOT)) for p in ROOT.glob(pat)}
+    return {s for s in chosen if s.endswith((".cpp", ".c"))}
+
+
+DRIVERS = {"uno": "L298N", "uno_tb6612": "TB6612", "uno_drv8833": "DRV8833"}
+
+
+def test_platformio_has_one_environment_per_driver() -> None:
+    envs = pio_environments()
+    assert set(envs) == set(DRIVERS)
+    for name, env in envs.items():
+        assert env["platform"] == "atmelavr" and env["board"] == "uno", name
+        assert int(str(env["monitor_speed"])) == 115200
+        assert f"-DFD_MOTOR_DRIVER=FD_DRIVER_{DRIVERS[name]}" in _flags(env)
 
 
 def test_platformio_builds_the_same_sources() -> None:
-    pio, env = platformio_sources()
-    assert pio == makefile_sources()
-    assert env["platform"].strip() == "atmelavr"
-    assert env["board"].strip() == "uno"
-    assert env["monitor_speed"].strip() == "115200"
+    for name, env in pio_environments().items():
+        assert _sources(env) == makefile_sources(), name
 
 
-def test_platformio_flags_match_the_makefile() -> None:
-    _, env = platformio_sources()
-    pio = set(env["build_flags"].split())
+@pytest.mark.parametrize("env_name", sorted(DRIVERS))
+def test_platformio_flags_match_the_makefile(env_name: str) -> None:
+    pio = set(_flags(pio_environments()[env_name]))
     # The MCU and clock come from PlatformIO's board definition (board = uno, f_cpu).
     board = {"-mmcu=atmega328p", "-DF_CPU=16000000L"}
-    mk = [f for f in make("firmware-flags").stdout.split() if f not in board]
+    mk_out = make("firmware-flags", FW_DRIVER=DRIVERS[env_name]).stdout.split()
+    mk = [f for f in mk_out if f not in board]
     assert mk, "firmware-flags printed nothing"
     missing = [f for f in mk if f not in pio]
-    assert not missing, f"platformio.ini build_flags lack {missing}"
+    assert not missing, f"platformio.ini [env:{env_name}] build_flags lack {missing}"
     extra = sorted(f for f in pio if f not in mk)
-    assert not extra, f"platformio.ini build_flags have {extra}, firmware.mk does not"
+    assert not extra, f"platformio.ini [env:{env_name}] has {extra}, firmware.mk does not"
 
 
 def _apt_install(*pkgs: str, user: int | None = None) -> subprocess.CompletedProcess[str]:
@@ -131,21 +158,48 @@ def test_toolchain_check_names_missing_packages_without_root() -> None:
 def test_bench_firmware_runs_whatever_the_flash_size() -> None:
     # The README's command for the step-time figures; it must not stop at the budget gate.
     out = make("bench-firmware").stdout
-    assert re.search(r"step time: mean \d+ cycles", out), out
-    assert re.search(r"flash \d+ B \(budget 16384\)", out), out
+    assert re.search(r"tick time: mean \d+ cycles", out), out
+    assert re.search(r"latency \(encoder read -> PWM written\): mean \d+ cycles", out), out
+    assert re.search(r"flash \d+ B \(budget 18432\)", out), out
 
 
 def test_bench_firmware_all_modes_table(firmware_elf: Path) -> None:
     # The docs' table of every mode comes from one command; short runs keep it from rotting.
     bench = ROOT / "bench" / "bench_firmware.py"
-    cmd = [sys.executable, str(bench), "--elf", str(firmware_elf), "--all-modes", "--ticks", "60"]
+    cmd = [sys.executable, str(bench), "--elf", str(firmware_elf), "--all-modes", "--ticks", "60",
+           "--json"]  # fmt: skip
     out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
-    rows = re.findall(r"^(\w+) / (\w+) +(on the path|-220 mm) +(\d+) +(\d+)$", out, re.M)
-    assert {(c, i, s) for c, i, s, _, _ in rows} == {
+    rows = re.findall(
+        r"^(\w+) / (\w+) +(on the path|-220 mm) +(\d+) +(\d+) +(\d+) +(\d+)$", out, re.M
+    )
+    assert {(r[0], r[1], r[2]) for r in rows} == {
         (c, i, s)
         for c in ("pid", "flc", "hybrid")
         for i in ("pi", "motor_flc")
         for s in ("on the path", "-220 mm")
     }
-    worst = max(int(w) for *_, w in rows)
+    worst = max(int(r[4]) for r in rows)
     assert re.search(rf"^worst over all modes: {worst} cycles", out, re.M), out
+    figures = json.loads(out.splitlines()[-1])
+    for key in ("latency_worst_us", "latency_mean_us", "tick_worst_us", "tick_mean_us",
+                "flash_bytes", "ram_bytes", "stack_free_bytes"):  # fmt: skip
+        assert figures[key] > 0, key
+    assert figures["tick_worst_us"] == round(worst / 16, 1)
+    assert figures["latency_worst_us"] == round(max(int(r[6]) for r in rows) / 16, 1)
+    assert figures["latency_worst_us"] < figures["tick_worst_us"]  # PWM before telemetry
+    assert figures["modes"] == 12
+
+
+# What the portable core must not contain: inline assembly, naked functions, and the tricks that
+# turn an out-of-range value into undefined behaviour instead of a saturation.
+FORBIDDEN_IN_CORE = re.compile(r"\basm\b|__asm__|\bnaked\b|__builtin_unreachable|__builtin_assume")
+
+
+def test_core_has_no_assembly() -> None:
+    hits = []
+    for path in sorted((ROOT / "firmware" / "core").iterdir()):
+        for n, line in enumerate(path.read_text().splitlines(), 1):
+            code = line.split("//", 1)[0]
+            if FORBIDDEN_IN_CORE.search(code):
+                hits.append(f"{path.relative_to(ROOT)}:{n}: {line.strip()}")
+    assert not hits, "\n".join(hits)

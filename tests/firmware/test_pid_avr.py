@@ -1,5 +1,5 @@
-"""The AVR build's pid_step (register-only assembly, firmware/core/pid.cpp) equals the host build
-of the portable C on the same configurations, states and inputs, output and state, step by step;
+"""The AVR build of pid_step (firmware/core/pid.cpp) equals the host build of the same C
+on the same configurations, states and inputs, output and state, step by step;
 the AVR wheel-PI entry pid_step_pi8 equals the host pid_step for its configurations and
 pid_preload its C form's arithmetic; the AVR table blend interp_lerp16 (firmware/core/interp.h)
 equals the exact two-product formula and pid_mul_lo (firmware/core/pid.h) the low 32 bits of
@@ -187,7 +187,7 @@ def _pi8_configs(rng: random.Random) -> list[tuple[int, ...]]:
 
 
 def test_pid_step_pi8_on_the_avr_equals_pid_step(pid_elf: Path, harness_lib: Path) -> None:
-    """The AVR wheel-PI entry (fd_pid_step_pi8) against the host build's pid_step(e, de 0,
+    """The AVR build of pid_step_pi8 against the host build's pid_step(e, de 0,
     has_de 1, kd 0), gains within +-k_max (its precondition), output and state."""
     rng = random.Random(15)
     with AvrProgram(pid_elf, harness_lib) as prog:

@@ -271,3 +271,72 @@ def test_log_file_that_fills_up_disarms_and_keeps_the_rows(tmp_path: Path) -> No
     cols, meta = read_log(out)  # the cut-off last row is dropped
     assert meta.end is None and len(cols["t_ms"]) > 10
     assert np.all(np.diff(cols["t_ms"].astype(int)) == 20)
+
+
+@pytest.mark.parametrize(
+    ("argv", "why"),
+    [
+        (["-t", "line", "--speed", "1.5"], "above the robot's v_max 0.6 m/s"),
+        (["-t", "circle", "--radius", "0.1", "--speed", "0.5"], "turn rate of 5 rad/s"),
+    ],
+)
+def test_a_path_beyond_the_robots_limits_is_refused_before_arming(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], why: str
+) -> None:
+    sent: list[Message] = []
+    with _bot(tmp_path, sent) as bot:
+        rc = run_cli(["run", "--port", str(bot.link), *argv, "-o", str(tmp_path / "x.csv"), "-q"])
+    assert rc == 2
+    assert why in capsys.readouterr().err
+    assert not any(m.name in ("ARM", "START_TRAJECTORY") for m in sent)
+
+
+def test_a_raised_limit_lets_the_same_path_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    params = tmp_path / "fast.toml"
+    params.write_text("v_max = 1.6\n")  # m/s
+    with _bot(tmp_path, []) as bot:
+        rc = run_cli(
+            [
+                "run",
+                "--port",
+                str(bot.link),
+                "-t",
+                "line",
+                "--length",
+                "0.5",
+                "--speed",
+                "1.5",
+                "--params",
+                str(params),
+                "-o",
+                str(tmp_path / "x.csv"),
+                "-q",
+                "--json",
+            ]
+        )
+    assert rc == 0
+    out = capsys.readouterr()
+    summary = json.loads(out.out.strip().splitlines()[-1])
+    assert summary["tracking"]["odo_avg_error_cm"] >= 0
+    line = next(x for x in out.err.splitlines() if "tracking:" in x)
+    assert "average error" in line and "lost frames 0" in line
+
+
+def test_a_stalled_wheel_ends_the_run_with_the_fault_and_exit_1(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Static friction above the supply voltage: the wheels never turn whatever the duty, as
+    # with the encoders unplugged. The robot's stall fault stops the motors; the run names it
+    # and fails instead of ending "done".
+    out = tmp_path / "stall.csv"
+    with SimBot(link=tmp_path / "robot", speed=8.0, overrides=("motor.static_v=30",)) as bot:
+        args = ["run", "--port", str(bot.link), "-t", "line", "--length", "1", "--speed", "0.3"]
+        rc = run_cli([*args, "-o", str(out), "--tail", "0.1", "--json", "-q"])
+        assert bot.core_state()["state"] == 3  # fault, motors off
+    assert rc == 1
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out.strip().splitlines()[-1])
+    assert summary["outcome"] == "fault (stall)"
+    assert "run ended: fault (stall)" in captured.err

@@ -20,8 +20,14 @@ from fuzzydrive.client.port import PortError, is_bare_pty, is_hardware, open_por
 from fuzzydrive.protocol import DEFAULT, Codec, Message, hello_mismatch
 
 #: Commands that can be repeated when their ACK is lost: doing them twice is doing them once.
+#: ARM while armed is ACKed and changes nothing; a START_TRAJECTORY repeated with its sequence
+#: number while the path it started runs (3 s at most) is ACKed without a restart; a repeated
+#: MOTOR_TEST starts its time again (by one reply timeout).
 RETRY_SAFE = frozenset(
     {
+        "ARM",
+        "START_TRAJECTORY",
+        "MOTOR_TEST",
         "STATUS_REQUEST",
         "HELLO_REQUEST",
         "PARAM_GET",
@@ -36,6 +42,17 @@ RETRY_SAFE = frozenset(
         "TWIST",
     }
 )
+
+#: How long a command waits for its reply before it is sent again [s]. A robot answers within a
+#: tick or two (20-40 ms) and a round trip on a USB or Bluetooth serial link adds tens of ms;
+#: 0.25 s also keeps two repeats inside the robot's host_timeout (1 s by default), so a lost
+#: frame between two commands does not disarm it.
+REPLY_TIMEOUT_S = 0.25
+
+#: Attempts of a `RETRY_SAFE` command before it times out (one every ``timeout``: 3 s in all).
+#: On a link that loses one frame in six each way (1 % of the bytes dropped and 1 % corrupted)
+#: a round trip fails one time in three, twelve attempts one time in 500,000.
+RETRY_SAFE_ATTEMPTS = 12
 
 #: Seconds an Uno's bootloader takes after the port opens (DTR reset) before the sketch runs.
 UNO_BOOT_S = 2.0
@@ -477,7 +494,7 @@ class Connection:
         *,
         match: Callable[[Message], bool] | None = None,
         then: str | None = None,
-        timeout: float = 0.5,
+        timeout: float = REPLY_TIMEOUT_S,
         retries: int | None = None,
         fields: Mapping[str, int] | None = None,
     ) -> Message:
@@ -495,7 +512,9 @@ class Connection:
         timeout : float
             Per attempt [s].
         retries : int, optional
-            Extra attempts when no reply comes; default 2 for `RETRY_SAFE` commands, else 0.
+            Extra attempts when no reply comes, each the same frame with the same sequence
+            number (the robot answers a repeat as the first); default
+            ``RETRY_SAFE_ATTEMPTS - 1`` for `RETRY_SAFE` commands, else 0.
         fields : dict, optional
             The message's fields (wire units).
 
@@ -512,13 +531,13 @@ class Connection:
         """
         mdef = self.codec.message_def(name)
         if retries is None:
-            retries = 2 if name in RETRY_SAFE else 0
-        seqs: set[int] = set()
+            retries = RETRY_SAFE_ATTEMPTS - 1 if name in RETRY_SAFE else 0
+        seq = self._next_seq()
+        frame = self.codec.encode_frame(name, seq, **(fields or {}))
         acked = reply != "ACK"  # the reply message is accepted once this is true
-        ack_seen = False  # once ACKed, only `then` is awaited: the command is not sent again
-        for attempt in range(retries + 1):
-            if attempt == 0 or not ack_seen:
-                seqs.add(self.send(name, **(fields or {})))
+        for _attempt in range(retries + 1):
+            # Again after an ACK whose `then` (PARAM_VALUE) was lost: the robot sends both again.
+            self._write(frame)
             end = time.monotonic() + timeout
             while time.monotonic() < end:
                 result: Message | None = None
@@ -530,12 +549,12 @@ class Connection:
                     elif (
                         msg.name in ("ACK", "NACK")
                         and msg["msg_id"] == mdef.id
-                        and (msg["seq"] in seqs)
+                        and msg["seq"] == seq
                     ):
                         if msg.name == "NACK":
                             refused = self._nack(name, msg)
                         else:
-                            acked = ack_seen = True
+                            acked = True
                             if name in ("ARM", "DISARM"):
                                 self._armed = name == "ARM"
                             if then is None:
@@ -552,28 +571,32 @@ class Connection:
                     raise refused
                 if result is not None:
                     return result
-            if acked and then is not None and attempt < retries:
-                continue
         what = f"{reply}" + (f" and {then}" if then else "")
         raise CommandTimeout(
             f"{name}: no {what} from the robot within {timeout:.2f} s x {retries + 1} attempt(s)"
         )
 
     def command(
-        self, name: str, /, *, timeout: float = 0.5, retries: int | None = None, **fields: int
+        self,
+        name: str,
+        /,
+        *,
+        timeout: float = REPLY_TIMEOUT_S,
+        retries: int | None = None,
+        **fields: int,
     ) -> Message:
         """Send a command and wait for its ACK (NACK → `CommandRefused`)."""
         return self.request(name, "ACK", timeout=timeout, retries=retries, fields=fields)
 
-    def status(self, timeout: float = 0.5) -> Message:
+    def status(self, timeout: float = REPLY_TIMEOUT_S) -> Message:
         """STATUS_REQUEST → STATUS."""
         return self.request("STATUS_REQUEST", "STATUS", timeout=timeout)
 
-    def hello_request(self, timeout: float = 0.5) -> Message:
+    def hello_request(self, timeout: float = REPLY_TIMEOUT_S) -> Message:
         """HELLO_REQUEST → HELLO."""
         return self.request("HELLO_REQUEST", "HELLO", timeout=timeout)
 
-    def param_get(self, param_id: int, timeout: float = 0.5) -> Message:
+    def param_get(self, param_id: int, timeout: float = REPLY_TIMEOUT_S) -> Message:
         """PARAM_GET → PARAM_VALUE (wire units)."""
         return self.request(
             "PARAM_GET",
@@ -583,7 +606,7 @@ class Connection:
             fields={"id": param_id},
         )
 
-    def param_set(self, param_id: int, value: int, timeout: float = 0.5) -> Message:
+    def param_set(self, param_id: int, value: int, timeout: float = REPLY_TIMEOUT_S) -> Message:
         """PARAM_SET → ACK, PARAM_VALUE (wire units); NACK out_of_range → `CommandRefused`."""
         return self.request(
             "PARAM_SET",

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from fuzzydrive.argtypes import ensure_dir, positive_int
 from fuzzydrive.cli import CliError
 from fuzzydrive.client.params import ParamError, read_param_file
 from fuzzydrive.experiment.runner import CONTROLLERS, DISTURBANCES, RunSpec
@@ -21,7 +22,6 @@ from fuzzydrive.experiment.tune import (
     parse_seeds,
     tuning_seeds_of,
 )
-from fuzzydrive.tools._common import positive_int
 
 EXPERIMENT_EPILOG = """\
 examples:
@@ -40,6 +40,7 @@ TUNE_EPILOG = """\
 examples:
   fuzzydrive tune -o params/                                      # every controller, budget 80
   fuzzydrive tune --controllers pid,hybrid --budget 20 --jobs 2 -o params/
+  fuzzydrive tune --robot myrobot.toml -o params/myrobot/          # a robot from `identify`
   fuzzydrive tune --tuning-seeds 2000-2007 --scenario circle -o /tmp/tuned
 
 Writes params/tuned_<controller>.toml (load with `fuzzydrive param apply` or
@@ -212,6 +213,7 @@ def add_parser(subparsers: Any) -> None:
         "--jobs", "-j", type=positive_int, default=1, metavar="J", help="parallel runs (1)"
     )
     p.add_argument("--out", type=Path, default=None, metavar="DIR", help="write report + figures")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     p.add_argument("--logs", type=Path, default=None, metavar="DIR", help="run logs (OUT/logs)")
     p.add_argument("--json", action="store_true", help="print one JSON object with every figure")
     p.set_defaults(func=main_experiment)
@@ -241,6 +243,13 @@ def add_parser(subparsers: Any) -> None:
     t.add_argument("--speed", type=_speed, default=0.2, metavar="M/S")
     t.add_argument("--offset", type=_offset, default=0.22, metavar="M")
     t.add_argument("--budget", type=int, default=80, metavar="N", help="cost evaluations (80)")
+    t.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    t.add_argument(
+        "--robot",
+        default=None,
+        metavar="FILE.toml",
+        help="simulator robot file (e.g. from `fuzzydrive identify`; default: the paper's robot)",
+    )
     t.add_argument("--jobs", "-j", type=positive_int, default=1, metavar="J")
     t.add_argument("-o", "--output", type=Path, required=True, metavar="DIR")
     t.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -300,6 +309,9 @@ def main_experiment(args: argparse.Namespace) -> int:
         gain_sets["tuned"] = tuned
     out_dir: Path | None = args.out
     log_dir = args.logs or (out_dir / "logs" if out_dir else Path("out/experiment/logs"))
+    for d in (out_dir, log_dir):  # before the first run, not after the last
+        if d is not None and (why := ensure_dir(d)):
+            raise CliError(why)
     plan = Plan(
         scenarios,
         controllers,
@@ -346,6 +358,7 @@ def main_experiment(args: argparse.Namespace) -> int:
     print(f"fuzzydrive: {n} runs, {args.jobs} job(s); logs in {log_dir}", file=err)
     agg, results = run_experiment(
         plan,
+        progress=None if args.quiet else err,
         jobs=1 if args.port else args.jobs,
         before_each=before,
         command=_command(),
@@ -373,6 +386,10 @@ def main_tune(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     if args.budget < 1:
         raise CliError("--budget must be >= 1")
+    if args.robot is not None and not Path(args.robot).is_file():
+        raise CliError(f"--robot {args.robot}: no such file")
+    if why := ensure_dir(args.output):
+        raise CliError(why)
     try:
         res = tune_all(
             controllers,
@@ -383,6 +400,8 @@ def main_tune(args: argparse.Namespace) -> int:
             disturbance=args.disturbance,
             jobs=args.jobs,
             command=_command(),
+            robot=args.robot,
+            progress=None if args.quiet else sys.stderr,
         )
     except RuntimeError as exc:
         raise CliError(str(exc)) from None

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
@@ -102,7 +101,7 @@ def run_experiment(
     *,
     jobs: int = 1,
     executor_factory: ExecutorFactory | None = None,
-    progress: TextIO | None = sys.stderr,
+    progress: TextIO | None = None,
     before_each: Any = None,
     command: str = "",
 ) -> tuple[dict[str, Any], list[RunResult]]:
@@ -112,7 +111,7 @@ def run_experiment(
         specs,
         jobs=jobs,
         executor_factory=executor_factory,
-        progress=progress if progress is not None and progress.isatty() else None,
+        progress=progress,
         before_each=before_each,
     )
     if progress is not None:

@@ -27,7 +27,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import sys
 import tempfile
 from concurrent.futures import Executor
 from dataclasses import dataclass
@@ -40,6 +39,7 @@ import numpy.typing as npt
 from fuzzydrive.client.params import lookup, to_physical, to_wire, write_param_file
 from fuzzydrive.experiment.runner import ExecutorFactory, RunSpec, default_executor, run_many
 from fuzzydrive.experiment.scenarios import Scenario
+from fuzzydrive.progress import progress_bar
 
 #: Gains tuned per controller.
 TUNED: dict[str, tuple[str, ...]] = {
@@ -168,8 +168,10 @@ class CostFunction:
         jobs: int,
         executor: Executor | None,
         log_dir: Path,
+        robot: str | None = None,
     ) -> None:
         self.controller = controller
+        self.robot = robot  # a simulator robot file (None: the paper's robot)
         self.scenarios = scenarios
         self.seeds = seeds
         self.disturbance = disturbance
@@ -199,6 +201,7 @@ class CostFunction:
                 log_path=self.log_dir / f"{self.controller}_{sc.name}_{s}.csv",
                 params=key,
                 gains="tuning",
+                robot=self.robot,
             )
             for sc in self.scenarios
             for s in self.seeds
@@ -241,6 +244,7 @@ def tune_controller(
     jobs: int = 1,
     executor: Executor | None = None,
     progress: TextIO | None = None,
+    robot: str | None = None,
 ) -> TuneResult:
     """Tune one controller's base gains (Nelder-Mead, at most ``budget`` cost evaluations).
 
@@ -255,7 +259,9 @@ def tune_controller(
     names = TUNED[controller]
     start = default_gains(controller)
     with tempfile.TemporaryDirectory(prefix="fd-tune-") as tmp:
-        f = CostFunction(controller, scenarios, seeds, disturbance, jobs, executor, Path(tmp))
+        f = CostFunction(
+            controller, scenarios, seeds, disturbance, jobs, executor, Path(tmp), robot
+        )
         cost0 = f(start)
         if f.last_failures:  # the firmware defaults must run: else the setup is broken
             raise RuntimeError(
@@ -263,15 +269,19 @@ def tune_controller(
                 f"(first: {f.last_failures[0].splitlines()[0]}); nothing to tune from"
             )
         best = [cost0, start]
+        bar = progress_bar(budget, f"tune {controller}", progress, unit="evaluation")
+        bar.update(1)
+        bar.set_postfix_str(f"J {cost0:.3f} (defaults)", refresh=False)
 
         def obj(u: npt.NDArray[np.float64]) -> float:
             g = _to_gains(names, u)
+            evaluated = f.evaluations
             c = f(g)
+            bar.update(f.evaluations - evaluated)  # a cached point costs nothing
             if c < best[0]:  # type: ignore[operator]
                 best[0], best[1] = c, g
-                if progress is not None:
-                    txt = ", ".join(f"{k}={to_physical(lookup(k), v)}" for k, v in g.items())
-                    print(f"  {controller}: J = {c:.3f} at {txt}", file=progress, flush=True)
+                txt = ", ".join(f"{k}={to_physical(lookup(k), v)}" for k, v in g.items())
+                bar.set_postfix_str(f"best J {c:.3f} at {txt}", refresh=False)
             return c
 
         u0 = _to_unit(names, start)
@@ -294,6 +304,7 @@ def tune_controller(
                 },
             )
         evaluations = f.evaluations
+        bar.close()
     cost_best = float(best[0])  # type: ignore[arg-type]
     gains_best: dict[str, int] = best[1]  # type: ignore[assignment]
     return TuneResult(controller, start, gains_best, cost0, cost_best, evaluations)
@@ -309,8 +320,9 @@ def tune_all(
     disturbance: str = DEFAULT_TUNING_DISTURBANCE,
     jobs: int = 1,
     executor_factory: ExecutorFactory | None = None,
-    progress: TextIO | None = sys.stderr,
+    progress: TextIO | None = None,
     command: str = "",
+    robot: str | None = None,
 ) -> list[TuneResult]:
     """Tune each controller and write ``out_dir/tuned_<controller>.toml`` and a summary.
 
@@ -333,6 +345,7 @@ def tune_all(
                 jobs=jobs,
                 executor=ex,
                 progress=progress,
+                robot=robot,
             )
             params = dict(r.after)
             params["omega_rate_max"] = SMOOTHNESS_OMEGA_RATE_MAX

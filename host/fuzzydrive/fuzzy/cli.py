@@ -7,6 +7,7 @@ import json
 import re
 from typing import Any
 
+from fuzzydrive.argtypes import cannot_write_text, finite
 from fuzzydrive.fuzzy.engine import DEFAULT_POINTS, Engine
 from fuzzydrive.fuzzy.fisfile import read_fis
 from fuzzydrive.fuzzy.model import FIS, FisError
@@ -129,7 +130,19 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     fis = _load(args.file)
     if args.points < 2:
         raise CliError("--points must be at least 2")
-    plot_fis(fis, args.output, points=args.points)
+    units: dict[str, str] = {}
+    names = {v.name for v in (*fis.inputs, *fis.outputs)}
+    for item in args.unit:
+        name, sep, text = item.partition("=")
+        if not sep or name not in names:
+            raise CliError(
+                f"--unit {item!r}: expected NAME=UNIT with NAME one of {', '.join(sorted(names))}"
+            )
+        units[name] = text
+    try:
+        plot_fis(fis, args.output, points=args.points, units=units)
+    except (OSError, ValueError) as exc:  # ValueError: an image format matplotlib lacks
+        raise CliError(cannot_write_text(args.output, exc)) from None
     print(f"wrote {args.output}")
     return 0
 
@@ -159,7 +172,7 @@ def add_parser(subparsers: Any) -> None:
         "--json", action="store_true", help="also print the outputs as a JSON list on the last line"
     )
     ev.add_argument("file", metavar="FILE", help="the .fis file")
-    ev.add_argument("inputs", metavar="X", type=float, nargs="+", help="one value per input")
+    ev.add_argument("inputs", metavar="X", type=finite, nargs="+", help="one value per input")
     ev.set_defaults(func=_cmd_eval)
     sh = sub.add_parser(
         "show",
@@ -173,9 +186,17 @@ def add_parser(subparsers: Any) -> None:
         "plot",
         help="draw membership functions and control surfaces",
         description="Draw the membership functions and each output's control surface. "
-        "Example: fuzzydrive fis plot rules/paper_gains.fis -o gains.png",
+        "Example: fuzzydrive fis plot rules/paper_motor.fis -o motor.png --unit rpm=RPM "
+        "--unit voltage=V",
     )
     pl.add_argument("file", metavar="FILE")
     pl.add_argument("-o", "--output", required=True, metavar="OUT.png")
     pl.add_argument("--points", type=int, default=DEFAULT_POINTS)
+    pl.add_argument(
+        "--unit",
+        action="append",
+        default=[],
+        metavar="NAME=UNIT",
+        help="unit of a variable's axis (a .fis file has none), e.g. rpm=RPM (repeatable)",
+    )
     pl.set_defaults(func=_cmd_plot)

@@ -8,7 +8,20 @@ from __future__ import annotations
 
 from typing import Any
 
-TOOLS = ("info", "log", "monitor", "param", "run", "plot", "flash")
+TOOLS = (
+    "info",
+    "log",
+    "monitor",
+    "param",
+    "run",
+    "plot",
+    "flash",
+    "stop",
+    "jog",
+    "check",
+    "calibrate",
+    "identify",
+)
 
 
 def add_all(subparsers: Any) -> None:

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from fuzzydrive.argtypes import positive
 from fuzzydrive.cli import CliError
 from fuzzydrive.client import Connection, PortLost, SchemaMismatch
 from fuzzydrive.tools._common import (
@@ -16,7 +17,6 @@ from fuzzydrive.tools._common import (
     cannot_write,
     connected,
     formatter,
-    positive,
     print_json,
 )
 from fuzzydrive.tools.logfile import LogWriteError
@@ -88,15 +88,24 @@ def record(
     stop: Any = None,
     *,
     port_return_s: float | None = None,
+    keepalive_s: float | None = None,
 ) -> str | None:
     """Pump ``rec`` until ``duration`` (robot time) or ``stop(rec)`` is true.
 
     A vanished port is waited for until ``duration`` is used up, and at most ``port_return_s``
-    (None: no limit). Returns an error text (stall or a port that never came back), else None.
+    (None: no limit). With ``keepalive_s``, a STATUS_REQUEST goes out every that many seconds
+    of robot time (the telemetry's clock, which lost frames do not slow), so that a robot
+    driving for this host does not take it for lost (host_timeout). Returns an error text (stall
+    or a port that never came back), else None.
     """
     last_rows, last_change = -1, time.monotonic()
+    reconnects = conn.stats.reconnects
+    kept_at = 0.0
     try:
         while duration is None or rec.elapsed_s < duration:
+            if keepalive_s and rec.elapsed_s - kept_at >= keepalive_s and conn.port:
+                kept_at = rec.elapsed_s
+                conn.send("STATUS_REQUEST")
             give_up = None
             if duration is not None:
                 give_up = time.monotonic() + max(0.0, duration - rec.elapsed_s)
@@ -107,8 +116,11 @@ def record(
             if stop is not None and stop(rec):
                 break
             now = time.monotonic()
-            if rec.telemetry_rows != last_rows:
+            # The stall clock restarts with every row and every reconnect (an outage is timed
+            # by the reconnect logic, not taken for a stalled stream once the port is back).
+            if rec.telemetry_rows != last_rows or conn.stats.reconnects != reconnects:
                 last_rows, last_change = rec.telemetry_rows, now
+                reconnects = conn.stats.reconnects
             elif now - last_change > stall_timeout and conn.port is not None:
                 return f"no telemetry for {stall_timeout:.1f} s (telemetry_divider = 0?)"
     except PortLost as exc:
