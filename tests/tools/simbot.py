@@ -5,8 +5,9 @@ own core), served by :class:`fuzzydrive_sim.server.PtyServer` in a background th
 is the server's ``--link`` symlink to the slave. Nothing here models the robot: the helper only
 adds the test's view of the simulator's own record.
 
-* ``sent``: every TELEMETRY and SIM_GROUND_TRUTH message the robot produced, decoded from the
-  bytes of each :meth:`SimRobot.tick` (the robot's own record, connected client or not);
+* ``sent``: every TELEMETRY, TELEMETRY_DIAG and SIM_GROUND_TRUTH message the robot produced,
+  decoded from the bytes of each :meth:`SimRobot.tick` (the robot's own record, connected
+  client or not);
 * ``on_frame``: called with every frame the robot received from the host;
 * :meth:`core_state`: the core's state, read between two ticks;
 * :meth:`reboot`: the firmware restarts (watchdog, brown-out) while the port stays open.
@@ -27,7 +28,7 @@ import pytest
 
 from fuzzydrive.protocol import DEFAULT, Message
 
-RECORDED = ("TELEMETRY", "SIM_GROUND_TRUTH")
+RECORDED = ("TELEMETRY", "TELEMETRY_DIAG", "SIM_GROUND_TRUTH")
 
 
 @dataclass
@@ -111,7 +112,8 @@ class SimBot:
 
     @property
     def sent(self) -> list[Message]:
-        """TELEMETRY and SIM_GROUND_TRUTH messages as the robot sent them, in order."""
+        """TELEMETRY, TELEMETRY_DIAG and SIM_GROUND_TRUTH messages as the robot sent them, in
+        order."""
         n = len(self._tx)
         if n > self._n_decoded:
             data = b"".join(self._tx[self._n_decoded : n])  # one stream: a frame may span ticks

@@ -15,6 +15,7 @@ from fuzzydrive.protocol import DEFAULT
 from fuzzydrive.tools.logfile import read_log
 from tests.tools.simbot import SimBot
 from tests.ui.conftest import TIMEOUT, Robot, Station, fuzzydrive, start_station
+from tests.waiting import rows_in
 
 STATE = DEFAULT.enums["SafetyState"]
 
@@ -136,7 +137,7 @@ def test_arm_circle_path_then_estop_within_one_tick(
     wait(browser, "document.getElementById('traj').textContent === 'circle: running'", "circle")
     until(lambda: blue_pixels(browser) > before + 300, "the path to be drawn")
     wait(browser, "fd.pathPoints > 100", "the path's points")
-    until(lambda: abs(robot.telemetry()[-1]["pwm_l"]) > 0, "the motors to run")
+    until(lambda: abs(robot.bot.core_state()["pwm_l"]) > 0, "the motors to run")
     from selenium.webdriver.common.keys import Keys
 
     browser.find_element("tag name", "body").send_keys(Keys.ESCAPE)  # the e-stop shortcut
@@ -152,7 +153,12 @@ def test_arm_circle_path_then_estop_within_one_tick(
     first = tel[0]
     assert first["t_ms"] == tick_ms, "the robot's clock is not ticks x period"
     assert first["state"] == STATE.ESTOP
-    assert first["pwm_l"] == 0 and first["pwm_r"] == 0
+    # the diagnostic frame of that tick (sent just before its TELEMETRY, at once on a change of
+    # state) has the PWM the tick wrote
+    sent = robot.bot.sent
+    k = next(i for i, m in enumerate(sent) if m.name == "TELEMETRY" and m["t_ms"] == tick_ms)
+    diag = next(m for m in reversed(sent[:k]) if m.name == "TELEMETRY_DIAG")
+    assert diag["pwm_l"] == 0 and diag["pwm_r"] == 0
     # the e-stop holds: Arm is refused until the fault is cleared
     click(browser, "arm")
     wait(browser, "document.getElementById('notices').textContent.includes('bad_state')", "NACK")
@@ -318,6 +324,8 @@ def test_lost_robot_port_shows_and_comes_back(robot: Robot, station: Station, br
     open_page(browser, station.url)
     click(browser, "rec_start")
     wait(browser, "document.getElementById('rec_state').textContent.startsWith('recording')", "rec")
+    # rows on disk before the port goes, or the first segment may be empty
+    until(lambda: any(rows_in(p) > 5 for p in station.log_dir.glob("*.csv")), "recorded rows")
     link = robot.bot.link
     robot.bot.stop()
     wait(browser, "document.getElementById('link').textContent === 'robot: port lost'", "lost")

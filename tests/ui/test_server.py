@@ -13,7 +13,7 @@ import pytest
 
 from fuzzydrive.cli import CliError
 from fuzzydrive.client.params import lookup
-from fuzzydrive.protocol import SCHEMA
+from fuzzydrive.protocol import DEFAULT, SCHEMA
 from fuzzydrive.ui import fields, parse_listen
 from fuzzydrive.ui.bridge import UiError, param_wire, trajectory_fields
 from tests.ui.conftest import Station, fuzzydrive
@@ -155,46 +155,50 @@ def test_read_only_page_is_refused_by_the_server(station: Station) -> None:
     assert not taken["ok"] and taken["error"] == "another page has control"
 
 
-async def _square(url: str) -> list[str]:
+async def _square(url: str, done: Any) -> None:
+    """Arm and start a 0.4 m square from the page's side of the WebSocket, and keep the page
+    open until ``done()`` (a closed page disarms the robot after the grace period)."""
     import aiohttp
 
-    notices: list[str] = []
     ws_url = url.replace("http", "ws") + "ws"
     async with aiohttp.ClientSession() as s, s.ws_connect(ws_url) as ws:
-        for n, (op, args) in enumerate(
-            (
-                ("arm", {}),
-                ("start", {"kind": "square", "length": "0.4", "speed": "0.2", "direction": "ccw"}),
-            )
-        ):
+        cmds = (
+            ("arm", {}),
+            ("start", {"kind": "square", "length": "0.4", "speed": "0.2", "direction": "ccw"}),
+        )
+        for n, (op, args) in enumerate(cmds):
             await ws.send_str(json.dumps({"type": "cmd", "id": n, "op": op, "args": args}))
         async for m in ws:
             d = json.loads(m.data)
             if d["type"] == "reply":
                 assert d["ok"], d
-            elif d["type"] == "notice":
-                notices.append(d["text"])
-                if d["text"].startswith("square ended"):
-                    break
-    return notices
+            if done():
+                return
 
 
 def test_square_is_four_sides_from_its_corners(tmp_path: Any) -> None:
+    """The page's square is the firmware's (turns in place at the corners)."""
     from tests.tools.simbot import SimBot
     from tests.ui.conftest import start_station
 
-    with SimBot(link=tmp_path / "robot", speed=2.0) as bot:
+    states = DEFAULT.enums["TrajectoryState"]
+    with SimBot(link=tmp_path / "robot", speed=4.0) as bot:
         st = start_station(str(bot.link), tmp_path / "logs")
         try:
-            notices = asyncio.run(asyncio.wait_for(_square(st.url), 60))
+
+            def done() -> bool:
+                tel = [m for m in bot.sent if m.name == "TELEMETRY"]
+                ran = any(m["traj_state"] == states["RUNNING"] for m in tel)
+                return ran and tel[-1]["traj_state"] == states["DONE"]
+
+            asyncio.run(asyncio.wait_for(_square(st.url, done), 60))
         finally:
             st.stop()
         tel = [m for m in bot.sent if m.name == "TELEMETRY"]
-    assert notices[-1] == "square ended (done)", notices
     xs = [m["x_mm"] / 1000 for m in tel]
     ys = [m["y_mm"] / 1000 for m in tel]
     # the robot booted at the origin heading +x; ccw: (0,0) (0.4,0) (0.4,0.4) (0,0.4) (0,0)
-    assert max(xs) == pytest.approx(0.4, abs=0.06)
-    assert max(ys) == pytest.approx(0.4, abs=0.06)
-    assert min(xs) > -0.06 and min(ys) > -0.06
-    assert abs(xs[-1]) < 0.06 and abs(ys[-1]) < 0.06, (xs[-1], ys[-1])
+    assert max(xs) == pytest.approx(0.4, abs=0.03)
+    assert max(ys) == pytest.approx(0.4, abs=0.03)
+    assert min(xs) > -0.03 and min(ys) > -0.03
+    assert abs(xs[-1]) < 0.03 and abs(ys[-1]) < 0.03, (xs[-1], ys[-1])

@@ -35,10 +35,12 @@ from fuzzydrive.client.params import decimals, range_text, to_physical
 from fuzzydrive.protocol import DEFAULT, SCHEMA, Message
 from fuzzydrive.protocol.schema import ParamDef
 from fuzzydrive.tools.recorder import Recorder, hello_text, is_simulator
+from fuzzydrive.tools.run import KEEPALIVE_S
 from fuzzydrive.ui import fields as table
 
 #: Seconds between STATUS requests (the robot's link counters and parameter source).
 STATUS_EVERY_S = 1.0
+
 #: Frames kept for the web server between two of its reads (about 20 s at 50 Hz).
 FRAME_BUFFER = 1000
 
@@ -87,7 +89,7 @@ TRAJ_ENTRIES = {
     "offset_y_mm": ("offset_y", 1000.0, "m"),
     "offset_heading_mrad": ("offset_heading", 1000.0 * math.pi / 180.0, "deg"),
 }
-#: Trajectory kinds the page offers; ``square`` is run by the bridge as four lines.
+#: Trajectory kinds the page offers (the firmware's; ``square`` turns in place at its corners).
 KINDS = ("line", "circle", "eight", "square")
 
 
@@ -102,7 +104,7 @@ def trajectory_fields(args: dict[str, Any]) -> dict[str, int]:
     kind = str(args.get("kind", ""))
     if kind not in KINDS:
         raise UiError(f"trajectory {kind!r}: one of {', '.join(KINDS)}")
-    wire_kind = "line" if kind == "square" else kind
+    wire_kind = kind
     speed = _number(args, "speed", 0.2)
     radius = _number(args, "radius", 0.5)
     length = _number(args, "length", 1.0)
@@ -116,7 +118,7 @@ def trajectory_fields(args: dict[str, Any]) -> dict[str, int]:
         raise UiError("a square needs its side length > 0 m")
     if laps < 0 or laps > 255 or laps != int(laps):
         raise UiError("laps must be a whole number 0..255")
-    if kind in ("circle", "eight") and laps == 0 and duration <= 0:
+    if kind in ("circle", "eight", "square") and laps == 0 and duration <= 0:
         raise UiError("laps 0 (unlimited) needs a duration")
     if kind == "line" and length <= 0 and duration <= 0:
         raise UiError("length 0 (unlimited) needs a duration")
@@ -126,8 +128,8 @@ def trajectory_fields(args: dict[str, Any]) -> dict[str, int]:
     f = {
         "kind": int(DEFAULT.enums["TrajectoryKind"][wire_kind.upper()]),
         "speed_mm_s": round(speed * 1000),
-        "radius_mm": round(radius * 1000) if wire_kind != "line" else 0,
-        "length_mm": round(length * 1000) if wire_kind == "line" else 0,
+        "radius_mm": round(radius * 1000) if wire_kind in ("circle", "eight") else 0,
+        "length_mm": round(length * 1000) if wire_kind in ("line", "square") else 0,
         "direction": 1 if direction == "ccw" else -1,
         "laps": int(laps) if wire_kind != "line" else 0,
         "duration_ms": round(duration * 1000),
@@ -190,30 +192,6 @@ def param_row(p: ParamDef, value: int | None) -> dict[str, Any]:
     }
 
 
-def _pose(tel: Message) -> tuple[float, float, float]:
-    """Odometry pose [m, m, rad] of a telemetry frame (fields from the table)."""
-    sx, sy = table.PATH["odometry"]
-    st = table.STATUS["theta"]
-    return tel[sx.field] * sx.scale, tel[sy.field] * sy.scale, tel[st.field] * st.scale
-
-
-@dataclass
-class _Square:
-    """A square run as four line trajectories whose origins are the square's corners."""
-
-    side_m: float
-    speed_mm_s: int
-    sign: int  # +1 left turns (ccw), -1 right turns
-    x0: float
-    y0: float
-    th0: float
-    side: int = 0
-    started_at: float = 0.0
-    phase: str = "side"  # side (a line runs) | settle (braking at a corner) | turn (on the spot)
-    phase_at: float = 0.0
-    last_twist: float = 0.0
-
-
 @dataclass
 class Bridge:
     """The link to one robot behind ``url`` (any port the other tools take)."""
@@ -246,7 +224,7 @@ class Bridge:
     _estop_now: threading.Event = field(default_factory=threading.Event)
     _thread: threading.Thread | None = None
     _next_status: float = 0.0
-    _square: _Square | None = None
+    _kept_at_ms: int | None = None
     _lost_at: float | None = None
     _reopening: list[Received] | None = None  # messages received while the port reopens
 
@@ -317,7 +295,6 @@ class Bridge:
             "status": self.status,
             "recording": self.recording,
             "logs": self.logs(),
-            "square": None if self._square is None else self._square.side,
         }
 
     def param_table(self) -> list[dict[str, Any]]:
@@ -341,13 +318,20 @@ class Bridge:
         msg = r.msg
         if self._estop_now.is_set():
             self._estop_now.clear()
-            self._square = None
             with contextlib.suppress(LinkError):
                 self.conn.send("ESTOP")
         if self._reopening is not None:
             self._reopening.append(r)  # logged after the gap row, in the new segment
         elif self.recorder is not None:
             self._rec_handle(r)
+        if msg.name == "TELEMETRY":
+            # A keep-alive every KEEPALIVE_S of robot time: a page that only watches must not
+            # let the robot's host_timeout disarm it (robot time, so a fast simulator too).
+            t = int(msg["t_ms"])
+            if self._kept_at_ms is None or t - self._kept_at_ms >= KEEPALIVE_S * 1000:
+                self._kept_at_ms = t
+                with contextlib.suppress(LinkError):
+                    self.conn.send("STATUS_REQUEST")
         if msg.name in self._streamed:
             self._last[msg.name] = msg
             if len(self.frames) == self.frames.maxlen:
@@ -390,8 +374,6 @@ class Bridge:
                     self._next_status = now + STATUS_EVERY_S
                     with contextlib.suppress(LinkError):
                         self.status = dict(self.conn.status().fields)
-                if self._square is not None:
-                    self._square_step()
             except PortLost as exc:
                 self._port_lost(str(exc))
             except (LinkError, PortError) as exc:  # e.g. another firmware came back
@@ -400,7 +382,6 @@ class Bridge:
 
     def _port_lost(self, why: str) -> None:
         self.conn.close()
-        self._square = None
         if self.link != "lost":
             self.link, self.link_detail = "lost", why
             self._lost_at = time.monotonic()
@@ -480,8 +461,6 @@ class Bridge:
             "stop_trajectory": "STOP_TRAJECTORY",
         }
         if op in simple:
-            if op in ("disarm", "estop", "stop_trajectory"):
-                self._square = None
             if op == "estop":
                 self._estop_now.clear()  # sent now, with its ACK awaited
             self.conn.command(simple[op])
@@ -510,97 +489,7 @@ class Bridge:
         self.events.append({"type": "params"})
 
     def _start(self, args: dict[str, Any]) -> None:
-        f = trajectory_fields(args)
-        self._square = None
-        if args.get("kind") != "square":
-            self.conn.command("START_TRAJECTORY", **f)
-            return
-        tel = self._last.get(table.STATUS["theta"].message)
-        if tel is None:
-            raise UiError("no telemetry yet: the square's first corner is the current pose")
-        x, y, th = _pose(tel)
-        ox, oy = f["offset_x_mm"] / 1000, f["offset_y_mm"] / 1000
-        sq = _Square(
-            side_m=f["length_mm"] / 1000,
-            speed_mm_s=f["speed_mm_s"],
-            sign=f["direction"],
-            x0=x + ox * math.cos(th) - oy * math.sin(th),
-            y0=y + ox * math.sin(th) + oy * math.cos(th),
-            th0=th + f["offset_heading_mrad"] / 1000,
-        )
-        self._square_side(sq, tel)
-        self._square = sq
-
-    def _square_side(self, sq: _Square, tel: Message) -> None:
-        """Start side ``sq.side`` from its corner, as offsets from the robot's current pose."""
-        heading = sq.th0 + sq.sign * sq.side * math.pi / 2
-        cx, cy = sq.x0, sq.y0
-        for k in range(sq.side):
-            h = sq.th0 + sq.sign * k * math.pi / 2
-            cx += sq.side_m * math.cos(h)
-            cy += sq.side_m * math.sin(h)
-        x, y, th = _pose(tel)
-        dx, dy = cx - x, cy - y
-        dh = math.atan2(math.sin(heading - th), math.cos(heading - th))
-
-        def mm(v: float) -> int:
-            return max(-32768, min(32767, round(v * 1000)))
-
-        self.conn.command(
-            "START_TRAJECTORY",
-            kind=int(DEFAULT.enums["TrajectoryKind"]["LINE"]),
-            speed_mm_s=sq.speed_mm_s,
-            radius_mm=0,
-            length_mm=round(sq.side_m * 1000),
-            direction=1,
-            laps=0,
-            duration_ms=0,
-            offset_x_mm=mm(dx * math.cos(th) + dy * math.sin(th)),
-            offset_y_mm=mm(-dx * math.sin(th) + dy * math.cos(th)),
-            offset_heading_mrad=round(dh * 1000),
-        )
-        sq.started_at = time.monotonic()
-
-    def _square_step(self) -> None:
-        s = table.STATUS["traj_state"]
-        sq, tel = self._square, self._last.get(s.message)
-        now = time.monotonic()
-        if sq is None or tel is None or now - sq.started_at < 0.2:
-            return
-        try:
-            if sq.phase == "side":
-                st = SCHEMA.enums["TrajectoryState"].by_value().get(int(tel[s.field]))
-                if st == "running":
-                    return
-                if st != "done" or sq.side == 3:
-                    self._square = None
-                    self.events.append({"type": "notice", "text": f"square ended ({st})"})
-                    return
-                sq.phase, sq.phase_at = "settle", now
-            elif sq.phase == "settle":  # the side's end: the robot brakes to a stop
-                vl, vr = (
-                    tel[table.STATUS[k].field] * table.STATUS[k].scale
-                    for k in ("v_left", "v_right")
-                )
-                if abs(vl) + abs(vr) > 0.01 and now - sq.phase_at < 3.0:
-                    return
-                sq.phase, sq.phase_at = "turn", now
-            elif sq.phase == "turn":  # on the spot, towards the next side (streamed TWIST)
-                target = sq.th0 + sq.sign * (sq.side + 1) * math.pi / 2
-                th = _pose(tel)[2]
-                err = math.atan2(math.sin(target - th), math.cos(target - th))
-                if abs(err) < 0.03 or now - sq.phase_at > 10.0:
-                    self.conn.command("TWIST", v_mm_s=0, omega_mrad_s=0)
-                    sq.side += 1
-                    sq.phase = "side"
-                    self._square_side(sq, tel)
-                elif now - sq.last_twist >= 0.05:
-                    w = math.copysign(min(1.2, max(0.2, 2.0 * abs(err))), err)
-                    self.conn.command("TWIST", v_mm_s=0, omega_mrad_s=round(w * 1000))
-                    sq.last_twist = now
-        except CommandRefused as exc:
-            self._square = None
-            self.events.append({"type": "notice", "text": f"square stopped: {exc}"})
+        self.conn.command("START_TRAJECTORY", **trajectory_fields(args))
 
     def _param_set(self, args: dict[str, Any]) -> Any:
         try:

@@ -40,32 +40,44 @@ class Plot:
 
 
 MM = 1e-3  # mm -> m, mrad -> rad, milli -> 1
+#: The 50 Hz frame and the slower diagnostic one (every diag_divider ticks, 2 Hz by default).
+FAST = "TELEMETRY"
+DIAG = "TELEMETRY_DIAG"
 
 #: The time-series panels, in page order.
 PLOTS: tuple[Plot, ...] = (
+    Plot("lateral", "Lateral error", "m", (Series("e_y_mm", "lateral e_y [m]", MM),)),
     Plot(
         "errors",
-        "Tracking errors",
+        "Along-track, composite and heading errors (diagnostic frame)",
         "m, rad",
         (
-            Series("e_y_mm", "lateral e_y [m]", MM),
-            Series("e_x_mm", "along-track e_x [m]", MM),
-            Series("e_comp_mm", "composite E [m]", MM),
-            Series("e_theta_mrad", "heading e_θ [rad]", MM),
+            Series("e_x_mm", "along-track e_x [m]", MM, DIAG),
+            Series("e_comp_mm", "composite E [m]", MM, DIAG),
+            Series("e_theta_mrad", "heading e_θ [rad]", MM, DIAG),
         ),
+    ),
+    Plot(
+        "wheels_cmd",
+        "Wheel speeds commanded",
+        "m/s",
+        (Series("v_cmd_l_mm_s", "left", MM), Series("v_cmd_r_mm_s", "right", MM)),
     ),
     Plot(
         "wheels",
-        "Wheel speeds",
+        "Wheel speeds measured (diagnostic frame)",
         "m/s",
         (
-            Series("v_meas_l_mm_s", "left measured", MM),
-            Series("v_meas_r_mm_s", "right measured", MM),
-            Series("v_cmd_l_mm_s", "left commanded", MM),
-            Series("v_cmd_r_mm_s", "right commanded", MM),
+            Series("v_meas_l_mm_s", "left", MM, DIAG),
+            Series("v_meas_r_mm_s", "right", MM, DIAG),
         ),
     ),
-    Plot("pwm", "PWM duty", "duty/255", (Series("pwm_l", "left"), Series("pwm_r", "right"))),
+    Plot(
+        "pwm",
+        "PWM duty (diagnostic frame)",
+        "duty/255",
+        (Series("pwm_l", "left", 1.0, DIAG), Series("pwm_r", "right", 1.0, DIAG)),
+    ),
     Plot(
         "gains",
         "Scheduled gains",
@@ -84,9 +96,12 @@ PLOTS: tuple[Plot, ...] = (
     ),
     Plot(
         "exec",
-        "Loop execution time",
+        "Loop execution time (diagnostic frame)",
         "µs",
-        (Series("exec_us", "tick"), Series("exec_max_us", "worst since boot")),
+        (
+            Series("exec_us", "tick", 1.0, DIAG),
+            Series("exec_max_us", "worst since boot", 1.0, DIAG),
+        ),
     ),
 )
 
@@ -105,17 +120,18 @@ PATH: dict[str, tuple[Series, Series]] = {
 STATUS: dict[str, Series] = {
     "t": Series("t_ms", "robot time [s]", MM),
     "state": Series("state", "state"),
-    "controller": Series("controller", "controller"),
-    "inner": Series("inner", "inner loop"),
-    "traj_kind": Series("traj_kind", "trajectory"),
+    "controller": Series("controller", "controller", 1.0, DIAG),
+    "inner": Series("inner", "inner loop", 1.0, DIAG),
+    "traj_kind": Series("traj_kind", "trajectory", 1.0, DIAG),
     "traj_state": Series("traj_state", "trajectory state"),
-    "flags": Series("flags", "flags"),
+    "flags": Series("flags", "flags", 1.0, DIAG),
     "theta": Series("theta_mrad", "heading [rad]", MM),
-    "v_left": Series("v_meas_l_mm_s", "left wheel [m/s]", MM),
-    "v_right": Series("v_meas_r_mm_s", "right wheel [m/s]", MM),
-    "crc_errors": Series("crc_errors", "robot CRC errors"),
-    "overruns": Series("overruns", "tick overruns"),
-    "dropped_tx": Series("dropped_tx", "robot TX dropped"),
+    "v_left": Series("v_meas_l_mm_s", "left wheel [m/s]", MM, DIAG),
+    "v_right": Series("v_meas_r_mm_s", "right wheel [m/s]", MM, DIAG),
+    "fault": Series("fault", "fault", 1.0, DIAG),
+    "crc_errors": Series("crc_errors", "robot CRC errors", 1.0, DIAG),
+    "overruns": Series("overruns", "tick overruns", 1.0, DIAG),
+    "dropped_tx": Series("dropped_tx", "robot TX dropped", 1.0, DIAG),
 }
 
 

@@ -196,7 +196,8 @@ function renderStatus() {
   const state = statusText("state");
   fd.state = state;
   const st = $("state");
-  st.textContent = state;
+  const fault = statusText("fault");
+  st.textContent = state === "fault" && fault !== "?" ? `fault: ${fault}` : state;
   st.className = "badge " + ({ armed: "armed", disarmed: "ok", estop: "bad", fault: "bad" }[state] || "");
   $("mode").textContent = `${statusText("controller")} / ${statusText("inner")}`;
   $("traj").textContent = `${statusText("traj_kind")}: ${statusText("traj_state")}`;
