@@ -15,6 +15,8 @@ from fuzzydrive_sim.simavr import SimAVR
 from .conftest import make
 from .fwlink import FwLink
 
+pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
+
 ROOT = Path(__file__).resolve().parents[2]
 # Uno pins (firmware/uno/pins.h), AVR names.
 ENC_L = ("D2", "D4")
