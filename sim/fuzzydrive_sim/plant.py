@@ -402,6 +402,12 @@ class Plant:
         self._ou_b = math.sqrt(1.0 - self._ou_a**2)
         self.voltage = np.zeros(2)
         self._noise: list[list[float]] = []
+        #: Set True to keep each tick's wheel angles at the substep ends (`substep_phi`): the
+        #: processor-in-the-loop bridge turns them into encoder edges. Off for the SIL's speed.
+        self.record_substeps = False
+        #: Wheel angles since the start of the last tick at each substep end [rad], shape
+        #: (2, n_sub); None unless `record_substeps`.
+        self.substep_phi: FloatArray | None = None
 
     # ---- inputs / outputs ----
     def duty_to_voltage(self, duty: int) -> float:
@@ -419,6 +425,20 @@ class Plant:
             math.floor(float(self.phi[0]) * k + float(ph[0])),
             math.floor(float(self.phi[1]) * k + float(ph[1])),
         )
+
+    def quadrature_edges(self, phi: FloatArray, side: int) -> npt.NDArray[np.int64]:
+        """Quadrature edge index of wheel ``side`` at wheel angles ``phi`` [rad].
+
+        Both channels' edges: ``4 ppr`` per revolution, ``E = floor(phi 4 ppr / 2 pi + 4 p /
+        decoding)``, so that ``floor(E decoding / 4)`` is :meth:`encoder_counts`' count: a
+        decoder that counts every edge from ``E = 0`` at power-up and reports ``E`` shifted
+        right by ``2 - log2(decoding)`` (the Uno firmware: x4, shift 2 for ``decoding = 1``)
+        reads the same count, provided it first receives ``E(0)`` edges (0 to 3).
+        """
+        e = self.p.encoder
+        k = 4.0 * e.ppr / TWO_PI
+        off = 4.0 * float(self.enc_phase[side]) / e.decoding
+        return np.floor(phi * k + off).astype(np.int64)
 
     def pose(self) -> tuple[float, float, float]:
         """True pose (x [m], y [m], theta [rad] wrapped to [-pi, pi))."""
@@ -567,6 +587,11 @@ class Plant:
             dphi_r = ss_r * self.tick_s + c_r * tau * (1.0 - e_end)
             self.omega[0] = ss_l + c_l * e_end
             self.omega[1] = ss_r + c_r * e_end
+            if self.record_substeps:
+                ome = tau * self._one_minus_e
+                self.substep_phi = np.vstack(
+                    [ss_l * self._t + c_l * ome, ss_r * self._t + c_r * ome]
+                )
         else:
             if seg_l is None:
                 phi_l = self._motor_general(0, vl)
@@ -590,6 +615,8 @@ class Plant:
             self.theta_rad = float(th_end[-1])
             dphi_l = float(phi_l[-1])
             dphi_r = float(phi_r[-1])
+            if self.record_substeps:
+                self.substep_phi = np.vstack([phi_l, phi_r])
         self.x_m += dz.real
         self.y_m += dz.imag
         self.phi[0] += dphi_l

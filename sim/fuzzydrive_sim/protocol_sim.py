@@ -29,7 +29,7 @@ from typing import Any
 from serial.serialutil import PortNotOpenError, SerialBase, SerialException, to_bytes
 
 from fuzzydrive_sim.pacing import Pacer, parse_speed
-from fuzzydrive_sim.robot import SimRobot, build_robot
+from fuzzydrive_sim.robot import Robot, build_robot
 
 #: Valid URL parameters.
 URL_PARAMS = ("seed", "speed", "disturbance", "robot", "set", "truth")
@@ -91,7 +91,7 @@ class Serial(SerialBase):  # type: ignore[misc]
 
     Attributes
     ----------
-    robot : SimRobot or None
+    robot : Robot or None
         The simulated robot while open.
     buffer_size : int
         Receive buffer of the paced mode [bytes].
@@ -104,7 +104,7 @@ class Serial(SerialBase):  # type: ignore[misc]
     _timeout: float | None
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
-        self.robot: SimRobot | None = None
+        self.robot: Robot | None = None
         self.buffer_size = 65536
         self.overflow_bytes = 0
         self._buf = bytearray()
@@ -122,16 +122,11 @@ class Serial(SerialBase):  # type: ignore[misc]
             raise SerialException("Port must be configured before it can be used.")
         if self.is_open:
             raise SerialException("Port is already open.")
-        opts = parse_sim_url(self._port)
+        opts = self.from_url(self._port)
         overrides = list(opts["set"])
         if not opts["truth"]:
             overrides.append("sim.ground_truth=false")
-        robot = build_robot(
-            robot=opts["robot"],
-            disturbance=opts["disturbance"],
-            seed=opts["seed"],
-            overrides=overrides,
-        )
+        robot = self._build(opts, overrides)
         self.robot = robot
         self._speed = opts["speed"]
         self._buf = bytearray(robot.take_boot())
@@ -152,6 +147,15 @@ class Serial(SerialBase):  # type: ignore[misc]
             self.is_open = False
             self._cond.notify_all()
         self.robot = None
+
+    def _build(self, opts: dict[str, Any], overrides: list[str]) -> Robot:
+        """The robot of the URL's options (the ``simavr://`` handler builds a PIL robot)."""
+        return build_robot(
+            robot=opts["robot"],
+            disturbance=opts["disturbance"],
+            seed=opts["seed"],
+            overrides=overrides,
+        )
 
     def _reconfigure_port(self, force_update: bool = False) -> None:
         """Port settings do not apply to the simulator (accepted and ignored)."""

@@ -46,6 +46,37 @@ class Controller(Protocol):
         ...
 
 
+class Robot(Protocol):
+    """What the pty server and the pyserial handlers serve: `SimRobot` (SIL) or
+    `fuzzydrive_sim.pil.PilRobot` (the firmware ELF in simavr), one 50 Hz tick at a time."""
+
+    params: RobotParams
+    seed: int
+    period_ms: int
+    ticks: int
+
+    @property
+    def t_s(self) -> float:
+        """Simulated time [s]."""
+        ...
+
+    def take_boot(self) -> bytes:
+        """The boot bytes (HELLO), once."""
+        ...
+
+    def receive(self, data: bytes) -> None:
+        """Bytes from the host, delivered before the next tick's step."""
+        ...
+
+    def request_hello(self) -> None:
+        """Queue a HELLO_REQUEST as a host would."""
+        ...
+
+    def tick(self) -> bytes:
+        """Run one tick; the bytes the robot sent."""
+        ...
+
+
 def firmware_geometry(params: RobotParams) -> dict[str, int]:
     """The firmware parameters that describe the robot's nominal geometry (wire units).
 

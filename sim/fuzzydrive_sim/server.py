@@ -32,7 +32,7 @@ from types import FrameType
 from typing import TextIO
 
 from fuzzydrive_sim.pacing import Pacer
-from fuzzydrive_sim.robot import SimRobot
+from fuzzydrive_sim.robot import Robot
 
 
 class _Stop(Exception):
@@ -57,8 +57,8 @@ class PtyServer:
 
     Parameters
     ----------
-    robot : SimRobot
-        The robot.
+    robot : Robot
+        The robot (`SimRobot`, or `fuzzydrive_sim.pil.PilRobot`).
     speed : float
         Simulated seconds per wall second; ``math.inf`` = as fast as the reader consumes.
     link : Path, optional
@@ -69,7 +69,7 @@ class PtyServer:
         ``--speed max``: ticks are run in batches of about this many output bytes [bytes].
     """
 
-    robot: SimRobot
+    robot: Robot
     speed: float = 1.0
     link: Path | None = None
     out_limit: int = 4096

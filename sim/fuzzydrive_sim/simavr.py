@@ -18,6 +18,7 @@ from __future__ import annotations
 import ctypes
 import enum
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
 
@@ -53,6 +54,7 @@ REG: dict[str, int] = {
     "SREG": 0x5F,
     "WDTCSR": 0x60,
     "PCICR": 0x68,
+    "TIMSK0": 0x6E,
     "EICRA": 0x69,
     "PCMSK2": 0x6D,
     "TIMSK1": 0x6F,
@@ -161,6 +163,15 @@ _SIGS: dict[str, tuple[object, list[object]]] = {
     ),
     "fd_sim_quad_rate": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_int, ctypes.c_double]),
     "fd_sim_quad_edges": (ctypes.c_int64, [ctypes.c_void_p, ctypes.c_int]),
+    "fd_sim_quad_schedule": (
+        ctypes.c_int,
+        [ctypes.c_void_p, ctypes.c_int, _u64p, ctypes.POINTER(ctypes.c_int8), ctypes.c_uint32],
+    ),
+    "fd_sim_quad_scheduled": (ctypes.c_uint32, [ctypes.c_void_p, ctypes.c_int]),
+    "fd_sim_run_until_edges": (
+        ctypes.c_int,
+        [ctypes.c_void_p, ctypes.c_uint64, ctypes.c_uint32],
+    ),
     "fd_sim_eeprom_read": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_uint16, _u8p, ctypes.c_uint16]),
     "fd_sim_eeprom_write": (
         ctypes.c_int,
@@ -395,6 +406,26 @@ class SimAVR:
     def quad_edges(self, idx: int) -> int:
         """Net edges emitted by generator ``idx`` (forward positive)."""
         return int(self._lib.fd_sim_quad_edges(self._handle, idx))
+
+    def quad_schedule(self, idx: int, cycles: Sequence[int], steps: Sequence[int]) -> None:
+        """Queue edges of generator ``idx`` at absolute CPU cycles (non-decreasing, not in the
+        past), each one quadrature step forward (+1) or back (-1). Not with :meth:`quad_rate`."""
+        n = len(cycles)
+        if len(steps) != n:
+            raise SimAVRError("quad_schedule: cycles and steps differ in length")
+        c = (ctypes.c_uint64 * n)(*cycles)
+        st = (ctypes.c_int8 * n)(*steps)
+        if self._lib.fd_sim_quad_schedule(self._handle, idx, c, st, n) != 0:
+            raise SimAVRError(self._lib.fd_sim_last_error().decode())
+
+    def quad_scheduled(self, idx: int) -> int:
+        """Scheduled edges of generator ``idx`` not applied yet."""
+        return int(self._lib.fd_sim_quad_scheduled(self._handle, idx))
+
+    def run_until_edges(self, max_cycles: int, edges: int = 1) -> CpuState:
+        """Run until the watched pin has ``edges`` recorded edges pending (see :meth:`edges`)
+        or ``max_cycles`` cycles have passed."""
+        return CpuState(self._lib.fd_sim_run_until_edges(self._handle, max_cycles, edges))
 
     # ---- EEPROM ----
     @property

@@ -1,4 +1,5 @@
-"""Registration of the ``sim://`` pyserial URL scheme (handler: fuzzydrive_sim.protocol_sim)."""
+"""Registration of the ``sim://`` and ``simavr://`` pyserial URL schemes (handlers:
+``fuzzydrive_sim.protocol_sim`` and ``fuzzydrive_sim.protocol_simavr``)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ PACKAGE = "fuzzydrive_sim"
 
 
 def register() -> None:
-    """Make ``serial.serial_for_url("sim://...")`` open an in-process simulated robot.
+    """Make ``serial.serial_for_url("sim://...")`` open an in-process simulated robot (and
+    ``simavr://...`` one whose controller is the firmware ELF in simavr).
 
     Idempotent. pyserial imports ``<package>.protocol_<scheme>`` for each package listed in
     ``serial.protocol_handler_packages``.

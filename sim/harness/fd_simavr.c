@@ -31,6 +31,11 @@ typedef struct {
     int64_t edges;        /* net edges emitted (+ forward) */
     int armed;            /* a cycle timer is registered */
     struct fd_sim *sim;
+    /* scheduled edges (fd_sim_quad_schedule): FIFO data[tail..head) */
+    uint64_t *sched_cycle;
+    int8_t *sched_step;
+    uint32_t sched_head, sched_tail, sched_cap;
+    int sched_armed;      /* the schedule's cycle timer is registered */
 } fd_quad_t;
 
 struct fd_sim {
@@ -192,6 +197,35 @@ static avr_cycle_count_t quad_next(fd_quad_t *q, avr_cycle_count_t when) {
     return when + whole;
 }
 
+/* One quadrature step of generator q: exactly one of the two pins changes (Gray code). */
+static void quad_step(fd_quad_t *q, int dir) {
+    q->phase = (uint8_t)((q->phase + (dir > 0 ? 1 : 3)) & 3);
+    q->edges += dir;
+    if (dir > 0 ? (q->phase & 1) == 1 : (q->phase & 1) == 0) {
+        drive_pin(q->sim, q->a, q->port_a, q->bit_a, kQuadA[q->phase]); /* 00->10, 11->01 */
+    } else {
+        drive_pin(q->sim, q->b, q->port_b, q->bit_b, kQuadB[q->phase]);
+    }
+}
+
+/* The schedule's timer: apply every edge due, re-arm at the next one (absolute cycle). */
+static avr_cycle_count_t quad_sched_timer(struct avr_t *avr, avr_cycle_count_t when,
+                                          void *param) {
+    fd_quad_t *q = param;
+    /* timers run at instruction boundaries: apply every edge due by now (when <= cycle) */
+    const avr_cycle_count_t now = avr->cycle > when ? avr->cycle : when;
+    while (q->sched_tail != q->sched_head && q->sched_cycle[q->sched_tail] <= now) {
+        quad_step(q, q->sched_step[q->sched_tail]);
+        q->sched_tail++;
+    }
+    if (q->sched_tail == q->sched_head) {
+        q->sched_tail = q->sched_head = 0;
+        q->sched_armed = 0;
+        return 0;
+    }
+    return q->sched_cycle[q->sched_tail];
+}
+
 static avr_cycle_count_t quad_timer(struct avr_t *avr, avr_cycle_count_t when, void *param) {
     (void)avr;
     fd_quad_t *q = param;
@@ -230,7 +264,15 @@ static void counting_reset(avr_t *avr) {
     }
 }
 
+/* simavr's default logger prints its trace lines ("Loaded 26872 .text ...") on stdout, which
+ * is the port path's channel in `fuzzydrive simavr`: print what the MCU's log level asks for
+ * (none by default), and errors while loading, on stderr. */
+static void quiet_logger(avr_t *avr, const int level, const char *format, va_list ap) {
+    if (avr ? level <= avr->log : level <= LOG_ERROR) vfprintf(stderr, format, ap);
+}
+
 fd_sim_t *fd_sim_create(const char *elf_path, uint32_t freq_hz) {
+    avr_global_logger_set(quiet_logger);
     elf_firmware_t fw;
     memset(&fw, 0, sizeof fw);
     if (elf_read_firmware(elf_path, &fw) != 0) {
@@ -297,6 +339,10 @@ void fd_sim_destroy(fd_sim_t *s) {
     free(s->out.data);
     free(s->edge_cycle);
     free(s->edge_level);
+    for (int i = 0; i < FD_SIM_MAX_QUAD; ++i) {
+        free(s->quad[i].sched_cycle);
+        free(s->quad[i].sched_step);
+    }
     free(s);
 }
 
@@ -488,6 +534,78 @@ int fd_sim_quad_rate(fd_sim_t *s, int idx, double edges_per_s) {
 int64_t fd_sim_quad_edges(const fd_sim_t *s, int idx) {
     if (idx < 0 || idx >= FD_SIM_MAX_QUAD) return 0;
     return s->quad[idx].edges;
+}
+
+int fd_sim_quad_schedule(fd_sim_t *s, int idx, const uint64_t *cycles, const int8_t *steps,
+                         uint32_t n) {
+    if (idx < 0 || idx >= FD_SIM_MAX_QUAD || !s->quad[idx].configured) {
+        set_error("quad_schedule: generator %d not configured", idx);
+        return -1;
+    }
+    fd_quad_t *q = &s->quad[idx];
+    if (q->rate != 0.0) {
+        set_error("quad_schedule: generator %d runs at a rate", idx);
+        return -1;
+    }
+    uint64_t last = q->sched_head != q->sched_tail ? q->sched_cycle[q->sched_head - 1]
+                                                   : s->avr->cycle;
+    for (uint32_t i = 0; i < n; ++i) {
+        if (cycles[i] < last || (steps[i] != 1 && steps[i] != -1)) {
+            set_error("quad_schedule: edge %u at cycle %llu out of order (after %llu) or bad step",
+                      i, (unsigned long long)cycles[i], (unsigned long long)last);
+            return -1;
+        }
+        last = cycles[i];
+    }
+    if (n == 0) return 0;
+    if (q->sched_tail > 0) { /* compact */
+        uint32_t k = q->sched_head - q->sched_tail;
+        memmove(q->sched_cycle, q->sched_cycle + q->sched_tail, k * sizeof *q->sched_cycle);
+        memmove(q->sched_step, q->sched_step + q->sched_tail, k);
+        q->sched_head = k;
+        q->sched_tail = 0;
+    }
+    if (q->sched_head + n > q->sched_cap) {
+        uint32_t cap = q->sched_cap ? q->sched_cap : 1024;
+        while (cap < q->sched_head + n) cap *= 2;
+        uint64_t *c = realloc(q->sched_cycle, cap * sizeof *c);
+        if (!c) return -1;
+        q->sched_cycle = c;
+        int8_t *st = realloc(q->sched_step, cap);
+        if (!st) return -1;
+        q->sched_step = st;
+        q->sched_cap = cap;
+    }
+    memcpy(q->sched_cycle + q->sched_head, cycles, n * sizeof *cycles);
+    memcpy(q->sched_step + q->sched_head, steps, n);
+    q->sched_head += n;
+    if (!q->sched_armed) {
+        q->sched_armed = 1;
+        /* register takes a delay relative to now; an edge due now fires at the next cycle */
+        uint64_t first = q->sched_cycle[q->sched_tail];
+        uint64_t delay = first > s->avr->cycle ? first - s->avr->cycle : 1;
+        avr_cycle_timer_register(s->avr, delay, quad_sched_timer, q);
+    }
+    return 0;
+}
+
+uint32_t fd_sim_quad_scheduled(const fd_sim_t *s, int idx) {
+    if (idx < 0 || idx >= FD_SIM_MAX_QUAD) return 0;
+    return s->quad[idx].sched_head - s->quad[idx].sched_tail;
+}
+
+int fd_sim_run_until_edges(fd_sim_t *s, uint64_t max_cycles, uint32_t edges) {
+    avr_t *avr = s->avr;
+    uart_pump(s);
+    const avr_cycle_count_t end = avr->cycle + max_cycles;
+    if (max_cycles != 0) avr_cycle_timer_register(avr, max_cycles, run_end_timer, s);
+    int state = avr->state;
+    while (avr->cycle < end && s->edge_head - s->edge_tail < edges) {
+        state = avr_run(avr);
+        if (state == cpu_Done || state == cpu_Crashed) break;
+    }
+    avr_cycle_timer_cancel(avr, run_end_timer, s);
+    return state;
 }
 
 /* ---- EEPROM API ----------------------------------------------------------------------------- */

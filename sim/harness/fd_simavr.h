@@ -90,6 +90,19 @@ int fd_sim_quad_config(fd_sim_t *s, int idx, char port_a, uint8_t bit_a, char po
                        uint8_t bit_b);
 int fd_sim_quad_rate(fd_sim_t *s, int idx, double edges_per_s);
 int64_t fd_sim_quad_edges(const fd_sim_t *s, int idx);
+/* Scheduled edges instead of a rate (do not mix the two on one generator): append n edges, the
+ * i-th at absolute cycle cycles[i] (non-decreasing, not in the past) one quadrature step forward
+ * (steps[i] = +1) or back (-1). A cycle timer applies each edge at its cycle (at the instruction
+ * boundary it falls on, as simavr samples every input).
+ * Returns 0, or -1 (bad generator, a rate running, cycles out of order or in the past). */
+int fd_sim_quad_schedule(fd_sim_t *s, int idx, const uint64_t *cycles, const int8_t *steps,
+                         uint32_t n);
+/* Scheduled edges of generator idx not applied yet. */
+uint32_t fd_sim_quad_scheduled(const fd_sim_t *s, int idx);
+
+/* Run until the watched pin (fd_sim_watch_pin) has at least `edges` recorded edges pending, or
+ * `max_cycles` more cycles have elapsed, or the CPU stops. Returns the CPU state. */
+int fd_sim_run_until_edges(fd_sim_t *s, uint64_t max_cycles, uint32_t edges);
 
 /* EEPROM access (1 KB on the ATmega328P). Return 0 on success. */
 int fd_sim_eeprom_read(fd_sim_t *s, uint16_t addr, uint8_t *buf, uint16_t len);

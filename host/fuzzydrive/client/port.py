@@ -162,7 +162,7 @@ def open_port(url: str | None, timeout: float = 0.05, log: TextIO | None = None)
         open (a device is locked while open, so that two readers do not split its bytes).
     """
     target = choose_port(url, log)
-    if target.startswith("sim://"):
+    if target.startswith(("sim://", "simavr://")):
         ensure_sim_scheme()
     # A device path (not a URL) is locked while open (pyserial: flock): two processes reading
     # one tty each get part of the bytes, and both see torn frames and a "lost" port.
