@@ -88,6 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     from fuzzydrive.protocol.cli import add_parser as add_protocol
     from fuzzydrive.tools import add_all as add_tools
     from fuzzydrive_sim.cli import add_parser as add_sim
+    from fuzzydrive_sim.compare import add_parser as add_compare
     from fuzzydrive_sim.simavr_cli import add_parser as add_simavr
 
     add_fis(sub)
@@ -96,6 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_tools(sub)
     add_sim(sub)
     add_simavr(sub)
+    add_compare(sub)
     add_experiment(sub)
     add_demo(sub)
     return parser

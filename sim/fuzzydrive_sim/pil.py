@@ -179,9 +179,10 @@ class PilRobot:
         self.ticks = 0
         self.last_pwm = (0, 0)
         self.wiring = "l298n"
-        self._base: int | None = None  # cycle of step 0's encoder read (tick instant + latency)
+        self._t0 = 0  # cycle of tick 0 (set at boot)
         for i, (a, b) in enumerate(ENCODER_PINS):
             self.sim.quad_config(i, a, b)
+            self.sim.quad_set_phase(i, 2)  # both high, at cycle 0 (see SimAVR.quad_set_phase)
         self.sim.watch_pin(LATENCY_PIN)
         self._boot = self._boot_firmware(p)
 
@@ -193,7 +194,14 @@ class PilRobot:
         while not (sim.read("EIMSK") & 3 == 3 and sim.read("PCICR") & 4):
             if sim.cycle > limit:
                 raise SimAVRError(f"{self.elf}: the firmware did not set up its encoders")
-            sim.run(200)
+            sim.run(50)
+        # Timer1 starts (tick_init, right after): its first compare match, tick 0, comes one
+        # period later; every tick instant follows from it whatever delays a step
+        while not sim.read("TIMSK1") & 2:  # OCIE1A
+            if sim.cycle > limit:
+                raise SimAVRError(f"{self.elf}: the firmware did not start its tick timer")
+            sim.run(50)
+        self._t0 = sim.cycle + self._cpt
         # E(0) edges (0..3, the encoders' initial phase): the count stays 0, the phase is right
         for side in range(2):
             e0 = int(self.plant.quadrature_edges(np.zeros(1), side)[0])
@@ -257,7 +265,8 @@ class PilRobot:
         return self.ticks * self.period_ms / 1000.0
 
     def take_boot(self) -> bytes:
-        """The bytes the firmware sent at boot (HELLO), once; empty afterwards."""
+        """The bytes the firmware sent at boot (HELLO), once; empty afterwards (and once a
+        tick has sent them)."""
         out, self._boot = self._boot, b""
         return out
 
@@ -270,10 +279,8 @@ class PilRobot:
         self._rx += hello_request_frame()
 
     def _tick_at(self, k: int) -> int:
-        """Expected cycle of tick ``k``'s encoder read."""
-        if self._base is None:
-            return self.sim.cycle + self._cpt  # step 0 comes ~20 ms after tick_init
-        return self._base + k * self._cpt
+        """Cycle of tick ``k``: Timer1's compare match (within 50 cycles)."""
+        return self._t0 + k * self._cpt
 
     def tick(self) -> bytes:
         """Run one control tick; return the bytes the robot sent during it."""
@@ -293,10 +300,9 @@ class PilRobot:
             got += sim.edges()
             if len(got) == before:
                 raise SimAVRError(f"the firmware ran no step for {2 * self._cpt} cycles")
-        rise = got[0][0]
-        base = rise - k * self._cpt
-        self._base = base if self._base is None else min(self._base, base)
-        t_k = self._base + k * self._cpt
+        t_k = self._tick_at(k)
+        if got[0][0] < t_k:
+            raise SimAVRError(f"step {k} began at cycle {got[0][0]}, before its tick {t_k}")
         if sim.cycle < t_k + self._read_delay:
             sim.run(t_k + self._read_delay - sim.cycle)
         while sim.read("TIMSK0") & 1:  # a direct reversal waits for the Timer0 overflow
@@ -331,13 +337,19 @@ class PilRobot:
                 sim.quad_schedule(side, cyc, steps)
         self.last_pwm = pwm
         self.ticks += 1
-        # the step's frames go out: run until the UART is idle after a whole frame
+        # the step's frames go out: run until the step is over (D13 low: its frames are
+        # queued) and the UART is idle after a whole frame (UDRIE0 clear)
         out = bytearray(self._frames(sim.uart_read()))
-        while sim.cycle < end and (self._pend or sim.read("UCSR0B") & 0x20):
+        while sim.cycle < end and (
+            self._pend or sim.read("UCSR0B") & 0x20 or sim.read("PORTB") & 0x20
+        ):
             sim.run(4 * self._cycles_per_byte)
             out += self._frames(sim.uart_read())
         while len(self._gt) > 2:  # no TELEMETRY for them (telemetry off): publish anyway
             out += self._gt.popleft()[1]
+        if self._boot:  # the boot HELLO goes with the first tick unless taken before (SIL)
+            out[:0] = self._boot
+            self._boot = b""
         return bytes(out)
 
     def _edges(

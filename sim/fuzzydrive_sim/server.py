@@ -223,7 +223,12 @@ class PtyServer:
                 poller.poll(timeout_ms)
 
 
-def serve_forever(server: PtyServer, out: TextIO = sys.stdout, err: TextIO = sys.stderr) -> int:
+def serve_forever(
+    server: PtyServer,
+    out: TextIO = sys.stdout,
+    err: TextIO = sys.stderr,
+    prog: str = "fuzzydrive sim",
+) -> int:
     """Print the port, serve until Ctrl-C or SIGTERM, clean up; the exit status."""
 
     def _term(signum: int, frame: FrameType | None) -> None:
@@ -236,8 +241,7 @@ def serve_forever(server: PtyServer, out: TextIO = sys.stdout, err: TextIO = sys
         speed = "max" if math.isinf(server.speed) else f"{server.speed:g}"
         link = f", link {server.link}" if server.link else ""
         print(
-            f"fuzzydrive sim: robot {r.params.name!r}, seed {r.seed}, speed {speed}{link}; "
-            "Ctrl-C to stop",
+            f"{prog}: robot {r.params.name!r}, seed {r.seed}, speed {speed}{link}; Ctrl-C to stop",
             file=err,
             flush=True,
         )
@@ -248,7 +252,7 @@ def serve_forever(server: PtyServer, out: TextIO = sys.stdout, err: TextIO = sys
         server.close()
         s = server.stats
         print(
-            f"fuzzydrive sim: stopped after {s.ticks} ticks ({s.ticks * r.period_ms / 1000:.1f} "
+            f"{prog}: stopped after {s.ticks} ticks ({s.ticks * r.period_ms / 1000:.1f} "
             f"s simulated), {s.connects} connection(s), {s.bytes_out} B out, {s.bytes_in} B in",
             file=err,
             flush=True,

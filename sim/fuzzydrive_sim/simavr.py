@@ -60,6 +60,8 @@ REG: dict[str, int] = {
     "TIMSK1": 0x6F,
     "TCCR1A": 0x80,
     "TCCR1B": 0x81,
+    "TCNT1L": 0x84,
+    "TCNT1H": 0x85,
     "OCR1AL": 0x88,
     "OCR1AH": 0x89,
     "TCCR2A": 0xB0,
@@ -147,6 +149,7 @@ _SIGS: dict[str, tuple[object, list[object]]] = {
     "fd_sim_pin_get": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_char, ctypes.c_uint8]),
     "fd_sim_read_mem": (ctypes.c_uint8, [ctypes.c_void_p, ctypes.c_uint16]),
     "fd_sim_write_mem": (None, [ctypes.c_void_p, ctypes.c_uint16, ctypes.c_uint8]),
+    "fd_sim_read_io": (ctypes.c_uint8, [ctypes.c_void_p, ctypes.c_uint16]),
     "fd_sim_watch_pin": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_char, ctypes.c_uint8]),
     "fd_sim_edges": (ctypes.c_uint32, [ctypes.c_void_p, _u64p, _u8p, ctypes.c_uint32]),
     "fd_sim_edges_pending": (ctypes.c_uint32, [ctypes.c_void_p]),
@@ -168,6 +171,7 @@ _SIGS: dict[str, tuple[object, list[object]]] = {
         [ctypes.c_void_p, ctypes.c_int, _u64p, ctypes.POINTER(ctypes.c_int8), ctypes.c_uint32],
     ),
     "fd_sim_quad_scheduled": (ctypes.c_uint32, [ctypes.c_void_p, ctypes.c_int]),
+    "fd_sim_quad_set_phase": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_int, ctypes.c_int]),
     "fd_sim_run_until_edges": (
         ctypes.c_int,
         [ctypes.c_void_p, ctypes.c_uint64, ctypes.c_uint32],
@@ -223,6 +227,7 @@ class SimAVR:
     def __init__(
         self, elf: str | os.PathLike[str], frequency_hz: int = F_CPU, lib: Path | None = None
     ) -> None:
+        self._h: int | None = None  # before anything can raise: __del__ closes it
         self._lib = _load(lib)
         path = Path(elf)
         if not path.is_file():
@@ -230,7 +235,7 @@ class SimAVR:
         handle = self._lib.fd_sim_create(str(path).encode(), frequency_hz)
         if not handle:
             raise SimAVRError(self._lib.fd_sim_last_error().decode())
-        self._h: int | None = handle
+        self._h = handle
         self.frequency_hz = frequency_hz
         self.elf = path
         self._prof: ctypes.Array[ctypes.c_uint64] | None = None
@@ -349,6 +354,11 @@ class SimAVR:
         addr = REG[reg] if isinstance(reg, str) else reg
         return int(self._lib.fd_sim_read_mem(self._handle, addr))
 
+    def read_io(self, reg: str | int) -> int:
+        """A register as the CPU reads it (through simavr's read handler: TCNT1 is current)."""
+        addr = REG[reg] if isinstance(reg, str) else reg
+        return int(self._lib.fd_sim_read_io(self._handle, addr))
+
     def write(self, reg: str | int, value: int) -> None:
         """Write a data-space byte (registers go through simavr's I/O handlers)."""
         addr = REG[reg] if isinstance(reg, str) else reg
@@ -406,6 +416,14 @@ class SimAVR:
     def quad_edges(self, idx: int) -> int:
         """Net edges emitted by generator ``idx`` (forward positive)."""
         return int(self._lib.fd_sim_quad_edges(self._handle, idx))
+
+    def quad_set_phase(self, idx: int, phase: int) -> None:
+        """Put generator ``idx`` at quadrature phase 0..3 ((A, B) = 00, 10, 11, 01), driving
+        both pins (its edge count unchanged). Use phase 2 (both high) before the firmware has
+        configured INT0/INT1: simavr polls a pin that went low in the power-on low-level mode
+        every cycle while it stays low, and the whole simulation runs about 50 times slower."""
+        if self._lib.fd_sim_quad_set_phase(self._handle, idx, phase) != 0:
+            raise SimAVRError(self._lib.fd_sim_last_error().decode())
 
     def quad_schedule(self, idx: int, cycles: Sequence[int], steps: Sequence[int]) -> None:
         """Queue edges of generator ``idx`` at absolute CPU cycles (non-decreasing, not in the

@@ -1,14 +1,18 @@
-"""``fuzzydrive simavr``: run the firmware ELF in simavr and serve its UART on a pseudo-terminal.
+"""``fuzzydrive simavr``: the firmware ELF in simavr, serving its UART on a pseudo-terminal.
 
-Any host tool connects to the printed port as to a robot (``fuzzydrive monitor --port PTY``).
-The simulation runs in 1 ms slices paced to real time (``--speed``; 0 = as fast as possible);
-bytes move between the pty and the simulated UART after every slice.
+By default the ELF drives the simulator's robot (processor in the loop: the plant of
+``fuzzydrive sim`` reads the motor driver's pins and turns the wheels' encoders, the port
+carries the simulator's ground truth), so any host tool connects to the printed port as to
+``fuzzydrive sim``'s robot, with the real firmware as the controller. ``--bare`` runs the MCU
+alone: its UART on the pty, no plant (the encoders stand still), in 1 ms slices paced to real
+time (``--speed``).
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import os
 import sys
 import termios
@@ -17,6 +21,7 @@ import tty
 from pathlib import Path
 from typing import Any
 
+from fuzzydrive_sim.pacing import parse_speed
 from fuzzydrive_sim.simavr import SimAVR, SimAVRError
 
 __all__ = ["PtyBridge", "add_parser", "run"]
@@ -102,21 +107,61 @@ def run(
     return 0
 
 
-def _cmd(args: argparse.Namespace) -> int:
+def _speed(text: str) -> float:
+    if text.strip() == "0":  # as fast as possible (the bare mode's former spelling)
+        return math.inf
     try:
-        return run(
-            Path(args.elf), Path(args.link) if args.link else None, args.speed, args.duration
+        return parse_speed(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    if args.bare:
+        try:
+            speed = 0.0 if math.isinf(args.speed) else args.speed
+            return run(Path(args.elf), args.link, speed, args.duration)
+        except SimAVRError as exc:
+            print(f"fuzzydrive simavr: error: {exc}", file=sys.stderr)
+            return 2
+    if args.duration is not None:
+        print("fuzzydrive simavr: error: --duration is for --bare only", file=sys.stderr)
+        return 2
+    from fuzzydrive_sim.pil import build_pil_robot
+    from fuzzydrive_sim.robotfile import RobotFileError
+    from fuzzydrive_sim.server import PtyServer, serve_forever
+
+    try:
+        robot = build_pil_robot(
+            elf=args.elf,
+            robot=args.robot,
+            disturbance=args.disturbance,
+            seed=args.seed,
+            overrides=args.set,
         )
-    except SimAVRError as exc:
+    except (RobotFileError, SimAVRError) as exc:
         print(f"fuzzydrive simavr: error: {exc}", file=sys.stderr)
         return 2
+    try:
+        server = PtyServer(robot, speed=args.speed, link=args.link)
+    except OSError as exc:
+        robot.close()
+        print(f"fuzzydrive simavr: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        return serve_forever(server, prog="fuzzydrive simavr")
+    finally:
+        robot.close()
 
 
 def add_parser(subparsers: Any) -> None:
     """Add the ``simavr`` subcommand (sets ``func`` to a function returning the exit code)."""
+    from fuzzydrive.tools._common import int_at_least
+    from fuzzydrive_sim.plant import PRESETS
+
     p = subparsers.add_parser(
         "simavr",
-        help="run the firmware ELF in simavr and serve its UART on a pty",
+        help="run the firmware ELF in simavr, driving the simulated robot, on a pty",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -125,17 +170,42 @@ def add_parser(subparsers: Any) -> None:
         default="build/firmware/firmware.elf",
         help="firmware ELF (default: %(default)s; `make firmware-elf`)",
     )
-    p.add_argument("--link", metavar="PATH", help="also create PATH as a symlink to the pty")
+    p.add_argument("--link", type=Path, metavar="PATH", help="also make PATH a symlink to the pty")
+    p.add_argument(
+        "--robot",
+        metavar="FILE",
+        help="robot file (TOML; default: the paper's robot, sim/robots/default.toml)",
+    )
+    p.add_argument(
+        "--disturbance",
+        choices=list(PRESETS),
+        help="disturbance preset applied over the robot file (default: the file's own values)",
+    )
+    p.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (default 0)")
     p.add_argument(
         "--speed",
-        type=float,
+        type=_speed,
         default=1.0,
-        help="simulated seconds per wall second (0 = as fast as possible)",
+        metavar="1|max|X",
+        help="1 = real time (default); max = as fast as the reader consumes (--bare: as fast "
+        "as possible); X = X times real time",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override one robot parameter (repeatable)",
+    )
+    p.add_argument(
+        "--bare",
+        action="store_true",
+        help="the MCU alone: no plant, no ground truth, the encoders stand still",
     )
     p.add_argument(
         "--duration",
         type=float,
         metavar="S",
-        help="stop after S simulated seconds (default: until Ctrl-C)",
+        help="--bare: stop after S simulated seconds (default: until Ctrl-C)",
     )
     p.set_defaults(func=_cmd)

@@ -472,6 +472,11 @@ void fd_sim_write_mem(fd_sim_t *s, uint16_t addr, uint8_t value) {
     }
 }
 
+uint8_t fd_sim_read_io(fd_sim_t *s, uint16_t addr) {
+    if (addr > s->avr->ramend) return 0;
+    return avr_core_watch_read(s->avr, addr);
+}
+
 int fd_sim_watch_pin(fd_sim_t *s, char port, uint8_t bit) {
     avr_irq_t *irq = pin_irq(s, port, bit);
     if (!irq) return -1;
@@ -534,6 +539,19 @@ int fd_sim_quad_rate(fd_sim_t *s, int idx, double edges_per_s) {
 int64_t fd_sim_quad_edges(const fd_sim_t *s, int idx) {
     if (idx < 0 || idx >= FD_SIM_MAX_QUAD) return 0;
     return s->quad[idx].edges;
+}
+
+int fd_sim_quad_set_phase(fd_sim_t *s, int idx, int phase) {
+    if (idx < 0 || idx >= FD_SIM_MAX_QUAD || !s->quad[idx].configured || phase < 0 ||
+        phase > 3) {
+        set_error("quad_set_phase: bad generator %d or phase %d", idx, phase);
+        return -1;
+    }
+    fd_quad_t *q = &s->quad[idx];
+    q->phase = (uint8_t)phase;
+    drive_pin(s, q->a, q->port_a, q->bit_a, kQuadA[phase]);
+    drive_pin(s, q->b, q->port_b, q->bit_b, kQuadB[phase]);
+    return 0;
 }
 
 int fd_sim_quad_schedule(fd_sim_t *s, int idx, const uint64_t *cycles, const int8_t *steps,

@@ -76,6 +76,10 @@ int fd_sim_pin_get(fd_sim_t *s, char port, uint8_t bit);
 uint8_t fd_sim_read_mem(const fd_sim_t *s, uint16_t addr);
 void fd_sim_write_mem(fd_sim_t *s, uint16_t addr, uint8_t value);
 
+/* Data-space byte read as the CPU would read it: through the I/O module's read handler, so
+ * e.g. TCNT0/TCNT1 are brought up to date (fd_sim_read_mem returns the stored byte). */
+uint8_t fd_sim_read_io(fd_sim_t *s, uint16_t addr);
+
 /* Record level changes of one pin with their cycle. Only one pin is watched at a time;
  * watching clears the record. */
 int fd_sim_watch_pin(fd_sim_t *s, char port, uint8_t bit);
@@ -90,6 +94,12 @@ int fd_sim_quad_config(fd_sim_t *s, int idx, char port_a, uint8_t bit_a, char po
                        uint8_t bit_b);
 int fd_sim_quad_rate(fd_sim_t *s, int idx, double edges_per_s);
 int64_t fd_sim_quad_edges(const fd_sim_t *s, int idx);
+/* Put generator idx at quadrature phase 0..3 ((A,B) = 00, 10, 11, 01), driving both pins; the
+ * edge counter is not changed. Phase 2 (both high, the idle level of pull-ups) before the
+ * firmware configures its external interrupts: simavr polls a low INT0/INT1 pin every cycle
+ * while the pin is low if it went low in the power-on low-level mode, which makes the whole
+ * simulation about 50 times slower. Returns 0, or -1 for a bad generator or phase. */
+int fd_sim_quad_set_phase(fd_sim_t *s, int idx, int phase);
 /* Scheduled edges instead of a rate (do not mix the two on one generator): append n edges, the
  * i-th at absolute cycle cycles[i] (non-decreasing, not in the past) one quadrature step forward
  * (steps[i] = +1) or back (-1). A cycle timer applies each edge at its cycle (at the instruction
