@@ -60,8 +60,6 @@ REG: dict[str, int] = {
     "TIMSK1": 0x6F,
     "TCCR1A": 0x80,
     "TCCR1B": 0x81,
-    "TCNT1L": 0x84,
-    "TCNT1H": 0x85,
     "OCR1AL": 0x88,
     "OCR1AH": 0x89,
     "TCCR2A": 0xB0,
@@ -149,7 +147,6 @@ _SIGS: dict[str, tuple[object, list[object]]] = {
     "fd_sim_pin_get": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_char, ctypes.c_uint8]),
     "fd_sim_read_mem": (ctypes.c_uint8, [ctypes.c_void_p, ctypes.c_uint16]),
     "fd_sim_write_mem": (None, [ctypes.c_void_p, ctypes.c_uint16, ctypes.c_uint8]),
-    "fd_sim_read_io": (ctypes.c_uint8, [ctypes.c_void_p, ctypes.c_uint16]),
     "fd_sim_watch_pin": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_char, ctypes.c_uint8]),
     "fd_sim_edges": (ctypes.c_uint32, [ctypes.c_void_p, _u64p, _u8p, ctypes.c_uint32]),
     "fd_sim_edges_pending": (ctypes.c_uint32, [ctypes.c_void_p]),
@@ -353,11 +350,6 @@ class SimAVR:
         """Data-space byte: a register name from :data:`REG` or an address."""
         addr = REG[reg] if isinstance(reg, str) else reg
         return int(self._lib.fd_sim_read_mem(self._handle, addr))
-
-    def read_io(self, reg: str | int) -> int:
-        """A register as the CPU reads it (through simavr's read handler: TCNT1 is current)."""
-        addr = REG[reg] if isinstance(reg, str) else reg
-        return int(self._lib.fd_sim_read_io(self._handle, addr))
 
     def write(self, reg: str | int, value: int) -> None:
         """Write a data-space byte (registers go through simavr's I/O handlers)."""

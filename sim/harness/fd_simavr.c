@@ -472,11 +472,6 @@ void fd_sim_write_mem(fd_sim_t *s, uint16_t addr, uint8_t value) {
     }
 }
 
-uint8_t fd_sim_read_io(fd_sim_t *s, uint16_t addr) {
-    if (addr > s->avr->ramend) return 0;
-    return avr_core_watch_read(s->avr, addr);
-}
-
 int fd_sim_watch_pin(fd_sim_t *s, char port, uint8_t bit) {
     avr_irq_t *irq = pin_irq(s, port, bit);
     if (!irq) return -1;

@@ -76,10 +76,6 @@ int fd_sim_pin_get(fd_sim_t *s, char port, uint8_t bit);
 uint8_t fd_sim_read_mem(const fd_sim_t *s, uint16_t addr);
 void fd_sim_write_mem(fd_sim_t *s, uint16_t addr, uint8_t value);
 
-/* Data-space byte read as the CPU would read it: through the I/O module's read handler, so
- * e.g. TCNT0/TCNT1 are brought up to date (fd_sim_read_mem returns the stored byte). */
-uint8_t fd_sim_read_io(fd_sim_t *s, uint16_t addr);
-
 /* Record level changes of one pin with their cycle. Only one pin is watched at a time;
  * watching clears the record. */
 int fd_sim_watch_pin(fd_sim_t *s, char port, uint8_t bit);

@@ -275,3 +275,47 @@ def test_simavr_cli_serves_the_plant_on_a_pty_as_the_url_does(elf: Path) -> None
     b = [m for m in decode(pty_data) if m.name in ("TELEMETRY", "SIM_GROUND_TRUTH")][:100]
     assert len(a) == 100 and [m.fields for m in a] == [m.fields for m in b]
     assert decode(pty_data)[0].name == "HELLO"
+
+
+# ---- the experiment on either engine ---------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_experiment_on_avr_has_the_sil_figures_and_real_execution_times(
+    elf: Path, tmp_path: Path
+) -> None:
+    from fuzzydrive.experiment.core import Plan, run_experiment
+    from fuzzydrive.experiment.scenarios import make_scenarios
+
+    aggs, runs = {}, {}
+    for engine in ("sil", "avr"):
+        plan = Plan(
+            make_scenarios("circle", 0.2, 0.22),
+            ["pid", "hybrid"],
+            ["all"],
+            [1],
+            tmp_path / engine,
+            engine=engine,
+            elf=str(elf) if engine == "avr" else None,
+        )
+        agg, results = run_experiment(plan, jobs=1, progress=None)
+        assert all(r.ok for r in results), [r.error for r in results]
+        scheme = "simavr://" if engine == "avr" else "sim://"
+        assert all(r.spec.url.startswith(scheme) for r in results)
+        aggs[engine] = agg
+        runs[engine] = {r.spec.key(): r.metrics for r in results}
+    sil, avr = aggs["sil"], aggs["avr"]
+    assert avr["config"]["engine"] == "avr" and "simavr://" in avr["config"]["port"]
+    # the same tracking figures, run by run (the logs are the same row for row) ...
+    assert runs["sil"].keys() == runs["avr"].keys() and len(runs["sil"]) == 2
+    for k, ms in runs["sil"].items():
+        tracking = {m: v for m, v in ms.items() if not m.startswith("exec_")}
+        assert len(tracking) > 10 and "gt_avg_error_cm" in tracking
+        for m, v in tracking.items():
+            w = runs["avr"][k][m]
+            assert v == w or bool(np.isnan(v) and np.isnan(w)), (k, m, v, w)
+    # ... and the execution-time row filled from the AVR's own measurement
+    for c in ("pid", "hybrid"):
+        assert sil["exec_time"][c]["exec_us_mean"] is None
+        ex = avr["exec_time"][c]
+        assert 100 < ex["exec_us_mean"] <= ex["exec_us_worst"] < 20_000

@@ -13,7 +13,7 @@ from typing import Any
 
 from fuzzydrive.cli import CliError
 from fuzzydrive.client.params import ParamError, read_param_file
-from fuzzydrive.experiment.runner import CONTROLLERS, DISTURBANCES, RunSpec
+from fuzzydrive.experiment.runner import CONTROLLERS, DEFAULT_ELF, DISTURBANCES, ENGINES, RunSpec
 from fuzzydrive.experiment.scenarios import SPEED_RANGE_M_S, make_scenarios
 from fuzzydrive.experiment.tune import (
     DEFAULT_TUNING_DISTURBANCE,
@@ -29,6 +29,7 @@ examples:
   fuzzydrive experiment --scenario circle --disturbance nominal,all --seeds 30 --json
   fuzzydrive experiment --params params/ --out out/exp            # tuned_<controller>.toml files
   fuzzydrive experiment --params pid=a.toml,hybrid=b.toml --seeds 5
+  fuzzydrive experiment --engine avr --seeds 5 --jobs 2           # the firmware ELF in simavr
   fuzzydrive experiment --port /dev/ttyACM0 --seeds 3 --params params/   # a real robot
 
 Each run starts 0.22 m to the left of the path (the path's origin 22 cm to the robot's right),
@@ -206,6 +207,19 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument("--band", type=_band, default=0.05, metavar="M", help="settling band [m]")
     p.add_argument("--port", default=None, help="a real robot's port (default: the simulator)")
+    p.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default="sil",
+        help="simulator: sil = the firmware's core built for the host (default); avr = the "
+        "firmware ELF in simavr driving the same plant (real execution times)",
+    )
+    p.add_argument(
+        "--elf",
+        default=DEFAULT_ELF,
+        metavar="ELF",
+        help="firmware ELF of --engine avr (default: %(default)s; `make firmware-elf harness`)",
+    )
     p.add_argument("--robot", default=None, metavar="FILE.toml", help="simulator robot file")
     p.add_argument("--yes", action="store_true", help="robot: don't prompt between runs")
     p.add_argument(
@@ -271,6 +285,16 @@ def print_tables(agg: dict[str, Any], out: Any = None) -> None:
     ex = agg["exec_time"]
     if all(v.get("exec_us_mean") is None for v in ex.values()):
         print(f"\nExecution time: {next(iter(ex.values()))['note']}", file=out)
+    else:
+        print(
+            "\nExecution time of the tick (exec_us while the trajectory runs, mean / worst): "
+            + ", ".join(
+                f"{c} {v['exec_us_mean'] / 1000:.3f} / {v['exec_us_worst'] / 1000:.3f} ms"
+                for c, v in ex.items()
+                if v.get("exec_us_mean") is not None
+            ),
+            file=out,
+        )
     print("\nConclusion:", file=out)
     for c in agg["conclusion"]:
         print(f"  - {c}", file=out)
@@ -290,6 +314,11 @@ def main_experiment(args: argparse.Namespace) -> int:
         scenarios = make_scenarios(args.scenario, args.speed, args.offset)
     except ValueError as exc:
         raise CliError(str(exc)) from None
+    if args.engine == "avr":
+        if args.port:
+            raise CliError("--engine avr is a simulator; a real robot (--port) is its own engine")
+        if not Path(args.elf).is_file():
+            raise CliError(f"--elf {args.elf}: no such ELF (run `make firmware-elf harness`)")
     tuned = _params_for(args.params, controllers)
     if not args.port:  # on a robot the "seeds" are repetitions, not simulator seeds
         check_seeds_disjoint(_param_files(args.params, controllers), list(range(1, args.seeds + 1)))
@@ -310,6 +339,8 @@ def main_experiment(args: argparse.Namespace) -> int:
         port=args.port,
         robot=args.robot,
         band_m=args.band,
+        engine=args.engine,
+        elf=args.elf if args.engine == "avr" else None,
     )
     before = None
     if args.port:

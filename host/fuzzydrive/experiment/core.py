@@ -42,6 +42,10 @@ class Plan:
         Simulator robot file.
     band_m : float
         Settling band [m].
+    engine : str
+        Simulator engine: ``sil`` (host-built core) or ``avr`` (the ELF ``elf`` in simavr).
+    elf : str or None
+        Firmware ELF of the ``avr`` engine.
     """
 
     scenarios: list[Scenario]
@@ -55,6 +59,8 @@ class Plan:
     port: str | None = None
     robot: str | None = None
     band_m: float = DEFAULT_BAND_M
+    engine: str = "sil"
+    elf: str | None = None
 
     def specs(self) -> list[RunSpec]:
         """Every run; on a robot ordered seed by seed so one repetition is a block."""
@@ -77,6 +83,8 @@ class Plan:
                                     port=self.port,
                                     robot=self.robot,
                                     band_m=self.band_m,
+                                    engine=self.engine,
+                                    elf=self.elf,
                                 )
                             )
         return out
@@ -92,7 +100,14 @@ class Plan:
             "gain_sets": {
                 g: {c: dict(p) for c, p in per.items()} for g, per in self.gain_sets.items()
             },
-            "port": self.port or "simulator (sim://, speed=max)",
+            "port": self.port
+            or (
+                f"processor in the loop (simavr://, {self.elf or 'build/firmware/firmware.elf'}, "
+                "speed=max)"
+                if self.engine == "avr"
+                else "simulator (sim://, speed=max)"
+            ),
+            "engine": "robot" if self.port else self.engine,
             "band_m": self.band_m,
         }
 

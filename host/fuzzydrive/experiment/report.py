@@ -56,7 +56,7 @@ PAIRED_METRICS = (
 PAIRS = (("pid", "hybrid"), ("flc", "hybrid"), ("pid", "flc"))
 #: One control period [µs] (50 Hz): CPU usage = mean tick execution time / period.
 TICK_US = 20_000.0
-NA_EXEC = "n/a in the simulator, see simavr figures in docs/firmware.md"
+NA_EXEC = "n/a in the SIL (the host build does not time itself): run --engine avr"
 
 
 def json_clean(obj: Any) -> Any:
@@ -160,12 +160,16 @@ def aggregate(results: list[RunResult], config: dict[str, Any]) -> dict[str, Any
                     )
     exec_rows: dict[str, dict[str, Any]] = {}
     for c in controllers:
-        vals: list[float] = [
-            _f(r.metrics.get("exec_us_mean")) for r in results if r.spec.controller == c and r.ok
-        ]
+        mine = [r for r in results if r.spec.controller == c and r.ok]
+        vals = [_f(r.metrics.get("exec_us_mean")) for r in mine]
+        worst = [_f(r.metrics.get("exec_us_max")) for r in mine]
         finite = [v for v in vals if math.isfinite(v)]
         exec_rows[c] = (
-            {"exec_us_mean": float(np.mean(finite)), "n": len(finite)}
+            {
+                "exec_us_mean": float(np.mean(finite)),
+                "exec_us_worst": float(max(w for w in worst if math.isfinite(w))),
+                "n": len(finite),
+            }
             if finite
             else {"exec_us_mean": None, "note": NA_EXEC}
         )
@@ -593,7 +597,7 @@ def write_report(
     lines += [
         "Execution time: "
         + ", ".join(
-            f"{c}: {v['exec_us_mean'] / 1000:.3f} ms"
+            f"{c}: {v['exec_us_mean'] / 1000:.3f} ms (worst {v['exec_us_worst'] / 1000:.3f} ms)"
             if v.get("exec_us_mean") is not None
             else f"{c}: {v['note']}"
             for c, v in agg["exec_time"].items()

@@ -42,11 +42,25 @@ DISTURBANCES = ("nominal", "slip", "odobias", "all")
 ExecutorFactory = Callable[[int], Executor]
 
 
-def sim_url(seed: int, disturbance: str, robot: str | None = None) -> str:
+#: Simulation engines: ``sil`` the host-built core (``sim://``), ``avr`` the firmware ELF in
+#: simavr around the same plant (``simavr://``, processor in the loop).
+ENGINES = ("sil", "avr")
+DEFAULT_ELF = "build/firmware/firmware.elf"
+
+
+def sim_url(
+    seed: int,
+    disturbance: str,
+    robot: str | None = None,
+    engine: str = "sil",
+    elf: str | None = None,
+) -> str:
     """The in-process simulator's URL for one seed and disturbance preset (``speed=max``)."""
     q: dict[str, str] = {"seed": str(seed), "speed": "max", "disturbance": disturbance}
     if robot:
         q["robot"] = robot
+    if engine == "avr":
+        return "simavr://?" + urllib.parse.urlencode({"elf": elf or DEFAULT_ELF, **q})
     return "sim://?" + urllib.parse.urlencode(q)
 
 
@@ -78,6 +92,10 @@ class RunSpec:
         Inner loop (``pi`` or ``motor_flc``).
     band_m : float
         Settling band [m].
+    engine : str
+        Simulator engine (`ENGINES`): ``sil`` or ``avr`` (the firmware ELF ``elf`` in simavr).
+    elf : str or None
+        Firmware ELF of the ``avr`` engine (default `DEFAULT_ELF`).
     """
 
     scenario: Scenario
@@ -91,10 +109,14 @@ class RunSpec:
     robot: str | None = None
     inner: str = "pi"
     band_m: float = DEFAULT_BAND_M
+    engine: str = "sil"
+    elf: str | None = None
 
     @property
     def url(self) -> str:
-        return self.port if self.port else sim_url(self.seed, self.disturbance, self.robot)
+        if self.port:
+            return self.port
+        return sim_url(self.seed, self.disturbance, self.robot, self.engine, self.elf)
 
     def key(self) -> tuple[str, str, str, str]:
         """(gains, scenario, disturbance, controller): the cell this run belongs to."""
