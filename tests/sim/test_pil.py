@@ -182,6 +182,7 @@ def test_the_firmware_reads_the_plants_counts_and_drives_its_duties(pil: PilRobo
     assert len(named(msgs, "ACK")) == len(commands)
 
 
+@pytest.mark.slow  # simavr
 def test_scheduled_quadrature_edges_come_at_their_cycles(elf: Path) -> None:
     with SimAVR(elf) as s:
         s.quad_config(0, "D2", "D4")
@@ -220,7 +221,8 @@ def test_bad_simavr_urls_are_refused(url: str, message: str) -> None:
         serial.serial_for_url(url)
 
 
-def test_simavr_url_without_elf_is_one_serial_error(tmp_path: Path) -> None:
+@pytest.mark.slow  # needs the harness library
+def test_simavr_url_without_elf_is_one_serial_error(elf: Path, tmp_path: Path) -> None:
     with pytest.raises(serial.SerialException, match="no such ELF"):
         serial.serial_for_url(f"simavr://?elf={tmp_path / 'none.elf'}")
 
@@ -236,6 +238,7 @@ def _simavr_cli(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
+@pytest.mark.slow  # simavr / subprocesses
 def test_simavr_cli_refuses_what_it_cannot_simulate(elf: Path, tmp_path: Path) -> None:
     robot = tmp_path / "small.toml"
     robot.write_text("[wheels]\ndiameter_mm = 65\n")
