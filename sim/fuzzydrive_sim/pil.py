@@ -45,6 +45,7 @@ from fuzzydrive_sim.robot import (
     _sat32,
     firmware_geometry,
     hello_request_frame,
+    make_configured_core,
 )
 from fuzzydrive_sim.robotfile import RobotFileError, load_robot, parse_override, validate
 from fuzzydrive_sim.simavr import SimAVR, SimAVRError
@@ -123,8 +124,8 @@ class PilRobot:
     Raises
     ------
     RobotFileError
-        A robot the firmware cannot be this robot (geometry other than the firmware defaults,
-        a driver other than the firmware's, an encoder decoding other than x1).
+        A robot the firmware cannot be (a driver other than the firmware's, an encoder
+        decoding other than x1, a geometry the firmware refuses).
     SimAVRError
         The ELF does not load or sends no HELLO.
     """
@@ -142,13 +143,10 @@ class PilRobot:
         base = params if params is not None else load_robot()
         self.params = apply_disturbance(base, disturbance)
         p = self.params
+        # A geometry other than the firmware defaults is stored in the MCU's EEPROM before it
+        # boots: the same parameter block the SIL's robot boots with (make_configured_core).
         geo = {k: v for k, v in firmware_geometry(p).items() if v != lookup(k).default}
-        if geo:
-            raise RobotFileError(
-                "simavr: the robot's geometry differs from the firmware defaults ("
-                + ", ".join(f"{k} = {v}" for k, v in geo.items())
-                + "); build the firmware for it or use the SIL (fuzzydrive sim)"
-            )
+        eeprom: bytes | None = make_configured_core(p)[1] if geo else None
         if p.encoder.decoding != 1:
             raise RobotFileError(
                 f"simavr: encoder.decoding = {p.encoder.decoding}: the firmware reports x1 "
@@ -161,6 +159,8 @@ class PilRobot:
         sp = p.sim
         self.period_ms = 1000 // sp.loop_hz
         self.sim = SimAVR(elf)
+        if eeprom is not None:
+            self.sim.eeprom_write(0, eeprom)
         self.elf = Path(elf)
         f = self.sim.frequency_hz
         self._cpt = f * self.period_ms // 1000  # cycles per tick

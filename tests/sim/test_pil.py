@@ -90,6 +90,30 @@ def test_sil_and_pil_logs_are_identical_but_for_execution_times(
     assert every.differing_columns["exec_us"] > 700
 
 
+@pytest.mark.slow
+def test_a_robot_with_its_own_geometry_is_the_same_on_both_engines(
+    elf: Path, tmp_path: Path
+) -> None:
+    """A 65 mm / 180 mm robot: its geometry is in the EEPROM the firmware boots with (PIL) as
+    in the SIL's; the logs agree row for row, and the odometry is the robot's."""
+    robot = tmp_path / "small.toml"
+    robot.write_text("[wheels]\ndiameter_mm = 65\nwheelbase_mm = 180\n")
+    logs = []
+    for scheme, extra in (("sim", ""), ("simavr", f"elf={elf}&")):
+        out = tmp_path / f"{scheme}.csv"
+        url = f"{scheme}://?{extra}seed=2&speed=max&disturbance=odobias&robot={robot}"
+        code = fuzzydrive(
+            ["run", "--port", url, "--trajectory", "line", "--length", "0.6", "-o", str(out), "-q"]
+        )
+        assert code == 0
+        logs.append(out)
+    res = compare_logs(*logs)
+    assert res.identical, res.as_dict()
+    c, meta = read_log(logs[1])
+    assert "params_defaults" not in meta.header["hello"]  # booted on the stored geometry
+    assert abs(c["x_mm"][-1] - 600) < 30 and abs(c["gt_x_um"][-1] / 1000 - 600) < 60
+
+
 def _small_log(tmp_path: Path, seed: int) -> Path:
     out = tmp_path / f"line{seed}.csv"
     code = fuzzydrive(
@@ -240,11 +264,9 @@ def _simavr_cli(*args: str) -> subprocess.CompletedProcess[str]:
 
 @pytest.mark.slow  # simavr / subprocesses
 def test_simavr_cli_refuses_what_it_cannot_simulate(elf: Path, tmp_path: Path) -> None:
-    robot = tmp_path / "small.toml"
-    robot.write_text("[wheels]\ndiameter_mm = 65\n")
     for args, message in (
         (("--elf", str(tmp_path / "none.elf")), "no such ELF"),
-        (("--elf", str(elf), "--robot", str(robot)), "geometry differs"),
+        (("--elf", str(elf), "--set", "encoder.decoding=2"), "reports x1 counts"),
         (("--elf", str(elf), "--set", "driver.type=tb6612"), "drives a l298n"),
         (("--elf", str(elf), "--duration", "1"), "--bare only"),
     ):
