@@ -34,10 +34,10 @@ import math
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
+from fuzzydrive.protocol import Message
 from fuzzydrive.protocol.codec import cobs_decode
 from fuzzydrive_sim.plant import PRESETS, Plant, RobotParams, apply_disturbance
 from fuzzydrive_sim.robot import (
@@ -180,6 +180,7 @@ class PilRobot:
         self.last_pwm = (0, 0)
         self.wiring = "l298n"
         self._t0 = 0  # cycle of tick 0 (set at boot)
+        self._hello: Message | None = None  # the firmware's last HELLO
         for i, (a, b) in enumerate(ENCODER_PINS):
             self.sim.quad_config(i, a, b)
             self.sim.quad_set_phase(i, 2)  # both high, at cycle 0 (see SimAVR.quad_set_phase)
@@ -224,8 +225,6 @@ class PilRobot:
         cpb = (8 if sim.read("UCSR0A") & 2 else 16) * (sim.read("UBRR0L") + 1) * 10
         self._cycles_per_byte = cpb
         return out
-
-    _hello: Any = None
 
     # ---- the firmware's output ----
     def _frames(self, data: bytes) -> bytes:
