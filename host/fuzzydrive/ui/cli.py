@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from fuzzydrive.argtypes import positive
 from fuzzydrive.cli import CliError
 
 DEFAULT_LISTEN = "127.0.0.1:8050"
@@ -102,7 +103,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--grace",
-        type=float,
+        type=positive,
         default=None,
         metavar="S",
         help="seconds the commanding page may be gone before the robot is disarmed (default 2)",
