@@ -84,7 +84,7 @@ def test_port_vanishes_mid_log_and_returns(
     assert text.startswith(snapshot)  # nothing written before the outage is lost
     cols, meta = read_log(out)
     assert len(meta.gaps) == 1 and meta.gaps[0].end_s is not None
-    assert meta.gaps[0].end_s > meta.gaps[0].start_s
+    assert meta.gaps[0].end_s >= meta.gaps[0].start_s  # closed (ms resolution: may be equal)
     assert meta.end is not None and meta.end["reconnects"] == 1 and meta.end["port_lost"] == 1
     seg = cols["segment"].astype(int)
     assert set(seg) == {0, 1}
