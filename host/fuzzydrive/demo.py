@@ -13,7 +13,10 @@ from pathlib import Path
 from typing import Any
 
 from fuzzydrive.compiler import compile_table, measure_error
+from fuzzydrive.errors import CliError
+from fuzzydrive.experiment.demo import run_demo
 from fuzzydrive.fuzzy import Engine, read_fis
+from fuzzydrive.fuzzy.plot import plot_fis
 
 PAPER_TABLE5 = ((100.0, 2.73), (200.0, 2.47), (350.0, 0.817))
 """The paper's Table 5: RPM input and the printed voltage output."""
@@ -25,13 +28,11 @@ def find_rules_dir() -> Path:
     for d in [Path.cwd(), *here.parents]:
         if (d / "rules" / "paper_gains.fis").is_file():
             return d / "rules"
-    from fuzzydrive.cli import CliError
 
     raise CliError("cannot find rules/paper_gains.fis: run the demo from the repository")
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from fuzzydrive.fuzzy.plot import plot_fis
 
     rules = find_rules_dir()
     out = Path(args.out)
@@ -68,7 +69,6 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(f"\nwrote {out / 'paper_gains.png'} and {out / 'paper_motor.png'}")
     if args.no_experiment:
         return 0
-    from fuzzydrive.experiment.demo import run_demo
 
     print("\nExperiment 2 in the simulator (short version of `fuzzydrive experiment`)\n")
     return run_demo(out / "experiment", jobs=args.jobs)

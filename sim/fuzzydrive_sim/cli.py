@@ -8,10 +8,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from fuzzydrive.tools._common import int_at_least
+from fuzzydrive.cliutil import int_at_least
 from fuzzydrive_sim.pacing import parse_speed
 from fuzzydrive_sim.plant import PRESETS
+from fuzzydrive_sim.robot import build_robot
 from fuzzydrive_sim.robotfile import RobotFileError
+from fuzzydrive_sim.server import PtyServer, serve_forever
 
 _EPILOG = "disturbance presets:\n" + "\n".join(
     f"  {name:8s} {desc}" for name, (desc, _) in PRESETS.items()
@@ -73,8 +75,6 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Start the server from parsed arguments; the exit status."""
-    from fuzzydrive_sim.robot import build_robot
-    from fuzzydrive_sim.server import PtyServer, serve_forever
 
     try:
         robot = build_robot(

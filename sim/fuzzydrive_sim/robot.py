@@ -18,11 +18,15 @@ from __future__ import annotations
 
 import inspect
 import math
+import struct
 from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
 
+from fuzzydrive.client.params import lookup
+from fuzzydrive.native import Core, load
+from fuzzydrive.protocol import DEFAULT
 from fuzzydrive_sim.plant import PRESETS, Plant, RobotParams, apply_disturbance
 from fuzzydrive_sim.robotfile import RobotFileError, load_robot, parse_override, validate
 
@@ -67,7 +71,6 @@ def make_core() -> Controller:
     makes every new simulated robot a fresh one (parameters from defaults), whatever an earlier
     robot of the process saved (PARAM_SAVE). Robots alive at the same time share it.
     """
-    from fuzzydrive.native import Core, load
 
     load().fd_eeprom_erase()
     core: Controller = Core(simulator=True)
@@ -76,7 +79,6 @@ def make_core() -> Controller:
 
 def _eeprom_block() -> tuple[Callable[[], bytes], Callable[[bytes], None]]:
     """Read and write the parameter block of the host build's (process-wide) EEPROM."""
-    from fuzzydrive.native import load
 
     lib = load()
     n = int(lib.fd_params_block_max())  # the block is at address 0 (firmware params.h)
@@ -102,9 +104,6 @@ def make_configured_core(params: RobotParams) -> tuple[Controller, bytes | None]
     (returned; `SimRobot` swaps it in only while the core handles received bytes), so other
     cores of the process do not boot with its geometry. The paper's robot: `make_core`, None.
     """
-    from fuzzydrive.client.params import lookup
-    from fuzzydrive.native import Core
-    from fuzzydrive.protocol import DEFAULT
 
     geo = {k: v for k, v in firmware_geometry(params).items() if v != lookup(k).default}
     if not geo:
@@ -130,7 +129,6 @@ def make_configured_core(params: RobotParams) -> tuple[Controller, bytes | None]
 
 def hello_request_frame() -> bytes:
     """Wire bytes of a HELLO_REQUEST (frozen seed: valid for any schema)."""
-    from fuzzydrive.protocol import DEFAULT
 
     return DEFAULT.encode_frame("HELLO_REQUEST", 0)
 
@@ -314,9 +312,6 @@ def _ground_truth_encoder() -> Callable[[int, int, int, int, int], bytes]:
     ``u32 t_ms, i32 x_um, i32 y_um, i32 theta_urad`` (checked against the codec's own encoder
     once); otherwise the codec's generic (slower) field encoder is used.
     """
-    import struct
-
-    from fuzzydrive.protocol import DEFAULT
 
     mdef = DEFAULT.message_def(GROUND_TRUTH_MESSAGE)
     names = ("t_ms", "x_um", "y_um", "theta_urad")

@@ -7,7 +7,7 @@ import ctypes
 import pytest
 
 from fuzzydrive import native
-from fuzzydrive.native import srchash
+from fuzzydrive.native import library, srchash
 
 
 def test_library_matches_sources(lib: ctypes.CDLL) -> None:
@@ -19,7 +19,7 @@ def test_library_matches_sources(lib: ctypes.CDLL) -> None:
 
 def test_stale_library_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv("FUZZYDRIVE_SKIP_STALE_CHECK", raising=False)
-    monkeypatch.setattr(native, "source_hash", lambda _fw: "0000000000000000")
+    monkeypatch.setattr(library, "source_hash", lambda _fw: "0000000000000000")
     native.load.cache_clear()
     try:
         with pytest.raises(native.StaleLibraryError, match="make setup"):

@@ -17,7 +17,7 @@ from fuzzydrive.experiment.report import json_clean, write_report
 from fuzzydrive.experiment.runner import RunSpec, run_one
 from fuzzydrive.experiment.scenarios import Scenario
 from fuzzydrive.experiment.tune import SMOOTHNESS_OMEGA_RATE_MAX, tune_all, tune_controller
-from fuzzydrive.tools.logfile import read_log
+from fuzzydrive.session.logfile import read_log
 from tests.waiting import rows_in, wait_until
 
 pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
@@ -187,7 +187,7 @@ def test_a_vanished_port_fails_its_run_clearly_and_keeps_the_finished_ones(
 
     from fuzzydrive.experiment.core import Plan, run_experiment
     from fuzzydrive.experiment.scenarios import make_scenarios
-    from fuzzydrive.tools.logfile import read_log
+    from fuzzydrive.session.logfile import read_log
     from tests.sim.helpers import pty_server
 
     # The robot is reached through the server's --link, as a user would: the server removes it

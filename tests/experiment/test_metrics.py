@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from fuzzydrive.experiment import metrics as M
-from fuzzydrive.tools.logfile import LogWriter, telemetry_columns
+from fuzzydrive.session.logfile import LogWriter, telemetry_columns
 
 
 def test_straight_line_constant_offset() -> None:
@@ -172,7 +172,7 @@ def test_turn_rate_smoothness_uses_the_robots_wheelbase(tmp_path: Path) -> None:
     """omega_cmd = (v_cmd_r - v_cmd_l) / b with the robot's b, not the paper robot's 0.25 m."""
     from fuzzydrive.experiment.runner import RunSpec, run_one
     from fuzzydrive.experiment.scenarios import make_scenarios
-    from fuzzydrive.tools.logfile import read_log
+    from fuzzydrive.session.logfile import read_log
 
     robot = tmp_path / "narrow.toml"
     robot.write_text("[wheels]\nwheelbase_mm = 150.0\n")

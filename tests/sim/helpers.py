@@ -12,6 +12,7 @@ from pathlib import Path
 
 from fuzzydrive.protocol import DEFAULT as CODEC  # re-exported for the tests
 from fuzzydrive.protocol import Message
+from fuzzydrive.session import TrajectorySpec
 
 ROOT = Path(__file__).resolve().parents[2]
 __all__ = [
@@ -35,43 +36,19 @@ def frame(name: str, seq: int = 0, **fields: int) -> bytes:
 
 
 def circle_commands(radius_mm: int = 500, speed_mm_s: int = 200) -> bytes:
-    """ARM, SET_MODE hybrid, START_TRAJECTORY circle."""
+    """ARM, SET_MODE hybrid, START_TRAJECTORY circle (endless, starting on the path)."""
+    circle = TrajectorySpec("circle", speed_mm_s / 1000, radius_m=radius_mm / 1000, laps=0)
     return (
         frame("ARM", 1)
         + frame("SET_MODE", 2, controller=int(E["ControllerMode"]["HYBRID"]), inner=0)
-        + frame(
-            "START_TRAJECTORY",
-            3,
-            kind=int(E["TrajectoryKind"]["CIRCLE"]),
-            speed_mm_s=speed_mm_s,
-            radius_mm=radius_mm,
-            length_mm=0,
-            direction=1,
-            laps=0,
-            duration_ms=0,
-            offset_x_mm=0,
-            offset_y_mm=0,
-            offset_heading_mrad=0,
-        )
+        + frame("START_TRAJECTORY", 3, **circle.wire_fields())
     )
 
 
 def line_commands(length_mm: int, speed_mm_s: int = 200) -> bytes:
-    """ARM, START_TRAJECTORY line."""
-    return frame("ARM", 1) + frame(
-        "START_TRAJECTORY",
-        2,
-        kind=int(E["TrajectoryKind"]["LINE"]),
-        speed_mm_s=speed_mm_s,
-        radius_mm=0,
-        length_mm=length_mm,
-        direction=1,
-        laps=0,
-        duration_ms=0,
-        offset_x_mm=0,
-        offset_y_mm=0,
-        offset_heading_mrad=0,
-    )
+    """ARM, START_TRAJECTORY line (starting on the path)."""
+    line = TrajectorySpec("line", speed_mm_s / 1000, length_m=length_mm / 1000)
+    return frame("ARM", 1) + frame("START_TRAJECTORY", 2, **line.wire_fields())
 
 
 def decode(data: bytes) -> list[Message]:

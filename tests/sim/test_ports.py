@@ -242,9 +242,8 @@ def test_log_header_says_whether_the_simulator_sends_ground_truth(
 ) -> None:
     """``sim://?truth=0``: the log must not claim ground truth it does not have."""
     from fuzzydrive.client import Connection
-    from fuzzydrive.tools.log import record
-    from fuzzydrive.tools.logfile import read_log
-    from fuzzydrive.tools.recorder import Recorder
+    from fuzzydrive.session.logfile import read_log
+    from fuzzydrive.session.recorder import Recorder, record
 
     path = tmp_path / "t.csv"
     with Connection(f"sim://?seed=1&speed=max&truth={truth}") as conn:

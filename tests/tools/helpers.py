@@ -9,7 +9,7 @@ from collections.abc import Sequence
 
 import pytest
 
-from fuzzydrive.cli import CliError
+from fuzzydrive.errors import CliError
 from fuzzydrive.tools import add_all
 
 

@@ -23,6 +23,7 @@ from fuzzydrive.client import (
 )
 from fuzzydrive.client import port as port_mod
 from fuzzydrive.protocol import DEFAULT, SCHEMA
+from fuzzydrive.session import TrajectorySpec
 from tests.tools.craftedport import CraftedPort
 from tests.tools.simbot import SimBot
 from tests.waiting import wait_until
@@ -59,19 +60,7 @@ def test_hello_status_and_commands(bot: SimBot) -> None:
         assert info.value.code_name == "out_of_range"
         assert "never clamped" in str(info.value)
         with pytest.raises(CommandRefused) as info:
-            c.command(
-                "START_TRAJECTORY",
-                kind=2,
-                speed_mm_s=200,
-                radius_mm=500,
-                length_mm=0,
-                direction=1,
-                laps=1,
-                duration_ms=0,
-                offset_x_mm=0,
-                offset_y_mm=0,
-                offset_heading_mrad=0,
-            )
+            c.command("START_TRAJECTORY", **TrajectorySpec("circle", 0.2, 0.5).wire_fields())
         assert info.value.code_name == "not_armed"
         # nothing received while commands waited is lost: the telemetry sequence is complete
         t = [int(m["t_ms"]) for m in c.poll() if m.name == "TELEMETRY"]

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from fuzzydrive.cli import main as cli_main
-from fuzzydrive.tools.logfile import read_log, robot_time_s, telemetry_columns
+from fuzzydrive.session.logfile import read_log, robot_time_s, telemetry_columns
 from tests.tools.helpers import run_cli
 from tests.tools.simbot import SimBot
 from tests.waiting import rows_in, wait_until
@@ -218,7 +218,7 @@ def test_interrupt_right_after_a_row_is_written_keeps_the_count(
     the recorder counted it and released the held row, the end line said one row less and the
     finish wrote the held row a second time. The signal is sent from inside the write, the
     worst place; it must take effect once the row's bookkeeping is done."""
-    from fuzzydrive.tools import logfile
+    from fuzzydrive.session import logfile
 
     real_row = logfile.LogWriter.row
     rows_seen = {"n": 0}

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fuzzydrive.tools.logfile import read_log
-from fuzzydrive.tools.plot import plot_log
+from fuzzydrive.session.logfile import read_log
+from fuzzydrive.session.logplot import plot_log
 from tests.tools.helpers import run_cli
 from tests.tools.simbot import SimBot
 

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from fuzzydrive.protocol import Message
-from fuzzydrive.tools import recorder
-from fuzzydrive.tools.logfile import read_log
+from fuzzydrive.session import recorder
+from fuzzydrive.session.logfile import read_log
 from tests.tools.helpers import run_cli
 from tests.tools.simbot import SimBot
 from tests.waiting import rows_in, wait_until
@@ -149,7 +149,7 @@ def test_run_refuses_bad_options(tmp_path: Path, capsys: pytest.CaptureFixture[s
         )
         == 2
     )
-    assert "speed_mm_s" in capsys.readouterr().err
+    assert "--speed allows -2..2 m/s" in capsys.readouterr().err
     bad = tmp_path / "bad.toml"
     bad.write_text("kp_base = 100\n")
     assert (

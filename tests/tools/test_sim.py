@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from fuzzydrive.protocol import DEFAULT
-from fuzzydrive.tools.logfile import read_log
-from fuzzydrive.tools.plot import plot_log
+from fuzzydrive.session.logfile import read_log
+from fuzzydrive.session.logplot import plot_log
 from tests.tools.helpers import needs_sim, run_cli
 from tests.waiting import rows_in, wait_until
 

@@ -20,6 +20,7 @@ from fuzzydrive.compiler.table import (
     compile_table,
     measure_error,
 )
+from fuzzydrive.errors import CliError
 from fuzzydrive.fuzzy import DEFAULT_POINTS, FisError, parse_fis
 
 
@@ -43,7 +44,6 @@ def display_path(path: Path, root: Path | None) -> str:
 
 
 def _cmd_compile(args: argparse.Namespace) -> int:
-    from fuzzydrive.cli import CliError
 
     src = Path(args.fis)
     out = Path(args.output)

@@ -11,17 +11,20 @@ import time
 from pathlib import Path
 from typing import Any
 
-from fuzzydrive.cli import CliError
 from fuzzydrive.client.params import ParamError, read_param_file
+from fuzzydrive.cliutil import connected, formatter, positive_int
+from fuzzydrive.errors import CliError
+from fuzzydrive.experiment.core import Plan, run_experiment
+from fuzzydrive.experiment.report import json_clean, table_rows, text_table, write_report
 from fuzzydrive.experiment.runner import CONTROLLERS, DISTURBANCES, RunSpec
 from fuzzydrive.experiment.scenarios import SPEED_RANGE_M_S, make_scenarios
 from fuzzydrive.experiment.tune import (
     DEFAULT_TUNING_DISTURBANCE,
     DEFAULT_TUNING_SEEDS,
     parse_seeds,
+    tune_all,
     tuning_seeds_of,
 )
-from fuzzydrive.tools._common import positive_int
 
 EXPERIMENT_EPILOG = """\
 examples:
@@ -162,7 +165,6 @@ def _params_for(spec: str | None, controllers: list[str]) -> dict[str, tuple[tup
 
 def add_parser(subparsers: Any) -> None:
     """Register `experiment` and `tune`."""
-    from fuzzydrive.tools._common import formatter
 
     p = subparsers.add_parser(
         "experiment",
@@ -253,7 +255,6 @@ def _command() -> str:
 
 def print_tables(agg: dict[str, Any], out: Any = None) -> None:
     """Print every side-by-side table of ``agg`` and the conclusion (stdout)."""
-    from fuzzydrive.experiment.report import table_rows, text_table
 
     out = out or sys.stdout
     gains = sorted({c["gains"] for c in agg["cells"]})
@@ -278,8 +279,6 @@ def print_tables(agg: dict[str, Any], out: Any = None) -> None:
 
 def main_experiment(args: argparse.Namespace) -> int:
     """`fuzzydrive experiment`."""
-    from fuzzydrive.experiment.core import Plan, run_experiment
-    from fuzzydrive.experiment.report import json_clean, write_report
 
     err = sys.stderr
     controllers = _list(args.controllers, CONTROLLERS, "controller")
@@ -315,7 +314,6 @@ def main_experiment(args: argparse.Namespace) -> int:
     if args.port:
         # One HELLO first: a robot that is not there is one error, not a prompt and a failed
         # run for every planned run.
-        from fuzzydrive.tools._common import connected
 
         with connected(argparse.Namespace(port=args.port)):
             pass
@@ -363,7 +361,6 @@ def main_experiment(args: argparse.Namespace) -> int:
 
 def main_tune(args: argparse.Namespace) -> int:
     """`fuzzydrive tune`."""
-    from fuzzydrive.experiment.tune import tune_all
 
     controllers = _list(args.controllers, CONTROLLERS, "controller")
     try:

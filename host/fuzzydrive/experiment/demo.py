@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 from fuzzydrive.client.params import ParamError, read_param_file
+from fuzzydrive.experiment.cli import print_tables
 from fuzzydrive.experiment.core import Plan, run_experiment
 from fuzzydrive.experiment.report import write_report
 from fuzzydrive.experiment.runner import CONTROLLERS
@@ -52,7 +53,6 @@ def run_demo(out_dir: str | Path, jobs: int | None = None) -> int:
     int
         0 when every run finished, 1 otherwise.
     """
-    from fuzzydrive.experiment.cli import print_tables
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fuzzydrive.protocol import DEFAULT
-from fuzzydrive.tools.logfile import Columns, LogMeta, read_log, robot_time_s
+from fuzzydrive.session.logfile import Columns, LogMeta, read_log, robot_time_s
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -164,7 +164,8 @@ def distance_to_polyline(px: FloatArray, py: FloatArray, path: FloatArray) -> Fl
     m = len(a)
     if len(pts) * m <= BRUTE_FORCE_PAIRS:
         return _seg_dist(pts, np.broadcast_to(a, (len(pts), m, 2)), d[None], dd[None])
-    from scipy.spatial import cKDTree
+    # scipy here only when used (its submodules add ~0.3 s to every command's start-up)
+    from scipy.spatial import cKDTree  # noqa: PLC0415
 
     k = min(NEAREST_VERTICES, len(path))
     _, idx = cKDTree(path).query(pts, k=k)

@@ -7,6 +7,7 @@ interval decides between "hybrid better", "PID better" and "no significant diffe
 
 from __future__ import annotations
 
+import json
 import math
 from collections import defaultdict
 from pathlib import Path
@@ -14,9 +15,11 @@ from typing import Any
 
 import numpy as np
 
-from fuzzydrive.experiment.metrics import METRIC_NAMES
+from fuzzydrive.experiment.metrics import METRIC_NAMES, window
 from fuzzydrive.experiment.runner import RunResult
 from fuzzydrive.experiment.stats import paired, summarize
+from fuzzydrive.session.logfile import read_log
+from fuzzydrive.session.logplot import plot_log
 
 #: The paper's Table 6 (PID, FLC only, Hybrid, improvement %); None: not given.
 PAPER_TABLE6: dict[str, dict[str, Any]] = {
@@ -358,7 +361,8 @@ def simultaneous_ci(p: dict[str, Any], family: int, level: float = 0.95) -> tupl
     n = int(p.get("n") or 0)
     if family <= 1 or n < 2 or not (math.isfinite(lo) and math.isfinite(hi)):
         return lo, hi
-    from scipy import stats as sps
+    # scipy here only when used (its submodules add ~0.3 s to every command's start-up)
+    from scipy import stats as sps  # noqa: PLC0415
 
     alpha = 1.0 - level
     q1 = float(sps.t.ppf(1.0 - alpha / 2.0, n - 1))
@@ -474,14 +478,11 @@ def write_figures(results: list[RunResult], out_dir: Path) -> list[tuple[str, Pa
     -------
     list of (caption, path)
     """
-    import matplotlib
+    # matplotlib only when a figure is drawn (about a second of start-up otherwise)
+    import matplotlib  # noqa: PLC0415
 
     matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    from fuzzydrive.experiment.metrics import window
-    from fuzzydrive.tools.logfile import read_log
-    from fuzzydrive.tools.plot import plot_log
+    from matplotlib.figure import Figure  # noqa: PLC0415
 
     out_dir.mkdir(parents=True, exist_ok=True)
     figs: list[tuple[str, Path]] = []
@@ -547,7 +548,6 @@ def write_report(
     agg: dict[str, Any], results: list[RunResult], out_dir: Path, title: str = ""
 ) -> Path:
     """Write ``out_dir/report.md`` (tables, conclusion, figures) and ``results.json``."""
-    import json
 
     out_dir.mkdir(parents=True, exist_ok=True)
     figs = write_figures(results, out_dir / "figures")

@@ -35,6 +35,7 @@ from fuzzydrive.client.params import lookup
 from fuzzydrive.experiment.metrics import DEFAULT_BAND_M, log_metrics
 from fuzzydrive.experiment.scenarios import Scenario
 from fuzzydrive.protocol import DEFAULT
+from fuzzydrive.session import Recorder, TrajectoryWatch, record, safe_disarm
 
 CONTROLLERS = ("pid", "flc", "hybrid")
 DISTURBANCES = ("nominal", "slip", "odobias", "all")
@@ -139,10 +140,6 @@ def run_one(spec: RunSpec, progress: TextIO | None = None) -> RunResult:
     progress : TextIO, optional
         Where to report the recorder's progress (None: quiet).
     """
-    from fuzzydrive.tools.log import record
-    from fuzzydrive.tools.recorder import Recorder
-    from fuzzydrive.tools.run import TrajectoryWatch, safe_disarm
-
     enums = DEFAULT.enums
     sc = spec.scenario
     conn = Connection(spec.url, log=progress)

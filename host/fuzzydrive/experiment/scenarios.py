@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from fuzzydrive.protocol import DEFAULT
+from fuzzydrive.session.trajectory import TrajectorySpec
 
 #: The paper's initial tracking error [m].
 PAPER_START_OFFSET_M = 0.22
@@ -75,22 +75,22 @@ class Scenario:
             return 2.0 * math.pi * self.radius_m * self.laps / self.speed_m_s
         return self.length_m / self.speed_m_s
 
+    def trajectory(self) -> TrajectorySpec:
+        """The scenario's path and start offset as a trajectory (counter-clockwise)."""
+        return TrajectorySpec(
+            kind=self.name,
+            speed_m_s=self.speed_m_s,
+            radius_m=self.radius_m,
+            length_m=self.length_m,
+            laps=self.laps,
+            offset_x_m=self.offset_x_m,
+            offset_y_m=self.offset_y_m,
+            offset_heading_rad=self.offset_heading_rad,
+        )
+
     def start_fields(self) -> dict[str, int]:
         """START_TRAJECTORY fields (wire units), the start offset included."""
-        kinds = DEFAULT.enums["TrajectoryKind"]
-        circle = self.name == "circle"
-        return {
-            "kind": int(kinds["CIRCLE" if circle else "LINE"]),
-            "speed_mm_s": round(self.speed_m_s * 1000),
-            "radius_mm": round(self.radius_m * 1000) if circle else 0,
-            "length_mm": 0 if circle else round(self.length_m * 1000),
-            "direction": 1,
-            "laps": self.laps if circle else 0,
-            "duration_ms": 0,
-            "offset_x_mm": round(self.offset_x_m * 1000),
-            "offset_y_mm": round(self.offset_y_m * 1000),
-            "offset_heading_mrad": round(self.offset_heading_rad * 1000),
-        }
+        return self.trajectory().wire_fields()
 
     def describe(self) -> str:
         off = f"start {100 * self.start_offset_m:.0f} cm off the path"

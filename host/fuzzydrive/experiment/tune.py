@@ -250,7 +250,8 @@ def tune_controller(
         Before/after gains and costs; ``cost_after <= cost_before`` by construction (the
         starting point is evaluated first and kept when nothing better is found).
     """
-    from scipy.optimize import minimize
+    # scipy here only when used (its submodules add ~0.3 s to every command's start-up)
+    from scipy.optimize import minimize  # noqa: PLC0415
 
     names = TUNED[controller]
     start = default_gains(controller)

@@ -7,16 +7,17 @@ import json
 import re
 from typing import Any
 
+from fuzzydrive.errors import CliError
 from fuzzydrive.fuzzy.engine import DEFAULT_POINTS, Engine
 from fuzzydrive.fuzzy.fisfile import read_fis
 from fuzzydrive.fuzzy.model import FIS, FisError
+from fuzzydrive.fuzzy.plot import plot_fis
 
 # Negative numbers, including exponent forms such as -1e-3, are values, not options.
 _NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
 
 def _load(path: str) -> FIS:
-    from fuzzydrive.cli import CliError
 
     try:
         return read_fis(path)
@@ -25,7 +26,6 @@ def _load(path: str) -> FIS:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from fuzzydrive.cli import CliError
 
     fis = _load(args.file)
     if len(args.inputs) != len(fis.inputs):
@@ -123,8 +123,6 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from fuzzydrive.cli import CliError
-    from fuzzydrive.fuzzy.plot import plot_fis
 
     fis = _load(args.file)
     if args.points < 2:

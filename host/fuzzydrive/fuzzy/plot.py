@@ -17,10 +17,11 @@ def plot_fis(fis: FIS, out: str | Path, points: int = DEFAULT_POINTS, resolution
     Two-input systems get a surface per output; one-input systems a curve per output; with more
     inputs the surface is taken over the first two with the others at mid-range.
     """
-    import matplotlib
+    # matplotlib only when a figure is drawn (about a second of start-up otherwise)
+    import matplotlib  # noqa: PLC0415
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415
 
     engine = Engine(fis, points=points)
     mf_vars = [*fis.inputs] + ([] if fis.is_sugeno else [*fis.outputs])

@@ -10,7 +10,7 @@ import ctypes
 import math
 from typing import Final
 
-from fuzzydrive.native import load
+from fuzzydrive.native.library import load
 
 Q10: Final = 1024.0
 B32_PER_RAD: Final = 2.0**32 / (2.0 * math.pi)

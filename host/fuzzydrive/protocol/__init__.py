@@ -8,6 +8,7 @@ from fuzzydrive.protocol.codec import (
     DecoderCounters,
     FrameDecoder,
     Message,
+    bits_names,
     cobs_decode,
     cobs_encode,
     crc16,
@@ -15,6 +16,7 @@ from fuzzydrive.protocol.codec import (
     decode_payload,
     encode_frame,
     encode_payload,
+    enum_name,
     hello_mismatch,
 )
 from fuzzydrive.protocol.schema import (
@@ -36,6 +38,7 @@ __all__ = [
     "Message",
     "Schema",
     "SchemaError",
+    "bits_names",
     "cobs_decode",
     "cobs_encode",
     "crc16",
@@ -43,6 +46,7 @@ __all__ = [
     "decode_payload",
     "encode_frame",
     "encode_payload",
+    "enum_name",
     "hello_mismatch",
     "load_schema",
     "parse_schema",

@@ -362,3 +362,13 @@ encode_frame = DEFAULT.encode_frame
 encode_payload = DEFAULT.encode_payload
 decode_payload = DEFAULT.decode_payload
 decode_frames = DEFAULT.decode_frames
+
+
+def enum_name(enum: str, value: int, schema: Schema = SCHEMA) -> str:
+    """The name of ``value`` in the definition's enumeration ``enum`` (``?N`` if none)."""
+    return schema.enums[enum].by_value().get(int(value), f"?{int(value)}")
+
+
+def bits_names(enum: str, value: int, schema: Schema = SCHEMA) -> list[str]:
+    """The names of the bits set in ``value`` of the bit-set enumeration ``enum``."""
+    return [v.name for v in schema.enums[enum].values if int(value) & v.value]

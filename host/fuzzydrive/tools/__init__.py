@@ -1,19 +1,29 @@
 """Host tools run against a robot or the simulator: info, log, monitor, param, run, plot, flash.
 
-Each module has ``add_parser(subparsers)``; `add_all` registers them all on the ``fuzzydrive``
-command line.
+Each module has ``add_parser(subparsers)``; `SUBCOMMANDS` lists them for the ``fuzzydrive``
+command line (`fuzzydrive.cli`), `add_all` registers them on any parser.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
+from fuzzydrive.tools import flash, info, log, monitor, param, plot, run
+
+SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (
+    info.add_parser,
+    log.add_parser,
+    monitor.add_parser,
+    param.add_parser,
+    run.add_parser,
+    plot.add_parser,
+    flash.add_parser,
+)
 TOOLS = ("info", "log", "monitor", "param", "run", "plot", "flash")
 
 
 def add_all(subparsers: Any) -> None:
     """Add every host-tool subcommand to ``subparsers`` (from ``add_subparsers()``)."""
-    import importlib
-
-    for name in TOOLS:
-        importlib.import_module(f"fuzzydrive.tools.{name}").add_parser(subparsers)
+    for add_parser in SUBCOMMANDS:
+        add_parser(subparsers)

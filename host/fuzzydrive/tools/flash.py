@@ -9,9 +9,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from fuzzydrive.cli import CliError
 from fuzzydrive.client import PortError, choose_port
-from fuzzydrive.tools._common import formatter
+from fuzzydrive.cliutil import formatter
+from fuzzydrive.errors import CliError
 
 DEFAULT_HEX = Path("build/firmware/firmware.hex")
 

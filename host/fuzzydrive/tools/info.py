@@ -7,10 +7,8 @@ import re
 from pathlib import Path
 from typing import Any
 
-from fuzzydrive.cli import CliError
 from fuzzydrive.client import Connection, LinkError, PortError, SchemaMismatch
-from fuzzydrive.protocol import SCHEMA, Message
-from fuzzydrive.tools._common import (
+from fuzzydrive.cliutil import (
     add_json,
     add_port,
     bits_names,
@@ -18,6 +16,8 @@ from fuzzydrive.tools._common import (
     formatter,
     print_json,
 )
+from fuzzydrive.errors import CliError
+from fuzzydrive.protocol import SCHEMA, Message
 
 EPILOG = """\
 examples:

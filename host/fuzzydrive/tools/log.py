@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
-from fuzzydrive.cli import CliError
-from fuzzydrive.client import Connection, PortLost, SchemaMismatch
-from fuzzydrive.tools._common import (
+from fuzzydrive.client import SchemaMismatch
+from fuzzydrive.cliutil import (
     add_json,
     add_port,
     cannot_write,
@@ -19,8 +17,8 @@ from fuzzydrive.tools._common import (
     positive,
     print_json,
 )
-from fuzzydrive.tools.logfile import LogWriteError
-from fuzzydrive.tools.recorder import Recorder, print_summary
+from fuzzydrive.errors import CliError
+from fuzzydrive.session import LogWriteError, Recorder, print_summary, record
 
 EPILOG = """\
 examples:
@@ -31,7 +29,7 @@ examples:
 The CSV (docs/host-tools.md): a header row naming every column (units as name suffixes), "# key:
 value" metadata lines (including "# units:"), one row per TELEMETRY frame, "# gap:" rows where
 the port vanished or the robot restarted, and a final "# end: {...}" line with the counters.
-Read it with fuzzydrive.tools.logfile.read_log, numpy.genfromtxt(..., names=True, comments="#")
+Read it with fuzzydrive.session.read_log, numpy.genfromtxt(..., names=True, comments="#")
 or pandas.read_csv(..., comment="#").
 """
 
@@ -78,42 +76,6 @@ def add_parser(sub: Any) -> None:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress line")
     add_json(p, "the counters")
     p.set_defaults(func=main)
-
-
-def record(
-    conn: Connection,
-    rec: Recorder,
-    duration: float | None,
-    stall_timeout: float,
-    stop: Any = None,
-    *,
-    port_return_s: float | None = None,
-) -> str | None:
-    """Pump ``rec`` until ``duration`` (robot time) or ``stop(rec)`` is true.
-
-    A vanished port is waited for until ``duration`` is used up, and at most ``port_return_s``
-    (None: no limit). Returns an error text (stall or a port that never came back), else None.
-    """
-    last_rows, last_change = -1, time.monotonic()
-    try:
-        while duration is None or rec.elapsed_s < duration:
-            give_up = None
-            if duration is not None:
-                give_up = time.monotonic() + max(0.0, duration - rec.elapsed_s)
-            if port_return_s is not None:
-                limit = time.monotonic() + port_return_s
-                give_up = limit if give_up is None else min(give_up, limit)
-            rec.pump(0.05, give_up_at=give_up)
-            if stop is not None and stop(rec):
-                break
-            now = time.monotonic()
-            if rec.telemetry_rows != last_rows:
-                last_rows, last_change = rec.telemetry_rows, now
-            elif now - last_change > stall_timeout and conn.port is not None:
-                return f"no telemetry for {stall_timeout:.1f} s (telemetry_divider = 0?)"
-    except PortLost as exc:
-        return str(exc)
-    return None
 
 
 def main(args: argparse.Namespace) -> int:

@@ -7,10 +7,8 @@ import sys
 import time
 from typing import Any, TextIO
 
-from fuzzydrive.cli import CliError
 from fuzzydrive.client import Connection, LinkError, PortLost
-from fuzzydrive.protocol import Message
-from fuzzydrive.tools._common import (
+from fuzzydrive.cliutil import (
     add_json,
     add_port,
     bits_names,
@@ -20,6 +18,8 @@ from fuzzydrive.tools._common import (
     positive,
     print_json,
 )
+from fuzzydrive.errors import CliError
+from fuzzydrive.protocol import Message
 
 EPILOG = """\
 examples:

@@ -6,7 +6,6 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from fuzzydrive.cli import CliError
 from fuzzydrive.client import CommandRefused, Connection, LinkError
 from fuzzydrive.client.params import (
     ParamError,
@@ -18,8 +17,7 @@ from fuzzydrive.client.params import (
     to_wire,
     write_param_file,
 )
-from fuzzydrive.protocol import SCHEMA
-from fuzzydrive.tools._common import (
+from fuzzydrive.cliutil import (
     add_json,
     add_port,
     cannot_write,
@@ -27,6 +25,8 @@ from fuzzydrive.tools._common import (
     formatter,
     print_json,
 )
+from fuzzydrive.errors import CliError
+from fuzzydrive.protocol import SCHEMA
 
 EPILOG = """\
 examples:

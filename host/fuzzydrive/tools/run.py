@@ -5,29 +5,34 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
-from fuzzydrive.cli import CliError, Terminated
 from fuzzydrive.client import Connection, LinkError, PortError, PortLost
 from fuzzydrive.client.params import ParamError, read_param_file
-from fuzzydrive.protocol import DEFAULT
-from fuzzydrive.tools._common import (
+from fuzzydrive.cliutil import (
     add_json,
     add_port,
     cannot_write,
-    enum_name,
     finite,
     formatter,
     non_negative,
     positive,
     print_json,
 )
-from fuzzydrive.tools.log import record
-from fuzzydrive.tools.logfile import LogWriteError
+from fuzzydrive.errors import CliError, Terminated
+from fuzzydrive.protocol import DEFAULT
+from fuzzydrive.session import (
+    LogWriteError,
+    Recorder,
+    TrajectoryError,
+    TrajectorySpec,
+    TrajectoryWatch,
+    print_summary,
+    record,
+    safe_disarm,
+)
 from fuzzydrive.tools.param import apply_values
-from fuzzydrive.tools.recorder import Recorder, print_summary
 
 EPILOG = """\
 examples:
@@ -43,41 +48,9 @@ log`. DISARM is sent on every exit: end of the trajectory, Ctrl-C, SIGTERM, any 
 that vanishes is waited for 5 s; a robot that restarts ends the run (it boots disarmed).
 """
 
-END_STATES = {"done", "aborted", "timeout"}
-
 #: How long a run waits for a vanished port to return before it gives up [s] (a USB adapter
 #: re-enumerates and an Uno reboots within it; the robot is then disarmed and the run over).
 PORT_RETURN_S = 5.0
-
-
-class TrajectoryWatch:
-    """Tells from telemetry when a trajectory has ended, then waits a tail; the `record` stop.
-
-    The trajectory has ended when, after it was seen running, it reports done/aborted/timeout,
-    or when the robot is e-stopped or faulted. ``outcome`` is "running" until then, afterwards
-    the trajectory state or the safety state that ended it.
-    """
-
-    def __init__(self, tail_s: float) -> None:
-        self.tail_s = tail_s
-        self.outcome = "running"
-        self._seen_running = False
-        self._ended_at: float | None = None
-
-    def __call__(self, r: Recorder) -> bool:
-        t = r.last
-        if t is None:
-            return False
-        ts = enum_name("TrajectoryState", t["traj_state"])
-        state = enum_name("SafetyState", t["state"])
-        if ts == "running":
-            self._seen_running = True
-        if self._ended_at is None and (
-            state in ("estop", "fault") or (self._seen_running and ts in END_STATES)
-        ):
-            self._ended_at = r.elapsed_s
-            self.outcome = state if state in ("estop", "fault") else ts
-        return self._ended_at is not None and r.elapsed_s >= self._ended_at + self.tail_s
 
 
 def add_parser(sub: Any) -> None:
@@ -196,74 +169,57 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=main)
 
 
-def trajectory_fields(args: argparse.Namespace) -> dict[str, int]:
-    kind = DEFAULT.enums["TrajectoryKind"][args.trajectory.upper()]
-    if args.speed <= 0:
-        raise CliError("--speed must be > 0 [m/s]")
-    if args.trajectory != "line" and args.radius <= 0:
-        raise CliError("--radius must be > 0 [m]")
-    if args.laps < 0 or args.laps > 255:
-        raise CliError("--laps must be 0..255")
-    fields = {
-        "kind": int(kind),
-        "speed_mm_s": round(args.speed * 1000),
-        "radius_mm": round(args.radius * 1000) if args.trajectory != "line" else 0,
-        "length_mm": round(args.length * 1000) if args.trajectory == "line" else 0,
-        "direction": 1 if args.direction == "ccw" else -1,
-        "laps": args.laps if args.trajectory != "line" else 0,
-        "duration_ms": round(args.duration * 1000) if args.duration else 0,
-        "offset_x_mm": round(args.offset_x * 1000),
-        "offset_y_mm": round(args.offset_y * 1000),
-        "offset_heading_mrad": round(math.radians(args.offset_heading) * 1000),
-    }
-    if args.trajectory != "line" and args.laps == 0 and not args.duration:
-        raise CliError("--laps 0 (unlimited) needs --duration")
-    if args.trajectory == "line" and args.length <= 0 and not args.duration:
-        raise CliError("--length 0 (unlimited) needs --duration")
+def trajectory_spec(args: argparse.Namespace) -> TrajectorySpec:
+    """The run's trajectory from the options (checked: a `CliError` names the option)."""
+    spec = TrajectorySpec(
+        kind=args.trajectory,
+        speed_m_s=args.speed,
+        radius_m=args.radius,
+        length_m=args.length,
+        direction=1 if args.direction == "ccw" else -1,
+        laps=args.laps,
+        duration_s=args.duration,
+        offset_x_m=args.offset_x,
+        offset_y_m=args.offset_y,
+        offset_heading_rad=math.radians(args.offset_heading),
+    )
     try:
-        DEFAULT.encode_payload("START_TRAJECTORY", **fields)
-    except ValueError as exc:
-        raise CliError(f"trajectory out of range: {_option_range(str(exc))}{exc}") from None
-    return fields
+        spec.check()
+    except TrajectoryError as exc:
+        raise CliError(_option_error(exc)) from None
+    if math.isinf(spec.nominal_duration_s):  # a run must end: by the path or by --duration
+        what = "--length 0" if spec.kind == "line" else "--laps 0"
+        raise CliError(f"{what} (unlimited) needs --duration")
+    return spec
 
 
-#: START_TRAJECTORY field -> (option, wire units per option unit, option unit).
-_FIELD_OPTIONS = {
-    "speed_mm_s": ("--speed", 1000.0, "m/s"),
-    "radius_mm": ("--radius", 1000.0, "m"),
-    "length_mm": ("--length", 1000.0, "m"),
-    "duration_ms": ("--duration", 1000.0, "s"),
-    "offset_x_mm": ("--offset-x", 1000.0, "m"),
-    "offset_y_mm": ("--offset-y", 1000.0, "m"),
-    "offset_heading_mrad": ("--offset-heading", 1000.0 * math.pi / 180.0, "deg"),
+def trajectory_fields(args: argparse.Namespace) -> dict[str, int]:
+    """START_TRAJECTORY's fields (wire units) for the options."""
+    return trajectory_spec(args).wire_fields()
+
+
+#: TrajectorySpec attribute -> (option, option units per SI unit, option unit).
+_OPTIONS = {
+    "speed_m_s": ("--speed", 1.0, "m/s"),
+    "radius_m": ("--radius", 1.0, "m"),
+    "length_m": ("--length", 1.0, "m"),
+    "laps": ("--laps", 1.0, ""),
+    "duration_s": ("--duration", 1.0, "s"),
+    "offset_x_m": ("--offset-x", 1.0, "m"),
+    "offset_y_m": ("--offset-y", 1.0, "m"),
+    "offset_heading_rad": ("--offset-heading", 180.0 / math.pi, "deg"),
 }
 
 
-def _option_range(why: str) -> str:
-    """``--speed allows -2..2 m/s; `` for the codec's range error on speed_mm_s (else "")."""
-    mdef = DEFAULT.message_def("START_TRAJECTORY")
-    for f in mdef.fields:
-        if f"START_TRAJECTORY.{f.name} =" in why and f.name in _FIELD_OPTIONS:
-            opt, per, unit = _FIELD_OPTIONS[f.name]
-            return f"{opt} allows {f.lo / per:g}..{f.hi / per:g} {unit}; "
-    return ""
-
-
-def safe_disarm(conn: Connection, out: Any) -> bool:
-    """Send DISARM (reopening a lost port first); True when ACKed."""
-    for attempt in range(2):
-        try:
-            if conn.port is None:
-                conn.reopen(give_up_at=time.monotonic() + 3.0)
-            conn.command("DISARM", timeout=0.5, retries=3)
-            print("fuzzydrive: disarmed", file=out)
-            return True
-        except (LinkError, PortError, OSError) as exc:
-            if attempt == 1:
-                print(
-                    f"fuzzydrive: WARNING: could not disarm ({exc}): power the motors off", file=out
-                )
-    return False
+def _option_error(exc: TrajectoryError) -> str:
+    """The error in the options' words: ``--speed allows -2..2 m/s`` for a range error."""
+    if exc.attribute not in _OPTIONS:
+        return str(exc)
+    opt, per, unit = _OPTIONS[exc.attribute]
+    if exc.bounds is None:  # "speed must be > 0 [m/s]" -> "--speed must be > 0 [m/s]"
+        return f"{opt} {str(exc).split(' ', 1)[1]}" if " " in str(exc) else str(exc)
+    lo, hi = exc.bounds
+    return f"trajectory out of range: {opt} allows {lo * per:g}..{hi * per:g} {unit}"
 
 
 def main(args: argparse.Namespace) -> int:
