@@ -8,37 +8,26 @@ version of the paper's comparison (Table 6) in the simulator, with tuned baselin
 from __future__ import annotations
 
 import argparse
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from fuzzydrive.compiler import compile_table, measure_error
-from fuzzydrive.errors import CliError
 from fuzzydrive.experiment.demo import run_demo
+from fuzzydrive.experiment.runner import RunSpec, run_one
+from fuzzydrive.experiment.scenarios import make_scenarios
 from fuzzydrive.fuzzy import Engine, read_fis
 from fuzzydrive.fuzzy.plot import plot_fis
+from fuzzydrive.resources import rules_file
 
 PAPER_TABLE5 = ((100.0, 2.73), (200.0, 2.47), (350.0, 0.817))
 """The paper's Table 5: RPM input and the printed voltage output."""
 
 
-def find_rules_dir() -> Path:
-    """The repository's rules/ folder (the demo runs from a checkout)."""
-    here = Path(resources.files("fuzzydrive").joinpath("")).resolve()  # type: ignore[arg-type]
-    for d in [Path.cwd(), *here.parents]:
-        if (d / "rules" / "paper_gains.fis").is_file():
-            return d / "rules"
-
-    raise CliError("cannot find rules/paper_gains.fis: run the demo from the repository")
-
-
 def _cmd_demo(args: argparse.Namespace) -> int:
-
-    rules = find_rules_dir()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
-    motor = read_fis(rules / "paper_motor.fis")
+    motor = read_fis(rules_file("paper_motor.fis"))
     engine = Engine(motor)
     print("Experiment 1, motor-speed FLC (Table 3), 101-point centroid, inputs clipped to range")
     print(f"  {'RPM':>6} {'fuzzydrive [V]':>15} {'paper [V]':>10}")
@@ -49,11 +38,11 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         "docs/rule-bases.md)"
     )
 
-    gains = read_fis(rules / "paper_gains.fis")
+    gains = read_fis(rules_file("paper_gains.fis"))
     print("\nExperiment 2 gain scheduler (Table 1): 49 rules, outputs dKp dKi dKd")
     print(f"  {'grid':>5} {'format':>6} {'bytes':>6}   max / rms error per output")
-    for n in (9, 17, 33):
-        for fmt in ("int16", "int8"):
+    for n in (9,) if args.quick else (9, 17, 33):
+        for fmt in ("int16",) if args.quick else ("int16", "int8"):
             table = compile_table(gains, n, fmt)
             rep = measure_error(table)
             errs = "  ".join(f"{r.name} {r.max_error:.3f}/{r.rms_error:.4f}" for r in rep)
@@ -69,9 +58,25 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(f"\nwrote {out / 'paper_gains.png'} and {out / 'paper_motor.png'}")
     if args.no_experiment:
         return 0
+    if args.quick:
+        return _quick_run(out)
 
     print("\nExperiment 2 in the simulator (short version of `fuzzydrive experiment`)\n")
     return run_demo(out / "experiment", jobs=args.jobs)
+
+
+def _quick_run(out: Path) -> int:
+    """One simulated run of the hybrid controller on the 2 m line (a few seconds)."""
+    (line,) = make_scenarios("line")
+    spec = RunSpec(line, "hybrid", 1, "nominal", out / "quick_line_hybrid.csv")
+    print(f"\nOne simulator run: hybrid controller, {line.describe()}")
+    res = run_one(spec)
+    if not res.ok:
+        print(f"fuzzydrive: the run failed: {res.outcome} {res.error or ''}".rstrip())
+        return 1
+    avg = res.metrics.get("odo_avg_error_cm")
+    print(f"  {res.outcome}: average tracking error {avg:.2f} cm (odometry); log {spec.log_path}")
+    return 0
 
 
 def add_parser(subparsers: Any) -> None:
@@ -86,5 +91,10 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--jobs", type=int, default=None, help="parallel runs (default: CPU count)")
     p.add_argument(
         "--no-experiment", action="store_true", help="only the rule-base part (no simulator)"
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="a few seconds: the rule bases, one table size, the plots and one simulator run",
     )
     p.set_defaults(func=_cmd_demo)

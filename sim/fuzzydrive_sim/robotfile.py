@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, Final
 
 from fuzzydrive_sim.plant import DRIVER_DROP_V, RobotParams
+from fuzzydrive_sim.resources import robot_file
 
 
 class RobotFileError(ValueError):
@@ -197,11 +198,11 @@ def _check_consistency(p: RobotParams) -> None:
 
 
 def default_robot_path() -> Path | None:
-    """The default robot file, ``sim/robots/default.toml`` (None when not installed with it).
+    """The default robot file, packaged as ``fuzzydrive_sim/data/robots/default.toml``.
 
-    Without the file (a non-editable install), the built-in defaults are the same robot.
+    None if it is missing; the built-in defaults are the same robot.
     """
-    here = Path(__file__).resolve().parent.parent / "robots" / "default.toml"
+    here = robot_file("default.toml")
     return here if here.is_file() else None
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -33,8 +34,9 @@ def project_root(start: Path) -> Path | None:
 
 
 def display_path(path: Path, root: Path | None) -> str:
-    """`path` relative to `root` when inside it (stable whatever the working directory)."""
-    p = path.resolve()
+    """`path` relative to `root` when inside it (stable whatever the working directory; a
+    symlinked path is shown as given, e.g. the checkout's rules/ for the packaged rules)."""
+    p = Path(os.path.abspath(path))
     if root is not None:
         try:
             return p.relative_to(root).as_posix()
@@ -44,7 +46,6 @@ def display_path(path: Path, root: Path | None) -> str:
 
 
 def _cmd_compile(args: argparse.Namespace) -> int:
-
     src = Path(args.fis)
     out = Path(args.output)
     try:

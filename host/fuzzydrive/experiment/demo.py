@@ -22,6 +22,7 @@ from fuzzydrive.experiment.report import write_report
 from fuzzydrive.experiment.runner import CONTROLLERS
 from fuzzydrive.experiment.scenarios import make_scenarios
 from fuzzydrive.experiment.tune import DEFAULT_TUNING_SEEDS, tune_all
+from fuzzydrive.resources import params_dir
 
 DEMO_SEEDS = 4
 DEMO_DISTURBANCES = ["nominal", "all"]
@@ -29,13 +30,9 @@ DEMO_TUNE_BUDGET = 12
 
 
 def find_params_dir() -> Path | None:
-    """The repository's ``params/`` folder with every tuned file, if there is one."""
-    here = Path(__file__).resolve()
-    for d in [Path.cwd(), *here.parents]:
-        p = d / "params"
-        if all((p / f"tuned_{c}.toml").is_file() for c in CONTROLLERS):
-            return p
-    return None
+    """The packaged tuned parameter files (``fuzzydrive/data/params``), if all are there."""
+    p = params_dir()
+    return p if all((p / f"tuned_{c}.toml").is_file() for c in CONTROLLERS) else None
 
 
 def run_demo(out_dir: str | Path, jobs: int | None = None) -> int:

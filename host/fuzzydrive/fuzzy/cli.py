@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+from pathlib import Path
 from typing import Any
 
 from fuzzydrive.errors import CliError
@@ -12,21 +13,29 @@ from fuzzydrive.fuzzy.engine import DEFAULT_POINTS, Engine
 from fuzzydrive.fuzzy.fisfile import read_fis
 from fuzzydrive.fuzzy.model import FIS, FisError
 from fuzzydrive.fuzzy.plot import plot_fis
+from fuzzydrive.resources import rules_file
 
 # Negative numbers, including exponent forms such as -1e-3, are values, not options.
 _NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
 
-def _load(path: str) -> FIS:
+def fis_path(name: str) -> Path:
+    """``name`` as a path; else the packaged rule base of that name (``paper_gains[.fis]``)."""
+    given = Path(name)
+    if given.exists() or given.parent != Path():
+        return given
+    packaged = rules_file(name if name.endswith(".fis") else name + ".fis")
+    return packaged if packaged.is_file() else given
 
+
+def _load(path: str) -> FIS:
     try:
-        return read_fis(path)
+        return read_fis(fis_path(path))
     except FisError as exc:
         raise CliError(str(exc)) from None
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-
     fis = _load(args.file)
     if len(args.inputs) != len(fis.inputs):
         names = " ".join(v.name for v in fis.inputs)
@@ -123,7 +132,6 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-
     fis = _load(args.file)
     if args.points < 2:
         raise CliError("--points must be at least 2")
@@ -156,7 +164,11 @@ def add_parser(subparsers: Any) -> None:
     ev.add_argument(
         "--json", action="store_true", help="also print the outputs as a JSON list on the last line"
     )
-    ev.add_argument("file", metavar="FILE", help="the .fis file")
+    ev.add_argument(
+        "file",
+        metavar="FILE",
+        help="the .fis file, or a packaged rule base by name (paper_gains, paper_motor)",
+    )
     ev.add_argument("inputs", metavar="X", type=float, nargs="+", help="one value per input")
     ev.set_defaults(func=_cmd_eval)
     sh = sub.add_parser(
@@ -165,7 +177,7 @@ def add_parser(subparsers: Any) -> None:
         description="Print variables, terms and each output's rule table as a grid. "
         "Example: fuzzydrive fis show rules/paper_gains.fis",
     )
-    sh.add_argument("file", metavar="FILE")
+    sh.add_argument("file", metavar="FILE", help="the .fis file, or a packaged rule base by name")
     sh.set_defaults(func=_cmd_show)
     pl = sub.add_parser(
         "plot",
@@ -173,7 +185,7 @@ def add_parser(subparsers: Any) -> None:
         description="Draw the membership functions and each output's control surface. "
         "Example: fuzzydrive fis plot rules/paper_gains.fis -o gains.png",
     )
-    pl.add_argument("file", metavar="FILE")
+    pl.add_argument("file", metavar="FILE", help="the .fis file, or a packaged rule base by name")
     pl.add_argument("-o", "--output", required=True, metavar="OUT.png")
     pl.add_argument("--points", type=int, default=DEFAULT_POINTS)
     pl.set_defaults(func=_cmd_plot)

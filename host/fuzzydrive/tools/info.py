@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import re
-from pathlib import Path
 from typing import Any
 
 from fuzzydrive.client import Connection, LinkError, PortError, SchemaMismatch
@@ -16,8 +14,11 @@ from fuzzydrive.cliutil import (
     formatter,
     print_json,
 )
+from fuzzydrive.compiler import compile_table
 from fuzzydrive.errors import CliError
+from fuzzydrive.fuzzy import read_fis
 from fuzzydrive.protocol import SCHEMA, Message
+from fuzzydrive.resources import rules_file
 
 EPILOG = """\
 examples:
@@ -43,20 +44,15 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=main)
 
 
+#: The firmware's gain table: the packaged rule base compiled as the Makefile's `generated`
+#: target does (firmware/generated/gain_table.h, kept current by `make check-generated`).
+GAIN_RULES, GAIN_GRID, GAIN_FORMAT = "paper_gains.fis", 17, "int16"
+
+
 def host_gain_table_hash() -> tuple[int | None, str]:
-    """kTableHash32 of the host's compiled gain table (firmware/generated/gain_table.h)."""
-    candidates = [
-        Path(__file__).resolve().parents[3] / "firmware/generated/gain_table.h",
-        Path.cwd() / "firmware/generated/gain_table.h",
-    ]
-    for path in candidates:
-        if path.is_file():
-            m = re.search(
-                r"kTableHash32\s*=\s*0x([0-9a-fA-F]+)u?", path.read_text(encoding="utf-8")
-            )
-            if m:
-                return int(m.group(1), 16), str(path)
-    return None, "firmware/generated/gain_table.h not found (not a source checkout)"
+    """kTableHash32 of the gain table this host would compile into the firmware, and its source."""
+    table = compile_table(read_fis(rules_file(GAIN_RULES)), GAIN_GRID, GAIN_FORMAT)
+    return table.table_hash32, f"{GAIN_RULES} --grid {GAIN_GRID} --format {GAIN_FORMAT}"
 
 
 def describe(hello: Message, status: Message | None) -> dict[str, Any]:
