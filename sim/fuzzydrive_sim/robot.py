@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import inspect
 import math
-import struct
 from collections.abc import Callable
 from typing import Protocol
 
@@ -306,33 +305,22 @@ def build_robot(
 
 
 def _ground_truth_encoder() -> Callable[[int, int, int, int, int], bytes]:
-    """Fast encoder of SIM_GROUND_TRUTH frames through the codec's framing (COBS, CRC seed).
+    """The SIM_GROUND_TRUTH frame encoder: ``encode(seq, t_ms, x_um, y_um, theta_urad)``.
 
-    The payload is packed with ``struct`` when the definition's layout is the expected
-    ``u32 t_ms, i32 x_um, i32 y_um, i32 theta_urad`` (checked against the codec's own encoder
-    once); otherwise the codec's generic (slower) field encoder is used.
+    The codec's precompiled layout for the message (`Codec.packer`), its fields put in the
+    definition's order once; the values are the plant's, saturated to their ranges by `tick`.
     """
-
-    mdef = DEFAULT.message_def(GROUND_TRUTH_MESSAGE)
     names = ("t_ms", "x_um", "y_um", "theta_urad")
+    mdef = DEFAULT.message_def(GROUND_TRUTH_MESSAGE)
+    order = [names.index(f.name) for f in mdef.fields]  # ValueError: the definition changed
+    pack = DEFAULT.packer(GROUND_TRUTH_MESSAGE)
+    if order == list(range(len(names))):
+        return pack
 
-    def generic(seq: int, t_ms: int, x_um: int, y_um: int, th_urad: int) -> bytes:
-        vals = dict(zip(names, (t_ms, x_um, y_um, th_urad), strict=True))
-        return DEFAULT.encode_frame(GROUND_TRUTH_MESSAGE, seq, **vals)
+    def encode(seq: int, *values: int) -> bytes:
+        return pack(seq, *(values[k] for k in order))
 
-    pack = struct.Struct("<Iiii").pack
-    frame_raw = DEFAULT.frame_raw
-    msg_id = mdef.id
-
-    def fast(seq: int, t_ms: int, x_um: int, y_um: int, th_urad: int) -> bytes:
-        return frame_raw(msg_id, seq, pack(t_ms, x_um, y_um, th_urad))
-
-    sample = (7, 123456, -2345678, 987654, -3141593)
-    try:
-        same = fast(*sample) == generic(*sample)
-    except (struct.error, ValueError):
-        same = False
-    return fast if same else generic
+    return encode
 
 
 def _sat32(v: int) -> int:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import binascii
 import enum
 import operator
+import struct
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import cast
@@ -13,6 +14,15 @@ from fuzzydrive.protocol.schema import FROZEN_CRC_SEED, EnumDef, MessageDef, Sch
 
 #: Bytes of a decoded frame around the payload: msg_id, seq before; crc16 after.
 FRAME_OVERHEAD = 4
+
+#: struct format character of each (size, signed) wire type (little-endian, no padding).
+_STRUCT_CODES = {(1, False): "B", (1, True): "b", (2, False): "H", (2, True): "h",
+                 (4, False): "I", (4, True): "i", (8, False): "Q", (8, True): "q"}  # fmt: skip
+
+
+def payload_struct(mdef: MessageDef) -> struct.Struct:
+    """The precompiled little-endian layout of a message's payload, fields in definition order."""
+    return struct.Struct("<" + "".join(_STRUCT_CODES[f.size, f.signed] for f in mdef.fields))
 
 
 class CobsError(ValueError):
@@ -152,6 +162,15 @@ class Codec:
         }
         self._by_id = {m.id: m for m in self.schema.messages}
         self._by_name = {m.name: m for m in self.schema.messages}
+        #: One precompiled layout per message (the only place payload bytes are laid out).
+        self.structs: dict[int, struct.Struct] = {
+            m.id: payload_struct(m) for m in self.schema.messages
+        }
+        self._names = {m.id: tuple(f.name for f in m.fields) for m in self.schema.messages}
+        self._enum_fields = {
+            m.id: tuple((i, self.enums[f.enum]) for i, f in enumerate(m.fields) if f.enum)
+            for m in self.schema.messages
+        }
         self.max_frame = self.schema.max_payload(include_sim=True) + FRAME_OVERHEAD
 
     def message_def(self, name_or_id: str | int) -> MessageDef:
@@ -179,7 +198,7 @@ class Codec:
         extra = sorted(set(fields) - {f.name for f in mdef.fields})
         if missing or extra:
             raise ValueError(f"{name}: missing fields {missing}, unknown fields {extra}")
-        out = bytearray()
+        values: list[int] = []
         for f in mdef.fields:
             value = fields[f.name]
             if isinstance(value, bool) or not hasattr(value, "__index__"):
@@ -189,25 +208,35 @@ class Codec:
                 raise ValueError(f"{name}.{f.name} = {value} outside [{f.lo}, {f.hi}]")
             if f.enum is not None and value not in self.schema.enums[f.enum].by_value():
                 raise ValueError(f"{name}.{f.name} = {value} is not a {f.enum} value")
-            out += int(value).to_bytes(f.size, "little", signed=f.signed)
-        return bytes(out)
+            values.append(value)
+        return self.structs[mdef.id].pack(*values)
+
+    def packer(self, name: str) -> Callable[..., bytes]:
+        """A fast frame encoder for message ``name``: ``pack(seq, *values)`` -> wire bytes.
+
+        The values come in definition order and are checked against their wire types only
+        (``struct.error`` outside them), not against narrower ranges or enumerations: for a
+        sender that produces valid values itself, e.g. the simulator's ground truth each tick.
+        """
+        mdef = self.message_def(name)
+        pack, frame_raw, msg_id = self.structs[mdef.id].pack, self.frame_raw, mdef.id
+
+        def encode(seq: int, *values: int) -> bytes:
+            return frame_raw(msg_id, seq, pack(*values))
+
+        return encode
 
     def decode_payload(self, msg_id: int, seq: int, payload: bytes) -> Message:
         """Typed message from a payload; KeyError for an unknown id, ValueError on bad length."""
         mdef = self._by_id[msg_id]
-        if len(payload) != mdef.size:
+        layout = self.structs[msg_id]
+        if len(payload) != layout.size:
             raise ValueError(f"{mdef.name}: payload {len(payload)} bytes, expected {mdef.size}")
-        values: dict[str, int] = {}
-        pos = 0
-        for f in mdef.fields:
-            v = int.from_bytes(payload[pos : pos + f.size], "little", signed=f.signed)
-            pos += f.size
-            if f.enum is not None:
-                cls = self.enums[f.enum]
-                if v in cls._value2member_map_:
-                    v = cls(v)
-            values[f.name] = v
-        return Message(mdef.name, msg_id, seq, values)
+        raw = list(layout.unpack(payload))
+        for i, cls in self._enum_fields[msg_id]:
+            if raw[i] in cls._value2member_map_:
+                raw[i] = cls(raw[i])
+        return Message(mdef.name, msg_id, seq, dict(zip(self._names[msg_id], raw, strict=True)))
 
     def frame_raw(self, msg_id: int, seq: int, payload: bytes, seed: int | None = None) -> bytes:
         """Wire bytes (COBS + trailing 0x00) of a frame; ``seed`` overrides the CRC seed."""
