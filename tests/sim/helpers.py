@@ -10,6 +10,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+import serial
+
 from fuzzydrive.protocol import DEFAULT as CODEC  # re-exported for the tests
 from fuzzydrive.protocol import Message
 from fuzzydrive.session import TrajectorySpec
@@ -18,6 +20,7 @@ ROOT = Path(__file__).resolve().parents[2]
 __all__ = [
     "CODEC",
     "E",
+    "PtyClient",
     "circle_commands",
     "decode",
     "frame",
@@ -58,6 +61,33 @@ def decode(data: bytes) -> list[Message]:
 
 def named(msgs: list[Message], name: str) -> list[Message]:
     return [m for m in msgs if m.name == name]
+
+
+class PtyClient(serial.Serial):
+    """A pyserial port that keeps what arrived while it was opening.
+
+    pyserial's ``open()`` ends by flushing the input queue. A pty server sees the client as
+    soon as the device is opened and sends its HELLO (and at ``--speed max`` telemetry) at
+    once, so on a loaded machine that flush discarded the first frames the tests check. (A
+    host tool copes: it asks for a HELLO when none comes.) Otherwise the pyserial port as is,
+    locked (``exclusive``) like the tools' ports.
+    """
+
+    _opening = False
+
+    def __init__(self, port: str, timeout: float = 1.0) -> None:
+        super().__init__(port, 115200, timeout=timeout, exclusive=True)
+
+    def open(self) -> None:
+        self._opening = True
+        try:
+            super().open()
+        finally:
+            self._opening = False
+
+    def _reset_input_buffer(self) -> None:  # what open() calls (pyserial 3.5, posix)
+        if not self._opening:
+            super()._reset_input_buffer()
 
 
 def sim_env() -> dict[str, str]:

@@ -20,7 +20,16 @@ from fuzzydrive_sim.server import PtyServer
 from fuzzydrive_sim.urls import register
 from tests.waiting import PATIENCE_S, wait_until
 
-from .helpers import CODEC, circle_commands, decode, frame, named, pty_server, read_until
+from .helpers import (
+    CODEC,
+    PtyClient,
+    circle_commands,
+    decode,
+    frame,
+    named,
+    pty_server,
+    read_until,
+)
 
 register()
 
@@ -46,7 +55,7 @@ def test_pty_and_url_serve_the_same_bytes() -> None:
         url_data = read_until(s, N_TLM)
     with (
         pty_server("--seed", "11", "--speed", "max", "--disturbance", "all") as (_, port),
-        serial.Serial(port, 115200, timeout=1, exclusive=True) as p,
+        PtyClient(port, timeout=1) as p,
     ):
         pty_data = read_until(p, N_TLM)
     a, b = _first(url_data, N_TLM), _first(pty_data, N_TLM)
@@ -120,7 +129,7 @@ def test_pty_garbage_link_and_sigterm(tmp_path: Path) -> None:
     link = tmp_path / "robot"
     with pty_server("--speed", "max", "--link", str(link)) as (proc, port):
         assert os.path.realpath(link) == port
-        with serial.Serial(str(link), 115200, timeout=1, exclusive=True) as p:
+        with PtyClient(str(link), timeout=1) as p:
             first = decode(read_until(p, 20))
             assert first[0].name == "HELLO"
             p.write(bytes(range(1, 120)) + b"\x00" + b"\x03\x01\x00")  # garbage
@@ -145,7 +154,7 @@ def test_pty_reconnect_sends_hello_again_and_time_goes_on() -> None:
     try:
         t_last = -1
         for n in range(1, 4):
-            with serial.Serial(server.port, 115200, timeout=1, exclusive=True) as p:
+            with PtyClient(server.port, timeout=1) as p:
                 again = decode(read_until(p, 10))
             assert again[0].name == "HELLO"
             tlm = named(again, "TELEMETRY")
@@ -163,7 +172,7 @@ def test_pty_reconnect_sends_hello_again_and_time_goes_on() -> None:
 @pytest.mark.slow
 def test_pty_max_does_not_run_ahead_of_an_idle_reader() -> None:
     with pty_server("--speed", "max") as (proc, port):
-        with serial.Serial(port, 115200, timeout=1, exclusive=True) as p:
+        with PtyClient(port, timeout=1) as p:
             read_until(p, 1)
             time.sleep(1.0)  # unbounded, this would be ~15000 ticks
             proc.send_signal(signal.SIGTERM)
@@ -178,7 +187,7 @@ def test_pty_max_does_not_run_ahead_of_an_idle_reader() -> None:
 def test_pty_paced_speed_one() -> None:
     with (
         pty_server("--speed", "1") as (_, port),
-        serial.Serial(port, 115200, timeout=0.1, exclusive=True) as p,
+        PtyClient(port, timeout=0.1) as p,
     ):
         t0 = time.monotonic()
         msgs = decode(read_until(p, 30))
@@ -213,7 +222,7 @@ def test_cli_refuses_bad_robot_file(tmp_path: Path) -> None:
 
 
 def test_a_new_url_robot_does_not_inherit_another_robots_saved_parameters() -> None:
-    """The host build's EEPROM is one per process; each new simulated robot boots fresh.
+    """Every simulated robot has its own EEPROM; each new one boots fresh.
 
     Otherwise a PARAM_SAVE through one ``sim://`` robot changed the boot parameters (and
     bytes) of every later robot of the process, e.g. of an experiment's next runs.
