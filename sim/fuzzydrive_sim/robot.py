@@ -24,7 +24,7 @@ from typing import Protocol
 import numpy as np
 
 from fuzzydrive.client.params import lookup
-from fuzzydrive.native import Core, load
+from fuzzydrive.native import Core
 from fuzzydrive.protocol import DEFAULT
 from fuzzydrive_sim.plant import PRESETS, Plant, RobotParams, apply_disturbance
 from fuzzydrive_sim.robotfile import RobotFileError, load_robot, parse_override, validate
@@ -64,66 +64,36 @@ def firmware_geometry(params: RobotParams) -> dict[str, int]:
 
 
 def make_core() -> Controller:
-    """A fresh firmware core built for the host (flags: simulator), on an erased EEPROM.
-
-    The host build has one in-memory EEPROM per process, shared by its cores: erasing it here
-    makes every new simulated robot a fresh one (parameters from defaults), whatever an earlier
-    robot of the process saved (PARAM_SAVE). Robots alive at the same time share it.
-    """
-
-    load().fd_eeprom_erase()
+    """A fresh firmware core built for the host (flags: simulator) with its own, erased EEPROM
+    (each simulated robot boots on its defaults, whatever another robot saved)."""
     core: Controller = Core(simulator=True)
     return core
 
 
-def _eeprom_block() -> tuple[Callable[[], bytes], Callable[[bytes], None]]:
-    """Read and write the parameter block of the host build's (process-wide) EEPROM."""
+def make_configured_core(params: RobotParams) -> Controller:
+    """A core for ``params``: when its geometry is not the firmware's default, it boots with
+    that geometry stored in its EEPROM.
 
-    lib = load()
-    n = int(lib.fd_params_block_max())  # the block is at address 0 (firmware params.h)
-    peek, poke = lib.fd_eeprom_peek, lib.fd_eeprom_poke
-
-    def read() -> bytes:
-        return bytes(peek(i) for i in range(n))
-
-    def write(data: bytes) -> None:
-        for i, b in enumerate(data):
-            poke(i, b)
-
-    return read, write
-
-
-def make_configured_core(params: RobotParams) -> tuple[Controller, bytes | None]:
-    """A core for ``params``, and its own EEPROM block when its geometry is not the default.
-
-    A robot whose nominal geometry (`firmware_geometry`) differs from the firmware's defaults
-    boots with that geometry stored in its EEPROM (saved by a throw-away core through
-    PARAM_SAVE), so a PARAM_LOAD restores it; the firmware defaults would otherwise scale its
-    odometry by the ratio of the diameters. That robot keeps its EEPROM block to itself
-    (returned; `SimRobot` swaps it in only while the core handles received bytes), so other
-    cores of the process do not boot with its geometry. The paper's robot: `make_core`, None.
+    A robot whose nominal geometry (`firmware_geometry`) differs from the defaults has it saved
+    (PARAM_SAVE, by a first core on the robot's EEPROM) before its core boots, so a PARAM_LOAD
+    restores it; the firmware defaults would otherwise scale its odometry by the ratio of the
+    diameters. The paper's robot: `make_core`.
     """
-
     geo = {k: v for k, v in firmware_geometry(params).items() if v != lookup(k).default}
     if not geo:
-        return make_core(), None
-    read, write = _eeprom_block()
-    before = read()
-    write(b"\xff" * len(before))  # erased
-    tmp = Core(simulator=True)
+        return make_core()
+    setup = Core(simulator=True)
     for name, value in geo.items():
-        if tmp.param_set(lookup(name).id, value) != 0:
+        if setup.param_set(lookup(name).id, value) != 0:
             raise RobotFileError(f"the firmware refuses {name} = {value}")
-    tmp.take_tx()
-    tmp.feed(DEFAULT.encode_frame("PARAM_SAVE", 0))
-    tmp.step(0, 0)
-    acks = [m.name for m in DEFAULT.decoder().feed(tmp.take_tx())]
+    setup.take_tx()
+    setup.feed(DEFAULT.encode_frame("PARAM_SAVE", 0))
+    setup.step(0, 0)
+    acks = [m.name for m in DEFAULT.decoder().feed(setup.take_tx())]
     if "ACK" not in acks:
         raise RuntimeError(f"the simulated EEPROM did not take the geometry: {acks}")
-    core: Controller = Core(simulator=True)
-    own = read()
-    write(before)
-    return core, own
+    core: Controller = Core(simulator=True, eeprom=setup.eeprom)
+    return core
 
 
 def hello_request_frame() -> bytes:
@@ -168,11 +138,9 @@ class SimRobot:
         self.seed = seed
         self.rng = np.random.Generator(np.random.PCG64(seed))
         self.plant = Plant(self.params, self.rng)
-        self._eeprom: bytes | None = None  # this robot's own EEPROM block (see tick)
-        if core_factory is not None:
-            self.core = core_factory()
-        else:
-            self.core, self._eeprom = make_configured_core(self.params)
+        self.core = (
+            core_factory() if core_factory is not None else make_configured_core(self.params)
+        )
         sp = self.params.sim
         self.period_ms = 1000 // sp.loop_hz
         self.tick_budget = sp.baud // 10 // sp.loop_hz if sp.baud > 0 else 0
@@ -219,7 +187,6 @@ class SimRobot:
 
     def tick(self) -> bytes:
         """Run one control tick; return the bytes the robot sent during it."""
-        own: bytes | None = None  # this robot's EEPROM block while its core handles commands
         if self._rx:
             if self.tick_budget and len(self._rx) > self.tick_budget:
                 chunk = bytes(self._rx[: self.tick_budget])
@@ -227,19 +194,11 @@ class SimRobot:
             else:
                 chunk = bytes(self._rx)
                 self._rx.clear()
-            own = self._eeprom
-            if own is not None:  # commands (PARAM_LOAD/SAVE) see this robot's own EEPROM block
-                read, write = _eeprom_block()
-                other = read()
-                write(own)
             self.core.feed(chunk)
         plant = self.plant
         enc_l, enc_r = plant.encoder_counts()
         t_ms = self.ticks * self.period_ms
         pwm = self.core.step(enc_l, enc_r, 0)
-        if own is not None:
-            self._eeprom = read()
-            write(other)
         out = self._take_tx()
         if self._boot:
             out = self._boot + out

@@ -16,6 +16,8 @@ def lib() -> ctypes.CDLL:
 
 @pytest.fixture(autouse=True)
 def _fresh_eeprom(lib: ctypes.CDLL) -> None:
-    # The host EEPROM image is process-global: every test starts erased (0xFF) and writable.
+    # Every core has its own EEPROM; the process-wide image (used while no core's is selected,
+    # e.g. by the params module's direct entry points) starts erased and writable too.
+    lib.fd_eeprom_select(None)
     lib.fd_eeprom_erase()
     lib.fd_eeprom_fail_writes(0)

@@ -49,7 +49,7 @@ def test_save_load_roundtrip() -> None:
     pid = param_id("ki_base")
     s.reply("PARAM_SET", id=pid, value=777)
     assert s.reply("PARAM_SAVE").name == "ACK"
-    fresh = Session()  # boots from EEPROM
+    fresh = Session(Core(eeprom=s.core.eeprom))  # the same robot restarted: boots from EEPROM
     assert fresh.core.param_get(pid) == 777
     assert fresh.core.state()["param_source"] == 1
     assert not fresh.boot[0]["flags"] & 0x01
@@ -65,7 +65,7 @@ def test_save_refused_while_armed_and_on_write_failure(lib: ctypes.CDLL) -> None
     s.reply("ARM")
     assert s.reply("PARAM_SAVE")["code"] == 8  # busy
     s.reply("DISARM")
-    lib.fd_eeprom_fail_writes(1)
+    s.core.eeprom.fail_writes(True)
     assert s.reply("PARAM_SAVE")["code"] == 7  # eeprom_error
     assert s.reply("PARAM_LOAD")["code"] == 7  # nothing valid stored
 
@@ -79,18 +79,18 @@ def _saved_core(lib: ctypes.CDLL) -> Core:
 
 
 def test_crc_mismatch_gives_defaults(lib: ctypes.CDLL) -> None:
-    _saved_core(lib)
-    lib.fd_eeprom_poke(10, lib.fd_eeprom_peek(10) ^ 0x01)
-    s = Session()
+    eeprom = _saved_core(lib).eeprom
+    eeprom.poke(10, eeprom.read(10, 1)[0] ^ 0x01)
+    s = Session(Core(eeprom=eeprom))
     assert s.core.param_get(param_id("kd_base")) == 1000
     assert s.boot[0]["flags"] & 0x01
     assert s.core.state()["param_source"] == 0
 
 
 def test_version_mismatch_gives_defaults(lib: ctypes.CDLL) -> None:
-    _saved_core(lib)
-    lib.fd_eeprom_poke(2, lib.fd_eeprom_peek(2) + 1)  # version byte
-    assert Session().core.param_get(param_id("kd_base")) == 1000
+    eeprom = _saved_core(lib).eeprom
+    eeprom.poke(2, eeprom.read(2, 1)[0] + 1)  # version byte
+    assert Session(Core(eeprom=eeprom)).core.param_get(param_id("kd_base")) == 1000
 
 
 def test_block_validation() -> None:
@@ -113,3 +113,17 @@ def test_unusable_geometry_refused() -> None:
     assert r.name == "NACK" and r["code"] == 4
     assert s.core.param_get(cpr) == 360
     assert s.core.param_set(cpr, 1) == 2
+
+
+def test_every_core_has_its_own_eeprom() -> None:
+    """Two robots of one process: a save through one is not what the other loads; a restart
+    of the same robot (its EEPROM handed on) finds its own save."""
+    a, b = Session(), Session()
+    pid = param_id("kd_base")
+    a.reply("PARAM_SET", id=pid, value=1234)
+    assert a.reply("PARAM_SAVE").name == "ACK"
+    assert b.reply("PARAM_LOAD")["code"] == 7  # eeprom_error: nothing stored in b's EEPROM
+    assert b.core.param_get(pid) == 1000
+    assert Core(eeprom=a.core.eeprom).param_get(pid) == 1234
+    assert Core().param_get(pid) == 1000
+    assert a.core.eeprom.read(0, 2) != b.core.eeprom.read(0, 2)  # a's block, b erased

@@ -125,7 +125,8 @@ class SimBot:
         from fuzzydrive.native import Core
 
         with self._lock:
-            self.robot.core = Core(reset_cause=reset_cause, simulator=True)
+            old = self.robot.core  # the same robot: its EEPROM survives the restart
+            self.robot.core = Core(reset_cause=reset_cause, simulator=True, eeprom=old.eeprom)
 
     def core_state(self) -> dict[str, Any]:
         """The firmware core's ``state()``, taken between two ticks of the server."""

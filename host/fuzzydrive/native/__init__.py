@@ -4,7 +4,7 @@
 and the simulator (`fuzzydrive.native.core`).
 """
 
-from fuzzydrive.native.core import Core
+from fuzzydrive.native.core import Core, Eeprom
 from fuzzydrive.native.library import (
     NativeLibraryError,
     StaleLibraryError,
@@ -12,4 +12,4 @@ from fuzzydrive.native.library import (
     load,
 )
 
-__all__ = ["Core", "NativeLibraryError", "StaleLibraryError", "firmware_dir", "load"]
+__all__ = ["Core", "Eeprom", "NativeLibraryError", "StaleLibraryError", "firmware_dir", "load"]

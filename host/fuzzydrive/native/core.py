@@ -46,14 +46,61 @@ def _buf(size: int) -> ctypes.Array[ctypes.c_uint64]:
     return (ctypes.c_uint64 * ((size + 7) // 8))()
 
 
-class Core:
-    """One control-core instance (the firmware's ``fd::App``) in a Python-owned buffer."""
+class Eeprom:
+    """One EEPROM image of the host build (1 KB, erased = 0xFF), in a Python-owned buffer.
 
-    def __init__(self, reset_cause: int = 0, simulator: bool = True) -> None:
+    Every `Core` has its own (a robot's EEPROM); give a new core the old one's to model a
+    restart of the same robot: ``Core(reset_cause=3, eeprom=old.eeprom)``.
+    """
+
+    def __init__(self) -> None:
+        self._lib = load()
+        self._mem = _buf(self._lib.fd_eeprom_sizeof())
+        self._lib.fd_eeprom_init(self._mem)
+        self.size = int(self._lib.fd_eeprom_size())
+
+    def select(self) -> None:
+        """Make this image the one the core calls of this thread read and write."""
+        self._lib.fd_eeprom_select(self._mem)
+
+    def read(self, addr: int = 0, n: int | None = None) -> bytes:
+        """``n`` bytes from ``addr`` (default: to the end)."""
+        self.select()
+        end = self.size if n is None else addr + n
+        return bytes(self._lib.fd_eeprom_peek(i) for i in range(addr, end))
+
+    def poke(self, addr: int, value: int) -> None:
+        """Overwrite one byte (a test corrupting the stored block)."""
+        self.select()
+        self._lib.fd_eeprom_poke(addr, value)
+
+    def erase(self) -> None:
+        self.select()
+        self._lib.fd_eeprom_erase()
+
+    def fail_writes(self, on: bool) -> None:
+        """Make every write fail (a worn-out EEPROM), or work again."""
+        self.select()
+        self._lib.fd_eeprom_fail_writes(1 if on else 0)
+
+
+class Core:
+    """One control-core instance (the firmware's ``fd::App``) in a Python-owned buffer.
+
+    ``eeprom``: the robot's EEPROM (default: a new, erased one); the core boots from it.
+    """
+
+    def __init__(
+        self, reset_cause: int = 0, simulator: bool = True, eeprom: Eeprom | None = None
+    ) -> None:
         self._lib = load()
         if self._lib.fd_core_alignof() > 8:
             raise RuntimeError("fd::App needs more than 8-byte alignment")
+        self.eeprom = eeprom if eeprom is not None else Eeprom()
+        self._select = self._lib.fd_eeprom_select
+        self._eeprom_mem = self.eeprom._mem
         self._mem = _buf(self._lib.fd_core_sizeof())
+        self._select(self._eeprom_mem)
         self._ptr = self._lib.fd_core_init(self._mem, reset_cause, 1 if simulator else 0)
         names = self._lib.fd_core_state_names().decode()
         self._names = names.split(",")
@@ -65,6 +112,7 @@ class Core:
     # ---- the HAL entry points ----
     def step(self, enc_left: int, enc_right: int, prev_exec_us: int = 0) -> tuple[int, int]:
         """One 50 Hz tick from cumulative encoder counts; returns (pwm_left, pwm_right) [/255]."""
+        self._select(self._eeprom_mem)  # what the tick does with the EEPROM is this robot's
         self._lib.fd_core_step(
             self._ptr,
             enc_left,
@@ -77,6 +125,7 @@ class Core:
 
     def feed(self, data: bytes) -> None:
         """Bytes received from the host (any chunking)."""
+        self._select(self._eeprom_mem)
         for off in range(0, len(data), 0xFFFF):
             chunk = data[off : off + 0xFFFF]
             arr = (ctypes.c_uint8 * len(chunk)).from_buffer_copy(chunk)
