@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from fuzzydrive.experiment.stats import paired, summarize
 
@@ -84,9 +85,17 @@ def test_conclusion_intervals_are_simultaneous_over_its_cases() -> None:
 
 def test_one_value_has_no_spread_rather_than_zero_spread() -> None:
     """A sample std of one run is undefined; '± 0.00' would claim a perfectly repeatable run."""
-    from fuzzydrive.experiment.report import _ms
+    from fuzzydrive.experiment.tables import _ms
 
     s = summarize([2.5, None])
     assert s.n == 1 and math.isnan(s.std)
     cell = {"failed": 0, "metrics": {"odo_avg_error_cm": s.as_dict()}}
     assert _ms(cell, "odo_avg_error_cm") == "2.50 (n = 1) (1 missing)"
+
+
+def test_the_papers_improvements_are_computed_from_its_table() -> None:
+    from fuzzydrive.experiment.aggregate import PAPER_TABLE6, paper_improvement
+
+    assert paper_improvement("circle.avg_error_cm") == pytest.approx(43.75)  # (12.8 - 7.2) / 12.8
+    assert paper_improvement("line.avg_error_cm") == pytest.approx(100 * (6.3 - 3.1) / 6.3)
+    assert all(0 < paper_improvement(k) < 100 for k in PAPER_TABLE6 if "." in k)

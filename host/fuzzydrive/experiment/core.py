@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
+from fuzzydrive.experiment.aggregate import aggregate
 from fuzzydrive.experiment.metrics import DEFAULT_BAND_M
-from fuzzydrive.experiment.report import aggregate
 from fuzzydrive.experiment.runner import (
     ExecutorFactory,
     RunResult,
@@ -106,7 +106,7 @@ def run_experiment(
     before_each: Any = None,
     command: str = "",
 ) -> tuple[dict[str, Any], list[RunResult]]:
-    """Run the plan and aggregate it (`report.aggregate`)."""
+    """Run the plan and aggregate it (`aggregate.aggregate`)."""
     specs = plan.specs()
     results = run_many(
         specs,
