@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from fuzzydrive.native import Core, load
-from fuzzydrive.native.core import TRAJ_CIRCLE
+from fuzzydrive.protocol.trajectory import TrajectorySpec
 
 
 def _core(mode: int) -> Core:
@@ -22,7 +22,7 @@ def _core(mode: int) -> Core:
     core.param_set(24, mode)
     core.arm()
     core.step(0, 0)
-    core.start_trajectory(TRAJ_CIRCLE, speed_mm_s=200, radius_mm=500, direction=1)
+    core.start(TrajectorySpec("circle", 0.2, radius_m=0.5, laps=0))  # endless 1 m circle
     core.set_pose(0.0, -0.22, 0.0)
     return core
 

@@ -83,7 +83,10 @@ def _graph() -> nx.DiGraph:
 
 
 def _is_cli(mod: str) -> bool:
-    return any(mod == c or mod.startswith(c + ".") for c in CLI)
+    """A command-line module: listed above, or named ``cli``, ``*_cli`` or ``__main__``."""
+    last = mod.rpartition(".")[2]
+    listed = any(mod == c or mod.startswith(c + ".") for c in CLI)
+    return listed or last in ("cli", "__main__") or last.endswith("_cli")
 
 
 def test_the_graph_sees_function_level_imports() -> None:

@@ -9,7 +9,7 @@ import math
 import pytest
 
 from fuzzydrive.native import Core
-from fuzzydrive.native.core import TRAJ_CIRCLE
+from fuzzydrive.protocol.trajectory import TrajectorySpec
 
 from .helpers import IdealPlant, param_id
 
@@ -22,7 +22,7 @@ def _circle_run(mode: str, seconds: float = 30.0) -> tuple[list[float], list[dic
     assert core.arm()
     plant = IdealPlant(core)
     plant.tick()
-    core.start_trajectory(TRAJ_CIRCLE, speed_mm_s=200, radius_mm=500, direction=1)
+    core.start(TrajectorySpec("circle", 0.2, radius_m=0.5, laps=0))  # endless 1 m circle
     core.set_pose(0.0, -0.22, 0.0)  # 22 cm outside the circle (path to the left)
     errs, states = [], []
     for _ in range(int(seconds * 50)):

@@ -11,6 +11,7 @@ import math
 from typing import Final
 
 from fuzzydrive.native.library import load
+from fuzzydrive.protocol.trajectory import TrajectorySpec
 
 Q10: Final = 1024.0
 B32_PER_RAD: Final = 2.0**32 / (2.0 * math.pi)
@@ -183,6 +184,25 @@ class Core:
                 direction,
                 laps,
             )
+        )
+
+    def start(
+        self, spec: TrajectorySpec, origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ) -> bool:
+        """Start ``spec`` (SI units, as START_TRAJECTORY would) with its origin at ``origin``.
+
+        The origin is given directly (x [m], y [m], theta [rad]); the spec's offsets and
+        duration are the protocol's and not used here. `TrajectoryError` if it cannot run.
+        """
+        f = spec.wire_fields()
+        return self.start_trajectory(
+            f["kind"],
+            speed_mm_s=f["speed_mm_s"],
+            radius_mm=f["radius_mm"],
+            length_mm=f["length_mm"],
+            direction=f["direction"],
+            laps=f["laps"],
+            origin=origin,
         )
 
     def twist(self, v_mm_s: int, omega_mrad_s: int) -> None:
