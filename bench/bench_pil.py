@@ -26,6 +26,8 @@ from pathlib import Path
 
 import serial
 
+from fuzzydrive.experiment.core import Plan, run_experiment
+from fuzzydrive.experiment.scenarios import make_scenarios
 from fuzzydrive.protocol import DEFAULT
 from fuzzydrive_sim.pil import build_pil_robot
 from fuzzydrive_sim.simavr import SimAVR
@@ -114,9 +116,6 @@ def bare(elf: Path, seconds: float) -> float:
 
 
 def experiment(elf: Path, seeds: int, jobs: int) -> dict[str, float]:
-    from fuzzydrive.experiment.core import Plan, run_experiment
-    from fuzzydrive.experiment.scenarios import make_scenarios
-
     with tempfile.TemporaryDirectory(prefix="fd-bench-pil-") as tmp:
         plan = Plan(
             make_scenarios("all"),

@@ -11,7 +11,9 @@ from typing import Any
 from fuzzydrive.argtypes import cannot_write_text, int_at_least
 from fuzzydrive_sim.pacing import parse_speed
 from fuzzydrive_sim.plant import PRESETS
+from fuzzydrive_sim.robot import build_robot
 from fuzzydrive_sim.robotfile import RobotFileError
+from fuzzydrive_sim.server import PtyServer, serve_forever
 
 _EPILOG = "disturbance presets:\n" + "\n".join(
     f"  {name:8s} {desc}" for name, (desc, _) in PRESETS.items()
@@ -73,8 +75,6 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Start the server from parsed arguments; the exit status."""
-    from fuzzydrive_sim.robot import build_robot
-    from fuzzydrive_sim.server import PtyServer, serve_forever
 
     try:
         robot = build_robot(

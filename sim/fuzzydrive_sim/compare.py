@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from fuzzydrive.session.logfile import read_log
+
 #: Columns that differ between runs of the same robot by nature: the host's wall clock and the
 #: execution times the AVR measures (the host-built core reports 0).
 DEFAULT_IGNORE = ("host_time_s", "exec_us", "exec_max_us")
@@ -69,8 +71,6 @@ def compare_logs(
     ValueError
         A file is not a fuzzydrive log. OSError: it cannot be read.
     """
-    from fuzzydrive.tools.logfile import read_log
-
     cols_a, meta_a = read_log(path_a)
     cols_b, meta_b = read_log(path_b)
     ign = [c for c in meta_a.columns if c in ignore]

@@ -37,7 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzydrive.protocol import Message
+from fuzzydrive.client.params import lookup
+from fuzzydrive.protocol import DEFAULT, Message
 from fuzzydrive.protocol.codec import cobs_decode
 from fuzzydrive_sim.plant import PRESETS, Plant, RobotParams, apply_disturbance
 from fuzzydrive_sim.robot import (
@@ -137,16 +138,17 @@ class PilRobot:
         disturbance: str | None = None,
         elf: str | Path = DEFAULT_ELF,
     ) -> None:
-        from fuzzydrive.client.params import lookup
-        from fuzzydrive.protocol import DEFAULT
-
         base = params if params is not None else load_robot()
         self.params = apply_disturbance(base, disturbance)
         p = self.params
         # A geometry other than the firmware defaults is stored in the MCU's EEPROM before it
         # boots: the same parameter block the SIL's robot boots with (make_configured_core).
         geo = {k: v for k, v in firmware_geometry(p).items() if v != lookup(k).default}
-        eeprom: bytes | None = make_configured_core(p)[1] if geo else None
+        eeprom: bytes | None = None
+        if geo:
+            setup = make_configured_core(p)
+            assert isinstance(setup, Core)  # the host build, with its own EEPROM image
+            eeprom = setup.eeprom.read()
         if p.encoder.decoding != 1:
             raise RobotFileError(
                 f"simavr: encoder.decoding = {p.encoder.decoding}: the firmware reports x1 "

@@ -31,6 +31,10 @@ from typing import Any
 
 from fuzzydrive.argtypes import cannot_write_text, int_at_least, positive
 from fuzzydrive_sim.pacing import parse_speed
+from fuzzydrive_sim.pil import build_pil_robot
+from fuzzydrive_sim.plant import PRESETS
+from fuzzydrive_sim.robotfile import RobotFileError
+from fuzzydrive_sim.server import PtyServer, serve_forever
 from fuzzydrive_sim.simavr import SimAVR, SimAVRError
 
 __all__ = ["PtyBridge", "add_parser", "run"]
@@ -152,10 +156,6 @@ def _cmd(args: argparse.Namespace) -> int:
     if args.duration is not None:
         print("fuzzydrive simavr: error: --duration is for --bare only", file=sys.stderr)
         return 2
-    from fuzzydrive_sim.pil import build_pil_robot
-    from fuzzydrive_sim.robotfile import RobotFileError
-    from fuzzydrive_sim.server import PtyServer, serve_forever
-
     try:
         robot = build_pil_robot(
             elf=args.elf or DEFAULT_ELF,
@@ -181,8 +181,6 @@ def _cmd(args: argparse.Namespace) -> int:
 
 def add_parser(subparsers: Any) -> None:
     """Add the ``simavr`` subcommand (sets ``func`` to a function returning the exit code)."""
-    from fuzzydrive_sim.plant import PRESETS
-
     p = subparsers.add_parser(
         "simavr",
         help="run the firmware ELF in simavr, driving the simulated robot, on a pty",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -21,6 +22,7 @@ from fuzzydrive.compiler.table import (
     compile_table,
     measure_error,
 )
+from fuzzydrive.errors import CliError
 from fuzzydrive.fuzzy import DEFAULT_POINTS, FisError, parse_fis
 
 
@@ -33,8 +35,9 @@ def project_root(start: Path) -> Path | None:
 
 
 def display_path(path: Path, root: Path | None) -> str:
-    """`path` relative to `root` when inside it (stable whatever the working directory)."""
-    p = path.resolve()
+    """`path` relative to `root` when inside it (stable whatever the working directory; a
+    symlinked path is shown as given, e.g. the checkout's rules/ for the packaged rules)."""
+    p = Path(os.path.abspath(path))
     if root is not None:
         try:
             return p.relative_to(root).as_posix()
@@ -44,8 +47,6 @@ def display_path(path: Path, root: Path | None) -> str:
 
 
 def _cmd_compile(args: argparse.Namespace) -> int:
-    from fuzzydrive.cli import CliError
-
     src = Path(args.fis)
     out = Path(args.output)
     try:

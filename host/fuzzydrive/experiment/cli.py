@@ -12,14 +12,18 @@ from pathlib import Path
 from typing import Any
 
 from fuzzydrive.argtypes import ensure_dir, positive_int
-from fuzzydrive.cli import CliError
 from fuzzydrive.client.params import ParamError, read_param_file
+from fuzzydrive.cliutil import connected, formatter
+from fuzzydrive.errors import CliError
+from fuzzydrive.experiment.core import Plan, run_experiment
+from fuzzydrive.experiment.report import json_clean, table_rows, text_table, write_report
 from fuzzydrive.experiment.runner import CONTROLLERS, DEFAULT_ELF, DISTURBANCES, ENGINES, RunSpec
 from fuzzydrive.experiment.scenarios import SPEED_RANGE_M_S, make_scenarios
 from fuzzydrive.experiment.tune import (
     DEFAULT_TUNING_DISTURBANCE,
     DEFAULT_TUNING_SEEDS,
     parse_seeds,
+    tune_all,
     tuning_seeds_of,
 )
 
@@ -164,7 +168,6 @@ def _params_for(spec: str | None, controllers: list[str]) -> dict[str, tuple[tup
 
 def add_parser(subparsers: Any) -> None:
     """Register `experiment` and `tune`."""
-    from fuzzydrive.tools._common import formatter
 
     p = subparsers.add_parser(
         "experiment",
@@ -276,7 +279,6 @@ def _command() -> str:
 
 def print_tables(agg: dict[str, Any], out: Any = None) -> None:
     """Print every side-by-side table of ``agg`` and the conclusion (stdout)."""
-    from fuzzydrive.experiment.report import table_rows, text_table
 
     out = out or sys.stdout
     gains = sorted({c["gains"] for c in agg["cells"]})
@@ -311,8 +313,6 @@ def print_tables(agg: dict[str, Any], out: Any = None) -> None:
 
 def main_experiment(args: argparse.Namespace) -> int:
     """`fuzzydrive experiment`."""
-    from fuzzydrive.experiment.core import Plan, run_experiment
-    from fuzzydrive.experiment.report import json_clean, write_report
 
     err = sys.stderr
     controllers = _list(args.controllers, CONTROLLERS, "controller")
@@ -358,7 +358,6 @@ def main_experiment(args: argparse.Namespace) -> int:
     if args.port:
         # One HELLO first: a robot that is not there is one error, not a prompt and a failed
         # run for every planned run.
-        from fuzzydrive.tools._common import connected
 
         with connected(argparse.Namespace(port=args.port)):
             pass
@@ -407,7 +406,6 @@ def main_experiment(args: argparse.Namespace) -> int:
 
 def main_tune(args: argparse.Namespace) -> int:
     """`fuzzydrive tune`."""
-    from fuzzydrive.experiment.tune import tune_all
 
     controllers = _list(args.controllers, CONTROLLERS, "controller")
     try:

@@ -16,11 +16,13 @@ import time
 from pathlib import Path
 
 from fuzzydrive.client.params import ParamError, read_param_file
+from fuzzydrive.experiment.cli import print_tables
 from fuzzydrive.experiment.core import Plan, run_experiment
 from fuzzydrive.experiment.report import write_report
 from fuzzydrive.experiment.runner import CONTROLLERS
 from fuzzydrive.experiment.scenarios import make_scenarios
 from fuzzydrive.experiment.tune import DEFAULT_TUNING_SEEDS, tune_all
+from fuzzydrive.resources import params_dir
 
 DEMO_SEEDS = 4
 DEMO_DISTURBANCES = ["nominal", "all"]
@@ -28,13 +30,9 @@ DEMO_TUNE_BUDGET = 12
 
 
 def find_params_dir() -> Path | None:
-    """The repository's ``params/`` folder with every tuned file, if there is one."""
-    here = Path(__file__).resolve()
-    for d in [Path.cwd(), *here.parents]:
-        p = d / "params"
-        if all((p / f"tuned_{c}.toml").is_file() for c in CONTROLLERS):
-            return p
-    return None
+    """The packaged tuned parameter files (``fuzzydrive/data/params``), if all are there."""
+    p = params_dir()
+    return p if all((p / f"tuned_{c}.toml").is_file() for c in CONTROLLERS) else None
 
 
 def run_demo(out_dir: str | Path, jobs: int | None = None) -> int:
@@ -52,7 +50,6 @@ def run_demo(out_dir: str | Path, jobs: int | None = None) -> int:
     int
         0 when every run finished, 1 otherwise.
     """
-    from fuzzydrive.experiment.cli import print_tables
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

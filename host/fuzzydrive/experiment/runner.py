@@ -36,6 +36,7 @@ from fuzzydrive.experiment.metrics import DEFAULT_BAND_M, log_metrics
 from fuzzydrive.experiment.scenarios import Scenario
 from fuzzydrive.progress import progress_bar
 from fuzzydrive.protocol import DEFAULT
+from fuzzydrive.session import KEEPALIVE_S, Recorder, TrajectoryWatch, record, safe_disarm
 
 CONTROLLERS = ("pid", "flc", "hybrid")
 DISTURBANCES = ("nominal", "slip", "odobias", "all")
@@ -162,10 +163,6 @@ def run_one(spec: RunSpec, progress: TextIO | None = None) -> RunResult:
     progress : TextIO, optional
         Where to report the recorder's progress (None: quiet).
     """
-    from fuzzydrive.tools.log import record
-    from fuzzydrive.tools.recorder import Recorder
-    from fuzzydrive.tools.run import KEEPALIVE_S, TrajectoryWatch, safe_disarm
-
     enums = DEFAULT.enums
     sc = spec.scenario
     conn = Connection(spec.url, log=progress)

@@ -29,10 +29,11 @@ def plot_fis(
     def label(name: str) -> str:
         return f"{name} [{units[name]}]" if name in units else name
 
-    import matplotlib
+    # matplotlib only when a figure is drawn (about a second of start-up otherwise)
+    import matplotlib  # noqa: PLC0415
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415
 
     engine = Engine(fis, points=points)
     mf_vars = [*fis.inputs] + ([] if fis.is_sugeno else [*fis.outputs])

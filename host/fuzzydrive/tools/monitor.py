@@ -9,10 +9,8 @@ from dataclasses import replace
 from typing import Any, TextIO
 
 from fuzzydrive.argtypes import positive
-from fuzzydrive.cli import CliError
 from fuzzydrive.client import Connection, LinkError, PortLost
-from fuzzydrive.protocol import Message
-from fuzzydrive.tools._common import (
+from fuzzydrive.cliutil import (
     add_json,
     add_port,
     bits_names,
@@ -21,6 +19,8 @@ from fuzzydrive.tools._common import (
     formatter,
     print_json,
 )
+from fuzzydrive.errors import CliError
+from fuzzydrive.protocol import Message
 
 EPILOG = """\
 examples:

@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from fuzzydrive.cli import CliError
 from fuzzydrive.client import CommandRefused, Connection, LinkError
 from fuzzydrive.client.params import (
     ParamError,
@@ -20,8 +19,7 @@ from fuzzydrive.client.params import (
     to_wire,
     write_param_file,
 )
-from fuzzydrive.protocol import SCHEMA
-from fuzzydrive.tools._common import (
+from fuzzydrive.cliutil import (
     add_json,
     add_port,
     cannot_write,
@@ -29,6 +27,8 @@ from fuzzydrive.tools._common import (
     formatter,
     print_json,
 )
+from fuzzydrive.errors import CliError
+from fuzzydrive.protocol import SCHEMA
 
 EPILOG = """\
 examples:

@@ -34,8 +34,7 @@ from fuzzydrive.client import (
 from fuzzydrive.client.params import decimals, range_text, to_physical
 from fuzzydrive.protocol import DEFAULT, SCHEMA, Message
 from fuzzydrive.protocol.schema import ParamDef
-from fuzzydrive.tools.recorder import Recorder, hello_text, is_simulator
-from fuzzydrive.tools.run import KEEPALIVE_S
+from fuzzydrive.session.recorder import KEEPALIVE_S, Recorder, hello_text, is_simulator
 from fuzzydrive.ui import fields as table
 
 #: Seconds between STATUS requests (the robot's link counters and parameter source).

@@ -11,7 +11,11 @@ from pathlib import Path
 from typing import Any
 
 from fuzzydrive.argtypes import positive
-from fuzzydrive.cli import CliError
+from fuzzydrive.client import LinkError, PortError
+from fuzzydrive.cliutil import add_port, formatter
+from fuzzydrive.errors import CliError
+from fuzzydrive.ui import fields
+from fuzzydrive.ui.bridge import Bridge
 
 DEFAULT_LISTEN = "127.0.0.1:8050"
 
@@ -75,8 +79,6 @@ def bind(host: str, port: int) -> socket.socket:
 
 
 def add_parser(sub: Any) -> None:
-    from fuzzydrive.tools._common import add_port, formatter
-
     p = sub.add_parser(
         "ui",
         help="a ground station in the browser: live plots, arm/e-stop, parameters, logs",
@@ -112,10 +114,9 @@ def add_parser(sub: Any) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from fuzzydrive.client import LinkError, PortError
-    from fuzzydrive.ui import fields
-    from fuzzydrive.ui.bridge import Bridge
-    from fuzzydrive.ui.server import GRACE_S, Station, serve  # aiohttp: before the port opens
+    # aiohttp only when the station is served (it costs a third of a second at start-up), but
+    # before the port opens
+    from fuzzydrive.ui.server import GRACE_S, Station, serve  # noqa: PLC0415
 
     err = sys.stderr
     problems = fields.check()
