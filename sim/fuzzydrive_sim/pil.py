@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from fuzzydrive.client.params import lookup
+from fuzzydrive.native import Core
 from fuzzydrive.protocol import DEFAULT, Message
 from fuzzydrive.protocol.codec import cobs_decode
 from fuzzydrive_sim.plant import PRESETS, Plant, RobotParams, apply_disturbance
