@@ -14,8 +14,9 @@ import pytest
 from fuzzydrive.cli import CliError
 from fuzzydrive.client.params import lookup
 from fuzzydrive.protocol import DEFAULT, SCHEMA
-from fuzzydrive.ui import fields, parse_listen
+from fuzzydrive.ui import fields
 from fuzzydrive.ui.bridge import UiError, param_wire, trajectory_fields
+from fuzzydrive.ui.cli import parse_listen
 from tests.ui.conftest import Station, fuzzydrive
 
 

@@ -196,9 +196,17 @@ def add_parser(subparsers: Any) -> None:
         "plot",
         help="draw membership functions and control surfaces",
         description="Draw the membership functions and each output's control surface. "
-        "Example: fuzzydrive fis plot rules/paper_gains.fis -o gains.png",
+        "Example: fuzzydrive fis plot rules/paper_motor.fis -o motor.png --unit rpm=RPM "
+        "--unit voltage=V",
     )
     pl.add_argument("file", metavar="FILE", help="the .fis file, or a packaged rule base by name")
     pl.add_argument("-o", "--output", required=True, metavar="OUT.png")
     pl.add_argument("--points", type=int, default=DEFAULT_POINTS)
+    pl.add_argument(
+        "--unit",
+        action="append",
+        default=[],
+        metavar="NAME=UNIT",
+        help="unit of a variable's axis (a .fis file has none), e.g. rpm=RPM (repeatable)",
+    )
     pl.set_defaults(func=_cmd_plot)

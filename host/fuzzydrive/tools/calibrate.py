@@ -26,8 +26,8 @@ import numpy as np
 
 from fuzzydrive.argtypes import int_at_least, positive
 from fuzzydrive.calibration import Corrections, SquareRun, fit_straight, fit_umbmark
-from fuzzydrive.cli import CliError
 from fuzzydrive.client import CommandRefused, LinkError
+from fuzzydrive.errors import CliError
 from fuzzydrive.tools._common import add_json, add_port, connected, formatter, print_json
 from fuzzydrive.tools.bringup import (
     KIND,

@@ -24,8 +24,8 @@ import numpy as np
 
 from fuzzydrive.argtypes import positive
 from fuzzydrive.calibration import believed_wheel_travel
-from fuzzydrive.cli import CliError
 from fuzzydrive.client import CommandRefused, LinkError
+from fuzzydrive.errors import CliError
 from fuzzydrive.tools._common import add_json, add_port, connected, formatter, print_json
 from fuzzydrive.tools.bringup import BringupError, Recording, Session, ask, wait_for_enter
 

@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from fuzzydrive.argtypes import cannot_write_text
-from fuzzydrive.cli import CliError
 from fuzzydrive.client import CommandRefused, LinkError
+from fuzzydrive.errors import CliError
 from fuzzydrive.identification import MotorFit, StepResponse, fit_motor, robot_file_text
 from fuzzydrive.tools._common import add_json, add_port, connected, formatter, print_json
 from fuzzydrive.tools.bringup import DRIVER_DROP_V, BringupError, Session, wait_for_enter

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from typing import Any, TextIO
 
 from fuzzydrive.argtypes import positive
-from fuzzydrive.cli import CliError
 from fuzzydrive.client import CommandRefused, Connection, LinkError
 from fuzzydrive.client.params import lookup, to_physical
+from fuzzydrive.errors import CliError
 from fuzzydrive.protocol import Message
 from fuzzydrive.tools._common import add_port, connected, enum_name, formatter
 

@@ -11,8 +11,8 @@ import argparse
 import sys
 from typing import Any
 
-from fuzzydrive.cli import CliError
 from fuzzydrive.client import CommandRefused, LinkError
+from fuzzydrive.errors import CliError
 from fuzzydrive.tools._common import add_port, connected, enum_name, formatter
 
 EPILOG = """\

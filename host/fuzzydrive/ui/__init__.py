@@ -2,11 +2,7 @@
 
 ``fuzzydrive.ui.bridge`` owns the robot link (one thread), ``fuzzydrive.ui.server`` serves the
 page and its WebSocket (aiohttp), ``fuzzydrive.ui.fields`` is the table of which telemetry
-fields are plotted where. See docs/ground-station.md.
+fields are plotted where, ``fuzzydrive.ui.cli`` is the subcommand. See docs/ground-station.md.
 """
 
 from __future__ import annotations
-
-from fuzzydrive.ui.cli import add_parser, main, parse_listen
-
-__all__ = ["add_parser", "main", "parse_listen"]
