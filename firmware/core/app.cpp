@@ -218,7 +218,8 @@ __attribute__((noinline)) void send_diag(App* a) {
     // eth_rad_q15 = trig_b32_to_rad_q15(eth_b32) (tracking_errors; both 0 otherwise): the
     // conversion's second half only
     m.e_theta_mrad = trig_rad_q15_to_mrad(c.err.eth_rad_q15);
-    m.e_comp_mm = (uint16_t)fx_clampi(q10_to_mm(c.err.e_comp_mm_q10), 0, 65535);
+    m.e_comp_mm = (uint16_t)fx_clampi(
+        q10_to_mm(tracking_composite_mm_q10(&c.err, a->ctrl_cfg.alpha_mm_per_rad)), 0, 65535);
     m.v_meas_l_mm_s = q10_to_mm16(a->odo.v_l_mm_s_q10);
     m.v_meas_r_mm_s = q10_to_mm16(a->odo.v_r_mm_s_q10);
     m.pwm_l = a->pwm_l;
@@ -259,13 +260,11 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
     }
     // The path's origin: the current pose shifted by the offset, given in the robot frame.
     const uint32_t th = a->odo.theta_b32;
-    const SinCos sc = trig_sincos_q15(th);  // the values of trig_cos_q15 / trig_sin_q15
-    const int32_t c = sc.c;
-    const int32_t s = sc.s;
+    const SinCos sc = trig_sincos_q15(th);  // saturated at +-32767: an offset of <= 32 m
     const int32_t ox = (int32_t)m.offset_x_mm * 1024;  // mm Q10, |ox| < 2^25
     const int32_t oy = (int32_t)m.offset_y_mm * 1024;
-    const int32_t x0 = a->odo.x_mm_q10 + fx_mul_q15(ox, c) - fx_mul_q15(oy, s);
-    const int32_t y0 = a->odo.y_mm_q10 + fx_mul_q15(ox, s) + fx_mul_q15(oy, c);
+    const int32_t x0 = a->odo.x_mm_q10 + fx_mul_q15(ox, sc.c) - fx_mul_q15(oy, sc.s);
+    const int32_t y0 = a->odo.y_mm_q10 + fx_mul_q15(ox, sc.s) + fx_mul_q15(oy, sc.c);
     // mrad -> binary angle: 2^32 / (2000 pi) = 683565.3 per mrad; the product wraps mod 2^32.
     const uint32_t th0 = th + (uint32_t)(int32_t)m.offset_heading_mrad * 683565u;
     switch (m.kind) {

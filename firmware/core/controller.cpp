@@ -90,7 +90,7 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
                           offsetof(OdometryState, theta_b32) == 8 &&
                           offsetof(TrajRef, y_mm_q10) == 4 && offsetof(TrajRef, theta_b32) == 8,
                       "poses as (x, y, theta)");
-        tracking_errors_to(&s->err, &odo->x_mm_q10, &ref->x_mm_q10, &c->alpha_mm_per_rad);
+        tracking_errors_to(&s->err, &odo->x_mm_q10, &ref->x_mm_q10);
         // de_y = v_r sin(e_theta) - omega e_x  (kinematic, not differenced odometry)
         const SinCos eth = trig_sincos_q15((uint32_t)s->err.eth_b32);
         const int32_t vr_sin = fx_mul_q15(ref->v_mm_s_q10, eth.s);
@@ -145,7 +145,6 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         s->err.ey_mm_q10 = 0;
         s->err.eth_b32 = 0;
         s->err.eth_rad_q15 = 0;
-        s->err.e_comp_mm_q10 = 0;
         s->mode_active = c->mode;
     }
     v = fx_clampi(v, -c->v_max_mm_s_q10, c->v_max_mm_s_q10);

@@ -14,44 +14,14 @@ int32_t fx_abs(int32_t v) { return v < 0 ? -v : v; }
 
 int16_t fx_sat16(int32_t v) { return (int16_t)fx_clampi(v, -32768, 32767); }
 
-namespace {
-
-// |q| < 2^15. a == ah * 2^16 + al (ah = floor(a / 2^16) is int16 for any int32 a, 0 <= al <
-// 2^16): a q / 2^15 = 2 ah q + al q / 2^15 with 2 ah q exact (|ah| <= 2^14 for |a| < 2^30), so
-// round(a q / 2^15) = 2 ah q + ((al q + 2^14) >> 15): two 16 x 16 products, no 32-bit multiply
-// and no looping shift; bit-identical to the general split in mul_q15_rest.
-__attribute__((always_inline)) inline int32_t mul_q15_small(int32_t a, int32_t q) {
-    const int16_t q16 = (int16_t)q;
+int32_t fx_mul_q15(int32_t a, int16_t q) {
+    // a = ah 2^16 + al (ah = floor(a / 2^16), a signed 16-bit value for |a| < 2^30; 0 <= al <
+    // 2^16): a q / 2^15 = 2 ah q + al q / 2^15 with 2 ah q an exact integer (|ah q| < 2^29), so
+    // round(a q / 2^15) = 2 ah q + ((al q + 2^14) >> 15): two 16 x 16 products, no 32-bit one.
     const int16_t ah = (int16_t)(a >> 16);
     const uint16_t al = (uint16_t)a;
-    const int32_t lo = fx_mulsu16(q16, al);  // |.| < 2^31
-    return (int32_t)((uint32_t)fx_mul16(ah, q16) * 2U) + fx_asr(lo + INT32_C(16384), 15);
-}
-
-}  // namespace
-
-// |q| >= 2^15. Kept out of fx_mul_q15 so that the common path stays a small function (no
-// -mcall-prologues register save on every call).
-__attribute__((noinline)) int32_t mul_q15_rest(int32_t a, int32_t q) {
-    // |q| in [2^15, 3 * 2^15): a q / 2^15 = +-a + a (q -+ 2^15) / 2^15 with +-a an exact
-    // integer, so the rounding is that of the remainder (cos = 32768 and the circle's
-    // 32768 - cos <= 65536 land here; formerly two 32-bit __mulsi3 calls).
-    if (q >= 32768 && q < 98304) {
-        return a + fx_mul_q15(a, q - 32768);
-    }
-    if (q <= -32768 && q > -98304) {
-        return fx_mul_q15(a, q + 32768) - a;
-    }
-    const int32_t ah = a >> 15;              // floor
-    const int32_t al = a & INT32_C(0x7FFF);  // a == ah * 2^15 + al, al >= 0
-    return ah * q + fx_asr(al * q + INT32_C(16384), 15);
-}
-
-int32_t fx_mul_q15(int32_t a, int32_t q) {
-    if (q > -32768 && q < 32768) {
-        return mul_q15_small(a, q);
-    }
-    return mul_q15_rest(a, q);
+    const int32_t lo = fx_mulsu16(q, al);  // |.| < 2^31
+    return (int32_t)((uint32_t)fx_mul16(ah, q) * 2U) + fx_asr(lo + INT32_C(16384), 15);
 }
 
 int32_t fx_norm_q15(int32_t x, int32_t max, int32_t k) { return fx_norm_q15i(x, max, k); }

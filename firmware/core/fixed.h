@@ -96,9 +96,9 @@ int16_t fx_sat16(int32_t v);
 // Zero n bytes at p (state resets: one loop instead of a store per field).
 void fx_zero(void* p, uint16_t n);
 
-// round(a * q / 2^15) (half up) computed exactly for |a| < 2^30, |q| <= 2^16, without a 64-bit
-// product: from 16 x 16 products (fixed.cpp says how).
-int32_t fx_mul_q15(int32_t a, int32_t q);
+// round(a * q / 2^15) (half up) for a Q15 factor q (a sine, cosine, weight) and |a| < 2^30,
+// exact, without a 64-bit product: two 16 x 16 products (fixed.cpp says how).
+int32_t fx_mul_q15(int32_t a, int16_t q);
 
 // Saturating normalisation to Q15: sat(x / max) with k = floor(2^30 / max) precomputed,
 // result in [-32768, 32768]. Requires 0 < max < 2^30.

@@ -23,15 +23,6 @@ int16_t clamp_delta(int32_t now, int32_t prev, int16_t lim, uint8_t* fault) {
     return (int16_t)d;
 }
 
-// v u for v a sin/cos value in [-32768, 32768] and u <= 32768 (sinc): exact (|v u| <= 2^30);
-// v = 32768 (exactly 1.0) does not fit int16, the rest is one signed x unsigned 16 x 16 product.
-__attribute__((always_inline)) inline int32_t mul_sc_sinc(int32_t v, uint16_t u) {
-    if (v == 32768) {
-        return (int32_t)((uint32_t)u << 15);
-    }
-    return fx_mulsu16((int16_t)v, u);
-}
-
 }  // namespace
 
 uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t counts_per_rev,
@@ -145,8 +136,8 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
 
     const uint32_t mid = s->theta_b32 + (uint32_t)half;
     const SinCos sc = trig_sincos_q15(mid);
-    int32_t cx = sc.c;
-    int32_t cy = sc.s;
+    int16_t cx = sc.c;
+    int16_t cy = sc.s;
     // h = clamp(trig_b32_to_rad_q15(half), +-32768), rad Q15. |h| <= 181 (|dtheta| < 0.011 rad
     // a tick, any slow turn): h^2 < 2^15, so h2 = h4 = 0, sinc = 32768 - (2^14 >> 15) +
     // (2^14 >> 15) = 32768 exactly and (v 2^15 + 2^14) >> 15 = v: cx, cy are cos, sin themselves
@@ -172,8 +163,9 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
         const uint16_t h4 = (uint16_t)fx_lsr(fx_mulu16(h2, h2), 15);
         const int32_t sinc = 32768 - (int32_t)fx_lsr(fx_mulu16(h2, 5461) + 16384U, 15) +
                              (int32_t)fx_lsr(fx_mulu16(h4, 273) + 16384U, 15);
-        cx = fx_asr(mul_sc_sinc(sc.c, (uint16_t)sinc) + 16384, 15);
-        cy = fx_asr(mul_sc_sinc(sc.s, (uint16_t)sinc) + 16384, 15);
+        // |cos|, |sin| <= 32767 and sinc <= 32768: the rounded products stay in int16
+        cx = (int16_t)fx_asr(fx_mulsu16(sc.c, (uint16_t)sinc) + 16384, 15);
+        cy = (int16_t)fx_asr(fx_mulsu16(sc.s, (uint16_t)sinc) + 16384, 15);
     }
     s->x_mm_q10 += fx_mul_q15(s_q10, cx);
     s->y_mm_q10 += fx_mul_q15(s_q10, cy);

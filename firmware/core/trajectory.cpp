@@ -17,21 +17,27 @@ __attribute__((noinline)) void set_origin(TrajState* t, int32_t x0, int32_t y0, 
     t->x0_mm_q10 = x0;
     t->y0_mm_q10 = y0;
     t->theta0_b32 = th0;
-    const SinCos sc = trig_sincos_q15(th0);  // once per start, not per tick
-    t->cos0_q15 = sc.c;
-    t->sin0_q15 = sc.s;
+    // once per start, not per tick; exact (1.0 = 32768), so that a line along an axis ends
+    // where it should
+    t->cos0_q15 = trig_cos_q15(th0);
+    t->sin0_q15 = trig_sin_q15(th0);
 }
 
 // origin + rot(theta0) * (lx, ly). Inlined into traj_step's one call (a call paid
 // -mcall-prologues' register save and frame). The two products by cos first, then the two by
 // sin, each factor read where it is used: none is held across more than one call (held across
 // three, cos and sin went to the stack and back: -12 cycles, -4 B); the sums as before.
+// a q / 2^15 rounded for q in [-32768, 32768] (an exact cosine or sine): 1.0 is a itself
+__attribute__((always_inline)) inline int32_t mul_q15_one(int32_t a, int32_t q) {
+    return q > 32767 ? a : fx_mul_q15(a, (int16_t)q);
+}
+
 __attribute__((always_inline)) inline void place(const TrajState* t, int32_t lx, int32_t ly,
                                                  TrajRef* r) {
-    const int32_t xc = fx_mul_q15(lx, t->cos0_q15);
-    const int32_t yc = fx_mul_q15(ly, t->cos0_q15);
-    const int32_t ys = fx_mul_q15(ly, t->sin0_q15);
-    const int32_t xs = fx_mul_q15(lx, t->sin0_q15);
+    const int32_t xc = mul_q15_one(lx, t->cos0_q15);
+    const int32_t yc = mul_q15_one(ly, t->cos0_q15);
+    const int32_t ys = mul_q15_one(ly, t->sin0_q15);
+    const int32_t xs = mul_q15_one(lx, t->sin0_q15);
     r->x_mm_q10 = t->x0_mm_q10 + xc - ys;
     r->y_mm_q10 = t->y0_mm_q10 + xs + yc;
 }
@@ -258,12 +264,12 @@ __attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
         case kTrajCircle:
         case kTrajEight: {
             const SinCos sc = trig_sincos_q15(t->phase_b32);
-            const int32_t sn = sc.s;
-            const int32_t cs = sc.c;
+            const int16_t sn = sc.s;
+            const int16_t cs = sc.c;  // in [-32767, 32767]: -cs is an int16 too
             // R (32768 - cs) / 2^15 = R - R cs / 2^15 with R exact: the rounding is that of
             // -R cs alone, so R + round(-R cs / 2^15) is the same value in one fx_mul_q15 call
-            // (|-cs| <= 2^15) instead of two (fx_mul_q15 splits q >= 2^15 the same way).
-            const int32_t ly_ccw = t->radius_mm_q10 + fx_mul_q15(t->radius_mm_q10, -cs);
+            // instead of two.
+            const int32_t ly_ccw = t->radius_mm_q10 + fx_mul_q15(t->radius_mm_q10, (int16_t)-cs);
             lx = fx_mul_q15(t->radius_mm_q10, sn);
             ly = t->dir > 0 ? ly_ccw : -ly_ccw;
             r.theta_b32 = t->dir > 0 ? t->theta0_b32 + t->phase_b32 : t->theta0_b32 - t->phase_b32;

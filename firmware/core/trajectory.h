@@ -38,7 +38,7 @@ struct TrajState {
     uint8_t timed_out; // twist: set on the tick the timeout fired (the controller clears state)
     int32_t x0_mm_q10, y0_mm_q10;
     uint32_t theta0_b32;
-    int32_t cos0_q15, sin0_q15;  // of theta0, set with the origin
+    int32_t cos0_q15, sin0_q15;  // exact: [-32768, 32768]  // of theta0, set with the origin
     int32_t radius_mm_q10;
     int32_t v_mm_s_q10;
     int32_t omega_rad_s_q15;

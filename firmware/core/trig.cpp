@@ -38,7 +38,15 @@ const uint32_t kAtanB32[24] FD_PROGMEM = {
 
 }  // namespace
 
-int32_t trig_sin_q15(uint32_t angle_b32) {
+namespace {
+
+// |sin(angle)| in Q15, [0, 32768], and whether sin(angle) < 0.
+struct SinMag {
+    uint16_t m;
+    uint8_t neg;
+};
+
+SinMag sin_mag(uint32_t angle_b32) {
     // Byte-wise extraction (no 32-bit shifts by 30/23, which loop on the AVR):
     // quadrant = angle >> 30, idx = r >> 23 = (r >> 16) >> 7, frac = (r >> 8) & 0x7FFF.
     // quadrant bits tested in the top byte (a ">> 6" of it was compiled as a 6-step loop)
@@ -48,25 +56,41 @@ int32_t trig_sin_q15(uint32_t angle_b32) {
         r = 0x40000000UL - r;  // mirror: sin(pi/2 + x) = sin(pi/2 - x)
     }
     const uint8_t idx = (uint8_t)((uint16_t)(r >> 16) >> 7);  // 0..128
-    int32_t v;
-    if (idx >= 128U) {
-        v = 32768;
-    } else {
-        const int16_t t0 = (int16_t)fd_pgm_read_u16(&fd_sin_q15_tab[idx]);
-        const int16_t t1 = (int16_t)fd_pgm_read_u16(&fd_sin_q15_tab[idx + 1U]);
-        // Q15 position inside the segment; t1 - t0 <= 402: a 16 x 16 product
-        const int16_t frac = (int16_t)((uint16_t)(r >> 8) & 0x7FFFU);
-        v = t0 + fx_asr(fx_mul16((int16_t)(t1 - t0), frac) + 16384, 15);
+    SinMag v;
+    v.neg = (uint8_t)(top & 0x80U);
+    v.m = 32768U;
+    if (idx < 128U) {
+        const uint16_t t0 = fd_pgm_read_u16(&fd_sin_q15_tab[idx]);
+        const uint16_t t1 = fd_pgm_read_u16(&fd_sin_q15_tab[idx + 1U]);
+        // Q15 position inside the segment; 0 <= t1 - t0 <= 402: an unsigned 16 x 16 product
+        // (< 2^24), rounded >> 15 as the high word of twice it (a byte move, not a 15-step loop)
+        const uint16_t frac = (uint16_t)(r >> 8) & 0x7FFFU;
+        const uint32_t p = fx_mulu16((uint16_t)(t1 - t0), frac) + 16384U;
+        v.m = (uint16_t)(t0 + (uint16_t)((p << 1) >> 16));  // <= t1 <= 32768
     }
-    return (top & 0x80U) ? -v : v;
+    return v;
+}
+
+// The per-tick form: saturated at 32767 (1.0 is one past int16).
+int16_t sin_q15_sat(uint32_t angle_b32) {
+    const SinMag v = sin_mag(angle_b32);
+    const int16_t m = v.m > 32767U ? (int16_t)32767 : (int16_t)v.m;
+    return v.neg ? (int16_t)-m : m;
+}
+
+}  // namespace
+
+int32_t trig_sin_q15(uint32_t angle_b32) {
+    const SinMag v = sin_mag(angle_b32);
+    return v.neg ? -(int32_t)v.m : (int32_t)v.m;
 }
 
 int32_t trig_cos_q15(uint32_t angle_b32) { return trig_sin_q15(angle_b32 + 0x40000000UL); }
 
 SinCos trig_sincos_q15(uint32_t angle_b32) {
     SinCos r;
-    r.s = trig_sin_q15(angle_b32);
-    r.c = trig_cos_q15(angle_b32);
+    r.s = sin_q15_sat(angle_b32);
+    r.c = sin_q15_sat(angle_b32 + 0x40000000UL);
     return r;
 }
 

@@ -14,13 +14,16 @@ namespace fd {
 constexpr uint32_t kB32HalfTurn = 0x80000000UL;
 constexpr uint32_t kB32QuarterTurn = 0x40000000UL;
 
-// sin/cos in Q15; the result is in [-32768, 32768] (32768 = exactly 1.0, hence int32_t).
+// sin/cos in Q15; the result is in [-32768, 32768] (32768 = exactly 1.0, hence int32_t): for
+// configuration-time uses that need 1.0 exactly (a path's origin).
 int32_t trig_sin_q15(uint32_t angle_b32);
 int32_t trig_cos_q15(uint32_t angle_b32);
-// Both of one angle (the same values as the two calls).
+// Both of one angle for the per-tick code, as int16 (so that every product with them is a
+// 16 x 16 one): the values of the two calls saturated at +-32767 (1.0 reads 1 - 2^-15, a
+// relative error of 3e-5, 0.03 mm a metre).
 struct SinCos {
-    int32_t s;
-    int32_t c;
+    int16_t s;
+    int16_t c;
 };
 SinCos trig_sincos_q15(uint32_t angle_b32);
 

@@ -81,7 +81,8 @@ uint16_t fd_core_state(void* core, int32_t* out, uint16_t n) {
         a->ctrl_cfg.wheel.inner_mode, a->traj.kind, a->traj_state, a->traj.done,
         a->odo.x_mm_q10, a->odo.y_mm_q10, (int32_t)a->odo.theta_b32, a->ref.x_mm_q10,
         a->ref.y_mm_q10, (int32_t)a->ref.theta_b32, a->ref.v_mm_s_q10, a->ref.omega_rad_s_q15,
-        c.err.ex_mm_q10, c.err.ey_mm_q10, c.err.eth_b32, c.err.e_comp_mm_q10, c.e_q15, c.de_q15,
+        c.err.ex_mm_q10, c.err.ey_mm_q10, c.err.eth_b32,
+        fd::tracking_composite_mm_q10(&c.err, a->ctrl_cfg.alpha_mm_per_rad), c.e_q15, c.de_q15,
         c.k.kp, c.k.ki, c.k.kd, c.gf.kp_q13, c.gf.ki_q13, c.gf.kd_q13, fd::pid_integral(&c.outer),
         c.omega_fb_q15, c.v_cmd_mm_s_q10, c.omega_cmd_rad_s_q15, c.vl_target_mm_s_q10,
         c.vr_target_mm_s_q10, a->odo.v_l_mm_s_q10, a->odo.v_r_mm_s_q10, a->odo.omega_rad_s_q15,
@@ -337,12 +338,12 @@ void fd_traj_step(void* t, int32_t* out) {
 // out = {ex_mm_q10, ey_mm_q10, eth_b32, eth_rad_q15, e_comp_mm_q10}
 void fd_tracking_errors(int32_t x, int32_t y, uint32_t th, int32_t xr, int32_t yr, uint32_t thr,
                         int32_t alpha_mm_per_rad, int32_t* out) {
-    const fd::TrackErr e = fd::tracking_errors(x, y, th, xr, yr, thr, alpha_mm_per_rad);
+    const fd::TrackErr e = fd::tracking_errors(x, y, th, xr, yr, thr);
     out[0] = e.ex_mm_q10;
     out[1] = e.ey_mm_q10;
     out[2] = e.eth_b32;
     out[3] = e.eth_rad_q15;
-    out[4] = e.e_comp_mm_q10;
+    out[4] = fd::tracking_composite_mm_q10(&e, alpha_mm_per_rad);
 }
 
 }  // extern "C"

@@ -33,4 +33,5 @@ def test_errors_match_formulas() -> None:
 def test_sign_convention_path_to_the_left() -> None:
     # robot at the origin heading +x, reference 100 mm to its left: e_y > 0
     e = tracking_errors((0, 0, 0), (0, 100 * 1024, 0), 0)
-    assert e["ey_mm_q10"] == 100 * 1024 and e["ex_mm_q10"] == 0
+    # the per-tick cosine is saturated at 1 - 2^-15 (int16): 100 mm reads 3 LSB (3 um) short
+    assert abs(e["ey_mm_q10"] - 100 * 1024) <= 4 and e["ex_mm_q10"] == 0

@@ -1,8 +1,8 @@
 """The core's fixed-point primitives as compiled for the AVR (simavr) equal the exact arithmetic.
 
-fx_mul_q15 has an AVR-only assembly fast path (firmware/core/fixed.cpp); the host build uses C.
+fx_mul_q15 (firmware/core/fixed.cpp) is plain C on both targets.
 Both must give round-half-up(a q / 2^15) (floor of (a q + 2^14) / 2^15) for the documented
-range |a| < 2^30, |q| <= 2^16, so host and AVR stay bit-identical. fx_mul32x16 / fx_mul32x16u
+range |a| < 2^30, q an int16, so host and AVR stay bit-identical. fx_mul32x16 / fx_mul32x16u
 (firmware/core/fixed.h) call libgcc's 16x32 routines on the AVR and must give the low 32 bits
 of the product, as the plain 32x32 multiply they replace. fx_umuldiv and fx_muldiv are assembly
 on the AVR (C on the host): the exact rounded quotient and overflow flag, and few enough cycles
@@ -53,14 +53,13 @@ def _cases() -> list[tuple[int, int]]:
     rng = random.Random(4)
     edges_a = [0, 1, -1, 2, -2, 32767, -32768, 65535, 65536, -65536, (1 << 30) - 1, -(1 << 30) + 1,
                0x12345678 >> 2, -(0x12345678 >> 2), 1 << 29, -(1 << 29)]  # fmt: skip
-    edges_q = [0, 1, -1, 2, -2, 6434, 16384, -16384, 32767, -32767, 32768, -32768, 32769, -32769,
-               49152, 65535, 65536, -65536]  # fmt: skip
+    edges_q = [0, 1, -1, 2, -2, 6434, 16384, -16384, 32767, -32767, -32768]  # a Q15 int16
     cases = [(a, q) for a in edges_a for q in edges_q]
     for _ in range(3000):
         a = rng.randint(-(1 << 30) + 1, (1 << 30) - 1)
         if rng.random() < 0.3:
             a >>= rng.randint(0, 29)
-        q = rng.randint(-32767, 32767) if rng.random() < 0.8 else rng.randint(-65536, 65536)
+        q = rng.randint(-32768, 32767)
         cases.append((a, q))
     return cases
 

@@ -64,9 +64,17 @@ def _ops() -> dict[str, tuple[int, list[tuple[int, int]], object]]:
     angles = [(a, 0) for a in _angles()]
     rad = angles[::3] + [(e & 0xFFFFFFFF, 0) for e in (-1, -4096, -4097, 4095, 2**31 - 1, -(2**31))]
 
+    def sat(v: int) -> int:
+        return max(-32767, min(32767, v))
+
     def sincos(a: int, b: int) -> tuple[int, int]:
         lib = native.load()  # the host build's portable C
         return lib.fd_trig_sin_q15(a), lib.fd_trig_cos_q15(a)
+
+    def sincos_sat(a: int, b: int) -> tuple[int, int]:
+        # trig_sincos_q15: the exact values saturated at +-32767 (int16, for 16 x 16 products)
+        s, c = sincos(a, b)
+        return sat(s), sat(c)
 
     def mul32x8(a: int, b: int) -> tuple[int, int]:
         return _wrap32(a * b), 0
@@ -126,7 +134,7 @@ def _ops() -> dict[str, tuple[int, list[tuple[int, int]], object]]:
     return {
         "fx_mul16_q13": (7, _mul_cases(-32768, 32767, 14), q13),
         "trig_sqrt_u32": (6, [(v, 0) for v in sq], isqrt),
-        "trig_sincos_q15": (1, angles, sincos),
+        "trig_sincos_q15": (1, angles, sincos_sat),
         "trig_sin_cos_q15": (2, angles, sincos),
         "fx_mul32x8": (3, _mul_cases(-128, 127, 11), mul32x8),
         "fx_mul32x8u": (10, _mul_cases(0, 255, 15), mul32x8),
