@@ -15,13 +15,16 @@ int32_t fx_abs(int32_t v) { return v < 0 ? -v : v; }
 int16_t fx_sat16(int32_t v) { return (int16_t)fx_clampi(v, -32768, 32767); }
 
 int32_t fx_mul_q15(int32_t a, int16_t q) {
-    // a = ah 2^16 + al (ah = floor(a / 2^16), a signed 16-bit value for |a| < 2^30; 0 <= al <
-    // 2^16): a q / 2^15 = 2 ah q + al q / 2^15 with 2 ah q an exact integer (|ah q| < 2^29), so
-    // round(a q / 2^15) = 2 ah q + ((al q + 2^14) >> 15): two 16 x 16 products, no 32-bit one.
-    const int16_t ah = (int16_t)(a >> 16);
-    const uint16_t al = (uint16_t)a;
-    const int32_t lo = fx_mulsu16(q, al);  // |.| < 2^31
-    return (int32_t)((uint32_t)fx_mul16(ah, q) * 2U) + fx_asr(lo + INT32_C(16384), 15);
+    // round(a q / 2^15) = floor((2a q + 2^15) / 2^16). With 2a = h 2^16 + l (h = floor(2a /
+    // 2^16) a signed 16-bit value for |a| < 2^30, 0 <= l < 2^16) that is
+    //   h q + floor((l q + 2^15) / 2^16)
+    // (h q 2^16 is a multiple of 2^16): two 16 x 16 -> 32 products, |l q + 2^15| < 2^31, and a
+    // >> 16 that is a move of the high word, no 32-bit product and no shift loop.
+    const uint32_t a2 = (uint32_t)a << 1;
+    const int16_t h = (int16_t)(uint16_t)(a2 >> 16);
+    const uint16_t l = (uint16_t)a2;
+    const int32_t lo = fx_mulsu16(q, l) + INT32_C(32768);
+    return fx_mul16(h, q) + (int32_t)(int16_t)(uint16_t)((uint32_t)lo >> 16);
 }
 
 int32_t fx_norm_q15(int32_t x, int32_t max, int32_t k) { return fx_norm_q15i(x, max, k); }
