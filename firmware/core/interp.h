@@ -75,16 +75,14 @@ __attribute__((always_inline)) static inline InterpAxis interp_axis_signed_q15(i
     return interp_axis_q15((uint16_t)((uint16_t)((uint16_t)s + 32769U) >> 1), n);
 }
 
-// (a * (32768 - f) + b * f + 16384) >> 15 with a, b table values (int16 range) and f in [0, 32768]
-// (each product is at most 2^15 * 2^15 = 2^30 and their sum stays below 2^31 in magnitude).
-// Computed as a + (((b - a) f + 2^14) >> 15), the same value: a (32768 - f) + b f =
-// 2^15 a + (b - a) f exactly, and 2^15 a, a multiple of 2^15, leaves the floor shift as a + the
-// shift of the rest. One product instead of two: |b - a| <= 65535 (17 bits signed) times
-// f <= 2^15 is below 2^31 in magnitude. The result lies between a and b (a blend with weights
-// summing to 2^15, rounded), so it is int16 and the sum can be taken mod 2^16.
+// (a * (32768 - f) + b * f + 16384) >> 15 with a, b table values (int16 range) and f in [0, 32768]:
+// both weights fit 16 bits unsigned, so two signed x unsigned 16 x 16 -> 32 products (a single
+// (b - a) f is 17 x 16 bits, a libgcc 32 x 32 call). The weights sum to 2^15, so the sum is a
+// blend of a and b times 2^15: |.| <= 2^30, and its rounded >> 15 is the high word of twice it
+// plus 2^15 (a move, no shift loop). The result lies between a and b: an int16.
 __attribute__((always_inline)) static inline int16_t interp_lerp16(int16_t a, int16_t b, uint16_t f) {
-    const int32_t p = ((int32_t)b - (int32_t)a) * (int32_t)f;
-    return (int16_t)(uint16_t)((uint32_t)a + ((uint32_t)(p + 16384) >> 15));
+    const int32_t sum = fx_mulsu16(a, (uint16_t)(32768U - f)) + fx_mulsu16(b, f);
+    return (int16_t)(uint16_t)(((uint32_t)sum * 2U + 32768U) >> 16);
 }
 
 __attribute__((always_inline)) static inline int32_t interp_lerp(int32_t a, int32_t b, uint16_t f) {
