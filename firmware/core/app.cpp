@@ -606,6 +606,7 @@ enum ConvKind : uint8_t {
     kCvMilliQ8,      // v * 256 / 1000 (milli -> Q8)
     kCvDuty255,      // v * 32768 / 255 (duty/255 -> Q15 duty)
     kCvMilliDutyQ8,  // v / 1000 * 32768 / 255 * 256 (milli duty/255 per mm/s -> Q15 duty Q8)
+    kCvMilliDutyQ3,  // v / 1000 * 32768 / 255 * 8 (milli duty/255 per mm/s -> Q15 duty Q3)
 };
 
 struct ConvScale {
@@ -615,8 +616,9 @@ struct ConvScale {
 
 constexpr ConvScale kConvScale[] FD_PROGMEM = {
     {1, 1}, {1024, 1}, {32768, 1000}, {4096, 1000}, {256, 1000}, {32768, 255}, {8388608, 255000},
+    {262144, 255000},
 };
-static_assert(sizeof kConvScale / sizeof kConvScale[0] == kCvMilliDutyQ8 + 1, "one row a kind");
+static_assert(sizeof kConvScale / sizeof kConvScale[0] == kCvMilliDutyQ3 + 1, "one row a kind");
 
 // The clamp ranges of the results, shared by the rows (10 distinct pairs for 17 rows: 8 B each
 // once instead of per row, -39 B of table).
@@ -683,8 +685,8 @@ constexpr ParamConv kConv[] FD_PROGMEM = {
     FD_CONV(kPwmLimit, kCvDuty255, wheel.duty_max_q15, kRg0To32767),
     FD_CONV(kFfDeadband, kCvDuty255, wheel.deadband_q15, kRg0To32767),  // <= duty_max below
     FD_CONV(kFfBemfGain, kCvMilliDutyQ8, wheel.kv_q8, kRg0To65536),
-    FD_CONV(kWheelKp, kCvMilliDutyQ8, wheel.g.kp, kRgAll),
-    FD_CONV(kWheelKi, kCvMilliDutyQ8, wheel.g.ki, kRgAll),
+    FD_CONV(kWheelKp, kCvMilliDutyQ3, wheel.g.kp, kRg0To65535),
+    FD_CONV(kWheelKi, kCvMilliDutyQ3, wheel.g.ki, kRg0To65535),
     FD_CONV(kMotorFlcGain, kCvMilliQ8, wheel.flc_gain_q8, kRg0To4096),
 };
 
@@ -732,24 +734,22 @@ void controller_configure(App* a) {
     const uint8_t mode = (uint8_t)P<ParamId::kControllerMode>(a);
     c->mode = mode <= (uint8_t)kCtrlHybrid ? mode : (uint8_t)kCtrlPid;
     pid_config(&c->outer, traj_mrad_s_to_q15(fx_clampi(P<ParamId::kIMax>(a), 0, 10000)),
-               c->omega_max_q15, (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz, 12, 32768);
+               c->omega_max_q15, (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz, 12, 32767);
     WheelConfig* w = &c->wheel;
     w->deadband_q15 = fx_clamp(w->deadband_q15, 0, w->duty_max_q15);
     // wheel PI integral limit: the whole duty range (the output clamp bounds the sum)
-    pid_config(&w->pi, w->duty_max_q15, w->duty_max_q15, 0, kLoopRateHz, 8, kMaxWheelErrMmS);
+    pid_config(&w->pi, w->duty_max_q15, w->duty_max_q15, 0, kLoopRateHz, 8, kWheelErrMaxQ5);
     w->g.kd = 0;
-    // pid_step_pi8's preconditions (wheel_step2): kd = 0, gain_shift 8, no filter (n_milli 0),
-    // in_max kMaxWheelErrMmS <= 32768, and the gains within +-k_max without a clamp: the
+    // the gains within the PI's k_max (65535 for in_max 32767) without its clamp binding: the
     // parameters are kept in their ranges (params_set, params_deserialize), >= 0, and the
-    // largest converts (kCvMilliDutyQ8, +1 for the rounding) below k_max
-    static_assert(kMaxWheelErrMmS <= 32768, "wheel PI input clamp");
-    constexpr ConvScale kGainScale = kConvScale[kCvMilliDutyQ8];  // the kWheelKp/Ki rows' kind
+    // largest converts (kCvMilliDutyQ3, +1 for the rounding) to at most 65535
+    constexpr ConvScale kGainScale = kConvScale[kCvMilliDutyQ3];  // the kWheelKp/Ki rows' kind
     static_assert(params::kTable[pidx(ParamId::kWheelKp)].min >= 0 &&
                       params::kTable[pidx(ParamId::kWheelKi)].min >= 0 &&
                       (int64_t)params::kTable[pidx(ParamId::kWheelKp)].max * kGainScale.mul /
-                                  kGainScale.div + 1 <= INT32_MAX / kMaxWheelErrMmS &&
+                                  kGainScale.div + 1 <= 65535 &&
                       (int64_t)params::kTable[pidx(ParamId::kWheelKi)].max * kGainScale.mul /
-                                  kGainScale.div + 1 <= INT32_MAX / kMaxWheelErrMmS,
+                                  kGainScale.div + 1 <= 65535,
                   "wheel gains within the PI's k_max");
     w->inner_mode = P<ParamId::kInnerMode>(a) == kInnerFlc ? kInnerFlc : kInnerPi;
     int32_t mv = P<ParamId::kSupplyVoltage>(a);

@@ -21,10 +21,11 @@ int32_t asr_gain(int32_t x, uint8_t sh) {
     return x >> sh;
 }
 
-// k * x. The inputs are clamped to +-in_max and the gains to +-k_max = (2^31 - 1) / in_max
-// (pid_config), so the product fits 31 bits.
-__attribute__((always_inline)) inline int32_t mul_in(int32_t k, int32_t x) {
-    return k * x;
+// A gain as the PID uses it: clamped to [0, k_max] (k_max <= 65535, pid_config), so that every
+// product with an input (|e| <= in_max <= 32767) is a signed x unsigned 16 x 16 -> 32 one,
+// |k e| < 2^31.
+__attribute__((always_inline)) inline uint16_t gain16(int32_t k, int32_t k_max) {
+    return (uint16_t)fx_clampi(k, 0, k_max);
 }
 
 }  // namespace
@@ -46,8 +47,9 @@ void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, 
                 uint8_t gain_shift, int32_t in_max) {
     c->gain_shift = gain_shift > 20 ? 20 : gain_shift;
     c->half = c->gain_shift ? (INT32_C(1) << (uint8_t)(c->gain_shift - 1U)) : 0;
-    c->in_max = in_max < 1 ? 1 : in_max;
-    c->k_max = INT32_C(0x7FFFFFFF) / c->in_max;
+    // 16-bit inputs and gains: |e| <= in_max <= 32767, 0 <= K <= k_max <= 65535
+    c->in_max = fx_clamp(in_max, 1, 32767);
+    c->k_max = fx_clamp(INT32_C(0x7FFFFFFF) / c->in_max, 0, 65535);
     if (rate_hz < 32) {
         rate_hz = 32;  // keeps K_i * e * T inside 31 bits (dt_q16 <= 2048)
     }
@@ -69,38 +71,41 @@ int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, 
     return pid_step_ff(s, c, g, e, de, has_de, 0, c->out_max);
 }
 
-int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t de,
+int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int32_t e_in, int32_t de_in,
                     uint8_t has_de, int32_t ff, int32_t cmd_max) {
-    e = fx_clampi(e, -c->in_max, c->in_max);
-    const int32_t kp = fx_clampi(g->kp, -c->k_max, c->k_max);
-    const int32_t ki = fx_clampi(g->ki, -c->k_max, c->k_max);
-    const int32_t kd = fx_clampi(g->kd, -c->k_max, c->k_max);
+    const int16_t in_max = (int16_t)c->in_max;  // in [1, 32767] (pid_config)
+    const int16_t e = (int16_t)fx_clampi(e_in, -in_max, in_max);
+    const uint16_t kp = gain16(g->kp, c->k_max);
+    const uint16_t ki = gain16(g->ki, c->k_max);
+    const uint16_t kd = gain16(g->kd, c->k_max);
     const uint8_t sh = c->gain_shift;
     const int32_t half = c->half;  // precomputed: a variable shift loops on the AVR
 
+    int32_t de32 = de_in;
     if (!has_de) {
         // rate_hz is 16 bits (uint16_t): a 32 x 16 product, the same low 32 bits
-        de = s->has_prev ? fx_mul32x16u(e - s->e_prev, c->rate_hz) : 0;
+        de32 = s->has_prev ? fx_mul32x16u((int32_t)e - s->e_prev, c->rate_hz) : 0;
     }
-    de = fx_clampi(de, -c->in_max, c->in_max);
+    const int16_t de = (int16_t)fx_clampi(de32, -in_max, in_max);
     s->e_prev = e;
     s->has_prev = 1;
 
-    const int32_t p = asr_gain(mul_in(kp, e) + half, sh);
-    const int32_t d_raw = asr_gain(mul_in(kd, de) + half, sh);
-    // d_filt += a (d_raw - d_filt); the step is clamped to 2^16 so that the product fits.
+    // K e: 16 x 16 -> 32 products (|K e| <= 65535 * 32767 < 2^31)
+    const int32_t p = asr_gain(fx_mulsu16(e, kp) + half, sh);
+    const int32_t d_raw = asr_gain(fx_mulsu16(de, kd) + half, sh);
+    // d_filt += a (d_raw - d_filt); the step is clamped to 2^16, and a (Q15, 0 <= a <= 32767)
+    // times it rounded is fx_mul_q15 (exact for |dd| < 2^30)
     const int32_t dd = fx_clampi(d_raw - s->d_filt, -(INT32_C(1) << 16), INT32_C(1) << 16);
     if (c->d_alpha_q15 >= 32767) {
         s->d_filt = d_raw;  // unfiltered (N = 0)
     } else {
-        // d_alpha_q15 is int16_t (0 <= a <= 32767): a 32 x 16 product, |dd| <= 2^16
-        s->d_filt += fx_asr(fx_mul32x16(dd, c->d_alpha_q15) + 16384, 15);
+        s->d_filt += fx_mul_q15(dd, c->d_alpha_q15);
     }
     const int32_t d = s->d_filt;
 
     // Integral increment: (K_i e) per second times T, kept with 8 extra fraction bits.
     const int32_t lim = (INT32_C(1) << 20) - 1;
-    const int32_t rate = fx_clampi(asr_gain(mul_in(ki, e), sh), -lim, lim);  // output units per second
+    const int32_t rate = fx_clampi(asr_gain(fx_mulsu16(e, ki), sh), -lim, lim);  // per second
     // dt_q16 is uint16_t (<= 2048): a 32 x 16 product
     const int32_t inc_q8 = fx_mul32x16u(rate, c->dt_q16) >> 8;  // |.| <= 2^20 * 2^11 / 2^8
     const int32_t i_lim_q8 = c->i_max * 256;
@@ -126,11 +131,11 @@ int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t
 
 __attribute__((noinline))
 void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t u_target) {
-    e = fx_clamp(e, -c->in_max, c->in_max);
-    const int32_t kp = fx_clamp(g->kp, -c->k_max, c->k_max);
+    const int16_t e16 = (int16_t)fx_clamp(e, -c->in_max, c->in_max);
+    const uint16_t kp = gain16(g->kp, c->k_max);
     const uint8_t sh = c->gain_shift;
     const int32_t half = c->half;  // precomputed: a variable shift loops on the AVR
-    const int32_t p = asr_gain(kp * e + half, sh);
+    const int32_t p = asr_gain(fx_mulsu16(e16, kp) + half, sh);
     const int32_t i = fx_clamp(u_target - p - s->d_filt, -c->i_max, c->i_max);
     s->i_q8 = i * 256;
 }

@@ -7,8 +7,9 @@
 //   D_f <- D_f + a (K_d de - D_f),   a = N T / (1 + N T)   (first-order filter, N in 1/s)
 //   u = sat(P + I + D_f, +-out_max)
 // de is either supplied (e.g. a kinematic derivative) or the backward difference (e - e_prev) / T.
-// Range contract (enforced by clamping): |e|, |de| <= in_max and |K| <= k_max = (2^31 - 1) / in_max,
-// so K * e fits 31 bits; the integral rate K_i e / 2^shift is clamped to +-2^20.
+// Range contract (enforced by clamping): |e|, |de| <= in_max <= 32767 (int16) and
+// 0 <= K <= k_max = min((2^31 - 1) / in_max, 65535) (uint16), so every K * e is a 16 x 16 -> 32
+// product that fits 31 bits; the integral rate K_i e / 2^shift is clamped to +-2^20.
 #pragma once
 #include <stdint.h>
 
@@ -21,7 +22,7 @@ __attribute__((always_inline)) static inline int32_t pid_mul_lo(int32_t a, int32
     return (int32_t)((uint32_t)a * (uint32_t)b);
 }
 
-struct PidGains {  // in Q(PidConfig::gain_shift)
+struct PidGains {  // in Q(PidConfig::gain_shift); used clamped to [0, k_max] (uint16)
     int32_t kp;
     int32_t ki;
     int32_t kd;
@@ -35,8 +36,8 @@ struct PidConfig {
     uint16_t rate_hz;     // 1 / T, for the backward difference
     uint8_t gain_shift;   // fraction bits of the gains (12: 4096 = 1.0)
     int32_t half;         // 2^(gain_shift - 1) (0 for shift 0): rounding of the gain products
-    int32_t in_max;       // input clamp
-    int32_t k_max;        // gain clamp
+    int32_t in_max;       // input clamp, [1, 32767]
+    int32_t k_max;        // gain clamp, [0, 65535]
 };
 
 struct PidState {
@@ -48,7 +49,7 @@ struct PidState {
 
 
 void pid_reset(PidState* s);
-// rate_hz >= 32 (clamped); in_max >= 1; N = n_milli / 1000 [1/s] (0: no filter).
+// rate_hz >= 32 (clamped); in_max clamped to [1, 32767]; N = n_milli / 1000 [1/s] (0: no filter).
 void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, uint16_t rate_hz,
                 uint8_t gain_shift, int32_t in_max);
 

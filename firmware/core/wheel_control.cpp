@@ -86,9 +86,10 @@ void wheel_step2(WheelState* s, const WheelConfig* c, const int32_t* rpm_factor_
             fb = s->flc_acc_q15;
         } else {
             // the speed read here, not held across the feed-forward
-            const int32_t e_mm_s = fx_asr(target - measured_mm_s_q10[w] + 512, 10);
+            // mm/s Q10 -> Q5, rounded (the PI clamps it to +-kWheelErrMaxQ5)
+            const int32_t e_q5 = fx_asr(target - measured_mm_s_q10[w] + 16, 5);
             // anti-windup on the duty actually applied: ff + fb, saturated at duty_max
-            fb = pid_step_ff(&s->pi, &c->pi, &c->g, e_mm_s, 0, 1, ff, c->duty_max_q15);
+            fb = pid_step_ff(&s->pi, &c->pi, &c->g, e_q5, 0, 1, ff, c->duty_max_q15);
         }
         s->duty_q15 = fx_clampi(ff + fb, -c->duty_max_q15, c->duty_max_q15);
     }

@@ -19,8 +19,8 @@ constexpr int32_t kMotorFlcNeutralVoltsQ12 = 10240;  // 2.5 V
 struct WheelConfig {
     int32_t deadband_q15;   // duty that just overcomes static friction
     int32_t kv_q8;          // back-EMF feed-forward, duty_q15 per mm/s, Q8
-    PidConfig pi;           // error in mm/s, gains Q8 duty_q15 per mm/s (per mm/s*s for K_i)
-    PidGains g;             // kd unused (0)
+    PidConfig pi;           // error in mm/s Q5, gain_shift 8: gains Q3 duty_q15 per mm/s
+    PidGains g;             // kp, ki Q3 [0, 65535] (per mm/s, per mm/s*s); kd unused (0)
     int32_t duty_max_q15;
     uint8_t inner_mode;
     int32_t flc_gain_q8;    // FLC: duty step per tick = gain * (V_flc - 2.5 V) / V_supply
@@ -36,9 +36,13 @@ struct WheelState {
 
 // The configuration is filled from the parameters by app_apply_params (app.cpp, table-driven):
 // deadband and duty_max as duty fractions Q15; kv as duty_q15 per mm/s Q8; kp (duty_q15 per
-// mm/s) and ki (duty_q15 per mm/s per s) in Q8; the PI's integral limit = duty_max, its input
-// clamp kMaxWheelErrMmS; flc_k_q8 = 2048000 / supply_mv (supply >= 1000 mV).
-constexpr int32_t kMaxWheelErrMmS = 1024;  // |error| clamp for the PI (k_max = 2^21)
+// mm/s) and ki (duty_q15 per mm/s per s) in Q3; the PI's integral limit = duty_max, its input
+// clamp kWheelErrMaxQ5; flc_k_q8 = 2048000 / supply_mv (supply >= 1000 mV).
+// The PI's error is in mm/s Q5 (1/32 mm/s), an int16: |error| <= 1024 mm/s - 2^-5, and the gains
+// Q3 (duty_q15 per mm/s, 1/8 ~ 1 milli of the parameters' duty/255 unit), so that gain x error is
+// a 16 x 16 product in duty_q15 Q8 and the PID's gain shift is 8 (a byte move).
+constexpr int32_t kMaxWheelErrMmS = 1024;
+constexpr int32_t kWheelErrMaxQ5 = kMaxWheelErrMmS * 32 - 1;  // 32767
 // The FLC's speed conversion for a wheel of this diameter: RPM Q4 per mm/s, in Q16, clamped to
 // [0, 2^18] (wheel_step2's range for it: the only use).
 int32_t wheel_rpm_factor(int32_t wheel_diam_um);

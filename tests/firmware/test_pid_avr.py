@@ -9,8 +9,8 @@ gain_scheduler_eval on the AVR and on the host equals the Python model of the ta
 motor_flc_volts_q12 (the motor FLC's surface) at the position of its RPM input.
 
 Configurations cover the firmware's two (outer loop: shift 12, in_max 32768, filtered or not;
-wheel PI: shift 8, in_max 1024, kd 0, backward difference) and random ones (any shift, in_max up
-to 2^31 - 1 so the 32 x 32 fallback runs, N filters, rates); states and inputs are random with
+wheel PI: shift 8, in_max 32767, kd 0, backward difference) and random ones (any shift, in_max up
+to 2^31 - 1, which pid_config clamps to the 16-bit range, N filters, rates); states and inputs are random with
 the clamp edges (+-in_max, +-k_max and one beyond, 0) and saturation of the output and integral.
 """
 
@@ -226,12 +226,12 @@ def _preload_model(cfg: tuple[int, ...], st: tuple[int, ...], case: tuple[int, .
     """pid_preload's C form (pid.cpp) on pid_config's clamped fields: the state after it."""
     sh = min(cfg[4], 20)
     half = 1 << (sh - 1) if sh else 0
-    in_max = max(cfg[5], 1)
-    k_max = (2**31 - 1) // in_max
+    in_max = max(1, min(cfg[5], 32767))  # 16-bit inputs and gains
+    k_max = min((2**31 - 1) // in_max, 65535)
     i_max = max(0, min(cfg[0], 0x3FFFFF))
     kp, _, _, e, u = case
     e = max(-in_max, min(in_max, e))
-    kp = max(-k_max, min(k_max, kp))
+    kp = max(0, min(k_max, kp))
     p = _wrap32(_wrap32(kp * e) + half) >> sh
     i = max(-i_max, min(i_max, _wrap32(u - p - st[1])))
     return [i * 256, st[1], st[2], st[3]]
