@@ -38,20 +38,11 @@ int16_t q10_to_mm16(int32_t v) {
     if (h >= 512) return 32767;
     return (int16_t)fx_asr(x, 10);
 }
-// clamp((k * 1000 + 2048) >> 12, 0, 65535): x >> 12 > 65535 iff x >= 2^28; else the result
-// is bits 12..27 of x, assembled from nibbles (swap/andi on the AVR, no 32-bit shift).
-uint16_t q12_to_milli(int32_t k) {
-    const uint32_t x = (uint32_t)fx_mul32x16u(k, 1000) + 2048U;
-    const uint8_t b3 = (uint8_t)(x >> 24);
-    if (b3 & 0x80U) return 0;
-    if (b3 >= 16U) return 65535;
-    const uint8_t b2 = (uint8_t)(x >> 16);
-    const uint8_t b1 = (uint8_t)(x >> 8);
-    const uint8_t s2 = (uint8_t)((uint8_t)(b2 << 4) | (uint8_t)(b2 >> 4));  // nibbles swapped
-    const uint8_t s1 = (uint8_t)((uint8_t)(b1 << 4) | (uint8_t)(b1 >> 4));
-    const uint8_t lo = (uint8_t)((s2 & 0xF0U) | (s1 & 0x0FU));
-    const uint8_t hi = (uint8_t)((uint8_t)(b3 << 4) | (s2 & 0x0FU));
-    return (uint16_t)((uint16_t)hi << 8 | lo);
+// A Q8 gain in [0, 65535] as milli-units: (k * 1000 + 128) >> 8, saturated at 65535 (an
+// unsigned 16 x 16 product, < 2^26, and a byte shift).
+uint16_t q8_to_milli(int32_t k) {
+    const uint32_t m = (fx_mulu16((uint16_t)fx_clampi(k, 0, 65535), 1000U) + 128U) >> 8;
+    return m > 65535U ? (uint16_t)65535U : (uint16_t)m;
 }
 // clamp((f * 1000 + 4096) >> 13, 0, 65535) for a Q13 int16: 0 for f <= 0, else
 // (8000 f + 32768) >> 16 (< 2^28, no clamp: 16 x 16 product, the high word). Out of line with
@@ -197,9 +188,9 @@ __attribute__((noinline)) void send_telemetry(App* a) {
     m.e_y_mm = q10_to_mm16(c.err.ey_mm_q10);
     m.v_cmd_l_mm_s = q10_to_mm16(c.vl_target_mm_s_q10);
     m.v_cmd_r_mm_s = q10_to_mm16(c.vr_target_mm_s_q10);
-    m.kp_milli = q12_to_milli(c.k.kp);
-    m.ki_milli = q12_to_milli(c.k.ki);
-    m.kd_milli = q12_to_milli(c.k.kd);
+    m.kp_milli = q8_to_milli(c.k.kp);
+    m.ki_milli = q8_to_milli(c.k.ki);
+    m.kd_milli = q8_to_milli(c.k.kd);
     m.dkp_milli = q13_to_milli(c.gf.kp_q13);
     m.dki_milli = q13_to_milli(c.gf.ki_q13);
     m.dkd_milli = q13_to_milli(c.gf.kd_q13);
@@ -603,6 +594,7 @@ enum ConvKind : uint8_t {
     kCvX1024,        // v * 1024 (mm -> mm Q10)
     kCvMradQ15,      // v * 32768 / 1000, traj_mrad_s_to_q15 (mrad -> rad Q15)
     kCvMilliQ12,     // v * 4096 / 1000 (milli -> Q12)
+    kCvMilliQ11,     // v * 2048 / 1000 (milli -> Q11)
     kCvMilliQ8,      // v * 256 / 1000 (milli -> Q8)
     kCvDuty255,      // v * 32768 / 255 (duty/255 -> Q15 duty)
     kCvMilliDutyQ8,  // v / 1000 * 32768 / 255 * 256 (milli duty/255 per mm/s -> Q15 duty Q8)
@@ -615,7 +607,7 @@ struct ConvScale {
 };
 
 constexpr ConvScale kConvScale[] FD_PROGMEM = {
-    {1, 1}, {1024, 1}, {32768, 1000}, {4096, 1000}, {256, 1000}, {32768, 255}, {8388608, 255000},
+    {1, 1}, {1024, 1}, {32768, 1000}, {4096, 1000}, {2048, 1000}, {256, 1000}, {32768, 255}, {8388608, 255000},
     {262144, 255000},
 };
 static_assert(sizeof kConvScale / sizeof kConvScale[0] == kCvMilliDutyQ3 + 1, "one row a kind");
@@ -671,9 +663,9 @@ static_assert(sizeof(ControllerConfig) < 256, "ParamConv offsets are 8 bits");
 constexpr ParamConv kConv[] FD_PROGMEM = {
     // Base gains up to 8.0 (parameter range): the scheduled product (factor <= 2) is clamped
     // by the PID to its k_max (16.0).
-    FD_CONV(kKpBase, kCvMilliQ12, kp_base_q12, kRg0To32767),
-    FD_CONV(kKiBase, kCvMilliQ12, ki_base_q12, kRg0To32767),
-    FD_CONV(kKdBase, kCvMilliQ12, kd_base_q12, kRg0To32767),
+    FD_CONV(kKpBase, kCvMilliQ11, kp_base_q11, kRg0To32767),
+    FD_CONV(kKiBase, kCvMilliQ11, ki_base_q11, kRg0To32767),
+    FD_CONV(kKdBase, kCvMilliQ11, kd_base_q11, kRg0To32767),
     FD_CONV(kKxAlong, kCvMilliQ12, kx_q12, kRg0To65535),
     FD_CONV(kEMax, kCvX1024, e_max_mm_q10, kRgMm1To100000),
     FD_CONV(kEdotMax, kCvX1024, de_max_mm_s_q10, kRgMm1To100000),
@@ -734,7 +726,7 @@ void controller_configure(App* a) {
     const uint8_t mode = (uint8_t)P<ParamId::kControllerMode>(a);
     c->mode = mode <= (uint8_t)kCtrlHybrid ? mode : (uint8_t)kCtrlPid;
     pid_config(&c->outer, traj_mrad_s_to_q15(fx_clampi(P<ParamId::kIMax>(a), 0, 10000)),
-               c->omega_max_q15, (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz, 12, 32767);
+               c->omega_max_q15, (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz, 8, 32767);
     WheelConfig* w = &c->wheel;
     w->deadband_q15 = fx_clamp(w->deadband_q15, 0, w->duty_max_q15);
     // wheel PI integral limit: the whole duty range (the output clamp bounds the sum)

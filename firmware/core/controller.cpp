@@ -10,10 +10,12 @@ namespace fd {
 
 namespace {
 
-// K_base (Q12, in [0, 32767]: app_apply_params' clamp) times a factor (Q13, int16_t): a 16 x 16
-// product (exact, so the same as the 32 x 32 one): fx_mul16_q13.
-inline int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
-    return fx_mul16_q13((int16_t)k_q12, f_q13);
+// K_base (Q11, in [0, 32767]: app_apply_params' clamp) times a factor (Q13, [0, 32767]) is Q24:
+// an unsigned 16 x 16 product, rounded to the PID's Q8 by taking the high word (no shift loop).
+// The gain is in [0, 16383] (< 2^14 Q8 = 64 rad/s per unit).
+inline int32_t scale_q13(int32_t k_q11, int16_t f_q13) {
+    const uint32_t p = fx_mulu16((uint16_t)k_q11, (uint16_t)f_q13) + 32768U;
+    return (int32_t)(uint16_t)(p >> 16);
 }
 
 // fx_norm_q15 for a (max, k) pair stored together (e_max, its k; e'_max, its k): one pointer
@@ -70,9 +72,9 @@ PidGains controller_gains(const ControllerConfig* c, uint8_t mode, int32_t e_q15
     } else {
         gf = gain_scheduler_eval(e_q15, de_q15);
     }
-    k.kp = scale_q13(c->kp_base_q12, gf.kp_q13);
-    k.ki = mode == kCtrlFlc ? 0 : scale_q13(c->ki_base_q12, gf.ki_q13);
-    k.kd = scale_q13(c->kd_base_q12, gf.kd_q13);
+    k.kp = scale_q13(c->kp_base_q11, gf.kp_q13);
+    k.ki = mode == kCtrlFlc ? 0 : scale_q13(c->ki_base_q11, gf.ki_q13);
+    k.kd = scale_q13(c->kd_base_q11, gf.kd_q13);
     if (gf_out) {
         *gf_out = gf;
     }

@@ -9,16 +9,13 @@ namespace fd {
 
 namespace {
 
-// x >> sh for the two shifts in use (12: outer loop, 8: wheel PI) as constant shifts (a
-// variable shift loops on the AVR).
-int32_t asr_gain(int32_t x, uint8_t sh) {
-    if (sh == 12U) {
-        return fx_asr(x, 12);
-    }
-    if (sh == 8U) {
-        return fx_asr(x, 8);
-    }
-    return x >> sh;
+// x >> sh for other shifts than the controller's 8 (tests and other configurations): a
+// variable shift, a loop on the AVR.
+__attribute__((noinline)) int32_t asr_var(int32_t x, uint8_t sh) { return x >> sh; }
+
+// x >> sh: the shift in use for both loops (8: gains Q8, a byte move) inline, others by call.
+__attribute__((always_inline)) inline int32_t asr_gain(int32_t x, uint8_t sh) {
+    return sh == 8U ? fx_asr(x, 8) : asr_var(x, sh);
 }
 
 // A gain as the PID uses it: clamped to [0, k_max] (k_max <= 65535, pid_config), so that every

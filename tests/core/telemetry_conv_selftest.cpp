@@ -20,8 +20,10 @@ using namespace fd;
 int32_t q10_to_mm(int32_t v) { return fx_asr((int32_t)((uint32_t)v + 512U), 10); }
 int16_t q10_to_mm16(int32_t v) { return fx_sat16(q10_to_mm(v)); }
 int16_t b32_to_mrad(int32_t b) { return (int16_t)fx_asr(trig_b32_to_rad_q15(b) * 1000 + 16384, 15); }
-uint16_t q12_to_milli(int32_t k) {
-    return (uint16_t)fx_clampi(fx_asr((int32_t)((uint32_t)k * 1000U) + 2048, 12), 0, 65535);
+uint16_t q8_to_milli(int32_t k) {
+    const int64_t c = k < 0 ? 0 : (k > 65535 ? 65535 : k);  // the gain clamped to uint16
+    const int64_t m = (c * 1000 + 128) >> 8;
+    return (uint16_t)(m > 65535 ? 65535 : m);
 }
 uint16_t q13_to_milli(int32_t f) { return (uint16_t)fx_clampi(fx_asr(f * 1000 + 4096, 13), 0, 65535); }
 }  // namespace ref
@@ -45,7 +47,7 @@ void check(const char* what, int64_t arg, int64_t got, int64_t want) {
 }
 
 void q10(int32_t v) { check("q10_to_mm16", v, fd::q10_to_mm16(v), ref::q10_to_mm16(v)); }
-void q12(int32_t k) { check("q12_to_milli", k, fd::q12_to_milli(k), ref::q12_to_milli(k)); }
+void q12(int32_t k) { check("q8_to_milli", k, fd::q8_to_milli(k), ref::q8_to_milli(k)); }
 
 }  // namespace
 

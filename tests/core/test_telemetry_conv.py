@@ -1,6 +1,6 @@
 """The telemetry conversions in firmware/core/app.cpp equal their plain forms.
 
-send_telemetry's q-format conversions (q10_to_mm16, b32_to_mrad, q12_to_milli, q13_to_milli) are
+send_telemetry's q-format conversions (q10_to_mm16, b32_to_mrad, q8_to_milli, q13_to_milli) are
 written to avoid 32-bit work the result does not need; telemetry_conv_selftest.cpp includes
 app.cpp and compares them with the plain forms they replace, exhaustively where the argument has
 few enough distinct results and on every boundary otherwise. The code is portable C (the same on

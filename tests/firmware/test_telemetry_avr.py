@@ -1,12 +1,10 @@
 """send_telemetry's and app_step's AVR-only conversions (simavr) equal their plain forms.
 
-q12_to_milli (firmware/core/app.cpp) is a register-only assembly leaf on the AVR; the host build
-keeps the portable C, which tests/core/test_telemetry_conv.py checks against the plain form
-clamp((k * 1000 + 2048) >> 12, 0, 65535) (k * 1000 + 2048 modulo 2^32, as both targets' code
-wraps). Here the AVR form meets the same plain form: every byte boundary of k, the ends of the
-clamp (x near 0, 2^28 and 2^31) and random values. duty_q15_to_255 (the motor command in
+q8_to_milli (firmware/core/app.cpp, plain C on both targets; tests/core/test_telemetry_conv.py
+checks the host build) must be min((clamp(k, 0, 65535) * 1000 + 128) >> 8, 65535) for a Q8 gain:
+every byte boundary of k, the ends of the clamps and random values. duty_q15_to_255 (the motor command in
 duty/255, byte subtractions on the AVR) must be (d * 255 + 16384) >> 15 for every int16 d.
-q10_to_mm16 (an assembly leaf on the AVR) must be sat16((v + 512) >> 10), v + 512 modulo 2^32:
+q10_to_mm16 must be sat16((v + 512) >> 10), v + 512 modulo 2^32:
 both ends of the saturation, every byte boundary and random values.
 """
 
@@ -35,8 +33,9 @@ def _wrap32(v: int) -> int:
     return v - (1 << 32) if v & 0x80000000 else v
 
 
-def _q12_to_milli(k: int) -> int:
-    return min(max(_wrap32(k * 1000 + 2048) >> 12, 0), 65535)
+def _q8_to_milli(k: int) -> int:
+    # q8_to_milli: the Q8 gain clamped to [0, 65535], (k 1000 + 128) >> 8, saturated at 65535
+    return min((max(0, min(k, 65535)) * 1000 + 128) >> 8, 65535)
 
 
 def _q12_cases() -> list[int]:
@@ -54,7 +53,7 @@ def _q12_cases() -> list[int]:
     return sorted(ks)
 
 
-def test_q12_to_milli_on_the_avr_is_the_plain_form(telemetry_elf: Path, harness_lib: Path) -> None:
+def test_q8_to_milli_on_the_avr_is_the_plain_form(telemetry_elf: Path, harness_lib: Path) -> None:
     cases = _q12_cases()
 
     def write(j: int, k: int) -> None:
@@ -66,7 +65,7 @@ def test_q12_to_milli_on_the_avr_is_the_plain_form(telemetry_elf: Path, harness_
     with AvrProgram(telemetry_elf, harness_lib) as prog:
         got = prog.map(1, cases, BATCH, write, read)
     bad = [
-        (k, g, _q12_to_milli(k)) for k, g in zip(cases, got, strict=True) if g != _q12_to_milli(k)
+        (k, g, _q8_to_milli(k)) for k, g in zip(cases, got, strict=True) if g != _q8_to_milli(k)
     ]
     assert not bad, bad[:10]
 
