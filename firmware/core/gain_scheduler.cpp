@@ -12,6 +12,16 @@ static_assert(gt::kNumInputs == 2, "gain table must have two inputs (e, de)");
 static_assert(gt::kNumOutputs == 3, "gain table must have three outputs (dKp, dKi, dKd)");
 static_assert(gt::kGrid0 >= 2 && gt::kGrid1 >= 2, "at least two nodes per axis");
 static_assert(gt::kPosFracBits == 15, "lookup positions are Q15");
+// Every output's values span less than 2^15 (the generator's declared output ranges, in Q16,
+// scaled to the stored format): neighbours differ by at most 32767, so the cell blends take
+// interp_lerp16_near's one product.
+constexpr bool span_fits_int16(uint8_t o) {
+    return o >= gt::kNumOutputs ||
+           (gt::kOutFracBits[o] <= 16 &&
+            ((gt::kOutMaxQ16[o] - gt::kOutMinQ16[o]) >> (16 - gt::kOutFracBits[o])) <= 32767 &&
+            span_fits_int16((uint8_t)(o + 1U)));
+}
+static_assert(span_fits_int16(0), "a gain factor's range spans 2^15 or more: use interp_lerp16");
 static_assert(gt::kIn0MinQ16 == -65536 && gt::kIn0MaxQ16 == 65536,
               "input 0 must be normalised to [-1, 1] (the core maps e/e_max onto it)");
 static_assert(gt::kIn1MinQ16 == -65536 && gt::kIn1MaxQ16 == 65536,
@@ -63,16 +73,16 @@ int32_t gain_scheduler_lookup(uint8_t output, int32_t u0, int32_t u1) {
 
 namespace {
 
-// One output at a shared cell: the same operations as interp_bilinear, on int16 values (table
-// values and their blends, see interp_lerp16).
+// One output at a shared cell: the same values as interp_bilinear, on int16 values (table
+// values and their blends, see interp_lerp16_near).
 __attribute__((always_inline)) inline int16_t cell_lookup(const gt::value_t* t, uint16_t f0, uint16_t f1) {
     const int16_t a = (int16_t)interp_read(t);
     const int16_t b = (int16_t)interp_read(t + gt::kGrid1);
     const int16_t c = (int16_t)interp_read(t + 1U);
     const int16_t d = (int16_t)interp_read(t + gt::kGrid1 + 1U);
-    const int16_t v0 = interp_lerp16(a, b, f0);
-    const int16_t v1 = interp_lerp16(c, d, f0);
-    return interp_lerp16(v0, v1, f1);
+    const int16_t v0 = interp_lerp16_near(a, b, f0);
+    const int16_t v1 = interp_lerp16_near(c, d, f0);
+    return interp_lerp16_near(v0, v1, f1);
 }
 
 }  // namespace

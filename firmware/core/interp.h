@@ -85,6 +85,16 @@ __attribute__((always_inline)) static inline int16_t interp_lerp16(int16_t a, in
     return (int16_t)(uint16_t)(((uint32_t)sum * 2U + 32768U) >> 16);
 }
 
+// The same blend for neighbours closer than 2^15 (|b - a| <= 32767, a table whose values span
+// less than 2^15: the caller's static_assert), as a + (((b - a) f + 2^14) >> 15) - the same value,
+// since a (32768 - f) + b f = 2^15 a + (b - a) f - with one 16 x 16 product instead of two
+// (|(b - a) f| <= 2^30, so twice it plus 2^15 fits and the >> 15 is the high word of that).
+__attribute__((always_inline)) static inline int16_t interp_lerp16_near(int16_t a, int16_t b,
+                                                                        uint16_t f) {
+    const int32_t p = fx_mulsu16((int16_t)(b - a), f);
+    return (int16_t)(a + (int16_t)(uint16_t)(((uint32_t)p * 2U + 32768U) >> 16));
+}
+
 __attribute__((always_inline)) static inline int32_t interp_lerp(int32_t a, int32_t b, uint16_t f) {
     return interp_lerp16((int16_t)a, (int16_t)b, f);
 }
