@@ -677,8 +677,8 @@ constexpr ParamConv kConv[] FD_PROGMEM = {
     FD_CONV(kPwmLimit, kCvDuty255, wheel.duty_max_q15, kRg0To32767),
     FD_CONV(kFfDeadband, kCvDuty255, wheel.deadband_q15, kRg0To32767),  // <= duty_max below
     FD_CONV(kFfBemfGain, kCvMilliDutyQ8, wheel.kv_q8, kRg0To65536),
-    FD_CONV(kWheelKp, kCvMilliDutyQ3, wheel.g.kp, kRg0To65535),
-    FD_CONV(kWheelKi, kCvMilliDutyQ3, wheel.g.ki, kRg0To65535),
+    FD_CONV(kWheelKp, kCvMilliDutyQ3, wheel.kp_q3, kRg0To65535),
+    FD_CONV(kWheelKi, kCvMilliDutyQ3, wheel.ki_q3, kRg0To65535),
     FD_CONV(kMotorFlcGain, kCvMilliQ8, wheel.flc_gain_q8, kRg0To4096),
 };
 
@@ -731,7 +731,7 @@ void controller_configure(App* a) {
     w->deadband_q15 = fx_clamp(w->deadband_q15, 0, w->duty_max_q15);
     // wheel PI integral limit: the whole duty range (the output clamp bounds the sum)
     pid_config(&w->pi, w->duty_max_q15, w->duty_max_q15, 0, kLoopRateHz, 8, kWheelErrMaxQ5);
-    w->g.kd = 0;
+    w->g = pid_gains(w->kp_q3, w->ki_q3, 0);
     // the gains within the PI's k_max (65535 for in_max 32767) without its clamp binding: the
     // parameters are kept in their ranges (params_set, params_deserialize), >= 0, and the
     // largest converts (kCvMilliDutyQ3, +1 for the rounding) to at most 65535

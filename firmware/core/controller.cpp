@@ -13,9 +13,9 @@ namespace {
 // K_base (Q11, in [0, 32767]: app_apply_params' clamp) times a factor (Q13, [0, 32767]) is Q24:
 // an unsigned 16 x 16 product, rounded to the PID's Q8 by taking the high word (no shift loop).
 // The gain is in [0, 16383] (< 2^14 Q8 = 64 rad/s per unit).
-inline int32_t scale_q13(int32_t k_q11, int16_t f_q13) {
+inline uint16_t scale_q13(int32_t k_q11, int16_t f_q13) {
     const uint32_t p = fx_mulu16((uint16_t)k_q11, (uint16_t)f_q13) + 32768U;
-    return (int32_t)(uint16_t)(p >> 16);
+    return (uint16_t)(p >> 16);
 }
 
 // fx_norm_q15 for a (max, k) pair stored together (e_max, its k; e'_max, its k): one pointer
@@ -73,7 +73,7 @@ PidGains controller_gains(const ControllerConfig* c, uint8_t mode, int32_t e_q15
         gf = gain_scheduler_eval(e_q15, de_q15);
     }
     k.kp = scale_q13(c->kp_base_q11, gf.kp_q13);
-    k.ki = mode == kCtrlFlc ? 0 : scale_q13(c->ki_base_q11, gf.ki_q13);
+    k.ki = mode == kCtrlFlc ? (uint16_t)0 : scale_q13(c->ki_base_q11, gf.ki_q13);
     k.kd = scale_q13(c->kd_base_q11, gf.kd_q13);
     if (gf_out) {
         *gf_out = gf;
@@ -114,14 +114,16 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         if (mode != s->mode_active) {
             // Bumpless mode change: keep the outer correction continuous (flc has no integral).
             if (s->mode_active != 0xFF && mode != kCtrlFlc) {
-                pid_preload(&s->outer, &c->outer, &s->k, s->e_q15, s->omega_fb_q15);
+                pid_preload(&s->outer, &c->outer, &s->k, fx_sat16(s->e_q15), s->omega_fb_q15);
             } else if (mode == kCtrlFlc) {
                 pid_clear_integral(&s->outer);
             }
             s->mode_active = mode;
         }
         // anti-windup on the command actually applied: omega_r + the PID, limited at omega_max
-        s->omega_fb_q15 = pid_step_ff(&s->outer, &c->outer, &s->k, s->e_q15, s->de_q15, 1,
+        // e, e' in [-32768, 32768] as int16 (32768 -> 32767, the PID's in_max anyway)
+        s->omega_fb_q15 = pid_step_ff(&s->outer, &c->outer, &s->k, fx_sat16(s->e_q15),
+                                      fx_sat16(s->de_q15), 1,
                                       ref->omega_rad_s_q15, c->omega_max_q15);
         w = ref->omega_rad_s_q15 + s->omega_fb_q15;
         // v = v_r cos(e_theta) + k_x e_x, with e_x in mm Q4 (|.| <= 2^14) times k_x Q12

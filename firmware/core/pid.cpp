@@ -18,14 +18,15 @@ __attribute__((always_inline)) inline int32_t asr_gain(int32_t x, uint8_t sh) {
     return sh == 8U ? fx_asr(x, 8) : asr_var(x, sh);
 }
 
-// A gain as the PID uses it: clamped to [0, k_max] (k_max <= 65535, pid_config), so that every
-// product with an input (|e| <= in_max <= 32767) is a signed x unsigned 16 x 16 -> 32 one,
-// |k e| < 2^31.
-__attribute__((always_inline)) inline uint16_t gain16(int32_t k, int32_t k_max) {
-    return (uint16_t)fx_clampi(k, 0, k_max);
-}
-
 }  // namespace
+
+PidGains pid_gains(int32_t kp, int32_t ki, int32_t kd) {
+    PidGains g;
+    g.kp = (uint16_t)fx_clamp(kp, 0, 65535);
+    g.ki = (uint16_t)fx_clamp(ki, 0, 65535);
+    g.kd = (uint16_t)fx_clamp(kd, 0, 65535);
+    return g;
+}
 
 void pid_reset(PidState* s) {
     s->i_q8 = 0;
@@ -63,27 +64,33 @@ void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, 
     }
 }
 
-int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t de,
+int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int16_t e, int16_t de,
                  uint8_t has_de) {
     return pid_step_ff(s, c, g, e, de, has_de, 0, c->out_max);
 }
 
-int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int32_t e_in, int32_t de_in,
+// 16-bit clamp to +-lim (lim >= 0)
+__attribute__((always_inline)) static inline int16_t clamp16(int16_t v, int16_t lim) {
+    return v > lim ? lim : (v < -lim ? (int16_t)-lim : v);
+}
+
+int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int16_t e_in, int16_t de_in,
                     uint8_t has_de, int32_t ff, int32_t cmd_max) {
     const int16_t in_max = (int16_t)c->in_max;  // in [1, 32767] (pid_config)
-    const int16_t e = (int16_t)fx_clampi(e_in, -in_max, in_max);
-    const uint16_t kp = gain16(g->kp, c->k_max);
-    const uint16_t ki = gain16(g->ki, c->k_max);
-    const uint16_t kd = gain16(g->kd, c->k_max);
+    const int16_t e = clamp16(e_in, in_max);
+    const uint16_t kp = g->kp;  // [0, 65535] = [0, k_max]: no clamp
+    const uint16_t ki = g->ki;
+    const uint16_t kd = g->kd;
     const uint8_t sh = c->gain_shift;
     const int32_t half = c->half;  // precomputed: a variable shift loops on the AVR
 
-    int32_t de32 = de_in;
+    int16_t de = clamp16(de_in, in_max);
     if (!has_de) {
         // rate_hz is 16 bits (uint16_t): a 32 x 16 product, the same low 32 bits
-        de32 = s->has_prev ? fx_mul32x16u((int32_t)e - s->e_prev, c->rate_hz) : 0;
+        de = s->has_prev ? (int16_t)fx_clampi(fx_mul32x16u((int32_t)e - s->e_prev, c->rate_hz),
+                                              -in_max, in_max)
+                         : (int16_t)0;
     }
-    const int16_t de = (int16_t)fx_clampi(de32, -in_max, in_max);
     s->e_prev = e;
     s->has_prev = 1;
 
@@ -122,14 +129,14 @@ int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int32_t 
     return fx_clampi(p + i + d, -c->out_max, c->out_max);
 }
 
-int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t e) {
+int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int16_t e) {
     return pid_step(s, c, g, e, 0, 1);
 }
 
 __attribute__((noinline))
-void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t u_target) {
-    const int16_t e16 = (int16_t)fx_clamp(e, -c->in_max, c->in_max);
-    const uint16_t kp = gain16(g->kp, c->k_max);
+void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int16_t e, int32_t u_target) {
+    const int16_t e16 = clamp16(e, (int16_t)c->in_max);
+    const uint16_t kp = g->kp;
     const uint8_t sh = c->gain_shift;
     const int32_t half = c->half;  // precomputed: a variable shift loops on the AVR
     const int32_t p = asr_gain(fx_mulsu16(e16, kp) + half, sh);

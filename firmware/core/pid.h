@@ -22,11 +22,14 @@ __attribute__((always_inline)) static inline int32_t pid_mul_lo(int32_t a, int32
     return (int32_t)((uint32_t)a * (uint32_t)b);
 }
 
-struct PidGains {  // in Q(PidConfig::gain_shift); used clamped to [0, k_max] (uint16)
-    int32_t kp;
-    int32_t ki;
-    int32_t kd;
+struct PidGains {  // in Q(PidConfig::gain_shift), [0, 65535] (= k_max for every in_max <= 32767)
+    uint16_t kp;
+    uint16_t ki;
+    uint16_t kd;
 };
+
+// Gains from 32-bit values (tests, the host interface), saturated to the PID's range [0, 65535].
+PidGains pid_gains(int32_t kp, int32_t ki, int32_t kd);
 
 struct PidConfig {
     int32_t i_max;        // integral limit, output units
@@ -54,13 +57,14 @@ void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, 
                 uint8_t gain_shift, int32_t in_max);
 
 // One step. de: supplied derivative when has_de != 0, else the backward difference is used.
-int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t de,
+// e and de are int16 (callers saturate: the PID clamps them to +-in_max <= 32767 anyway).
+int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int16_t e, int16_t de,
                  uint8_t has_de);
 // The same for a PID whose output the caller adds to a feed-forward ff and saturates at
 // +-cmd_max: the integral also holds while ff + output is saturated in the increment's direction
 // (anti-windup on the final command, feed-forward included). pid_step is ff = 0, cmd_max =
 // out_max.
-int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t de,
+int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int16_t e, int16_t de,
                     uint8_t has_de, int32_t ff, int32_t cmd_max);
 
 // pid_step(s, c, g, e, 0, 1) for the wheel PI's configuration: the same result and state, for
@@ -70,12 +74,12 @@ int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int32_t 
 // (unfiltered), so d = 0 and the rest is P and I with constant shifts.
 // It is pid_step itself (tests/firmware/test_pid_avr.py checks the AVR build against the host
 // build).
-int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int32_t e);
+int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int16_t e);
 
 // Bumpless transfer: set the integral so that the next output equals u_target with the new
 // gains and the same error (clamped to +-i_max). Used on controller mode changes.
 
-void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int32_t e, int32_t u_target);
+void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int16_t e, int32_t u_target);
 
 // Clear the integral (and derivative memory) only, e.g. on a command timeout.
 void pid_clear_integral(PidState* s);

@@ -87,7 +87,7 @@ void wheel_step2(WheelState* s, const WheelConfig* c, const int32_t* rpm_factor_
         } else {
             // the speed read here, not held across the feed-forward
             // mm/s Q10 -> Q5, rounded (the PI clamps it to +-kWheelErrMaxQ5)
-            const int32_t e_q5 = fx_asr(target - measured_mm_s_q10[w] + 16, 5);
+            const int16_t e_q5 = fx_sat16(fx_asr(target - measured_mm_s_q10[w] + 16, 5));
             // anti-windup on the duty actually applied: ff + fb, saturated at duty_max
             fb = pid_step_ff(&s->pi, &c->pi, &c->g, e_q5, 0, 1, ff, c->duty_max_q15);
         }

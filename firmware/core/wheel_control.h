@@ -20,7 +20,9 @@ struct WheelConfig {
     int32_t deadband_q15;   // duty that just overcomes static friction
     int32_t kv_q8;          // back-EMF feed-forward, duty_q15 per mm/s, Q8
     PidConfig pi;           // error in mm/s Q5, gain_shift 8: gains Q3 duty_q15 per mm/s
-    PidGains g;             // kp, ki Q3 [0, 65535] (per mm/s, per mm/s*s); kd unused (0)
+    int32_t kp_q3;          // the PI's gains as converted from the parameters, [0, 65535]:
+    int32_t ki_q3;          // duty_q15 per mm/s (per mm/s*s for K_i) in Q3
+    PidGains g;             // the same for the PID (kd = 0)
     int32_t duty_max_q15;
     uint8_t inner_mode;
     int32_t flc_gain_q8;    // FLC: duty step per tick = gain * (V_flc - 2.5 V) / V_supply

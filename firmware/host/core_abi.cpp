@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "app.h"
+#include "fixed.h"
 #include "gain_scheduler.h"
 #include "motor_flc.h"
 #include "odometry.h"
@@ -252,12 +253,9 @@ void fd_pid_config(void* cfg, int32_t i_max, int32_t out_max, uint32_t n_milli, 
 void fd_pid_reset(void* st) { fd::pid_reset(static_cast<fd::PidState*>(st)); }
 int32_t fd_pid_step(void* st, const void* cfg, int32_t kp, int32_t ki, int32_t kd, int32_t e,
                     int32_t de, uint8_t has_de) {
-    fd::PidGains g;
-    g.kp = kp;
-    g.ki = ki;
-    g.kd = kd;
+    const fd::PidGains g = fd::pid_gains(kp, ki, kd);
     return fd::pid_step(static_cast<fd::PidState*>(st), static_cast<const fd::PidConfig*>(cfg), &g,
-                        e, de, has_de);
+                        fd::fx_sat16(e), fd::fx_sat16(de), has_de);
 }
 int32_t fd_pid_integral(const void* st) {
     return fd::pid_integral(static_cast<const fd::PidState*>(st));

@@ -21,6 +21,7 @@
 #include "gain_scheduler.h"
 #include "interp.h"
 #include "motor_flc.h"
+#include "fixed.h"
 #include "pid.h"
 
 extern "C" {
@@ -54,13 +55,12 @@ int main(void) {
             const uint8_t n = fd_t_n;
             for (uint8_t i = 0; i < n; ++i) {
                 const int32_t* in = fd_t_in[i];
-                fd::PidGains g;
-                g.kp = in[0];
-                g.ki = in[1];
-                g.kd = in[2];
+                const fd::PidGains g = fd::pid_gains(in[0], in[1], in[2]);
                 int32_t* out = fd_t_out[i];
-                out[0] = op == 3 ? fd::pid_step(&g_st, &g_cfg, &g, in[3], in[4], (uint8_t)in[5])
-                                 : fd::pid_step_pi8(&g_st, &g_cfg, &g, in[3]);
+                const int16_t e = fd::fx_sat16(in[3]);
+                out[0] = op == 3 ? fd::pid_step(&g_st, &g_cfg, &g, e, fd::fx_sat16(in[4]),
+                                                (uint8_t)in[5])
+                                 : fd::pid_step_pi8(&g_st, &g_cfg, &g, e);
                 out[1] = g_st.i_q8;
                 out[2] = g_st.d_filt;
                 out[3] = g_st.e_prev;
@@ -71,15 +71,12 @@ int main(void) {
             const uint8_t n = fd_t_n;
             for (uint8_t i = 0; i < n; ++i) {
                 const int32_t* in = fd_t_in[i];
-                fd::PidGains g;
-                g.kp = in[0];
-                g.ki = in[1];
-                g.kd = in[2];
+                const fd::PidGains g = fd::pid_gains(in[0], in[1], in[2]);
                 g_st.i_q8 = fd_t_st[0];
                 g_st.d_filt = fd_t_st[1];
                 g_st.e_prev = fd_t_st[2];
                 g_st.has_prev = (uint8_t)fd_t_st[3];
-                fd::pid_preload(&g_st, &g_cfg, &g, in[3], in[4]);
+                fd::pid_preload(&g_st, &g_cfg, &g, fd::fx_sat16(in[3]), in[4]);
                 int32_t* out = fd_t_out[i];
                 out[1] = g_st.i_q8;
                 out[2] = g_st.d_filt;
