@@ -206,9 +206,7 @@ __attribute__((noinline)) void send_diag(App* a) {
     m.fault = a->safety.state == kSafetyFault ? a->safety.fault : (uint8_t)kFaultNone;
     m.flags = a->diag_flags;
     m.e_x_mm = q10_to_mm16(c.err.ex_mm_q10);
-    // eth_rad_q15 = trig_b32_to_rad_q15(eth_b32) (tracking_errors; both 0 otherwise): the
-    // conversion's second half only
-    m.e_theta_mrad = trig_rad_q15_to_mrad(c.err.eth_rad_q15);
+    m.e_theta_mrad = trig_b32_to_mrad(c.err.eth_b32);
     m.e_comp_mm = (uint16_t)fx_clampi(
         q10_to_mm(tracking_composite_mm_q10(&c.err, a->ctrl_cfg.alpha_mm_per_rad)), 0, 65535);
     m.v_meas_l_mm_s = q10_to_mm16(a->odo.v_l_mm_s_q10);

@@ -30,7 +30,11 @@ __attribute__((noinline)) int32_t norm_q15(int32_t x, const int32_t* mk) {
     const int32_t c = fx_clampi(x, -max, max);
     // the product as fx_norm_q15i takes it (exact: |c k| <= 2^30)
     const int32_t ck = max < 32768 ? fx_mul32x16(k, (int16_t)c) : fx_mul32x16u(c, (uint16_t)k);
-    return fx_asr(ck + INT32_C(16384), 15);
+    // (ck + 2^14) >> 15 = floor((2 ck + 2^15) / 2^16): the high word of 2 ck + 2^15 (mod 2^32)
+    // read as int16, a move instead of a 15-step shift. That is exact while the result is below
+    // 32768; the one result beyond int16, 32768 (= 1.0, for ck >= 2^30 - 2^14), is kept apart.
+    if (ck >= (INT32_C(1) << 30) - (INT32_C(1) << 14)) return 32768;
+    return (int16_t)(uint16_t)(((uint32_t)ck * 2U + 32768U) >> 16);
 }
 
 int32_t rate_limit(int32_t prev, int32_t next, int32_t step) {
@@ -148,7 +152,6 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         s->err.ex_mm_q10 = 0;
         s->err.ey_mm_q10 = 0;
         s->err.eth_b32 = 0;
-        s->err.eth_rad_q15 = 0;
         s->mode_active = c->mode;
     }
     v = fx_clampi(v, -c->v_max_mm_s_q10, c->v_max_mm_s_q10);

@@ -27,14 +27,14 @@ void tracking_errors_to(TrackErr* out, const int32_t* p, const int32_t* pr) {
     e.ex_mm_q10 = fx_mul_q15(dx, c) + fx_mul_q15(dy, s);
     e.ey_mm_q10 = fx_mul_q15(dy, c) - fx_mul_q15(dx, s);
     e.eth_b32 = (int32_t)((uint32_t)pr[2] - (uint32_t)p[2]);
-    e.eth_rad_q15 = trig_b32_to_rad_q15(e.eth_b32);
 }
 
 int32_t tracking_composite_mm_q10(const TrackErr* e, int32_t alpha_mm_per_rad) {
     const int32_t alpha = fx_clampi(alpha_mm_per_rad, 0, 10000);
     // alpha [mm/rad] * |e_theta| [rad Q15] = mm Q15 -> Q10
     // 0 <= alpha <= 10000: a 32 x 16 product
-    const int32_t ang = fx_asr(fx_mul32x16(fx_abs(e->eth_rad_q15), (int16_t)alpha) + 16, 5);
+    const int32_t ang =
+        fx_asr(fx_mul32x16(fx_abs(trig_b32_to_rad_q15(e->eth_b32)), (int16_t)alpha) + 16, 5);
     return (int32_t)trig_hypot(e->ex_mm_q10, e->ey_mm_q10) + ang;
 }
 

@@ -12,8 +12,7 @@ namespace fd {
 struct TrackErr {
     int32_t ex_mm_q10;
     int32_t ey_mm_q10;
-    int32_t eth_b32;       // signed binary angle (+-2^31 = +-pi)
-    int32_t eth_rad_q15;
+    int32_t eth_b32;       // signed binary angle (+-2^31 = +-pi); in radians for telemetry only
 };
 
 // alpha in mm per rad. (The composite E is not part of it: tracking_composite_mm_q10.)

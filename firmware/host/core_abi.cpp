@@ -340,7 +340,7 @@ void fd_tracking_errors(int32_t x, int32_t y, uint32_t th, int32_t xr, int32_t y
     out[0] = e.ex_mm_q10;
     out[1] = e.ey_mm_q10;
     out[2] = e.eth_b32;
-    out[3] = e.eth_rad_q15;
+    out[3] = fd::trig_b32_to_rad_q15(e.eth_b32);
     out[4] = fd::tracking_composite_mm_q10(&e, alpha_mm_per_rad);
 }
 
