@@ -23,23 +23,18 @@ __attribute__((noinline)) void set_origin(TrajState* t, int32_t x0, int32_t y0, 
     t->sin0_q15 = trig_sin_q15(th0);
 }
 
-// origin + rot(theta0) * (lx, ly). Inlined into traj_step's one call (a call paid
-// -mcall-prologues' register save and frame). The two products by cos first, then the two by
-// sin, each factor read where it is used: none is held across more than one call (held across
-// three, cos and sin went to the stack and back: -12 cycles, -4 B); the sums as before.
 // a q / 2^15 rounded for q in [-32768, 32768] (an exact cosine or sine): 1.0 is a itself
 __attribute__((always_inline)) inline int32_t mul_q15_one(int32_t a, int32_t q) {
     return q > 32767 ? a : fx_mul_q15(a, (int16_t)q);
 }
 
-__attribute__((always_inline)) inline void place(const TrajState* t, int32_t lx, int32_t ly,
-                                                 TrajRef* r) {
-    const int32_t xc = mul_q15_one(lx, t->cos0_q15);
-    const int32_t yc = mul_q15_one(ly, t->cos0_q15);
-    const int32_t ys = mul_q15_one(ly, t->sin0_q15);
-    const int32_t xs = mul_q15_one(lx, t->sin0_q15);
-    r->x_mm_q10 = t->x0_mm_q10 + xc - ys;
-    r->y_mm_q10 = t->y0_mm_q10 + xs + yc;
+// The centre of the circle the reference drives: origin + dir R (-sin theta0, cos theta0)
+// (at the start, and when an eight changes direction; never per tick).
+__attribute__((noinline)) void set_centre(TrajState* t) {
+    const int32_t rs = mul_q15_one(t->radius_mm_q10, t->sin0_q15);
+    const int32_t rc = mul_q15_one(t->radius_mm_q10, t->cos0_q15);
+    t->cx_mm_q10 = t->dir > 0 ? t->x0_mm_q10 - rs : t->x0_mm_q10 + rs;
+    t->cy_mm_q10 = t->dir > 0 ? t->y0_mm_q10 + rc : t->y0_mm_q10 - rc;
 }
 
 int32_t toward(int32_t v, int32_t target, int32_t step) {
@@ -61,6 +56,7 @@ uint8_t start_round(TrajState* t, uint8_t kind, int32_t x0, int32_t y0, uint32_t
     t->dir = dir >= 0 ? 1 : -1;
     set_origin(t, x0, y0, th0);
     t->radius_mm_q10 = radius_mm * 1024;
+    set_centre(t);
     t->v_mm_s_q10 = speed_mm_s * 1024;
     t->omega_rad_s_q15 = fx_muldiv(speed_mm_s, 32768, radius_mm);
     // speed, radius > 0 (checked above); the quotient modulo 2^32 (a binary angle per tick)
@@ -232,8 +228,7 @@ __attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
     r.omega_rad_s_q15 = 0;
     r.has_pose = 0;
     t->timed_out = 0;
-    int32_t lx = 0;  // the path point in the origin's frame (line, circle, eight)
-    int32_t ly = 0;
+    int32_t lx = 0;  // line, square: the distance along the side
     switch (t->kind) {
         case kTrajLine:
         case kTrajSquare: {  // a square's side is the line from its corner
@@ -263,16 +258,13 @@ __attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
         }
         case kTrajCircle:
         case kTrajEight: {
-            const SinCos sc = trig_sincos_q15(t->phase_b32);
-            const int16_t sn = sc.s;
-            const int16_t cs = sc.c;  // in [-32767, 32767]: -cs is an int16 too
-            // R (32768 - cs) / 2^15 = R - R cs / 2^15 with R exact: the rounding is that of
-            // -R cs alone, so R + round(-R cs / 2^15) is the same value in one fx_mul_q15 call
-            // instead of two.
-            const int32_t ly_ccw = t->radius_mm_q10 + fx_mul_q15(t->radius_mm_q10, (int16_t)-cs);
-            lx = fx_mul_q15(t->radius_mm_q10, sn);
-            ly = t->dir > 0 ? ly_ccw : -ly_ccw;
+            // the point on the circle at the reference heading: centre + dir R (sin, -cos)
             r.theta_b32 = t->dir > 0 ? t->theta0_b32 + t->phase_b32 : t->theta0_b32 - t->phase_b32;
+            const SinCos sc = trig_sincos_q15(r.theta_b32);
+            const int32_t rs = fx_mul_q15(t->radius_mm_q10, sc.s);  // |R| < 2^30
+            const int32_t rc = fx_mul_q15(t->radius_mm_q10, sc.c);
+            r.x_mm_q10 = t->dir > 0 ? t->cx_mm_q10 + rs : t->cx_mm_q10 - rs;
+            r.y_mm_q10 = t->dir > 0 ? t->cy_mm_q10 - rc : t->cy_mm_q10 + rc;
             r.has_pose = 1;
             if (!t->done) {
                 r.v_mm_s_q10 = t->v_mm_s_q10;
@@ -281,6 +273,7 @@ __attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
                 if (next < t->phase_b32) {  // completed a lap (phase wrapped)
                     if (t->kind == kTrajEight) {
                         t->dir = (int8_t)-t->dir;
+                        set_centre(t);  // the other circle, tangent at the origin
                         if (t->dir > 0 && t->laps != 0 && ++t->laps_done >= t->laps) {
                             t->done = 1;
                         }
@@ -314,12 +307,14 @@ __attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
         default:
             break;
     }
-    if (r.has_pose) {
-        place(t, lx, ly, &r);
+    if (t->kind == kTrajLine || t->kind == kTrajSquare) {
+        // origin + lx (cos theta0, sin theta0), exact for an axis-aligned line
+        r.x_mm_q10 = t->x0_mm_q10 + mul_q15_one(lx, t->cos0_q15);
+        r.y_mm_q10 = t->y0_mm_q10 + mul_q15_one(lx, t->sin0_q15);
         if (t->kind == kTrajSquare && t->turning) {
             square_corner(t, &r);
         }
-    } else {
+    } else if (!r.has_pose) {
         r.x_mm_q10 = 0;
         r.y_mm_q10 = 0;
         r.theta_b32 = 0;

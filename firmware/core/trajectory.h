@@ -6,6 +6,9 @@
 // Paths are laid out in the odometry frame from an origin pose (x0, y0, theta0); at t = 0 the
 // reference is at the origin, heading theta0. Circle/eight, with phase phi(t) = (v / R) t:
 //   local = (R sin phi, dir R (1 - cos phi)), heading = theta0 + dir phi, omega_r = dir v / R
+// computed per tick as centre + dir R (sin(heading), -cos(heading)): the centre (origin +
+// dir R (-sin theta0, cos theta0)) is set at the start and when an eight changes circle, so a tick
+// takes one sine/cosine pair and two products.
 // The phase is a binary angle advanced by an exact integer per tick, so it never drifts.
 #pragma once
 #include <stdint.h>
@@ -40,6 +43,7 @@ struct TrajState {
     uint32_t theta0_b32;
     int32_t cos0_q15, sin0_q15;  // exact: [-32768, 32768]  // of theta0, set with the origin
     int32_t radius_mm_q10;
+    int32_t cx_mm_q10, cy_mm_q10;  // circle / eight: the centre of the circle being driven
     int32_t v_mm_s_q10;
     int32_t omega_rad_s_q15;
     uint32_t phase_b32;
