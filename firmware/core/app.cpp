@@ -36,7 +36,9 @@ int16_t q10_to_mm16(int32_t v) {
     const int16_t h = (int16_t)(x >> 16);
     if (h < -512) return -32768;
     if (h >= 512) return 32767;
-    return (int16_t)fx_asr(x, 10);
+    // |x| < 2^25 here: floor(x / 2^10) = h 2^6 + floor(lo / 2^10) (x = h 2^16 + lo) lies in
+    // [-32768, 32767], so it is assembled in 16-bit operations
+    return (int16_t)(uint16_t)((uint16_t)((uint16_t)h << 6) + (uint16_t)((uint16_t)x >> 10));
 }
 // A Q8 gain in [0, 65535] as milli-units: (k * 1000 + 128) >> 8, saturated at 65535 (an
 // unsigned 16 x 16 product, < 2^26, and a byte shift).
