@@ -152,9 +152,10 @@ bool Link::rx_end(LinkFrame* out) {
 
 
 // One byte into the COBS-encoded ring (frame < 254 bytes: no 0xFF blocks): a zero closes the
-// block, writing its code byte; the position wraps by a compare (no division).
-__attribute__((always_inline)) static inline void cobs_put(uint8_t* buf, uint16_t cap,
-                                                           uint16_t* pos, uint16_t* code_pos,
+// block, writing its code byte; the position wraps by a compare (no division). Positions are
+// 8-bit: the ring holds at most kMaxTxCapacity = 255 bytes.
+__attribute__((always_inline)) static inline void cobs_put(uint8_t* buf, uint8_t cap,
+                                                           uint8_t* pos, uint8_t* code_pos,
                                                            uint8_t* code, uint8_t b) {
   if (b == 0) {
     buf[*code_pos] = *code;
@@ -186,9 +187,9 @@ __attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload
   // is written when the block ends. tx_head_ moves only once the frame is complete. The ring
   // position wraps by a compare (no division); the payload loop also folds the CRC in.
   uint8_t* const buf = tx_buf_;
-  const uint16_t cap = tx_cap_;
-  uint16_t code_pos = tx_head_;
-  uint16_t pos = tx_head_;
+  const uint8_t cap = static_cast<uint8_t>(tx_cap_);  // <= kMaxTxCapacity = 255
+  uint8_t code_pos = tx_head_;
+  uint8_t pos = tx_head_;
   uint8_t code = 1;
   if (++pos == cap) pos = 0;
   cobs_put(buf, cap, &pos, &code_pos, &code, msg_id);
