@@ -40,58 +40,56 @@ const uint32_t kAtanB32[24] FD_PROGMEM = {
 
 namespace {
 
-// |sin(angle)| in Q15, [0, 32768], and whether sin(angle) < 0.
-struct SinMag {
-    uint16_t m;
-    uint8_t neg;
-};
-
-SinMag sin_mag(uint32_t angle_b32) {
-    // Byte-wise extraction (no 32-bit shifts by 30/23, which loop on the AVR):
-    // quadrant = angle >> 30, idx = r >> 23 = (r >> 16) >> 7, frac = (r >> 8) & 0x7FFF.
-    // quadrant bits tested in the top byte (a ">> 6" of it was compiled as a 6-step loop)
-    const uint8_t top = (uint8_t)(angle_b32 >> 24);
-    uint32_t r = angle_b32 & 0x3FFFFFFFUL;
-    if (top & 0x40U) {
-        r = 0x40000000UL - r;  // mirror: sin(pi/2 + x) = sin(pi/2 - x)
+// sin(x) in Q15 for x = r / 2^30 quarter turns, 0 <= r <= 2^30: [0, 32768].
+uint16_t quarter_sin(uint32_t r) {
+    const uint8_t idx = (uint8_t)((uint16_t)(r >> 16) >> 7);  // r >> 23 by bytes: 0..128
+    if (idx >= 128U) {
+        return 32768U;
     }
-    const uint8_t idx = (uint8_t)((uint16_t)(r >> 16) >> 7);  // 0..128
-    SinMag v;
-    v.neg = (uint8_t)(top & 0x80U);
-    v.m = 32768U;
-    if (idx < 128U) {
-        const uint16_t t0 = fd_pgm_read_u16(&fd_sin_q15_tab[idx]);
-        const uint16_t t1 = fd_pgm_read_u16(&fd_sin_q15_tab[idx + 1U]);
-        // Q15 position inside the segment; 0 <= t1 - t0 <= 402: an unsigned 16 x 16 product
-        // (< 2^24), rounded >> 15 as the high word of twice it (a byte move, not a 15-step loop)
-        const uint16_t frac = (uint16_t)(r >> 8) & 0x7FFFU;
-        const uint32_t p = fx_mulu16((uint16_t)(t1 - t0), frac) + 16384U;
-        v.m = (uint16_t)(t0 + (uint16_t)((p << 1) >> 16));  // <= t1 <= 32768
-    }
-    return v;
+    const uint16_t t0 = fd_pgm_read_u16(&fd_sin_q15_tab[idx]);
+    const uint16_t t1 = fd_pgm_read_u16(&fd_sin_q15_tab[idx + 1U]);
+    // Q15 position inside the segment; 0 <= t1 - t0 <= 402: an unsigned 16 x 16 product
+    // (< 2^24), rounded >> 15 as the high word of twice it (a byte move, not a 15-step loop)
+    const uint16_t frac = (uint16_t)(r >> 8) & 0x7FFFU;
+    const uint32_t p = fx_mulu16((uint16_t)(t1 - t0), frac) + 16384U;
+    return (uint16_t)(t0 + (uint16_t)((p << 1) >> 16));  // <= t1 <= 32768
 }
 
-// The per-tick form: saturated at 32767 (1.0 is one past int16).
-int16_t sin_q15_sat(uint32_t angle_b32) {
-    const SinMag v = sin_mag(angle_b32);
-    const int16_t m = v.m > 32767U ? (int16_t)32767 : (int16_t)v.m;
-    return v.neg ? (int16_t)-m : m;
+// The angle's quadrant (0..3, from the top byte: no 32-bit shift by 30) and the offset in it.
+__attribute__((always_inline)) inline uint8_t quadrant(uint32_t angle_b32, uint32_t* r) {
+    *r = angle_b32 & 0x3FFFFFFFUL;
+    return (uint8_t)((uint8_t)(angle_b32 >> 24) >> 6);
+}
+
+int16_t sat_q15(uint16_t m, uint8_t neg) {
+    const int16_t v = m > 32767U ? (int16_t)32767 : (int16_t)m;
+    return neg ? (int16_t)-v : v;
 }
 
 }  // namespace
 
 int32_t trig_sin_q15(uint32_t angle_b32) {
-    const SinMag v = sin_mag(angle_b32);
-    return v.neg ? -(int32_t)v.m : (int32_t)v.m;
+    uint32_t r;
+    const uint8_t q = quadrant(angle_b32, &r);
+    // sin(pi/2 + x) = sin(pi/2 - x): the odd quadrants mirrored; the lower half negative
+    const int32_t m = quarter_sin((q & 1U) ? 0x40000000UL - r : r);
+    return q >= 2U ? -m : m;
 }
 
 int32_t trig_cos_q15(uint32_t angle_b32) { return trig_sin_q15(angle_b32 + 0x40000000UL); }
 
 SinCos trig_sincos_q15(uint32_t angle_b32) {
-    SinCos r;
-    r.s = sin_q15_sat(angle_b32);
-    r.c = sin_q15_sat(angle_b32 + 0x40000000UL);
-    return r;
+    // cos(a) = sin(a + pi/2): the next quadrant with the same offset, so the two magnitudes are
+    // those of r and 2^30 - r (which is which depends on the quadrant's parity); the values of
+    // trig_sin_q15 and trig_cos_q15 saturated at +-32767
+    uint32_t r;
+    const uint8_t q = quadrant(angle_b32, &r);
+    const uint16_t m_r = quarter_sin(r);
+    const uint16_t m_mirror = quarter_sin(0x40000000UL - r);
+    SinCos sc;
+    sc.s = sat_q15((q & 1U) ? m_mirror : m_r, q >= 2U);
+    sc.c = sat_q15((q & 1U) ? m_r : m_mirror, q == 1U || q == 2U);
+    return sc;
 }
 
 uint32_t trig_atan2_b32(int32_t y, int32_t x) {
