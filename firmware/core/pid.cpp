@@ -97,36 +97,38 @@ int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int16_t 
     // K e: 16 x 16 -> 32 products (|K e| <= 65535 * 32767 < 2^31)
     const int32_t p = asr_gain(fx_mulsu16(e, kp) + half, sh);
     const int32_t d_raw = asr_gain(fx_mulsu16(de, kd) + half, sh);
-    // d_filt += a (d_raw - d_filt); the step is clamped to 2^16, and a (Q15, 0 <= a <= 32767)
-    // times it rounded is fx_mul_q15 (exact for |dd| < 2^30)
-    const int32_t dd = fx_clampi(d_raw - s->d_filt, -(INT32_C(1) << 16), INT32_C(1) << 16);
     if (c->d_alpha_q15 >= 32767) {
         s->d_filt = d_raw;  // unfiltered (N = 0)
     } else {
+        // d_filt += a (d_raw - d_filt); the step is clamped to 2^16, and a (Q15, 0 <= a <=
+        // 32767) times it rounded is fx_mul_q15 (exact for |dd| < 2^30)
+        const int32_t dd = fx_clampi(d_raw - s->d_filt, -(INT32_C(1) << 16), INT32_C(1) << 16);
         s->d_filt += fx_mul_q15(dd, c->d_alpha_q15);
     }
-    const int32_t d = s->d_filt;
+    // p + d once: |p|, |d| <= 2^22 here, so the sums below fit 31 bits
+    const int32_t pd = p + s->d_filt;
 
     // Integral increment: (K_i e) per second times T, kept with 8 extra fraction bits.
     const int32_t lim = (INT32_C(1) << 20) - 1;
     const int32_t rate = fx_clampi(asr_gain(fx_mulsu16(e, ki), sh), -lim, lim);  // per second
     // dt_q16 is uint16_t (<= 2048): a 32 x 16 product
     const int32_t inc_q8 = fx_mul32x16u(rate, c->dt_q16) >> 8;  // |.| <= 2^20 * 2^11 / 2^8
-    const int32_t i_lim_q8 = c->i_max * 256;
-    const int32_t i_now = s->i_q8 >> 8;
     // Conditional integration on the final command: hold the integral while the command the
     // caller applies (ff + PID, or the PID output at its own limit) saturates and the increment
-    // would push it further in. |ff| is a clamped command and |p|, |i|, |d| <= 2^22 here: the
-    // sums fit 31 bits.
-    const int32_t u_pid = p + i_now + d;
-    const int32_t u_cmd = ff + u_pid;
-    const uint8_t hold = ((u_cmd > cmd_max || u_pid > c->out_max) && inc_q8 > 0) ||
-                         ((u_cmd < -cmd_max || u_pid < -c->out_max) && inc_q8 < 0);
+    // would push it further in: only the side the increment points to is tested (a zero
+    // increment never holds). |ff| is a clamped command.
+    uint8_t hold = 0;
+    if (inc_q8 != 0) {
+        const int32_t u_pid = pd + (s->i_q8 >> 8);
+        const int32_t u_cmd = ff + u_pid;
+        hold = inc_q8 > 0 ? (u_cmd > cmd_max || u_pid > c->out_max)
+                          : (u_cmd < -cmd_max || u_pid < -c->out_max);
+    }
     if (!hold) {
+        const int32_t i_lim_q8 = c->i_max * 256;
         s->i_q8 = fx_clampi(s->i_q8 + inc_q8, -i_lim_q8, i_lim_q8);
     }
-    const int32_t i = s->i_q8 >> 8;
-    return fx_clampi(p + i + d, -c->out_max, c->out_max);
+    return fx_clampi(pd + (s->i_q8 >> 8), -c->out_max, c->out_max);
 }
 
 int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int16_t e) {
