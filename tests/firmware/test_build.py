@@ -41,7 +41,7 @@ def test_static_ram_fits_the_budget() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="the plain-C++ core links to ~26 KB of flash against the 18 KB budget "
+    reason="the plain-C++ core links to ~28 KB of flash against the 18 KB budget "
     "(docs/firmware.md); remove this mark when `make firmware` passes",
 )
 def test_flash_fits_the_budget() -> None:
