@@ -8,9 +8,9 @@ gain_scheduler_eval on the AVR and on the host equals the Python model of the ta
 (fuzzydrive.compiler.fixedpoint) at the positions the signed inputs map to, and so does
 motor_flc_volts_q12 (the motor FLC's surface) at the position of its RPM input.
 
-Configurations cover the firmware's two (outer loop: shift 12, in_max 32768, filtered or not;
-wheel PI: shift 8, in_max 32767, kd 0, backward difference) and random ones (any shift, in_max up
-to 2^31 - 1, which pid_config clamps to the 16-bit range, N filters, rates); states and inputs are random with
+Configurations cover the firmware's two (outer loop: shift 8, in_max 32767, filtered or not;
+wheel PI: shift 8, in_max 32767, kd 0) and random ones (any shift, in_max up to 2^31 - 1, which
+pid_config clamps to the 16-bit range, N filters, rates); states and inputs are random with
 the clamp edges (+-in_max, +-k_max and one beyond, 0) and saturation of the output and integral.
 """
 

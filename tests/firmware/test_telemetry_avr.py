@@ -2,10 +2,10 @@
 
 q8_to_milli (firmware/core/app.cpp, plain C on both targets; tests/core/test_telemetry_conv.py
 checks the host build) must be min((clamp(k, 0, 65535) * 1000 + 128) >> 8, 65535) for a Q8 gain:
-every byte boundary of k, the ends of the clamps and random values. duty_q15_to_255 (the motor command in
-duty/255, byte subtractions on the AVR) must be (d * 255 + 16384) >> 15 for every int16 d.
-q10_to_mm16 must be sat16((v + 512) >> 10), v + 512 modulo 2^32:
-both ends of the saturation, every byte boundary and random values.
+every byte boundary of k, the ends of the clamps and random values. duty_q15_to_255 (the motor
+command in duty/255) must be (d * 255 + 16384) >> 15 for every int16 d. q10_to_mm16 must be
+sat16((v + 512) >> 10), v + 512 modulo 2^32: both ends of the saturation, every byte boundary and
+random values.
 """
 
 from __future__ import annotations
@@ -64,9 +64,7 @@ def test_q8_to_milli_on_the_avr_is_the_plain_form(telemetry_elf: Path, harness_l
 
     with AvrProgram(telemetry_elf, harness_lib) as prog:
         got = prog.map(1, cases, BATCH, write, read)
-    bad = [
-        (k, g, _q8_to_milli(k)) for k, g in zip(cases, got, strict=True) if g != _q8_to_milli(k)
-    ]
+    bad = [(k, g, _q8_to_milli(k)) for k, g in zip(cases, got, strict=True) if g != _q8_to_milli(k)]
     assert not bad, bad[:10]
 
 
