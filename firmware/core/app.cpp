@@ -36,22 +36,15 @@ int16_t q10_to_mm16(int32_t v) {
     const int16_t h = (int16_t)(x >> 16);
     if (h < -512) return -32768;
     if (h >= 512) return 32767;
-    return (int16_t)fx_asr(x, 10);
+    // |x| < 2^25 here: floor(x / 2^10) = h 2^6 + floor(lo / 2^10) (x = h 2^16 + lo) lies in
+    // [-32768, 32767], so it is assembled in 16-bit operations
+    return (int16_t)(uint16_t)((uint16_t)((uint16_t)h << 6) + (uint16_t)((uint16_t)x >> 10));
 }
-// clamp((k * 1000 + 2048) >> 12, 0, 65535): x >> 12 > 65535 iff x >= 2^28; else the result
-// is bits 12..27 of x, assembled from nibbles (swap/andi on the AVR, no 32-bit shift).
-uint16_t q12_to_milli(int32_t k) {
-    const uint32_t x = (uint32_t)fx_mul32x16u(k, 1000) + 2048U;
-    const uint8_t b3 = (uint8_t)(x >> 24);
-    if (b3 & 0x80U) return 0;
-    if (b3 >= 16U) return 65535;
-    const uint8_t b2 = (uint8_t)(x >> 16);
-    const uint8_t b1 = (uint8_t)(x >> 8);
-    const uint8_t s2 = (uint8_t)((uint8_t)(b2 << 4) | (uint8_t)(b2 >> 4));  // nibbles swapped
-    const uint8_t s1 = (uint8_t)((uint8_t)(b1 << 4) | (uint8_t)(b1 >> 4));
-    const uint8_t lo = (uint8_t)((s2 & 0xF0U) | (s1 & 0x0FU));
-    const uint8_t hi = (uint8_t)((uint8_t)(b3 << 4) | (s2 & 0x0FU));
-    return (uint16_t)((uint16_t)hi << 8 | lo);
+// A Q8 gain in [0, 65535] as milli-units: (k * 1000 + 128) >> 8, saturated at 65535 (an
+// unsigned 16 x 16 product, < 2^26, and a byte shift).
+uint16_t q8_to_milli(int32_t k) {
+    const uint32_t m = (fx_mulu16((uint16_t)fx_clampi(k, 0, 65535), 1000U) + 128U) >> 8;
+    return m > 65535U ? (uint16_t)65535U : (uint16_t)m;
 }
 // clamp((f * 1000 + 4096) >> 13, 0, 65535) for a Q13 int16: 0 for f <= 0, else
 // (8000 f + 32768) >> 16 (< 2^28, no clamp: 16 x 16 product, the high word). Out of line with
@@ -197,9 +190,9 @@ __attribute__((noinline)) void send_telemetry(App* a) {
     m.e_y_mm = q10_to_mm16(c.err.ey_mm_q10);
     m.v_cmd_l_mm_s = q10_to_mm16(c.vl_target_mm_s_q10);
     m.v_cmd_r_mm_s = q10_to_mm16(c.vr_target_mm_s_q10);
-    m.kp_milli = q12_to_milli(c.k.kp);
-    m.ki_milli = q12_to_milli(c.k.ki);
-    m.kd_milli = q12_to_milli(c.k.kd);
+    m.kp_milli = q8_to_milli(c.k.kp);
+    m.ki_milli = q8_to_milli(c.k.ki);
+    m.kd_milli = q8_to_milli(c.k.kd);
     m.dkp_milli = q13_to_milli(c.gf.kp_q13);
     m.dki_milli = q13_to_milli(c.gf.ki_q13);
     m.dkd_milli = q13_to_milli(c.gf.kd_q13);
@@ -215,10 +208,9 @@ __attribute__((noinline)) void send_diag(App* a) {
     m.fault = a->safety.state == kSafetyFault ? a->safety.fault : (uint8_t)kFaultNone;
     m.flags = a->diag_flags;
     m.e_x_mm = q10_to_mm16(c.err.ex_mm_q10);
-    // eth_rad_q15 = trig_b32_to_rad_q15(eth_b32) (tracking_errors; both 0 otherwise): the
-    // conversion's second half only
-    m.e_theta_mrad = trig_rad_q15_to_mrad(c.err.eth_rad_q15);
-    m.e_comp_mm = (uint16_t)fx_clampi(q10_to_mm(c.err.e_comp_mm_q10), 0, 65535);
+    m.e_theta_mrad = trig_b32_to_mrad(c.err.eth_b32);
+    m.e_comp_mm = (uint16_t)fx_clampi(
+        q10_to_mm(tracking_composite_mm_q10(&c.err, a->ctrl_cfg.alpha_mm_per_rad)), 0, 65535);
     m.v_meas_l_mm_s = q10_to_mm16(a->odo.v_l_mm_s_q10);
     m.v_meas_r_mm_s = q10_to_mm16(a->odo.v_r_mm_s_q10);
     m.pwm_l = a->pwm_l;
@@ -259,13 +251,11 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
     }
     // The path's origin: the current pose shifted by the offset, given in the robot frame.
     const uint32_t th = a->odo.theta_b32;
-    const SinCos sc = trig_sincos_q15(th);  // the values of trig_cos_q15 / trig_sin_q15
-    const int32_t c = sc.c;
-    const int32_t s = sc.s;
+    const SinCos sc = trig_sincos_q15(th);  // saturated at +-32767: an offset of <= 32 m
     const int32_t ox = (int32_t)m.offset_x_mm * 1024;  // mm Q10, |ox| < 2^25
     const int32_t oy = (int32_t)m.offset_y_mm * 1024;
-    const int32_t x0 = a->odo.x_mm_q10 + fx_mul_q15(ox, c) - fx_mul_q15(oy, s);
-    const int32_t y0 = a->odo.y_mm_q10 + fx_mul_q15(ox, s) + fx_mul_q15(oy, c);
+    const int32_t x0 = a->odo.x_mm_q10 + fx_mul_q15(ox, sc.c) - fx_mul_q15(oy, sc.s);
+    const int32_t y0 = a->odo.y_mm_q10 + fx_mul_q15(ox, sc.s) + fx_mul_q15(oy, sc.c);
     // mrad -> binary angle: 2^32 / (2000 pi) = 683565.3 per mrad; the product wraps mod 2^32.
     const uint32_t th0 = th + (uint32_t)(int32_t)m.offset_heading_mrad * 683565u;
     switch (m.kind) {
@@ -604,9 +594,11 @@ enum ConvKind : uint8_t {
     kCvX1024,        // v * 1024 (mm -> mm Q10)
     kCvMradQ15,      // v * 32768 / 1000, traj_mrad_s_to_q15 (mrad -> rad Q15)
     kCvMilliQ12,     // v * 4096 / 1000 (milli -> Q12)
+    kCvMilliQ11,     // v * 2048 / 1000 (milli -> Q11)
     kCvMilliQ8,      // v * 256 / 1000 (milli -> Q8)
     kCvDuty255,      // v * 32768 / 255 (duty/255 -> Q15 duty)
     kCvMilliDutyQ8,  // v / 1000 * 32768 / 255 * 256 (milli duty/255 per mm/s -> Q15 duty Q8)
+    kCvMilliDutyQ3,  // v / 1000 * 32768 / 255 * 8 (milli duty/255 per mm/s -> Q15 duty Q3)
 };
 
 struct ConvScale {
@@ -615,9 +607,10 @@ struct ConvScale {
 };
 
 constexpr ConvScale kConvScale[] FD_PROGMEM = {
-    {1, 1}, {1024, 1}, {32768, 1000}, {4096, 1000}, {256, 1000}, {32768, 255}, {8388608, 255000},
+    {1, 1}, {1024, 1}, {32768, 1000}, {4096, 1000}, {2048, 1000}, {256, 1000}, {32768, 255}, {8388608, 255000},
+    {262144, 255000},
 };
-static_assert(sizeof kConvScale / sizeof kConvScale[0] == kCvMilliDutyQ8 + 1, "one row a kind");
+static_assert(sizeof kConvScale / sizeof kConvScale[0] == kCvMilliDutyQ3 + 1, "one row a kind");
 
 // The clamp ranges of the results, shared by the rows (10 distinct pairs for 17 rows: 8 B each
 // once instead of per row, -39 B of table).
@@ -670,9 +663,9 @@ static_assert(sizeof(ControllerConfig) < 256, "ParamConv offsets are 8 bits");
 constexpr ParamConv kConv[] FD_PROGMEM = {
     // Base gains up to 8.0 (parameter range): the scheduled product (factor <= 2) is clamped
     // by the PID to its k_max (16.0).
-    FD_CONV(kKpBase, kCvMilliQ12, kp_base_q12, kRg0To32767),
-    FD_CONV(kKiBase, kCvMilliQ12, ki_base_q12, kRg0To32767),
-    FD_CONV(kKdBase, kCvMilliQ12, kd_base_q12, kRg0To32767),
+    FD_CONV(kKpBase, kCvMilliQ11, kp_base_q11, kRg0To32767),
+    FD_CONV(kKiBase, kCvMilliQ11, ki_base_q11, kRg0To32767),
+    FD_CONV(kKdBase, kCvMilliQ11, kd_base_q11, kRg0To32767),
     FD_CONV(kKxAlong, kCvMilliQ12, kx_q12, kRg0To65535),
     FD_CONV(kEMax, kCvX1024, e_max_mm_q10, kRgMm1To100000),
     FD_CONV(kEdotMax, kCvX1024, de_max_mm_s_q10, kRgMm1To100000),
@@ -684,8 +677,8 @@ constexpr ParamConv kConv[] FD_PROGMEM = {
     FD_CONV(kPwmLimit, kCvDuty255, wheel.duty_max_q15, kRg0To32767),
     FD_CONV(kFfDeadband, kCvDuty255, wheel.deadband_q15, kRg0To32767),  // <= duty_max below
     FD_CONV(kFfBemfGain, kCvMilliDutyQ8, wheel.kv_q8, kRg0To65536),
-    FD_CONV(kWheelKp, kCvMilliDutyQ8, wheel.g.kp, kRgAll),
-    FD_CONV(kWheelKi, kCvMilliDutyQ8, wheel.g.ki, kRgAll),
+    FD_CONV(kWheelKp, kCvMilliDutyQ3, wheel.kp_q3, kRg0To65535),
+    FD_CONV(kWheelKi, kCvMilliDutyQ3, wheel.ki_q3, kRg0To65535),
     FD_CONV(kMotorFlcGain, kCvMilliQ8, wheel.flc_gain_q8, kRg0To4096),
 };
 
@@ -733,24 +726,22 @@ void controller_configure(App* a) {
     const uint8_t mode = (uint8_t)P<ParamId::kControllerMode>(a);
     c->mode = mode <= (uint8_t)kCtrlHybrid ? mode : (uint8_t)kCtrlPid;
     pid_config(&c->outer, traj_mrad_s_to_q15(fx_clampi(P<ParamId::kIMax>(a), 0, 10000)),
-               c->omega_max_q15, (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz, 12, 32768);
+               c->omega_max_q15, (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz, 8, 32767);
     WheelConfig* w = &c->wheel;
     w->deadband_q15 = fx_clamp(w->deadband_q15, 0, w->duty_max_q15);
     // wheel PI integral limit: the whole duty range (the output clamp bounds the sum)
-    pid_config(&w->pi, w->duty_max_q15, w->duty_max_q15, 0, kLoopRateHz, 8, kMaxWheelErrMmS);
-    w->g.kd = 0;
-    // pid_step_pi8's preconditions (wheel_step2): kd = 0, gain_shift 8, no filter (n_milli 0),
-    // in_max kMaxWheelErrMmS <= 32768, and the gains within +-k_max without a clamp: the
+    pid_config(&w->pi, w->duty_max_q15, w->duty_max_q15, 0, kLoopRateHz, 8, kWheelErrMaxQ5);
+    w->g = pid_gains(w->kp_q3, w->ki_q3, 0);
+    // the gains within the PI's k_max (65535 for in_max 32767) without its clamp binding: the
     // parameters are kept in their ranges (params_set, params_deserialize), >= 0, and the
-    // largest converts (kCvMilliDutyQ8, +1 for the rounding) below k_max
-    static_assert(kMaxWheelErrMmS <= 32768, "wheel PI input clamp");
-    constexpr ConvScale kGainScale = kConvScale[kCvMilliDutyQ8];  // the kWheelKp/Ki rows' kind
+    // largest converts (kCvMilliDutyQ3, +1 for the rounding) to at most 65535
+    constexpr ConvScale kGainScale = kConvScale[kCvMilliDutyQ3];  // the kWheelKp/Ki rows' kind
     static_assert(params::kTable[pidx(ParamId::kWheelKp)].min >= 0 &&
                       params::kTable[pidx(ParamId::kWheelKi)].min >= 0 &&
                       (int64_t)params::kTable[pidx(ParamId::kWheelKp)].max * kGainScale.mul /
-                                  kGainScale.div + 1 <= INT32_MAX / kMaxWheelErrMmS &&
+                                  kGainScale.div + 1 <= 65535 &&
                       (int64_t)params::kTable[pidx(ParamId::kWheelKi)].max * kGainScale.mul /
-                                  kGainScale.div + 1 <= INT32_MAX / kMaxWheelErrMmS,
+                                  kGainScale.div + 1 <= 65535,
                   "wheel gains within the PI's k_max");
     w->inner_mode = P<ParamId::kInnerMode>(a) == kInnerFlc ? kInnerFlc : kInnerPi;
     int32_t mv = P<ParamId::kSupplyVoltage>(a);

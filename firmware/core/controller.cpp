@@ -10,10 +10,12 @@ namespace fd {
 
 namespace {
 
-// K_base (Q12, in [0, 32767]: app_apply_params' clamp) times a factor (Q13, int16_t): a 16 x 16
-// product (exact, so the same as the 32 x 32 one): fx_mul16_q13.
-inline int32_t scale_q13(int32_t k_q12, int16_t f_q13) {
-    return fx_mul16_q13((int16_t)k_q12, f_q13);
+// K_base (Q11, in [0, 32767]: app_apply_params' clamp) times a factor (Q13, [0, 32767]) is Q24:
+// an unsigned 16 x 16 product, rounded to the PID's Q8 by taking the high word (no shift loop).
+// The gain is in [0, 16383] (< 2^14 Q8 = 64 rad/s per unit).
+inline uint16_t scale_q13(int32_t k_q11, int16_t f_q13) {
+    const uint32_t p = fx_mulu16((uint16_t)k_q11, (uint16_t)f_q13) + 32768U;
+    return (uint16_t)(p >> 16);
 }
 
 // fx_norm_q15 for a (max, k) pair stored together (e_max, its k; e'_max, its k): one pointer
@@ -28,7 +30,11 @@ __attribute__((noinline)) int32_t norm_q15(int32_t x, const int32_t* mk) {
     const int32_t c = fx_clampi(x, -max, max);
     // the product as fx_norm_q15i takes it (exact: |c k| <= 2^30)
     const int32_t ck = max < 32768 ? fx_mul32x16(k, (int16_t)c) : fx_mul32x16u(c, (uint16_t)k);
-    return fx_asr(ck + INT32_C(16384), 15);
+    // (ck + 2^14) >> 15 = floor((2 ck + 2^15) / 2^16): the high word of 2 ck + 2^15 (mod 2^32)
+    // read as int16, a move instead of a 15-step shift. That is exact while the result is below
+    // 32768; the one result beyond int16, 32768 (= 1.0, for ck >= 2^30 - 2^14), is kept apart.
+    if (ck >= (INT32_C(1) << 30) - (INT32_C(1) << 14)) return 32768;
+    return (int16_t)(uint16_t)(((uint32_t)ck * 2U + 32768U) >> 16);
 }
 
 int32_t rate_limit(int32_t prev, int32_t next, int32_t step) {
@@ -70,9 +76,9 @@ PidGains controller_gains(const ControllerConfig* c, uint8_t mode, int32_t e_q15
     } else {
         gf = gain_scheduler_eval(e_q15, de_q15);
     }
-    k.kp = scale_q13(c->kp_base_q12, gf.kp_q13);
-    k.ki = mode == kCtrlFlc ? 0 : scale_q13(c->ki_base_q12, gf.ki_q13);
-    k.kd = scale_q13(c->kd_base_q12, gf.kd_q13);
+    k.kp = scale_q13(c->kp_base_q11, gf.kp_q13);
+    k.ki = mode == kCtrlFlc ? (uint16_t)0 : scale_q13(c->ki_base_q11, gf.ki_q13);
+    k.kd = scale_q13(c->kd_base_q11, gf.kd_q13);
     if (gf_out) {
         *gf_out = gf;
     }
@@ -90,7 +96,7 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
                           offsetof(OdometryState, theta_b32) == 8 &&
                           offsetof(TrajRef, y_mm_q10) == 4 && offsetof(TrajRef, theta_b32) == 8,
                       "poses as (x, y, theta)");
-        tracking_errors_to(&s->err, &odo->x_mm_q10, &ref->x_mm_q10, &c->alpha_mm_per_rad);
+        tracking_errors_to(&s->err, &odo->x_mm_q10, &ref->x_mm_q10);
         // de_y = v_r sin(e_theta) - omega e_x  (kinematic, not differenced odometry)
         const SinCos eth = trig_sincos_q15((uint32_t)s->err.eth_b32);
         const int32_t vr_sin = fx_mul_q15(ref->v_mm_s_q10, eth.s);
@@ -112,14 +118,16 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         if (mode != s->mode_active) {
             // Bumpless mode change: keep the outer correction continuous (flc has no integral).
             if (s->mode_active != 0xFF && mode != kCtrlFlc) {
-                pid_preload(&s->outer, &c->outer, &s->k, s->e_q15, s->omega_fb_q15);
+                pid_preload(&s->outer, &c->outer, &s->k, fx_sat16(s->e_q15), s->omega_fb_q15);
             } else if (mode == kCtrlFlc) {
                 pid_clear_integral(&s->outer);
             }
             s->mode_active = mode;
         }
         // anti-windup on the command actually applied: omega_r + the PID, limited at omega_max
-        s->omega_fb_q15 = pid_step_ff(&s->outer, &c->outer, &s->k, s->e_q15, s->de_q15, 1,
+        // e, e' in [-32768, 32768] as int16 (32768 -> 32767, the PID's in_max anyway)
+        s->omega_fb_q15 = pid_step_ff(&s->outer, &c->outer, &s->k, fx_sat16(s->e_q15),
+                                      fx_sat16(s->de_q15), 1,
                                       ref->omega_rad_s_q15, c->omega_max_q15);
         w = ref->omega_rad_s_q15 + s->omega_fb_q15;
         // v = v_r cos(e_theta) + k_x e_x, with e_x in mm Q4 (|.| <= 2^14) times k_x Q12
@@ -144,8 +152,6 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         s->err.ex_mm_q10 = 0;
         s->err.ey_mm_q10 = 0;
         s->err.eth_b32 = 0;
-        s->err.eth_rad_q15 = 0;
-        s->err.e_comp_mm_q10 = 0;
         s->mode_active = c->mode;
     }
     v = fx_clampi(v, -c->v_max_mm_s_q10, c->v_max_mm_s_q10);

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "app.h"
+#include "fixed.h"
 #include "gain_scheduler.h"
 #include "motor_flc.h"
 #include "odometry.h"
@@ -81,8 +82,9 @@ uint16_t fd_core_state(void* core, int32_t* out, uint16_t n) {
         a->ctrl_cfg.wheel.inner_mode, a->traj.kind, a->traj_state, a->traj.done,
         a->odo.x_mm_q10, a->odo.y_mm_q10, (int32_t)a->odo.theta_b32, a->ref.x_mm_q10,
         a->ref.y_mm_q10, (int32_t)a->ref.theta_b32, a->ref.v_mm_s_q10, a->ref.omega_rad_s_q15,
-        c.err.ex_mm_q10, c.err.ey_mm_q10, c.err.eth_b32, c.err.e_comp_mm_q10, c.e_q15, c.de_q15,
-        c.k.kp, c.k.ki, c.k.kd, c.gf.kp_q13, c.gf.ki_q13, c.gf.kd_q13, fd::pid_integral(&c.outer),
+        c.err.ex_mm_q10, c.err.ey_mm_q10, c.err.eth_b32,
+        fd::tracking_composite_mm_q10(&c.err, a->ctrl_cfg.alpha_mm_per_rad), c.e_q15, c.de_q15,
+        c.k.kp * 16, c.k.ki * 16, c.k.kd * 16, c.gf.kp_q13, c.gf.ki_q13, c.gf.kd_q13, fd::pid_integral(&c.outer),
         c.omega_fb_q15, c.v_cmd_mm_s_q10, c.omega_cmd_rad_s_q15, c.vl_target_mm_s_q10,
         c.vr_target_mm_s_q10, a->odo.v_l_mm_s_q10, a->odo.v_r_mm_s_q10, a->odo.omega_rad_s_q15,
         fd::pid_integral(&c.wl.pi), fd::pid_integral(&c.wr.pi), c.wl.flc_acc_q15,
@@ -251,12 +253,9 @@ void fd_pid_config(void* cfg, int32_t i_max, int32_t out_max, uint32_t n_milli, 
 void fd_pid_reset(void* st) { fd::pid_reset(static_cast<fd::PidState*>(st)); }
 int32_t fd_pid_step(void* st, const void* cfg, int32_t kp, int32_t ki, int32_t kd, int32_t e,
                     int32_t de, uint8_t has_de) {
-    fd::PidGains g;
-    g.kp = kp;
-    g.ki = ki;
-    g.kd = kd;
+    const fd::PidGains g = fd::pid_gains(kp, ki, kd);
     return fd::pid_step(static_cast<fd::PidState*>(st), static_cast<const fd::PidConfig*>(cfg), &g,
-                        e, de, has_de);
+                        fd::fx_sat16(e), fd::fx_sat16(de), has_de);
 }
 int32_t fd_pid_integral(const void* st) {
     return fd::pid_integral(static_cast<const fd::PidState*>(st));
@@ -337,12 +336,12 @@ void fd_traj_step(void* t, int32_t* out) {
 // out = {ex_mm_q10, ey_mm_q10, eth_b32, eth_rad_q15, e_comp_mm_q10}
 void fd_tracking_errors(int32_t x, int32_t y, uint32_t th, int32_t xr, int32_t yr, uint32_t thr,
                         int32_t alpha_mm_per_rad, int32_t* out) {
-    const fd::TrackErr e = fd::tracking_errors(x, y, th, xr, yr, thr, alpha_mm_per_rad);
+    const fd::TrackErr e = fd::tracking_errors(x, y, th, xr, yr, thr);
     out[0] = e.ex_mm_q10;
     out[1] = e.ey_mm_q10;
     out[2] = e.eth_b32;
-    out[3] = e.eth_rad_q15;
-    out[4] = e.e_comp_mm_q10;
+    out[3] = fd::trig_b32_to_rad_q15(e.eth_b32);
+    out[4] = fd::tracking_composite_mm_q10(&e, alpha_mm_per_rad);
 }
 
 }  // extern "C"
