@@ -12,16 +12,19 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, TextIO
 
 import numpy as np
 import numpy.typing as npt
 
-from fuzzydrive.client import CommandRefused, Connection
+from fuzzydrive.client import CommandRefused, Connection, LinkError, PortError
 from fuzzydrive.client.params import lookup, to_physical, to_wire
+from fuzzydrive.errors import CliError
 from fuzzydrive.protocol import DEFAULT, Message
+from fuzzydrive.session.safety import safe_disarm
 from fuzzydrive.tools.run import arm_and_start
 
 FloatArray = npt.NDArray[np.float64]
@@ -176,6 +179,26 @@ class Session:
         except CommandRefused as exc:
             raise BringupError(str(exc)) from None
         return self.record_until(_ran_then_stopped(), limit_s, settle_s=0.5)
+
+
+@contextmanager
+def session(conn: Connection, out: TextIO = sys.stderr) -> Iterator[Session]:
+    """A bring-up session that always ends disarmed with its borrowed parameters put back.
+
+    A step that cannot go on, a refusal, a lost link or a fit that fails becomes a one-line
+    `CliError`; a disarm that fails says to power the motors off.
+    """
+    s = Session(conn, out)
+    try:
+        yield s
+    except (BringupError, CommandRefused, LinkError, ValueError) as exc:
+        raise CliError(str(exc)) from None
+    finally:
+        safe_disarm(conn, out)
+        try:
+            s.restore()  # what the command did not keep
+        except (LinkError, PortError) as exc:
+            print(f"fuzzydrive: WARNING: parameters not put back ({exc})", file=out)
 
 
 def _ran_then_stopped() -> Callable[[Message], bool]:

@@ -26,9 +26,7 @@ import numpy as np
 
 from fuzzydrive.argtypes import int_at_least, positive
 from fuzzydrive.calibration import Corrections, SquareRun, fit_straight, fit_umbmark
-from fuzzydrive.client import CommandRefused, LinkError
-from fuzzydrive.errors import CliError
-from fuzzydrive.tools._common import add_json, add_port, connected, formatter, print_json
+from fuzzydrive.cliutil import add_json, add_port, connected, formatter, print_json
 from fuzzydrive.tools.bringup import (
     KIND,
     BringupError,
@@ -36,6 +34,7 @@ from fuzzydrive.tools.bringup import (
     Session,
     ask,
     finite_numbers,
+    session,
     wait_for_enter,
 )
 
@@ -103,20 +102,8 @@ def _limit_s(length_m: float, speed: float) -> float:
 
 def main(args: argparse.Namespace) -> int:
     out = sys.stderr
-    with connected(args) as conn:
-        s = Session(conn, out)
-        try:
-            result = (straight if args.cal_cmd == "straight" else umbmark)(s, args)
-        except (BringupError, CommandRefused, LinkError, ValueError) as exc:
-            raise CliError(str(exc)) from None
-        finally:
-            try:
-                conn.command("DISARM")
-            except LinkError as exc:
-                print(
-                    f"fuzzydrive: WARNING: could not disarm ({exc}): power the motors off", file=out
-                )
-            s.restore()
+    with connected(args) as conn, session(conn, out) as s:
+        result = (straight if args.cal_cmd == "straight" else umbmark)(s, args)
     if args.json:
         print_json(result)
     return 0

@@ -24,10 +24,9 @@ import numpy as np
 
 from fuzzydrive.argtypes import positive
 from fuzzydrive.calibration import believed_wheel_travel
-from fuzzydrive.client import CommandRefused, LinkError
+from fuzzydrive.cliutil import add_json, add_port, connected, formatter, print_json
 from fuzzydrive.errors import CliError
-from fuzzydrive.tools._common import add_json, add_port, connected, formatter, print_json
-from fuzzydrive.tools.bringup import BringupError, Recording, Session, ask, wait_for_enter
+from fuzzydrive.tools.bringup import BringupError, Recording, Session, ask, session, wait_for_enter
 
 EPILOG = """\
 examples:
@@ -222,20 +221,8 @@ def main(args: argparse.Namespace) -> int:
         raise CliError("--duty must be 1..255")
     out = sys.stderr
     report = Report()
-    with connected(args) as conn:
-        s = Session(conn, out)
-        try:
-            report = run_check(s, args)
-        except (BringupError, CommandRefused, LinkError) as exc:
-            raise CliError(str(exc)) from None
-        finally:
-            try:
-                conn.command("DISARM")
-            except LinkError as exc:
-                print(
-                    f"fuzzydrive: WARNING: could not disarm ({exc}): power the motors off", file=out
-                )
-            s.restore()  # what --apply did not keep
+    with connected(args) as conn, session(conn, out) as s:
+        report = run_check(s, args)
     for f in report.findings:
         fix = ", ".join(f"{k} = {v}" for k, v in f.fix.items())
         print(f"  - {f.what}" + (f"  (fix: {fix})" if fix else ""), file=out)

@@ -19,11 +19,10 @@ from typing import Any
 import numpy as np
 
 from fuzzydrive.argtypes import cannot_write_text
-from fuzzydrive.client import CommandRefused, LinkError
+from fuzzydrive.cliutil import add_json, add_port, connected, formatter, print_json
 from fuzzydrive.errors import CliError
 from fuzzydrive.identification import MotorFit, StepResponse, fit_motor, robot_file_text
-from fuzzydrive.tools._common import add_json, add_port, connected, formatter, print_json
-from fuzzydrive.tools.bringup import DRIVER_DROP_V, BringupError, Session, wait_for_enter
+from fuzzydrive.tools.bringup import DRIVER_DROP_V, BringupError, Session, session, wait_for_enter
 
 EPILOG = """\
 examples:
@@ -95,31 +94,19 @@ def main(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise CliError(cannot_write_text(args.output, exc)) from None
     fits: dict[str, MotorFit] = {}
-    with connected(args) as conn:
-        s = Session(conn, out)
-        try:
-            wait_for_enter("Lift the wheels off the ground.", args.yes)
-            s.borrow("diag_divider", 1)
-            s.borrow("stall_duty", 0)  # the low steps do not turn the wheel on purpose
-            diam = float(s.get("wheel_diameter"))
-            supply = float(s.get("supply_voltage"))
-            driver = s.driver()
-            v_full = supply - DRIVER_DROP_V[driver]
-            for wheel in ("left", "right"):
-                print(f"fuzzydrive: {wheel} wheel: {len(args.duties)} steps", file=out)
-                fits[wheel] = fit_motor(_steps(s, wheel, args.duties, diam / 2), v_full)
-            wheelbase_mm = float(s.get("wheelbase")) * 1000
-            cpr = int(s.get("encoder_cpr"))
-        except (BringupError, CommandRefused, LinkError, ValueError) as exc:
-            raise CliError(str(exc)) from None
-        finally:
-            try:
-                conn.command("DISARM")
-            except LinkError as exc:
-                print(
-                    f"fuzzydrive: WARNING: could not disarm ({exc}): power the motors off", file=out
-                )
-            s.restore()
+    with connected(args) as conn, session(conn, out) as s:
+        wait_for_enter("Lift the wheels off the ground.", args.yes)
+        s.borrow("diag_divider", 1)
+        s.borrow("stall_duty", 0)  # the low steps do not turn the wheel on purpose
+        diam = float(s.get("wheel_diameter"))
+        supply = float(s.get("supply_voltage"))
+        driver = s.driver()
+        v_full = supply - DRIVER_DROP_V[driver]
+        for wheel in ("left", "right"):
+            print(f"fuzzydrive: {wheel} wheel: {len(args.duties)} steps", file=out)
+            fits[wheel] = fit_motor(_steps(s, wheel, args.duties, diam / 2), v_full)
+        wheelbase_mm = float(s.get("wheelbase")) * 1000
+        cpr = int(s.get("encoder_cpr"))
     text = robot_file_text(
         fits["left"], fits["right"], name=args.name, supply_v=supply, driver=driver,
         drop_v=DRIVER_DROP_V[driver], diameter_mm=diam * 1000, wheelbase_mm=wheelbase_mm,

@@ -24,9 +24,9 @@ from typing import Any, TextIO
 from fuzzydrive.argtypes import positive
 from fuzzydrive.client import CommandRefused, Connection, LinkError
 from fuzzydrive.client.params import lookup, to_physical
+from fuzzydrive.cliutil import add_port, connected, enum_name, formatter
 from fuzzydrive.errors import CliError
 from fuzzydrive.protocol import Message
-from fuzzydrive.tools._common import add_port, connected, enum_name, formatter
 
 EPILOG = """\
 examples:

@@ -12,8 +12,8 @@ import sys
 from typing import Any
 
 from fuzzydrive.client import CommandRefused, LinkError
+from fuzzydrive.cliutil import add_port, connected, enum_name, formatter
 from fuzzydrive.errors import CliError
-from fuzzydrive.tools._common import add_port, connected, enum_name, formatter
 
 EPILOG = """\
 examples:
