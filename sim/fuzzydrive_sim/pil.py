@@ -41,15 +41,16 @@ from fuzzydrive.client.params import lookup
 from fuzzydrive.native import Core
 from fuzzydrive.protocol import DEFAULT, Message
 from fuzzydrive.protocol.codec import cobs_decode
-from fuzzydrive_sim.plant import PRESETS, Plant, RobotParams, apply_disturbance
+from fuzzydrive_sim.plant import Plant, RobotParams, apply_disturbance
 from fuzzydrive_sim.robot import (
     _ground_truth_encoder,
     _sat32,
     firmware_geometry,
     hello_request_frame,
     make_configured_core,
+    robot_params,
 )
-from fuzzydrive_sim.robotfile import RobotFileError, load_robot, parse_override, validate
+from fuzzydrive_sim.robotfile import RobotFileError, load_robot
 from fuzzydrive_sim.simavr import SimAVR, SimAVRError
 
 __all__ = ["DEFAULT_ELF", "PilRobot", "build_pil_robot", "motor_inputs"]
@@ -430,15 +431,5 @@ def build_pil_robot(
     SimAVRError
         The ELF or the harness library is missing or does not run.
     """
-    if seed < 0:
-        raise RobotFileError(f"seed = {seed}: must be >= 0")
-    if disturbance is not None and disturbance not in PRESETS:
-        raise RobotFileError(f"unknown disturbance {disturbance!r}; known: {', '.join(PRESETS)}")
-    params = apply_disturbance(load_robot(robot), disturbance)
-    if overrides:
-        data: dict[str, dict[str, object]] = {}
-        for text in overrides:
-            section, key, value = parse_override(text)
-            data.setdefault(section, {})[key] = value
-        params = validate(data, base=params)
+    params = robot_params(robot, disturbance, seed, overrides)
     return PilRobot(params, seed=seed, elf=elf)

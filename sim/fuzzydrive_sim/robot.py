@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Protocol
 
 import numpy as np
@@ -255,6 +255,32 @@ class SimRobot:
         return b"".join(self.tick() for _ in range(n))
 
 
+def robot_params(
+    robot: str | None, disturbance: str | None, seed: int, overrides: Sequence[str]
+) -> RobotParams:
+    """The plant's parameters from the user-facing options: file, preset, then overrides.
+
+    ``seed`` is only checked here (each simulator seeds its own noise).
+
+    Raises
+    ------
+    RobotFileError
+        Bad robot file, override, preset name or seed (the message names the culprit).
+    """
+    if seed < 0:
+        raise RobotFileError(f"seed = {seed}: must be >= 0")
+    if disturbance is not None and disturbance not in PRESETS:
+        raise RobotFileError(f"unknown disturbance {disturbance!r}; known: {', '.join(PRESETS)}")
+    params = apply_disturbance(load_robot(robot), disturbance)
+    if overrides:
+        data: dict[str, dict[str, object]] = {}
+        for text in overrides:
+            section, key, value = parse_override(text)
+            data.setdefault(section, {})[key] = value
+        params = validate(data, base=params)
+    return params
+
+
 def build_robot(
     robot: str | None = None,
     disturbance: str | None = None,
@@ -280,17 +306,7 @@ def build_robot(
     RobotFileError
         Bad robot file, override, preset name or seed (the message names the culprit).
     """
-    if seed < 0:
-        raise RobotFileError(f"seed = {seed}: must be >= 0")
-    if disturbance is not None and disturbance not in PRESETS:
-        raise RobotFileError(f"unknown disturbance {disturbance!r}; known: {', '.join(PRESETS)}")
-    params = apply_disturbance(load_robot(robot), disturbance)
-    if overrides:
-        data: dict[str, dict[str, object]] = {}
-        for text in overrides:
-            section, key, value = parse_override(text)
-            data.setdefault(section, {})[key] = value
-        params = validate(data, base=params)
+    params = robot_params(robot, disturbance, seed, overrides)
     return SimRobot(params, seed=seed, core_factory=core_factory)
 
 
