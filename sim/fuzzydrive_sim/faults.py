@@ -20,14 +20,14 @@ import os
 import random
 import select
 import sys
-import termios
 import threading
-import tty
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import serial
+
+from fuzzydrive_sim.ptylink import RawPty
 
 __all__ = ["FaultStats", "FaultyLink", "main"]
 
@@ -69,7 +69,7 @@ class FaultyLink:
     upstream : str
         The robot side: a device, the simulator's pty, or any pyserial URL.
     link : Path, optional
-        Also make this path a symlink to the pty (an existing symlink is replaced).
+        Also make this path a symlink to the pty (an old symlink is replaced, a file is not).
     drop, corrupt : float
         Per-byte probabilities, each direction, in [0, 1).
     seed : int
@@ -98,14 +98,12 @@ class FaultyLink:
         if drop + corrupt >= 1.0:
             raise ValueError("drop + corrupt must be below 1")
         self._up: Any = serial.serial_for_url(upstream, timeout=0.02)
-        self.master, self._slave = os.openpty()
-        tty.setraw(self._slave, termios.TCSANOW)
-        self.path = os.ttyname(self._slave)
-        self.link = link
-        if link is not None:
-            if link.is_symlink():
-                link.unlink()
-            link.symlink_to(self.path)
+        try:
+            self._pty = RawPty(link)
+        except BaseException:
+            self._up.close()
+            raise
+        self.master, self.path = self._pty.master, self._pty.path
         self._down = _Faults(drop, corrupt, random.Random(seed * 2 + 0))
         self._upf = _Faults(drop, corrupt, random.Random(seed * 2 + 1))
         self.to_robot = self._upf.stats
@@ -177,11 +175,7 @@ class FaultyLink:
                 t.join(timeout=2.0)
         with contextlib.suppress(serial.SerialException, OSError):
             self._up.close()
-        if self.link is not None and self.link.is_symlink():
-            self.link.unlink()
-        for fd in (self.master, self._slave):
-            with contextlib.suppress(OSError):
-                os.close(fd)
+        self._pty.close()
 
 
 def _probability(text: str) -> float:

@@ -32,6 +32,7 @@ from types import FrameType
 from typing import TextIO
 
 from fuzzydrive_sim.pacing import Pacer
+from fuzzydrive_sim.ptylink import make_link, remove_link
 from fuzzydrive_sim.robot import Robot
 
 
@@ -89,21 +90,11 @@ class PtyServer:
         self._connected = False
         self._stopped = False
         if self.link is not None:
-            self._make_link(self.link)
-
-    def _make_link(self, link: Path) -> None:
-        if link.is_symlink():
-            link.unlink()
-        elif link.exists():
-            raise FileExistsError(f"--link {link}: exists and is not a symlink")
-        link.symlink_to(self.port)
+            make_link(self.link, self.port)
 
     def close(self) -> None:
         """Remove the link (if it still points to this pty) and close the master."""
-        if self.link is not None and self.link.is_symlink():
-            with contextlib.suppress(OSError):
-                if os.readlink(self.link) == self.port:
-                    self.link.unlink()
+        remove_link(self.link, self.port)
         with contextlib.suppress(OSError):
             os.close(self.master)
 

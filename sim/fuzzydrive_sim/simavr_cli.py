@@ -23,9 +23,7 @@ import math
 import os
 import select
 import sys
-import termios
 import time
-import tty
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +31,7 @@ from fuzzydrive.argtypes import cannot_write_text, int_at_least, positive
 from fuzzydrive_sim.pacing import parse_speed
 from fuzzydrive_sim.pil import build_pil_robot
 from fuzzydrive_sim.plant import PRESETS
+from fuzzydrive_sim.ptylink import RawPty
 from fuzzydrive_sim.robotfile import RobotFileError
 from fuzzydrive_sim.server import PtyServer, serve_forever
 from fuzzydrive_sim.simavr import SimAVR, SimAVRError
@@ -52,20 +51,13 @@ class PtyBridge:
     sim : SimAVR
         The simulator; :meth:`step` advances it.
     link : Path, optional
-        Also make this path a symlink to the pty (replaced if it is a symlink already).
+        Also make this path a symlink to the pty (an old symlink is replaced, a file is not).
     """
 
     def __init__(self, sim: SimAVR, link: Path | None = None) -> None:
         self.sim = sim
-        self.master, self._slave = os.openpty()
-        tty.setraw(self._slave, termios.TCSANOW)
-        os.set_blocking(self.master, False)
-        self.path = os.ttyname(self._slave)
-        self.link = link
-        if link is not None:
-            if link.is_symlink():
-                link.unlink()
-            link.symlink_to(self.path)
+        self._pty = RawPty(link, blocking=False)
+        self.master, self.path = self._pty.master, self._pty.path
         self.dropped_bytes = 0  # output lost because nobody read the pty
 
     def step(self, ms: float = SLICE_MS) -> None:
@@ -85,11 +77,7 @@ class PtyBridge:
 
     def close(self) -> None:
         """Close the pty (and remove the symlink)."""
-        if self.link is not None and self.link.is_symlink():
-            self.link.unlink()
-        for fd in (self.master, self._slave):
-            with contextlib.suppress(OSError):
-                os.close(fd)
+        self._pty.close()
 
 
 def run(
