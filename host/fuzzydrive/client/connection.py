@@ -497,6 +497,7 @@ class Connection:
         timeout: float = REPLY_TIMEOUT_S,
         retries: int | None = None,
         fields: Mapping[str, int] | None = None,
+        effect: Callable[[Message], bool] | None = None,
     ) -> Message:
         """Send ``name`` and wait for its reply.
 
@@ -517,11 +518,16 @@ class Connection:
             ``RETRY_SAFE_ATTEMPTS - 1`` for `RETRY_SAFE` commands, else 0.
         fields : dict, optional
             The message's fields (wire units).
+        effect : callable, optional
+            True for a message that shows the command has taken effect (START_TRAJECTORY: a
+            TELEMETRY with the trajectory running): it completes the request as its reply would,
+            so that a lost ACK is not repeated into a robot that has moved on. The message is
+            also kept for `poll`.
 
         Returns
         -------
         Message
-            The reply (``then``'s message when given).
+            The reply (``then``'s message when given), or the message ``effect`` accepted.
 
         Raises
         ------
@@ -565,6 +571,9 @@ class Connection:
                         and (match is None or match(msg))
                     ):
                         result = msg
+                    elif effect is not None and effect(msg):
+                        result = msg
+                        self._pending.append(r)
                     else:
                         self._pending.append(r)
                 if refused is not None:

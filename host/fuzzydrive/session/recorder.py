@@ -291,9 +291,12 @@ class Recorder:
 
 
 #: A STATUS_REQUEST every this many seconds of robot time keeps the robot's host_timeout (default
-#: 1 s) from disarming it while this host only listens; four in a host_timeout, so that three in a
-#: row may be lost on a noisy link.
+#: 1 s) from disarming it while this host only listens.
 KEEPALIVE_S = 0.2
+#: A keep-alive whose STATUS has not come back after this long [s] is sent again: on a noisy link
+#: several in a row can be lost (a corrupted 0x00 delimiter also takes the next frame with it),
+#: and a repeat costs the link only when one was lost. The answer takes two ticks (20 ms each).
+KEEPALIVE_REPEAT_S = 0.08
 
 
 def record(
@@ -310,25 +313,29 @@ def record(
 
     A vanished port is waited for until ``duration`` is used up, and at most ``port_return_s``
     (None: no limit). With ``keepalive_s``, a STATUS_REQUEST goes out every that many seconds
-    of robot time (the telemetry's clock, which lost frames do not slow), so that a robot
-    driving for this host does not take it for lost (host_timeout). Returns an error text (stall
-    or a port that never came back), else None.
+    of robot time (the telemetry's clock, which lost frames do not slow), or of wall time when
+    no telemetry comes, and again after `KEEPALIVE_REPEAT_S` while its STATUS has not come back,
+    so that a robot driving for this host does not take it for lost (host_timeout). Returns an
+    error text (stall or a port that never came back), else None.
     """
     last_rows, last_change = -1, time.monotonic()
     reconnects = conn.stats.reconnects
-    kept_at = 0.0
+    kept_at, kept_wall, answered = 0.0, time.monotonic(), True
     try:
         while duration is None or rec.elapsed_s < duration:
-            if keepalive_s and rec.elapsed_s - kept_at >= keepalive_s and conn.port:
-                kept_at = rec.elapsed_s
-                conn.send("STATUS_REQUEST")
+            if keepalive_s and conn.port:
+                since = max(rec.elapsed_s - kept_at, time.monotonic() - kept_wall)
+                if since >= keepalive_s or (not answered and since >= KEEPALIVE_REPEAT_S):
+                    kept_at, kept_wall, answered = rec.elapsed_s, time.monotonic(), False
+                    conn.send("STATUS_REQUEST")
             give_up = None
             if duration is not None:
                 give_up = time.monotonic() + max(0.0, duration - rec.elapsed_s)
             if port_return_s is not None:
                 limit = time.monotonic() + port_return_s
                 give_up = limit if give_up is None else min(give_up, limit)
-            rec.pump(0.05, give_up_at=give_up)
+            got = rec.pump(0.05, give_up_at=give_up)
+            answered = answered or any(r.msg.name == "STATUS" for r in got)
             if stop is not None and stop(rec):
                 break
             now = time.monotonic()

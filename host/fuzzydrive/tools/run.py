@@ -23,7 +23,7 @@ from fuzzydrive.cliutil import (
 )
 from fuzzydrive.errors import CliError, Terminated
 from fuzzydrive.experiment.metrics import log_metrics
-from fuzzydrive.protocol import DEFAULT
+from fuzzydrive.protocol import DEFAULT, Message
 from fuzzydrive.session import (
     KEEPALIVE_S,
     LogWriteError,
@@ -288,6 +288,18 @@ def tracking_line(m: dict[str, float | None], lost_frames: int) -> str:
 START_DEADLINE_S = 5.0
 
 
+_RUNNING = int(DEFAULT.enums["TrajectoryState"]["RUNNING"])
+
+
+def _trajectory_running(msg: Message) -> bool:
+    """A TELEMETRY showing a trajectory running.
+
+    Taken for the START's answer: a trajectory can run only while armed, and the tools start
+    from a disarmed robot (each run ends with DISARM), so the one running is the one sent.
+    """
+    return msg.name == "TELEMETRY" and int(msg["traj_state"]) == _RUNNING
+
+
 def arm_and_start(
     conn: Connection, fields: dict[str, int], command: str = "START_TRAJECTORY"
 ) -> None:
@@ -296,14 +308,17 @@ def arm_and_start(
 
     On a link that loses frames, or a simulator that runs ahead of its reader, the robot's
     host_timeout can disarm it between the two commands (its NACK is then not_armed): nothing
-    has started, so arming again is what the user asked for. Any other refusal (e-stop, a
-    fault, a bad field) is raised at once.
+    has started, so arming again is what the user asked for. A START_TRAJECTORY whose ACK is
+    lost is taken as accepted once the telemetry shows the trajectory running (repeating it
+    then could only be refused, and arming again would restart the path). Any other refusal
+    (e-stop, a fault, a bad field) is raised at once.
     """
     deadline = time.monotonic() + START_DEADLINE_S
+    effect = _trajectory_running if command == "START_TRAJECTORY" else None
     while True:
         conn.command("ARM")
         try:
-            conn.command(command, **fields)
+            conn.request(command, "ACK", fields=fields, effect=effect)
             return
         except CommandRefused as exc:
             if exc.code_name != "not_armed" or time.monotonic() > deadline:
