@@ -281,7 +281,7 @@ class Connection:
             if now >= next_request:
                 self._write(self.codec.encode_frame("HELLO_REQUEST", self._next_seq()))
                 requests += 1
-                next_request = now + 0.5
+                next_request = now + REPLY_TIMEOUT_S  # as a command is repeated
         crc = self._decoder.counters.crc_errors
         hint = (
             f" ({crc} frames with a bad CRC arrived: a firmware built from another protocol "
