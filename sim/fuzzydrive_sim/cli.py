@@ -27,8 +27,9 @@ def _speed(text: str) -> float:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def configure(p: argparse.ArgumentParser) -> None:
-    """Add the ``sim`` options to a parser (and ``func``)."""
+def add_robot_options(p: argparse.ArgumentParser) -> None:
+    """The simulated robot's options, shared by ``sim`` and ``simavr``: --robot,
+    --disturbance, --seed, --set (what `build_robot` and `build_pil_robot` take)."""
     p.add_argument(
         "--robot",
         metavar="FILE",
@@ -41,6 +42,18 @@ def configure(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (default 0)")
     p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override one robot parameter (repeatable), e.g. wheels.diameter_error_left=0.01",
+    )
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    """Add the ``sim`` options to a parser (and ``func``)."""
+    add_robot_options(p)
+    p.add_argument(
         "--speed",
         type=_speed,
         default=1.0,
@@ -48,13 +61,6 @@ def configure(p: argparse.ArgumentParser) -> None:
         help="1 = real time (default); max = as fast as the reader consumes; X = X times real time",
     )
     p.add_argument("--link", type=Path, metavar="PATH", help="also make PATH a symlink to the port")
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override one robot parameter (repeatable), e.g. wheels.diameter_error_left=0.01",
-    )
     p.set_defaults(func=run)
 
 

@@ -43,10 +43,10 @@ from fuzzydrive.protocol import DEFAULT, Message
 from fuzzydrive.protocol.codec import cobs_decode
 from fuzzydrive_sim.plant import Plant, RobotParams, apply_disturbance
 from fuzzydrive_sim.robot import (
+    HostSide,
     _ground_truth_encoder,
     _sat32,
     firmware_geometry,
-    hello_request_frame,
     make_configured_core,
     robot_params,
 )
@@ -110,7 +110,7 @@ def _cobs_id(frame: bytes) -> int:
     return 0 if not frame or frame[0] == 1 else frame[1]
 
 
-class PilRobot:
+class PilRobot(HostSide):
     """The firmware ELF in simavr around the simulator's plant, advanced tick by tick.
 
     Parameters
@@ -262,25 +262,6 @@ class PilRobot:
         return bytes(out)
 
     # ---- SimRobot interface ----
-    @property
-    def t_s(self) -> float:
-        """Simulated time [s] (ticks run x period)."""
-        return self.ticks * self.period_ms / 1000.0
-
-    def take_boot(self) -> bytes:
-        """The bytes the firmware sent at boot (HELLO), once; empty afterwards (and once a
-        tick has sent them)."""
-        out, self._boot = self._boot, b""
-        return out
-
-    def receive(self, data: bytes) -> None:
-        """Bytes from the host; they enter the UART at the start of the next tick."""
-        self._rx += data
-
-    def request_hello(self) -> None:
-        """Ask the firmware for a HELLO as a host would (used on a new connection)."""
-        self._rx += hello_request_frame()
-
     def _tick_at(self, k: int) -> int:
         """Cycle of tick ``k``: Timer1's compare match (within 50 cycles)."""
         return self._t0 + k * self._cpt

@@ -133,7 +133,37 @@ def hello_request_frame() -> bytes:
     return DEFAULT.encode_frame("HELLO_REQUEST", 0)
 
 
-class SimRobot:
+class HostSide:
+    """The host's side of a simulated robot, shared by `SimRobot` and the PIL robot: its clock,
+    the boot bytes and the bytes in. A subclass sets ``ticks``, ``period_ms``, ``_boot`` (what
+    the firmware sent at boot) and ``_rx`` (host bytes for the next tick)."""
+
+    ticks: int
+    period_ms: int
+    _boot: bytes
+    _rx: bytearray
+
+    @property
+    def t_s(self) -> float:
+        """Simulated time [s] (ticks run x period)."""
+        return self.ticks * self.period_ms / 1000.0
+
+    def take_boot(self) -> bytes:
+        """The bytes the firmware sent at boot (HELLO), once; empty afterwards (and once a
+        tick has sent them)."""
+        out, self._boot = self._boot, b""
+        return out
+
+    def receive(self, data: bytes) -> None:
+        """Bytes from the host; they enter the firmware at the start of the next tick."""
+        self._rx += data
+
+    def request_hello(self) -> None:
+        """Ask the firmware for a HELLO as a host would (used on a new connection)."""
+        self._rx += hello_request_frame()
+
+
+class SimRobot(HostSide):
     """A simulated robot: plant + firmware core, advanced tick by tick.
 
     Parameters
@@ -197,24 +227,6 @@ class SimRobot:
             take: Callable[..., bytes] = self.core.take_tx
             return take(max_bytes=self.tick_budget)
         return self.core.take_tx()
-
-    @property
-    def t_s(self) -> float:
-        """Simulated time [s]."""
-        return self.ticks * self.period_ms / 1000.0
-
-    def take_boot(self) -> bytes:
-        """The bytes the core sent at boot (HELLO), once; empty afterwards."""
-        out, self._boot = self._boot, b""
-        return out
-
-    def receive(self, data: bytes) -> None:
-        """Bytes from the host; delivered to the core at the start of the next tick."""
-        self._rx += data
-
-    def request_hello(self) -> None:
-        """Ask the core for a HELLO as a host would (used on a new connection)."""
-        self._rx += hello_request_frame()
 
     def tick(self) -> bytes:
         """Run one control tick; return the bytes the robot sent during it."""

@@ -27,10 +27,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from fuzzydrive.argtypes import cannot_write_text, int_at_least, positive
+from fuzzydrive.argtypes import cannot_write_text, positive
+from fuzzydrive_sim.cli import add_robot_options
 from fuzzydrive_sim.pacing import parse_speed
 from fuzzydrive_sim.pil import build_pil_robot
-from fuzzydrive_sim.plant import PRESETS
 from fuzzydrive_sim.ptylink import RawPty
 from fuzzydrive_sim.robotfile import RobotFileError
 from fuzzydrive_sim.server import PtyServer, serve_forever
@@ -190,17 +190,7 @@ def add_parser(subparsers: Any) -> None:
         f"(alone: {DEFAULT_BOOTLOADER}, `make bootloader`)",
     )
     p.add_argument("--link", type=Path, metavar="PATH", help="also make PATH a symlink to the pty")
-    p.add_argument(
-        "--robot",
-        metavar="FILE",
-        help="robot file (TOML; default: the paper's robot, sim/robots/default.toml)",
-    )
-    p.add_argument(
-        "--disturbance",
-        choices=list(PRESETS),
-        help="disturbance preset applied over the robot file (default: the file's own values)",
-    )
-    p.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (default 0)")
+    add_robot_options(p)
     p.add_argument(
         "--speed",
         type=_speed,
@@ -208,13 +198,6 @@ def add_parser(subparsers: Any) -> None:
         metavar="1|max|X",
         help="1 = real time (default); max = as fast as the reader consumes (--bare: as fast "
         "as possible); X = X times real time",
-    )
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override one robot parameter (repeatable)",
     )
     p.add_argument(
         "--bare",
