@@ -84,7 +84,9 @@ void send_nack(App* a, const LinkFrame* f, proto::NackCode code) {
     a->link.send_msg(m);
 }
 
-void send_hello(App* a) {
+// reply: answers a HELLO_REQUEST (HelloFlags::kReply); the boot HELLO has it clear, which
+// tells a host that the frame sequence restarts.
+void send_hello(App* a, bool reply) {
     proto::Hello m;
     m.fw_major = kFwMajor;
     m.fw_minor = kFwMinor;
@@ -94,7 +96,7 @@ void send_hello(App* a) {
     m.gain_table_hash = gain_scheduler_table_hash();
     m.loop_rate_hz = kLoopRateHz;
     m.reset_cause = a->reset_cause;
-    m.flags = a->hello_flags;
+    m.flags = (uint8_t)(a->hello_flags | (reply ? (uint8_t)proto::HelloFlags::kReply : 0));
     m.build_flags = a->build_flags;
     a->link.send_msg(m);
 }
@@ -388,7 +390,7 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
     uint8_t bad_state = 0;
     switch (id) {
         case MsgId::kHelloRequest:
-            send_hello(a);
+            send_hello(a, true);
             return;
         case MsgId::kStatusRequest:
             send_status(a);
@@ -819,7 +821,7 @@ void app_init(App* a, const AppInit* init) {
         a->hello_flags |= (uint8_t)proto::HelloFlags::kParamsDefaults;
         app_apply_params(a);
     }
-    send_hello(a);
+    send_hello(a, false);
 }
 
 void app_feed(App* a, const uint8_t* data, uint16_t len) {

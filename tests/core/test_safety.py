@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from fuzzydrive.native import Core
+from fuzzydrive.protocol import DEFAULT, is_boot_hello
 
 from .helpers import IdealPlant, Session, param_id
 
@@ -17,6 +18,10 @@ def test_boot_disarmed_with_hello() -> None:
     hello = s.boot[0]
     assert hello["loop_rate_hz"] == 50
     assert hello["flags"] & 0x01  # empty EEPROM: defaults
+    assert is_boot_hello(hello)  # the boot HELLO: the frame sequence starts here
+    (reply,) = s.send("HELLO_REQUEST")
+    assert reply.name == "HELLO" and not is_boot_hello(reply)  # answers a request: reply flag
+    assert reply["flags"] == hello["flags"] | DEFAULT.enums["HelloFlags"]["REPLY"]
     assert s.core.state()["state"] == 0
     assert _step_n(s.core, 10) == [(0, 0)] * 10
     # motion commands are refused while disarmed, and the motors stay off

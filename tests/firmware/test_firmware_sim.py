@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from fuzzydrive.protocol import DEFAULT
+from fuzzydrive.protocol import DEFAULT, is_boot_hello
 from fuzzydrive_sim.simavr import SimAVR
 
 from .conftest import make
@@ -243,6 +243,10 @@ def test_watchdog_resets_when_the_ticks_stop(fw: FwLink) -> None:
     assert (sim.cycle - start) / 16_000 <= 200  # WDTO_120MS after the last kick
     hello = fw.wait_for(lambda m: m.name == "HELLO")
     assert hello["reset_cause"] == DEFAULT.enums["ResetCause"]["WATCHDOG"]
+    assert is_boot_hello(hello)  # no reply flag: a host restarts its sequence count here
+    fw.send("HELLO_REQUEST")
+    reply = fw.wait_for(lambda m: m.name == "HELLO")
+    assert not is_boot_hello(reply) and reply["reset_cause"] == hello["reset_cause"]
     assert fw.telemetry()["state"] == DEFAULT.enums["SafetyState"]["DISARMED"]
     d = fw.diag()
     assert d["pwm_l"] == 0 and d["pwm_r"] == 0

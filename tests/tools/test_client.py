@@ -91,6 +91,52 @@ def test_schema_mismatch_refused_on_a_real_pty(
         assert "refusing" in err and advice in err and "Traceback" not in err
 
 
+def _hello_frame(seq: int, flags: int) -> bytes:
+    """This definition's HELLO with sequence number ``seq`` and HelloFlags ``flags``."""
+    return DEFAULT.encode_frame(
+        "HELLO",
+        seq,
+        fw_major=1,
+        fw_minor=0,
+        fw_patch=0,
+        protocol_version=SCHEMA.protocol_version,
+        schema_hash=SCHEMA.hash32,
+        gain_table_hash=0x1234,
+        loop_rate_hz=50,
+        reset_cause=1,
+        flags=flags,
+        build_flags=1,
+    )
+
+
+def _telemetry_frame(seq: int) -> bytes:
+    names = [f.name for f in SCHEMA.message("TELEMETRY").fields]
+    return DEFAULT.encode_frame("TELEMETRY", seq, **dict.fromkeys(names, 0))
+
+
+@pytest.mark.parametrize(("second_hello", "lost"), [("reply", 4), ("boot", 2)])
+def test_a_reply_hello_does_not_restart_the_loss_count(second_hello: str, lost: int) -> None:
+    # Frames 7, 8 (before a TELEMETRY) and 10, 11 (before a HELLO) never arrive. A HELLO that
+    # answers a HELLO_REQUEST (this host's or another client's) is one more frame in sequence,
+    # so the two lost before it count; only a boot HELLO (no reply flag) restarts the count.
+    reply = DEFAULT.enums["HelloFlags"]["REPLY"]
+    stream = (
+        _hello_frame(5, reply)
+        + _telemetry_frame(6)
+        + _telemetry_frame(9)
+        + _hello_frame(12, reply if second_hello == "reply" else 0)
+        + _telemetry_frame(13)
+    )
+    with CraftedPort(reply=stream) as port, Connection(port.path, hello_timeout=2) as c:
+        seen: list[str] = []
+        wait_until(
+            lambda: seen.extend(m.name for m in c.poll()) or seen.count("TELEMETRY") >= 3,
+            "the three TELEMETRY frames",
+        )
+        assert seen.count("HELLO") == 1  # the second one: the first answered open()
+        assert c.stats.lost_frames == lost
+
+
 def test_no_hello_is_a_clear_error() -> None:
     # a real pty on which nothing ever answers
     with CraftedPort(reply=None) as silent, pytest.raises(NoHello, match="no HELLO"):

@@ -17,7 +17,7 @@ from typing import Any, TextIO
 import serial
 
 from fuzzydrive.client.port import PortError, is_bare_pty, is_hardware, open_port
-from fuzzydrive.protocol import DEFAULT, Codec, Message, hello_mismatch
+from fuzzydrive.protocol import DEFAULT, Codec, Message, hello_mismatch, is_boot_hello
 
 #: Commands that can be repeated when their ACK is lost: doing them twice is doing them once.
 #: ARM while armed is ACKed and changes nothing; a START_TRAJECTORY repeated with its sequence
@@ -392,10 +392,10 @@ class Connection:
         for msg in self._decode(data):
             self.stats.rx_frames += 1
             tracker = self._seq_sim if msg.msg_id >= 0xE0 else self._seq_fw
-            if msg.name == "HELLO":
-                tracker.last = msg.seq  # a boot HELLO restarts the sequence
+            if is_boot_hello(msg):
+                tracker.last = msg.seq  # the firmware restarted: so did its sequence
                 gap = 0
-            else:
+            else:  # a reply HELLO (to anyone's HELLO_REQUEST) is one more frame in sequence
                 gap = tracker.gap(msg.seq)
             if msg.msg_id >= 0xE0:
                 self.stats.lost_sim_frames += gap

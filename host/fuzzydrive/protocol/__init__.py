@@ -18,6 +18,7 @@ from fuzzydrive.protocol.codec import (
     encode_payload,
     enum_name,
     hello_mismatch,
+    is_boot_hello,
 )
 from fuzzydrive.protocol.schema import (
     FROZEN_CRC_SEED,
@@ -48,6 +49,7 @@ __all__ = [
     "encode_payload",
     "enum_name",
     "hello_mismatch",
+    "is_boot_hello",
     "load_schema",
     "parse_schema",
 ]

@@ -387,6 +387,19 @@ def hello_mismatch(hello: Message, schema: Schema) -> str | None:
 #: Codec of the packaged definition.
 DEFAULT = Codec()
 SCHEMA = DEFAULT.schema
+_HELLO_REPLY = int(DEFAULT.enums["HelloFlags"]["REPLY"])
+
+
+def is_boot_hello(msg: Message) -> bool:
+    """Whether ``msg`` is the HELLO a firmware sends as it starts (its frame sequence restarts).
+
+    A HELLO that answers a HELLO_REQUEST (anyone's: another client on a shared link too) has
+    HelloFlags.reply set and is one more frame of the running sequence. Firmware older than
+    protocol 3 never sets the bit, so each of its HELLOs reads as a boot HELLO.
+    """
+    return msg.name == "HELLO" and not int(msg["flags"]) & _HELLO_REPLY
+
+
 encode_frame = DEFAULT.encode_frame
 encode_payload = DEFAULT.encode_payload
 decode_payload = DEFAULT.decode_payload
