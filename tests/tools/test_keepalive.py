@@ -8,13 +8,15 @@ speed keeps robot time independent of this machine's load.
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from fuzzydrive.client import Connection
-from fuzzydrive.session.recorder import KEEPALIVE_S, Recorder, record
+from fuzzydrive.protocol import DEFAULT, Message
+from fuzzydrive.session.recorder import KEEPALIVE_S, KeepAlive, Recorder, record
 
 
 def _keepalives(tmp_path: Path, lose_status: bool) -> np.ndarray:
@@ -55,3 +57,24 @@ def test_an_unanswered_keepalive_is_repeated_soon(tmp_path: Path) -> None:
     sent = _keepalives(tmp_path, lose_status=True)
     assert len(sent) >= 2.0 / 0.12
     assert np.max(np.diff(sent)) <= 0.12 + 1e-9
+
+
+def _status() -> Message:
+    return Message("STATUS", DEFAULT.message_def("STATUS").id, 0, {})
+
+
+def test_keepalive_schedule_robot_time_wall_backstop_and_repeat() -> None:
+    # The schedule that record() and the ground station share, on explicit clocks.
+    k = KeepAlive(0.2, repeat_s=0.08)
+    assert k.due(5.0, now=0.0)  # nothing sent yet: at once
+    k.sent(5.0, now=0.0)
+    assert not k.due(5.05, now=0.05)
+    assert k.due(5.08, now=0.08)  # its STATUS has not come back: repeat
+    k.sent(5.08, now=0.08)
+    k.saw(_status())
+    assert not k.due(5.2, now=0.2)  # answered: the next one a period after the last
+    assert k.due(5.28, now=0.1)  # robot time ran ahead (a fast simulator)
+    assert k.due(5.1, now=0.28)  # no telemetry / the robot's clock went back: wall time
+    start = KeepAlive(0.2, start_s=0.0)
+    assert not start.due(0.1, now=time.monotonic())  # counted from the start
+    assert start.due(0.2)

@@ -11,7 +11,7 @@ from typing import Any, TextIO
 
 from fuzzydrive.client import Connection, PortLost, Received, SchemaMismatch
 from fuzzydrive.errors import atomic
-from fuzzydrive.protocol import DEFAULT, Message, bits_names, enum_name
+from fuzzydrive.protocol import DEFAULT, Message, bits_names, enum_name, is_boot_hello
 from fuzzydrive.session.logfile import LogWriter, now_iso, row_from, telemetry_columns
 
 #: A TELEMETRY clock that goes back to below this [ms] is a restart even without its HELLO.
@@ -138,7 +138,7 @@ class Recorder:
         msg = r.msg
         if msg.msg_id < 0xE0:
             self._lost_acc += r.lost_before
-        if msg.name == "HELLO":
+        if is_boot_hello(msg):  # a reply HELLO (anyone's HELLO_REQUEST) is no restart
             self._hello = msg
         elif msg.name == "TELEMETRY_DIAG":
             # the slow frame, sent just before its tick's TELEMETRY: its values go with that
@@ -299,6 +299,48 @@ KEEPALIVE_S = 0.2
 KEEPALIVE_REPEAT_S = 0.08
 
 
+class KeepAlive:
+    """When to send the STATUS_REQUEST that keeps a robot's host_timeout from disarming it.
+
+    Due every ``period_s`` of robot time (the telemetry's clock, which lost frames do not slow)
+    or of wall time when that is longer (no telemetry yet, a robot whose clock restarted), and
+    again after ``repeat_s`` while the last one's STATUS has not come back. ``start_s``: count
+    the first period from this robot time (None: the first one is due at once). Used by
+    `record` and the ground station.
+    """
+
+    def __init__(
+        self, period_s: float, repeat_s: float = KEEPALIVE_REPEAT_S, start_s: float | None = None
+    ) -> None:
+        self.period_s = period_s
+        self.repeat_s = repeat_s
+        self._started = start_s is not None
+        self._robot_s = start_s
+        self._wall = time.monotonic()
+        self.answered = True
+
+    def due(self, robot_s: float | None, now: float | None = None) -> bool:
+        """Whether one should go out now (``robot_s``: the robot's clock [s], None unknown)."""
+        if not self._started:
+            return True
+        since = (time.monotonic() if now is None else now) - self._wall
+        if robot_s is not None and self._robot_s is not None:
+            since = max(since, robot_s - self._robot_s)
+        return since >= self.period_s or (not self.answered and since >= self.repeat_s)
+
+    def sent(self, robot_s: float | None, now: float | None = None) -> None:
+        """One went out at robot time ``robot_s``."""
+        self._started = True
+        self._robot_s = robot_s
+        self._wall = time.monotonic() if now is None else now
+        self.answered = False
+
+    def saw(self, msg: Message) -> None:
+        """A received message: a STATUS answers the keep-alive."""
+        if msg.name == "STATUS":
+            self.answered = True
+
+
 def record(
     conn: Connection,
     rec: Recorder,
@@ -320,14 +362,12 @@ def record(
     """
     last_rows, last_change = -1, time.monotonic()
     reconnects = conn.stats.reconnects
-    kept_at, kept_wall, answered = 0.0, time.monotonic(), True
+    keep = KeepAlive(keepalive_s, start_s=0.0) if keepalive_s else None
     try:
         while duration is None or rec.elapsed_s < duration:
-            if keepalive_s and conn.port:
-                since = max(rec.elapsed_s - kept_at, time.monotonic() - kept_wall)
-                if since >= keepalive_s or (not answered and since >= KEEPALIVE_REPEAT_S):
-                    kept_at, kept_wall, answered = rec.elapsed_s, time.monotonic(), False
-                    conn.send("STATUS_REQUEST")
+            if keep is not None and conn.port and keep.due(rec.elapsed_s):
+                keep.sent(rec.elapsed_s)
+                conn.send("STATUS_REQUEST")
             give_up = None
             if duration is not None:
                 give_up = time.monotonic() + max(0.0, duration - rec.elapsed_s)
@@ -335,7 +375,9 @@ def record(
                 limit = time.monotonic() + port_return_s
                 give_up = limit if give_up is None else min(give_up, limit)
             got = rec.pump(0.05, give_up_at=give_up)
-            answered = answered or any(r.msg.name == "STATUS" for r in got)
+            if keep is not None:
+                for r in got:
+                    keep.saw(r.msg)
             if stop is not None and stop(rec):
                 break
             now = time.monotonic()

@@ -32,9 +32,15 @@ from fuzzydrive.client import (
     Received,
 )
 from fuzzydrive.client.params import decimals, range_text, to_physical
-from fuzzydrive.protocol import DEFAULT, SCHEMA, Message
+from fuzzydrive.protocol import DEFAULT, SCHEMA, Message, is_boot_hello
 from fuzzydrive.protocol.schema import ParamDef
-from fuzzydrive.session.recorder import KEEPALIVE_S, Recorder, hello_text, is_simulator
+from fuzzydrive.session.recorder import (
+    KEEPALIVE_S,
+    KeepAlive,
+    Recorder,
+    hello_text,
+    is_simulator,
+)
 from fuzzydrive.ui import fields as table
 
 #: Seconds between STATUS requests (the robot's link counters and parameter source).
@@ -223,7 +229,7 @@ class Bridge:
     _estop_now: threading.Event = field(default_factory=threading.Event)
     _thread: threading.Thread | None = None
     _next_status: float = 0.0
-    _kept_at_ms: int | None = None
+    _keep: KeepAlive = field(default_factory=lambda: KeepAlive(KEEPALIVE_S))
     _lost_at: float | None = None
     _reopening: list[Received] | None = None  # messages received while the port reopens
 
@@ -324,19 +330,22 @@ class Bridge:
         elif self.recorder is not None:
             self._rec_handle(r)
         if msg.name == "TELEMETRY":
-            # A keep-alive every KEEPALIVE_S of robot time: a page that only watches must not
-            # let the robot's host_timeout disarm it (robot time, so a fast simulator too).
-            t = int(msg["t_ms"])
-            if self._kept_at_ms is None or t - self._kept_at_ms >= KEEPALIVE_S * 1000:
-                self._kept_at_ms = t
+            # A keep-alive every KEEPALIVE_S of robot time (so a fast simulator too), repeated
+            # while its STATUS is lost: a page that only watches must not let the robot's
+            # host_timeout disarm it.
+            t_s = int(msg["t_ms"]) / 1000.0
+            if self._keep.due(t_s):
+                self._keep.sent(t_s)
                 with contextlib.suppress(LinkError):
                     self.conn.send("STATUS_REQUEST")
+        else:
+            self._keep.saw(msg)
         if msg.name in self._streamed:
             self._last[msg.name] = msg
             if len(self.frames) == self.frames.maxlen:
                 self.dropped_frames += 1
             self.frames.append(Frame(time.time(), msg.name, list(msg.fields.values())))
-        elif msg.name == "HELLO" and self.link == "connected" and self.conn.hello is not None:
+        elif is_boot_hello(msg) and self.link == "connected" and self.conn.hello is not None:
             self.events.append({"type": "notice", "text": "the robot restarted (boot HELLO)"})
 
     def _rec_handle(self, r: Received) -> None:
