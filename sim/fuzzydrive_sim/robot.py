@@ -7,7 +7,10 @@ One :meth:`SimRobot.tick` is one 50 Hz control period, in the order of the Uno f
 2. the encoders are sampled (time ``t = ticks x 20 ms``) and handed to the core's step;
 3. the core's TX bytes of the tick are taken (at most ``baud/10/50`` bytes per tick when the
    core allows a cap; its TX ring drops and counts what does not fit, as on the robot), followed
-   by a simulator-only SIM_GROUND_TRUTH frame with the true pose at the same instant;
+   by a simulator-only SIM_GROUND_TRUTH frame with the true pose at the same instant. The
+   period's UART bytes that the telemetry leaves unused drain the ring while the next tick's
+   step 1 feeds the host's bytes in pieces (`RX_SLOTS`), so replies to a burst of requests go
+   out as the firmware's main loop sends them, not all at once into the ring;
 4. the motor commands are applied to the plant for the next 20 ms.
 
 The core boots disarmed and sends HELLO at construction (read it with :meth:`take_boot`, or it
@@ -29,6 +32,9 @@ from fuzzydrive.protocol import DEFAULT
 from fuzzydrive_sim.plant import PRESETS, Plant, RobotParams, apply_disturbance
 from fuzzydrive_sim.robotfile import RobotFileError, load_robot, parse_override, validate
 
+#: Pieces in which a tick feeds the host's bytes of the last period, each followed by its share
+#: of the UART's time (see `SimRobot.tick`).
+RX_SLOTS = 8
 #: Protocol id of the simulator-only ground-truth message (messages.toml, 0xE0-0xFE range).
 GROUND_TRUTH_MESSAGE = "SIM_GROUND_TRUTH"
 
@@ -207,6 +213,7 @@ class SimRobot(HostSide):
         self.tick_budget = sp.baud // 10 // sp.loop_hz if sp.baud > 0 else 0
         self._capped = self._core_takes_cap()
         self._rx = bytearray()
+        self._uart_left = 0  # UART bytes of the last period not used by its telemetry
         self.ticks = 0
         self.last_pwm = (0, 0)
         self._gt_seq = 0
@@ -215,6 +222,26 @@ class SimRobot(HostSide):
             self._gt_encode = _ground_truth_encoder()
         self._boot = self._take_tx()
 
+    def _drain_while_receiving(self, chunk: bytes) -> bytes:
+        """The rest of the last period on the UART: the host's bytes of that period arrive and
+        are answered while the TX ring drains what the period's telemetry left of its budget.
+
+        Fed in `RX_SLOTS` pieces, each followed by its share of the UART's bytes, as the
+        firmware's main loop answers commands while the UART sends: a burst of requests fills
+        the 128-B ring only as fast as replies outgrow the line, as on the robot.
+        """
+        left = self._uart_left
+        if not chunk:
+            return self._take_tx(left) if left else b""
+        out = b""
+        n = min(RX_SLOTS, len(chunk))
+        for i in range(n):
+            self.core.feed(chunk[len(chunk) * i // n : len(chunk) * (i + 1) // n])
+            share = left * (i + 1) // n - left * i // n
+            if share:
+                out += self._take_tx(share)
+        return out
+
     def _core_takes_cap(self) -> bool:
         try:
             sig = inspect.signature(self.core.take_tx)
@@ -222,14 +249,17 @@ class SimRobot(HostSide):
             return False
         return "max_bytes" in sig.parameters
 
-    def _take_tx(self) -> bytes:
+    def _take_tx(self, max_bytes: int | None = None) -> bytes:
         if self._capped and self.tick_budget:
             take: Callable[..., bytes] = self.core.take_tx
-            return take(max_bytes=self.tick_budget)
+            return take(max_bytes=self.tick_budget if max_bytes is None else max_bytes)
         return self.core.take_tx()
 
     def tick(self) -> bytes:
         """Run one control tick; return the bytes the robot sent during it."""
+        out = self._boot
+        self._boot = b""
+        chunk = b""
         if self._rx:
             if self.tick_budget and len(self._rx) > self.tick_budget:
                 chunk = bytes(self._rx[: self.tick_budget])
@@ -237,15 +267,17 @@ class SimRobot(HostSide):
             else:
                 chunk = bytes(self._rx)
                 self._rx.clear()
+        if self._capped and self.tick_budget:
+            out += self._drain_while_receiving(chunk)
+        elif chunk:
             self.core.feed(chunk)
         plant = self.plant
         enc_l, enc_r = plant.encoder_counts()
         t_ms = self.ticks * self.period_ms
         pwm = self.core.step(enc_l, enc_r, 0)
-        out = self._take_tx()
-        if self._boot:
-            out = self._boot + out
-            self._boot = b""
+        sent = self._take_tx()
+        self._uart_left = max(0, self.tick_budget - len(sent))
+        out += sent
         if self._gt_encode is not None:
             x, y, th = plant.pose()
             out += self._gt_encode(

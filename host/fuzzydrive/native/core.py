@@ -132,14 +132,17 @@ class Core:
             arr = (ctypes.c_uint8 * len(chunk)).from_buffer_copy(chunk)
             self._lib.fd_core_feed(self._ptr, arr, len(chunk))
 
-    def take_tx(self) -> bytes:
-        """All bytes queued for transmission."""
+    def take_tx(self, max_bytes: int | None = None) -> bytes:
+        """The bytes queued for transmission: all, or the first ``max_bytes`` (the rest stays
+        in the TX ring, as bytes the UART has not sent yet)."""
         out = bytearray()
-        while True:
-            n = self._lib.fd_core_take_tx(self._ptr, self._tx, len(self._tx))
+        while max_bytes is None or len(out) < max_bytes:
+            cap = len(self._tx) if max_bytes is None else min(len(self._tx), max_bytes - len(out))
+            n = self._lib.fd_core_take_tx(self._ptr, self._tx, cap)
             if n == 0:
-                return bytes(out)
+                break
             out += bytes(self._tx[:n])
+        return bytes(out)
 
     # ---- state and direct controls ----
     def state(self) -> dict[str, int]:
