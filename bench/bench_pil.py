@@ -29,6 +29,7 @@ import serial
 from fuzzydrive.experiment.core import Plan, run_experiment
 from fuzzydrive.experiment.scenarios import make_scenarios
 from fuzzydrive.protocol import DEFAULT
+from fuzzydrive.protocol.trajectory import TrajectorySpec
 from fuzzydrive_sim.pil import build_pil_robot
 from fuzzydrive_sim.simavr import SimAVR
 from fuzzydrive_sim.urls import register
@@ -49,16 +50,7 @@ def commands() -> list[bytes]:
         DEFAULT.encode_frame(
             "START_TRAJECTORY",
             3,
-            kind=int(E["TrajectoryKind"]["CIRCLE"]),
-            speed_mm_s=200,
-            radius_mm=500,
-            length_mm=0,
-            direction=1,
-            laps=0,
-            duration_ms=0,
-            offset_x_mm=0,
-            offset_y_mm=-220,
-            offset_heading_mrad=0,
+            **TrajectorySpec("circle", 0.2, radius_m=0.5, laps=0, offset_y_m=-0.22).wire_fields(),
         ),
     ]
 
