@@ -14,8 +14,11 @@ ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.slow  # a wheel build and a venv with numpy, scipy, matplotlib
 
 
-def _run(argv: list[str], cwd: Path, timeout: float = 600) -> str:
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
+def _run(
+    argv: list[str], cwd: Path, timeout: float = 600, env: dict[str, str] | None = None
+) -> str:
+    skip = ("PYTHON", "VIRTUAL_ENV", "FUZZYDRIVE_SIMAVR_LIB")
+    env = {k: v for k, v in os.environ.items() if not k.startswith(skip)} | (env or {})
     r = subprocess.run(
         argv, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout, check=False
     )
@@ -50,3 +53,16 @@ def test_the_wheel_installed_elsewhere_runs_the_demo_and_the_engine(tmp_path: Pa
     assert (work / "q" / "paper_gains.png").is_file()
     out = _run([str(fd), "fis", "eval", "paper_gains", "0", "0"], work)
     assert "output dKp = 1" in out  # the rule base's centre: unit factors
+    # The real firmware in simavr from the wheel: the harness is built from the packaged
+    # sources into the user's cache on first use (no checkout, no `make harness`).
+    elf = ROOT / "build" / "firmware" / "firmware.elf"
+    if elf.is_file():
+        code = (
+            "from fuzzydrive_sim.simavr import SimAVR, find_library\n"
+            f"s = SimAVR({str(elf)!r})\n"
+            "s.run_ms(100)\n"
+            "print(find_library(), len(s.uart_read()))\n"
+        )
+        cache = tmp_path / "cache"
+        lib, n = _run([str(py), "-c", code], work, env={"XDG_CACHE_HOME": str(cache)}).split()
+        assert Path(lib).is_relative_to(cache) and int(n) > 0

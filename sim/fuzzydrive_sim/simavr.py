@@ -1,6 +1,7 @@
-"""The real firmware in simavr: a ctypes wrapper of ``build/sim/libfd_simavr.so``.
+"""The real firmware in simavr: a ctypes wrapper of the harness library ``libfd_simavr.so``.
 
-The library (``sim/harness/fd_simavr.c``, built by ``make harness``) runs an ATmega328P at
+The library (``sim/harness/fd_simavr.c``, built by ``make harness`` or on first use, see
+`fuzzydrive_sim.harness`) runs an ATmega328P at
 16 MHz from an ELF, deterministically: time advances only in :meth:`SimAVR.run`, counted in CPU
 cycles. UART bytes both ways, input pins, output pin levels, I/O registers, EEPROM, a
 cycle-stamped record of one pin's edges and two quadrature generators.
@@ -21,6 +22,8 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
+
+from fuzzydrive_sim import harness
 
 __all__ = [
     "REG",
@@ -90,35 +93,22 @@ class SimAVRError(RuntimeError):
 
 
 class HarnessMissingError(SimAVRError):
-    """``libfd_simavr.so`` was not found: run ``make harness``."""
-
-
-_ENV = "FUZZYDRIVE_SIMAVR_LIB"
-_LIBNAME = "libfd_simavr.so"
+    """``libfd_simavr.so`` was not found and could not be built (`fuzzydrive_sim.harness`)."""
 
 
 def find_library() -> Path:
-    """Path of the harness library: ``$FUZZYDRIVE_SIMAVR_LIB``, else ``build/sim/`` of the repo.
+    """Path of the harness library (`fuzzydrive_sim.harness.find_library`: the environment,
+    the checkout's ``make harness`` build, else a build of the packaged sources in the cache).
 
     Raises
     ------
     HarnessMissingError
-        Neither exists.
+        None exists and none can be built.
     """
-    env = os.environ.get(_ENV)
-    if env:
-        p = Path(env)
-        if p.is_file():
-            return p
-        raise HarnessMissingError(f"{_ENV}={env}: no such file (run `make harness`)")
-    here = Path(__file__).resolve()
-    for root in (here.parents[2], Path.cwd()):
-        p = root / "build" / "sim" / _LIBNAME
-        if p.is_file():
-            return p
-    raise HarnessMissingError(
-        f"{_LIBNAME} not found in build/sim/ (run `make harness`, or set {_ENV})"
-    )
+    try:
+        return harness.find_library()
+    except harness.HarnessUnavailable as exc:
+        raise HarnessMissingError(str(exc)) from None
 
 
 _u8p = ctypes.POINTER(ctypes.c_uint8)
