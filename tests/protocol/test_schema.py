@@ -52,7 +52,7 @@ def test_descriptions_do_not_change_the_hash() -> None:
     ("old", "new"),
     [
         ('{ name = "v_mm_s", type = "i16"', '{ name = "v_mm_s", type = "i32"'),
-        ("protocol_version = 2", "protocol_version = 3"),
+        ("protocol_version = 3", "protocol_version = 4"),
         ('{ name = "busy", value = 8', '{ name = "busy", value = 10'),
     ],
 )  # fmt: skip
@@ -74,7 +74,7 @@ def test_semantic_changes_change_the_hash(old: str, new: str) -> None:
         ('{ name = "direction", type = "i8", unit = "", min = -1, max = 1',
          '{ name = "direction", type = "i8", unit = "", min = -1, max = 200', "range"),
         ('{ name = "laps", type', '{ name = "default", type', "reserved"),
-        ("protocol_version = 2", "protocol_version = [", "TOML"),
+        ("protocol_version = 3", "protocol_version = [", "TOML"),
     ],
 )  # fmt: skip
 def test_invalid_definitions_are_refused(old: str, new: str, match: str) -> None:
