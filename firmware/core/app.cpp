@@ -221,6 +221,8 @@ __attribute__((noinline)) void send_diag(App* a) {
     m.crc_errors = sat8(lc.crc_errors);
     m.overruns = sat8(a->tick_overruns);
     m.dropped_tx = sat8(lc.dropped_tx);
+    m.pose_fixes = a->pose.fixes;
+    m.pose_rejects = a->pose.rejects;
     a->link.send_msg(m);
 }
 
@@ -314,6 +316,7 @@ union CommandPayload {
     proto::MotorTest motor_test;
     proto::ParamGet param_get;
     proto::ParamSet param_set;
+    proto::PoseFix pose_fix;
 };
 
 template <class T>
@@ -323,7 +326,7 @@ constexpr bool payload_matches() {
 static_assert(payload_matches<proto::MotorTest>(), "generated sizes disagree");
 static_assert(payload_matches<proto::SetMode>() && payload_matches<proto::StartTrajectory>() &&
                   payload_matches<proto::Twist>() && payload_matches<proto::ParamGet>() &&
-                  payload_matches<proto::ParamSet>(),
+                  payload_matches<proto::ParamSet>() && payload_matches<proto::PoseFix>(),
               "generated sizes disagree");
 
 // Every command's payload fits the union (the copy takes f->len bytes).
@@ -416,7 +419,7 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             break;
         case MsgId::kSetMode: {
             const proto::SetMode& m = p.set_mode;
-            if (m.controller > kCtrlHybrid || m.inner > kInnerFlc) {
+            if (m.controller > kCtrlAlg2 || m.inner > kInnerFlc) {
                 send_nack(a, f, NackCode::kBadEnum);
                 return;
             }
@@ -490,6 +493,28 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             a->test_duty_r = m.right_duty;
             a->test_ticks = (uint16_t)ms_to_ticks(m.duration_ms);
             break;
+        }
+        case MsgId::kPoseFix: {
+            // A stream: no ACK (a NACK only for a fix the robot cannot use at all)
+            const proto::PoseFix& m = p.pose_fix;
+            const uint8_t reset = m.flags & (uint8_t)proto::PoseFixFlags::kReset;
+            if (m.age_ms >= kPoseRingLen * (1000U / kLoopRateHz) || (m.flags & ~reset)) {
+                send_nack(a, f, NackCode::kOutOfRange);
+                return;
+            }
+            // pose_gain [1/1000, 0..1000] -> Q15: (g 8388) >> 8 (1000 -> 32765, a byte shift);
+            // reset: adopt the fix (gain 1, no gate)
+            static_assert(kLoopRateHz == 50, "age_ms / 20 below");
+            const uint16_t g =
+                reset ? (uint16_t)32768U
+                      : (uint16_t)(fx_mulu16((uint16_t)P<ParamId::kPoseGain>(a), 8388U) >> 8);
+            // lag = floor(age_ms / 20) = (age_ms 3277) >> 16 for age_ms < 240 (the error of
+            // 3277 / 2^16 - 1 / 20 times 240 stays below the 1/20 - 1/2^16... margin: exact)
+            const int16_t fix[3] = {m.x_mm, m.y_mm, m.theta_b16};  // (packed: copied)
+            pose_fix_fuse(&a->pose, &a->odo, fix,
+                          (uint8_t)(fx_mulu16(m.age_ms, 3277U) >> 16), g,
+                          reset ? (uint16_t)0 : (uint16_t)P<ParamId::kPoseGate>(a));
+            return;
         }
         case MsgId::kParamGet: {
             const proto::ParamGet& m = p.param_get;
@@ -724,7 +749,7 @@ void controller_configure(App* a) {
     c->dv_max_mm_s_q10 = per_tick(c->dv_max_mm_s_q10);
     c->half_base_mm_q4 = fx_clamp(a->odo_cfg.wheelbase_mm_q10 >> 7, 1, 8191);
     const uint8_t mode = (uint8_t)P<ParamId::kControllerMode>(a);
-    c->mode = mode <= (uint8_t)kCtrlHybrid ? mode : (uint8_t)kCtrlPid;
+    c->mode = mode <= (uint8_t)kCtrlAlg2 ? mode : (uint8_t)kCtrlPid;
     pid_config(&c->outer, traj_mrad_s_to_q15(fx_clampi(P<ParamId::kIMax>(a), 0, 10000)),
                c->omega_max_q15, (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz, 8, 32767);
     WheelConfig* w = &c->wheel;
@@ -826,7 +851,9 @@ void app_feed(App* a, const uint8_t* data, uint16_t len) {
     for (uint16_t i = 0; i < len; ++i) {
         LinkFrame f;
         if (a->link.feed(data[i], &f)) {
-            safety_host_frame(&a->safety);
+            // a sensor's POSE_FIX stream is no sign that the host program is alive: it does not
+            // keep the host timeout from disarming
+            if (f.msg_id != (uint8_t)proto::MsgId::kPoseFix) safety_host_frame(&a->safety);
             dispatch(a, &f);
         }
     }
@@ -872,6 +899,7 @@ void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, in
     a->enc_l = (int32_t)((uint32_t)a->enc_l + (uint32_t)dw_l);
     a->enc_r = (int32_t)((uint32_t)a->enc_r + (uint32_t)dw_r);
     odometry_update(&a->odo, &a->odo_cfg, a->enc_l, a->enc_r);
+    pose_ring_push(&a->pose, &a->odo);
     if (a->odo.fault && a->safety.state != kSafetyFault) {
         safety_fault(&a->safety, kFaultEncoder);
     }

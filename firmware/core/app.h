@@ -95,6 +95,8 @@ struct App {
     // MOTOR_TEST: the duties [duty/255] and the ticks left
     int16_t test_duty_l, test_duty_r;
     uint16_t test_ticks;
+    // POSE_FIX: the odometry's recent poses and the fixes' counters (odometry.h)
+    PoseFusion pose;
 };
 
 void app_init(App* a, const AppInit* init);

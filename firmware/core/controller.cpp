@@ -37,6 +37,25 @@ __attribute__((noinline)) int32_t norm_q15(int32_t x, const int32_t* mk) {
     return (int16_t)(uint16_t)(((uint32_t)ck * 2U + 32768U) >> 16);
 }
 
+// alg2's wheels: a copy of the wheel configuration with the PI's gains (K_p, K_i, Q3, in
+// [0, 65535]) times the fuzzy factors (Q13, [0, 32767]): < 2^31, >> 13, saturated to 65535; the
+// configured gains stay as they are for the other modes. Out of line with its copy (the copy in
+// controller_step's frame cost more flash).
+__attribute__((noinline)) void alg2_wheels(ControllerState* s, const ControllerConfig* c,
+                                           const OdometryState* odo) {
+    WheelConfig w = c->wheel;
+    static_assert(offsetof(PidGains, ki) == 2 && offsetof(GainFactors, ki_q13) == 2 &&
+                      offsetof(WheelConfig, ki_q3) == offsetof(WheelConfig, kp_q3) + 4,
+                  "kp, ki adjacent");
+    for (uint8_t k = 0; k < 2; ++k) {
+        const uint32_t v =
+            (uint32_t)fx_mul32x16u((&w.kp_q3)[k], (uint16_t)(&s->gf.kp_q13)[k]) >> 13;
+        (&w.g.kp)[k] = v > 65535U ? (uint16_t)65535U : (uint16_t)v;
+    }
+    wheel_step2(&s->wl, &w, &c->rpm_q4_per_mm_s_q16_l, &s->vl_target_mm_s_q10,
+                &odo->v_l_mm_s_q10);
+}
+
 int32_t rate_limit(int32_t prev, int32_t next, int32_t step) {
     if (next > prev + step) {
         return prev + step;
@@ -69,7 +88,7 @@ PidGains controller_gains(const ControllerConfig* c, uint8_t mode, int32_t e_q15
                           GainFactors* gf_out) {
     PidGains k;
     GainFactors gf;
-    if (mode == kCtrlPid) {
+    if (mode == kCtrlPid || mode == kCtrlKanayama) {  // fixed; flc, hybrid, alg2: the FIS
         gf.kp_q13 = 8192;
         gf.ki_q13 = 8192;
         gf.kd_q13 = 8192;
@@ -115,6 +134,24 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
 
         const uint8_t mode = c->mode;
         s->k = controller_gains(c, mode, s->e_q15, s->de_q15, &s->gf);
+        if (mode == kCtrlAlg2) {
+            // no outer loop: the path's own twist; the factors scheduled are the wheels'
+            s->k.kp = 0;
+            s->k.ki = 0;
+            s->k.kd = 0;
+            pid_reset(&s->outer);
+            s->omega_fb_q15 = 0;
+            s->mode_active = mode;
+            v = ref->v_mm_s_q10;
+            w = ref->omega_rad_s_q15;
+            goto limits;
+        }
+        if (mode == kCtrlKanayama) {
+            // K_p times |v_r| / 256 mm/s as a Q13 factor: |v| [mm/s Q10] / 2^5, <= 32767 (4.0)
+            const int32_t f = fx_clampi(fx_asr(fx_abs(ref->v_mm_s_q10), 5), 0, 32767);
+            s->gf.kp_q13 = (int16_t)f;
+            s->k.kp = scale_q13(c->kp_base_q11, (int16_t)f);
+        }
         if (mode != s->mode_active) {
             // Bumpless mode change: keep the outer correction continuous (flc has no integral).
             if (s->mode_active != 0xFF && mode != kCtrlFlc) {
@@ -154,6 +191,7 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         s->err.eth_b32 = 0;
         s->mode_active = c->mode;
     }
+limits:
     v = fx_clampi(v, -c->v_max_mm_s_q10, c->v_max_mm_s_q10);
     v = rate_limit(s->v_cmd_mm_s_q10, v, c->dv_max_mm_s_q10);
     w = fx_clampi(w, -c->omega_max_q15, c->omega_max_q15);
@@ -184,6 +222,10 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
                       offsetof(OdometryState, v_r_mm_s_q10) ==
                           offsetof(OdometryState, v_l_mm_s_q10) + sizeof(int32_t),
                   "left, right adjacent for wheel_step2");
+    if (ref->has_pose && c->mode == kCtrlAlg2) {
+        alg2_wheels(s, c, odo);
+        return;
+    }
     wheel_step2(&s->wl, &c->wheel, &c->rpm_q4_per_mm_s_q16_l, &s->vl_target_mm_s_q10,
                 &odo->v_l_mm_s_q10);
 }

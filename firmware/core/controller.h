@@ -8,6 +8,13 @@
 //   flc:    K_p = K_p,base FIS_p(e, e'), K_d = K_d,base FIS_d(e, e'), K_i = 0 — a fuzzy PD: the
 //           static nonlinear surface u(e, e') = K_p(e,e') e + K_d(e,e') e' implied by the same
 //           rule base, without integral action and without gain memory.
+//   kanayama: K = K_base with K_p times |v_r| / 256 mm/s (Q13 factor, <= 4): Kanayama et al.'s
+//           omega = omega_r + v_r (k_y e_y + k_theta sin e_theta), since K_d e' carries
+//           v_r sin(e_theta) already (k_y = K_p / (e_max 0.256 m/s), k_theta = K_d / e'_max).
+//   alg2:   the paper's Algorithm 2 (an ablation): no outer loop, omega = omega_r and v = v_r;
+//           the wheel PI gains (K_p, K_i) times FIS(e, e') (the hybrid's scheduling inputs, not
+//           the paper's composite E >= 0, which would use half the table). It cannot remove a
+//           pose offset: its equilibrium is zero wheel-speed error whatever the pose.
 //   omega = omega_r + K_p e + I + K_d e'   (I <- sat(I + K_i e T, +-I_max); PID in pid.h)
 //   v     = v_r cos(e_theta) + k_x e_x
 // limited: |v| <= v_max, |dv/dt| <= a_max, |omega| <= omega_max, |d omega/dt| <= omega_rate_max.
@@ -24,7 +31,13 @@
 
 namespace fd {
 
-enum CtrlMode : uint8_t { kCtrlPid = 0, kCtrlFlc = 1, kCtrlHybrid = 2 };
+enum CtrlMode : uint8_t {
+    kCtrlPid = 0,
+    kCtrlFlc = 1,
+    kCtrlHybrid = 2,
+    kCtrlKanayama = 3,
+    kCtrlAlg2 = 4,
+};
 
 struct ControllerConfig {
     int32_t kp_base_q11;  // rad/s per unit e, [0, 16384] (8.0)

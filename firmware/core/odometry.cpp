@@ -172,4 +172,65 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
     s->theta_b32 += dth;
 }
 
+// The pose (x, y, theta) as three 32-bit words at s (x, y mm Q10; theta b32) and a PosePast as
+// three int16 (x, y mm; theta b16): loops over the components (one code path instead of three:
+// flash is the AVR's budget).
+static_assert(offsetof(OdometryState, y_mm_q10) == 4 && offsetof(OdometryState, theta_b32) == 8 &&
+                  offsetof(PosePast, y_mm) == 2 && offsetof(PosePast, th_b16) == 4 &&
+                  sizeof(PosePast) == 6,
+              "poses as (x, y, theta)");
+
+__attribute__((noinline)) void pose_ring_push(PoseFusion* f, const OdometryState* s) {
+    uint8_t h = (uint8_t)(f->head + 1U);
+    if (h >= kPoseRingLen) h = 0;
+    f->head = h;
+    int16_t* e = &f->ring[h].x_mm;
+    const int32_t* p = &s->x_mm_q10;
+    // x, y: mm Q10 -> whole mm (rounded), modulo 2^16 (as the fixes' int16 positions: their
+    // differences are taken modulo 2^16); theta: the high half of the binary angle
+    for (uint8_t k = 0; k < 2; ++k) {
+        e[k] = (int16_t)(uint16_t)fx_lsr((uint32_t)p[k] + 512U, 10);
+    }
+    e[2] = (int16_t)(uint16_t)(s->theta_b32 >> 16);
+}
+
+__attribute__((noinline)) uint8_t pose_fix_fuse(PoseFusion* f, OdometryState* s,
+                                                const int16_t* fix, uint8_t lag,
+                                                uint16_t gain_q15, uint16_t gate_mm) {
+    if (gain_q15 == 0) return kPoseIgnored;
+    uint8_t i = (uint8_t)(f->head + kPoseRingLen - lag);  // lag < kPoseRingLen (the caller)
+    if (i >= kPoseRingLen) i = (uint8_t)(i - kPoseRingLen);
+    const int16_t* past = &f->ring[i].x_mm;
+    // the differences modulo 2^16: exact for positions within 32 m of each other, and the
+    // heading's wrap is the angle's
+    int16_t d[3];
+    for (uint8_t k = 0; k < 3; ++k) {
+        const int16_t dk = (int16_t)(uint16_t)((uint16_t)fix[k] - (uint16_t)past[k]);
+        d[k] = dk;
+        const uint16_t ad = dk < 0 ? (uint16_t)(0U - (uint16_t)dk) : (uint16_t)dk;
+        if (gate_mm != 0 && ad > (k == 2 ? (uint16_t)kPoseGateHeadingB16 : gate_mm)) {
+            ++f->rejects;
+            return kPoseRejected;
+        }
+    }
+    // present pose += g d (|g d| <= 2^30): mm Q15 -> Q10 (>> 5), heading b16 Q15 -> b32 (<< 1);
+    // the ring's entries move by g d rounded to their unit
+    int32_t* p = &s->x_mm_q10;
+    int16_t c[3];
+    for (uint8_t k = 0; k < 3; ++k) {
+        const int32_t dg = fx_mulsu16(d[k], gain_q15);
+        c[k] = (int16_t)fx_asr(dg + 16384, 15);
+        p[k] += k == 2 ? (int32_t)((uint32_t)dg << 1) : dg >> 5;
+    }
+    int16_t* e = &f->ring[0].x_mm;
+    for (uint8_t n = 0; n < kPoseRingLen; ++n) {
+        for (uint8_t k = 0; k < 3; ++k) {
+            *e = (int16_t)(*e + c[k]);
+            ++e;
+        }
+    }
+    ++f->fixes;
+    return kPoseFused;
+}
+
 }  // namespace fd

@@ -63,4 +63,42 @@ void odometry_set_pose(OdometryState* s, int32_t x_mm_q10, int32_t y_mm_q10, uin
 // only latches the counts.
 void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, int32_t enc_r);
 
+// ---- External pose fixes (POSE_FIX), latency-compensated ------------------------------------
+// A ring of the poses of the last kPoseRingLen ticks (mm and a 16-bit binary angle: 6 B each).
+// A fix measured `lag` ticks before the newest entry is compared with that entry; the present
+// pose moves by gain times the difference (position and heading: the correction measured at the
+// fix's time, applied now), and every entry of the ring moves by the same amount, so that the
+// next fix is not compared with poses from before this correction (which would count it twice
+// when the sensor's latency exceeds its period). The heading correction does not rotate the
+// path travelled since the fix (second order: latency x speed x heading correction, < 1 mm for
+// 0.1 s at 0.5 m/s and 1 deg).
+constexpr uint8_t kPoseRingLen = 12;
+// Heading gate: a fix whose heading differs by more than 0.5 rad (in pi/32768 rad) is an outlier.
+constexpr int16_t kPoseGateHeadingB16 = 5215;
+
+struct PosePast {
+    int16_t x_mm;  // +-32.767 m, saturated
+    int16_t y_mm;
+    int16_t th_b16;  // theta_b32 >> 16
+};
+
+struct PoseFusion {
+    PosePast ring[kPoseRingLen];
+    uint8_t head;     // index of the newest entry
+    uint8_t fixes;    // fused, modulo 256
+    uint8_t rejects;  // refused by the gate, modulo 256
+};
+
+// The pose after odometry_update into the ring (every tick).
+void pose_ring_push(PoseFusion* f, const OdometryState* s);
+
+enum PoseFixResult : uint8_t { kPoseFused = 0, kPoseRejected = 1, kPoseIgnored = 2 };
+
+// Fuse a fix fix[0..2] = (x, y [mm], heading [pi/32768 rad]) measured lag ticks before the
+// newest ring entry (lag < kPoseRingLen): gain_q15 in [0, 32768] (0: ignored), gate_mm 0 = no
+// gate (else a fix with |dx| or |dy| > gate_mm, or |dtheta| > kPoseGateHeadingB16, is rejected
+// and counted). The present pose's theta_b32 is the third 32-bit word after x_mm_q10.
+uint8_t pose_fix_fuse(PoseFusion* f, OdometryState* s, const int16_t* fix, uint8_t lag,
+                      uint16_t gain_q15, uint16_t gate_mm);
+
 }  // namespace fd
