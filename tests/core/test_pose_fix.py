@@ -27,7 +27,7 @@ def _session(gain: int | None = None, gate: int | None = None) -> Session:
 
 
 def _fix(
-    s: Session, x_mm: int, y_mm: int, theta_rad: float, age_ms: int = 0, flags: int = 0
+    s: Session, x_mm: int, y_mm: int, theta_rad: float, *, age_ms: int = 0, flags: int = 0
 ) -> list[Message]:
     th = round(theta_rad * B16_PER_RAD)
     th = (th + 32768) % 65536 - 32768
