@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from fuzzydrive.argtypes import cannot_write_text, int_at_least
+from fuzzydrive_sim.camera import PoseFeedback, parse_pose_feedback
 from fuzzydrive_sim.pacing import parse_speed
 from fuzzydrive_sim.plant import PRESETS
 from fuzzydrive_sim.robot import build_robot
@@ -27,6 +28,13 @@ def _speed(text: str) -> float:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _pose_feedback(text: str) -> PoseFeedback:
+    try:
+        return parse_pose_feedback(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def add_robot_options(p: argparse.ArgumentParser) -> None:
     """The simulated robot's options, shared by ``sim`` and ``simavr``: --robot,
     --disturbance, --seed, --set (what `build_robot` and `build_pil_robot` take)."""
@@ -41,6 +49,15 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
         help="disturbance preset applied over the robot file (default: the file's own values)",
     )
     p.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--pose-feedback",
+        type=_pose_feedback,
+        default=None,
+        metavar="HZ,NOISE_M,LATENCY_S[,JITTER_S]",
+        help="an overhead camera sending POSE_FIX frames from the ground truth, e.g. "
+        "10,0.005,0.075 (10 Hz, 5 mm noise, 75 +- 25 ms latency); the robot fuses them with "
+        "its pose_gain parameter (0 by default: set it)",
+    )
     p.add_argument(
         "--set",
         action="append",
@@ -84,7 +101,11 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         robot = build_robot(
-            robot=args.robot, disturbance=args.disturbance, seed=args.seed, overrides=args.set
+            robot=args.robot,
+            disturbance=args.disturbance,
+            seed=args.seed,
+            overrides=args.set,
+            pose_feedback=args.pose_feedback,
         )
     except RobotFileError as exc:
         print(f"fuzzydrive sim: error: {exc}", file=sys.stderr)

@@ -41,6 +41,7 @@ from fuzzydrive.client.params import lookup
 from fuzzydrive.native import Core
 from fuzzydrive.protocol import DEFAULT, Message
 from fuzzydrive.protocol.codec import cobs_decode
+from fuzzydrive_sim.camera import PoseFeedback
 from fuzzydrive_sim.plant import Plant, RobotParams, apply_disturbance
 from fuzzydrive_sim.robot import (
     HostSide,
@@ -270,6 +271,7 @@ class PilRobot(HostSide):
         """Run one control tick; return the bytes the robot sent during it."""
         sim = self.sim
         k = self.ticks
+        self._camera_in(k * self.period_ms / 1000.0)
         if self._rx:
             room = (self._tick_at(k) - self._guard - sim.cycle) // self._cycles_per_byte
             n = max(0, min(len(self._rx), room))
@@ -294,6 +296,7 @@ class PilRobot(HostSide):
         pwm = motor_inputs(sim, self.wiring)
         plant = self.plant
         t_ms = k * self.period_ms
+        self._camera_capture(t_ms / 1000.0, plant.pose())
         if self._gt_encode is not None:
             x, y, th = plant.pose()
             self._gt.append(
@@ -402,6 +405,8 @@ def build_pil_robot(
     disturbance: str | None = None,
     seed: int = 0,
     overrides: tuple[str, ...] | list[str] = (),
+    *,
+    pose_feedback: PoseFeedback | None = None,
 ) -> PilRobot:
     """A PIL robot from the user-facing options (as `fuzzydrive_sim.robot.build_robot`).
 
@@ -413,4 +418,6 @@ def build_pil_robot(
         The ELF or the harness library is missing or does not run.
     """
     params = robot_params(robot, disturbance, seed, overrides)
-    return PilRobot(params, seed=seed, elf=elf)
+    r = PilRobot(params, seed=seed, elf=elf)
+    r.attach_camera(pose_feedback)
+    return r

@@ -9,6 +9,8 @@
 ``robot``       robot file path (default: ``sim/robots/default.toml``)
 ``set``         ``section.key=value`` override, repeatable (``set=wheels.diameter_error_left=0.01``)
 ``truth``       ``1`` (default) or ``0``: publish SIM_GROUND_TRUTH frames
+``pose``        ``rate_hz,noise_m,latency_s[,jitter_s]``: an overhead camera sending POSE_FIX
+                frames (`fuzzydrive_sim.camera`), e.g. ``pose=10,0.005,0.075``
 
 With ``speed=max`` simulated time advances only when the reader wants data: :meth:`read`
 runs ticks until it has the bytes asked for, and the read timeout is measured in *simulated*
@@ -28,11 +30,12 @@ from typing import Any
 
 from serial.serialutil import PortNotOpenError, SerialBase, SerialException, to_bytes
 
+from fuzzydrive_sim.camera import parse_pose_feedback
 from fuzzydrive_sim.pacing import Pacer, parse_speed
 from fuzzydrive_sim.robot import Robot, build_robot
 
 #: Valid URL parameters.
-URL_PARAMS = ("seed", "speed", "disturbance", "robot", "set", "truth")
+URL_PARAMS = ("seed", "speed", "disturbance", "robot", "set", "truth", "pose")
 
 
 def parse_sim_url(url: str) -> dict[str, Any]:
@@ -56,6 +59,7 @@ def parse_sim_url(url: str) -> dict[str, Any]:
         "robot": None,
         "set": [],
         "truth": True,
+        "pose": None,
     }
     query = urllib.parse.parse_qs(parts.query, keep_blank_values=True, strict_parsing=False)
     for key, values in query.items():
@@ -81,6 +85,11 @@ def parse_sim_url(url: str) -> dict[str, Any]:
             opts["truth"] = v == "1"
         elif key == "set":
             opts["set"] = list(values)
+        elif key == "pose":
+            try:
+                opts["pose"] = parse_pose_feedback(v)
+            except ValueError as exc:
+                raise ValueError(f"sim:// URL: {exc}") from None
         else:
             opts[key] = v
     return opts
@@ -155,6 +164,7 @@ class Serial(SerialBase):  # type: ignore[misc]
             disturbance=opts["disturbance"],
             seed=opts["seed"],
             overrides=overrides,
+            pose_feedback=opts["pose"],
         )
 
     def _reconfigure_port(self, force_update: bool = False) -> None:

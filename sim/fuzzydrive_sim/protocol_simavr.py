@@ -72,6 +72,7 @@ class Serial(protocol_sim.Serial):
                 disturbance=opts["disturbance"],
                 seed=opts["seed"],
                 overrides=overrides,
+                pose_feedback=opts["pose"],
             )
         except SimAVRError as exc:  # no ELF, no harness library, not this firmware
             raise SerialException(str(exc)) from None

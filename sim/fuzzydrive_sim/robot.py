@@ -26,6 +26,7 @@ import numpy as np
 from fuzzydrive.client.params import lookup
 from fuzzydrive.native import Core
 from fuzzydrive.protocol import DEFAULT
+from fuzzydrive_sim.camera import Camera, PoseFeedback
 from fuzzydrive_sim.plant import PRESETS, Plant, RobotParams, apply_disturbance
 from fuzzydrive_sim.robotfile import RobotFileError, load_robot, parse_override, validate
 
@@ -140,8 +141,24 @@ class HostSide:
 
     ticks: int
     period_ms: int
+    seed: int
     _boot: bytes
     _rx: bytearray
+    #: The overhead camera sending POSE_FIX frames (`attach_camera`), or None.
+    camera: Camera | None = None
+
+    def attach_camera(self, feedback: PoseFeedback | None) -> None:
+        """Give the robot an overhead camera (`fuzzydrive_sim.camera`; None: none)."""
+        self.camera = None if feedback is None else Camera(feedback, self.seed, self.period_ms)
+
+    def _camera_in(self, t_s: float) -> None:
+        """The camera's frames that have arrived by ``t_s`` join the host's bytes."""
+        if self.camera is not None:
+            self._rx += self.camera.arrived(t_s)
+
+    def _camera_capture(self, t_s: float, pose: tuple[float, float, float]) -> None:
+        if self.camera is not None:
+            self.camera.capture(t_s, pose)
 
     @property
     def t_s(self) -> float:
@@ -230,6 +247,7 @@ class SimRobot(HostSide):
 
     def tick(self) -> bytes:
         """Run one control tick; return the bytes the robot sent during it."""
+        self._camera_in(self.ticks * self.period_ms / 1000.0)
         if self._rx:
             if self.tick_budget and len(self._rx) > self.tick_budget:
                 chunk = bytes(self._rx[: self.tick_budget])
@@ -242,6 +260,7 @@ class SimRobot(HostSide):
         enc_l, enc_r = plant.encoder_counts()
         t_ms = self.ticks * self.period_ms
         pwm = self.core.step(enc_l, enc_r, 0)
+        self._camera_capture(t_ms / 1000.0, plant.pose())
         out = self._take_tx()
         if self._boot:
             out = self._boot + out
@@ -299,6 +318,8 @@ def build_robot(
     seed: int = 0,
     overrides: tuple[str, ...] | list[str] = (),
     core_factory: Callable[[], Controller] | None = None,
+    *,
+    pose_feedback: PoseFeedback | None = None,
 ) -> SimRobot:
     """A simulated robot from the user-facing options (CLI and ``sim://`` URL).
 
@@ -312,6 +333,8 @@ def build_robot(
         Random seed (>= 0).
     overrides : sequence of str
         ``section.key=value`` overrides applied after the preset, validated like the file.
+    pose_feedback : PoseFeedback, optional
+        An overhead camera sending POSE_FIX frames (`fuzzydrive_sim.camera`).
 
     Raises
     ------
@@ -319,7 +342,9 @@ def build_robot(
         Bad robot file, override, preset name or seed (the message names the culprit).
     """
     params = robot_params(robot, disturbance, seed, overrides)
-    return SimRobot(params, seed=seed, core_factory=core_factory)
+    r = SimRobot(params, seed=seed, core_factory=core_factory)
+    r.attach_camera(pose_feedback)
+    return r
 
 
 def _ground_truth_encoder() -> Callable[[int, int, int, int, int], bytes]:

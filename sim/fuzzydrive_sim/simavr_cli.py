@@ -151,6 +151,7 @@ def _cmd(args: argparse.Namespace) -> int:
             disturbance=args.disturbance,
             seed=args.seed,
             overrides=args.set,
+            pose_feedback=args.pose_feedback,
         )
     except (RobotFileError, SimAVRError) as exc:
         print(f"fuzzydrive simavr: error: {exc}", file=sys.stderr)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import math
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import asdict, dataclass, field
@@ -476,6 +477,46 @@ class Connection:
         seq = self._next_seq()
         self._write(self.codec.encode_frame(name, seq, **fields))
         return seq
+
+    def send_pose(
+        self, x_m: float, y_m: float, theta_rad: float, age_s: float = 0.0, *, reset: bool = False
+    ) -> int:
+        """Send one POSE_FIX (an external pose in the odometry's frame); no waiting, no ACK.
+
+        A stream (e.g. a camera's 10 Hz): the robot fuses each fix with its ``pose_gain``
+        parameter (0, the default: fusion off) and rejects outliers (``pose_gate``);
+        TELEMETRY_DIAG counts both (``pose_fixes``, ``pose_rejects``). Returns the sequence
+        number.
+
+        Parameters
+        ----------
+        x_m, y_m : float
+            Position [m], within ±32.767 m.
+        theta_rad : float
+            Heading [rad], any value (wrapped).
+        age_s : float
+            How long ago the pose was measured [s], 0..0.239 (the robot's odometry history).
+        reset : bool
+            Adopt the pose outright (gain 1, no gate), e.g. once to put the odometry into the
+            sensor's frame.
+
+        Raises
+        ------
+        ValueError
+            A position, age or heading outside the message's ranges.
+        """
+        if not all(math.isfinite(v) for v in (x_m, y_m, theta_rad, age_s)):
+            raise ValueError("send_pose: x_m, y_m, theta_rad and age_s must be finite")
+        b16 = round(theta_rad * 32768.0 / math.pi)
+        b16 = (b16 + 32768) % 65536 - 32768
+        return self.send(
+            "POSE_FIX",
+            x_mm=round(x_m * 1000.0),
+            y_mm=round(y_m * 1000.0),
+            theta_b16=b16,
+            age_ms=round(age_s * 1000.0),
+            flags=int(self.codec.schema.enums["PoseFixFlags"].by_name()["reset"]) if reset else 0,
+        )
 
     # ---- commands ----
     def _nack(self, command: str, msg: Message) -> CommandRefused:
