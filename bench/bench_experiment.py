@@ -17,7 +17,8 @@ import time
 from pathlib import Path
 
 from fuzzydrive.experiment.core import Plan, run_experiment
-from fuzzydrive.experiment.runner import CONTROLLERS, DISTURBANCES
+from fuzzydrive.experiment.runner import DISTURBANCES
+from fuzzydrive.experiment.runner import PAPER_CONTROLLERS as CONTROLLERS
 from fuzzydrive.experiment.scenarios import make_scenarios
 
 TARGET_S = 180.0

@@ -42,7 +42,13 @@ TABLE_ROWS: tuple[tuple[str, str, str], ...] = (
     ("line", "angular_dev_deg", "Angular deviation (deg)"),
     ("line", "path_dist_avg_cm", "Distance to path, avg (cm)"),
 )
-CTRL_LABEL = {"pid": "PID", "flc": "FLC", "hybrid": "Hybrid"}
+CTRL_LABEL = {
+    "pid": "PID",
+    "flc": "FLC",
+    "hybrid": "Hybrid",
+    "kanayama": "Kanayama",
+    "alg2": "Alg. 2",
+}
 #: Metrics that get paired comparisons (odo_/gt_ prefixed).
 PAIRED_METRICS = (
     "avg_error_cm",

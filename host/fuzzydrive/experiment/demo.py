@@ -19,7 +19,7 @@ from fuzzydrive.client.params import ParamError, read_param_file
 from fuzzydrive.experiment.cli import print_tables
 from fuzzydrive.experiment.core import Plan, run_experiment
 from fuzzydrive.experiment.report import write_report
-from fuzzydrive.experiment.runner import CONTROLLERS
+from fuzzydrive.experiment.runner import PAPER_CONTROLLERS as CONTROLLERS
 from fuzzydrive.experiment.scenarios import make_scenarios
 from fuzzydrive.experiment.tune import DEFAULT_TUNING_SEEDS, tune_all
 from fuzzydrive.resources import params_dir

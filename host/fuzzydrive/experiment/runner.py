@@ -38,7 +38,11 @@ from fuzzydrive.progress import progress_bar
 from fuzzydrive.protocol import DEFAULT
 from fuzzydrive.session import KEEPALIVE_S, Recorder, TrajectoryWatch, record, safe_disarm
 
-CONTROLLERS = ("pid", "flc", "hybrid")
+#: The paper's three controllers (its Table 6), and every controller the experiments know:
+#: those plus the baselines kanayama (speed-scheduled PID) and alg2 (the paper's Algorithm 2
+#: without an outer loop, an ablation). Host names = ControllerMode names in messages.toml.
+PAPER_CONTROLLERS = ("pid", "flc", "hybrid")
+CONTROLLERS = (*PAPER_CONTROLLERS, "kanayama", "alg2")
 DISTURBANCES = ("nominal", "slip", "odobias", "all")
 
 ExecutorFactory = Callable[[int], Executor]
@@ -56,11 +60,15 @@ def sim_url(
     robot: str | None = None,
     engine: str = "sil",
     elf: str | None = None,
+    *,
+    pose_feedback: tuple[float, float, float] | None = None,
 ) -> str:
     """The in-process simulator's URL for one seed and disturbance preset (``speed=max``)."""
     q: dict[str, str] = {"seed": str(seed), "speed": "max", "disturbance": disturbance}
     if robot:
         q["robot"] = robot
+    if pose_feedback is not None:
+        q["pose"] = ",".join(f"{v:g}" for v in pose_feedback)
     if engine == "avr":
         return "simavr://?" + urllib.parse.urlencode({"elf": elf or DEFAULT_ELF, **q})
     return "sim://?" + urllib.parse.urlencode(q)
@@ -98,6 +106,9 @@ class RunSpec:
         Simulator engine (`ENGINES`): ``sil`` or ``avr`` (the firmware ELF ``elf`` in simavr).
     elf : str or None
         Firmware ELF of the ``avr`` engine (default `DEFAULT_ELF`).
+    pose_feedback : (rate_hz, noise_m, latency_s) or None
+        Simulator: an overhead camera sending POSE_FIX frames (`fuzzydrive_sim.camera`); the
+        robot fuses them with its ``pose_gain`` parameter (give it in ``params``).
     """
 
     scenario: Scenario
@@ -113,12 +124,20 @@ class RunSpec:
     band_m: float = DEFAULT_BAND_M
     engine: str = "sil"
     elf: str | None = None
+    pose_feedback: tuple[float, float, float] | None = None
 
     @property
     def url(self) -> str:
         if self.port:
             return self.port
-        return sim_url(self.seed, self.disturbance, self.robot, self.engine, self.elf)
+        return sim_url(
+            self.seed,
+            self.disturbance,
+            self.robot,
+            self.engine,
+            self.elf,
+            pose_feedback=self.pose_feedback,
+        )
 
     def key(self) -> tuple[str, str, str, str]:
         """(gains, scenario, disturbance, controller): the cell this run belongs to."""

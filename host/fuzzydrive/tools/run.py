@@ -140,7 +140,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--controller",
         "-c",
-        choices=["pid", "flc", "hybrid"],
+        choices=["pid", "flc", "hybrid", "kanayama", "alg2"],
         default="hybrid",
         help="outer-loop controller (default hybrid)",
     )
