@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from fuzzydrive.client import Connection
+from fuzzydrive.client.params import lookup
 from fuzzydrive_sim import cli as sim_cli
 from fuzzydrive_sim.camera import Camera, PoseFeedback, parse_pose_feedback
 from fuzzydrive_sim.protocol_sim import parse_sim_url
@@ -110,3 +112,21 @@ def test_url_and_cli_options(capsys: pytest.CaptureFixture[str]) -> None:
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "--pose-feedback" in err and "not numbers" in err
+
+
+def test_client_send_pose() -> None:
+    """Connection.send_pose, as a camera client uses it (docs/host-tools.md)."""
+    with Connection("sim://?seed=1&speed=max") as robot:
+        robot.param_set(lookup("pose_gain").id, 500)
+        robot.send_pose(1.2, -0.4, math.pi, 0.05, reset=True)  # adopted: gain 1, no gate
+        robot.send_pose(1.3, -0.4, math.pi, 0.05)  # half of 10 cm
+        for _ in range(10):  # the frames already on their way were sent before the fixes
+            t = robot.telemetry()
+            if t["x_mm"] != 0:
+                break
+        assert (t["x_mm"], t["y_mm"]) == (1250, -400)
+        assert abs(t["theta_mrad"]) == 3142
+        with pytest.raises(ValueError, match="age_ms"):
+            robot.send_pose(0, 0, 0, 0.3)
+        with pytest.raises(ValueError, match="finite"):
+            robot.send_pose(math.nan, 0, 0)
