@@ -510,8 +510,11 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
                       : (uint16_t)(fx_mulu16((uint16_t)P<ParamId::kPoseGain>(a), 8388U) >> 8);
             // lag = floor(age_ms / 20) = (age_ms 3277) >> 16 for age_ms < 240 (the error of
             // 3277 / 2^16 - 1 / 20 times 240 stays below the 1/20 - 1/2^16... margin: exact)
-            const int16_t fix[3] = {m.x_mm, m.y_mm, m.theta_b16};  // (packed: copied)
-            pose_fix_fuse(&a->pose, &a->odo, fix,
+            static_assert(offsetof(proto::PoseFix, x_mm) == 0 &&
+                              offsetof(proto::PoseFix, y_mm) == 2 &&
+                              offsetof(proto::PoseFix, theta_b16) == 4,
+                          "x, y, theta: the first three int16 of the payload");
+            pose_fix_fuse(&a->pose, &a->odo, f->payload,
                           (uint8_t)(fx_mulu16(m.age_ms, 3277U) >> 16), g,
                           reset ? (uint16_t)0 : (uint16_t)P<ParamId::kPoseGate>(a));
             return;

@@ -195,7 +195,7 @@ __attribute__((noinline)) void pose_ring_push(PoseFusion* f, const OdometryState
 }
 
 __attribute__((noinline)) uint8_t pose_fix_fuse(PoseFusion* f, OdometryState* s,
-                                                const int16_t* fix, uint8_t lag,
+                                                const uint8_t* fix, uint8_t lag,
                                                 uint16_t gain_q15, uint16_t gate_mm) {
     if (gain_q15 == 0) return kPoseIgnored;
     uint8_t i = (uint8_t)(f->head + kPoseRingLen - lag);  // lag < kPoseRingLen (the caller)
@@ -205,7 +205,8 @@ __attribute__((noinline)) uint8_t pose_fix_fuse(PoseFusion* f, OdometryState* s,
     // heading's wrap is the angle's
     int16_t d[3];
     for (uint8_t k = 0; k < 3; ++k) {
-        const int16_t dk = (int16_t)(uint16_t)((uint16_t)fix[k] - (uint16_t)past[k]);
+        const uint16_t fk = (uint16_t)(fix[2 * k] | (uint16_t)((uint16_t)fix[2 * k + 1] << 8));
+        const int16_t dk = (int16_t)(uint16_t)(fk - (uint16_t)past[k]);
         d[k] = dk;
         const uint16_t ad = dk < 0 ? (uint16_t)(0U - (uint16_t)dk) : (uint16_t)dk;
         if (gate_mm != 0 && ad > (k == 2 ? (uint16_t)kPoseGateHeadingB16 : gate_mm)) {

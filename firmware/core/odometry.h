@@ -94,11 +94,12 @@ void pose_ring_push(PoseFusion* f, const OdometryState* s);
 
 enum PoseFixResult : uint8_t { kPoseFused = 0, kPoseRejected = 1, kPoseIgnored = 2 };
 
-// Fuse a fix fix[0..2] = (x, y [mm], heading [pi/32768 rad]) measured lag ticks before the
+// Fuse a fix: fix[0..5] = x, y [mm], heading [pi/32768 rad] as little-endian int16 (POSE_FIX's
+// first three fields, as they came), measured lag ticks before the
 // newest ring entry (lag < kPoseRingLen): gain_q15 in [0, 32768] (0: ignored), gate_mm 0 = no
 // gate (else a fix with |dx| or |dy| > gate_mm, or |dtheta| > kPoseGateHeadingB16, is rejected
 // and counted). The present pose's theta_b32 is the third 32-bit word after x_mm_q10.
-uint8_t pose_fix_fuse(PoseFusion* f, OdometryState* s, const int16_t* fix, uint8_t lag,
+uint8_t pose_fix_fuse(PoseFusion* f, OdometryState* s, const uint8_t* fix, uint8_t lag,
                       uint16_t gain_q15, uint16_t gate_mm);
 
 }  // namespace fd
