@@ -189,7 +189,11 @@ __attribute__((noinline)) void pose_ring_push(PoseFusion* f, const OdometryState
     // x, y: mm Q10 -> whole mm (rounded), modulo 2^16 (as the fixes' int16 positions: their
     // differences are taken modulo 2^16); theta: the high half of the binary angle
     for (uint8_t k = 0; k < 2; ++k) {
-        e[k] = (int16_t)(uint16_t)fx_lsr((uint32_t)p[k] + 512U, 10);
+        // bits 10..25 of v + 512: (hi << 6) + (lo >> 10) modulo 2^16, in 16-bit operations
+        const uint32_t v = (uint32_t)p[k] + 512U;
+        const uint16_t hi = (uint16_t)(v >> 16);
+        const uint16_t lo = (uint16_t)v;
+        e[k] = (int16_t)(uint16_t)((uint16_t)(hi << 6) + (uint16_t)((uint8_t)(lo >> 8) >> 2));
     }
     e[2] = (int16_t)(uint16_t)(s->theta_b32 >> 16);
 }
