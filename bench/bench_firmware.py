@@ -28,6 +28,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from fuzzydrive.experiment.runner import CONTROLLERS
 from fuzzydrive.experiment.scenarios import Scenario
 from fuzzydrive.protocol import DEFAULT
 from fuzzydrive.protocol.codec import Message
@@ -277,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="never ARM: the step is odometry, the idle reference and telemetry only",
     )
-    ap.add_argument("--controller", choices=("pid", "flc", "hybrid"), default="hybrid")
+    ap.add_argument("--controller", choices=CONTROLLERS, default="hybrid")
     ap.add_argument("--inner", choices=("pi", "motor_flc"), default="pi", help="inner loop")
     ap.add_argument(
         "--offset-y-mm",

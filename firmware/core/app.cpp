@@ -965,6 +965,10 @@ void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, in
     }
     if (safety_motors_enabled(&a->safety)) {
         const int32_t w_prev = a->ctrl.omega_cmd_rad_s_q15;
+        if (a->ctrl_cfg.mode == kCtrlAlg2) {
+            // the wheel gains scheduled by the last tick's factors (none without a path)
+            controller_alg2_wheel_gains(&a->ctrl_cfg, a->ref.has_pose ? &a->ctrl.gf : nullptr);
+        }
         controller_step(&a->ctrl, &a->ctrl_cfg, &a->ref, &a->odo);
         dl = (int16_t)a->ctrl.wl.duty_q15;
         dr = (int16_t)a->ctrl.wr.duty_q15;

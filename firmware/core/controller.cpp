@@ -37,25 +37,6 @@ __attribute__((noinline)) int32_t norm_q15(int32_t x, const int32_t* mk) {
     return (int16_t)(uint16_t)(((uint32_t)ck * 2U + 32768U) >> 16);
 }
 
-// alg2's wheels: a copy of the wheel configuration with the PI's gains (K_p, K_i, Q3, in
-// [0, 65535]) times the fuzzy factors (Q13, [0, 32767]): < 2^31, >> 13, saturated to 65535; the
-// configured gains stay as they are for the other modes. Out of line with its copy (the copy in
-// controller_step's frame cost more flash).
-__attribute__((noinline)) void alg2_wheels(ControllerState* s, const ControllerConfig* c,
-                                           const OdometryState* odo) {
-    WheelConfig w = c->wheel;
-    static_assert(offsetof(PidGains, ki) == 2 && offsetof(GainFactors, ki_q13) == 2 &&
-                      offsetof(WheelConfig, ki_q3) == offsetof(WheelConfig, kp_q3) + 4,
-                  "kp, ki adjacent");
-    for (uint8_t k = 0; k < 2; ++k) {
-        const uint32_t v =
-            (uint32_t)fx_mul32x16u((&w.kp_q3)[k], (uint16_t)(&s->gf.kp_q13)[k]) >> 13;
-        (&w.g.kp)[k] = v > 65535U ? (uint16_t)65535U : (uint16_t)v;
-    }
-    wheel_step2(&s->wl, &w, &c->rpm_q4_per_mm_s_q16_l, &s->vl_target_mm_s_q10,
-                &odo->v_l_mm_s_q10);
-}
-
 int32_t rate_limit(int32_t prev, int32_t next, int32_t step) {
     if (next > prev + step) {
         return prev + step;
@@ -222,12 +203,23 @@ limits:
                       offsetof(OdometryState, v_r_mm_s_q10) ==
                           offsetof(OdometryState, v_l_mm_s_q10) + sizeof(int32_t),
                   "left, right adjacent for wheel_step2");
-    if (ref->has_pose && c->mode == kCtrlAlg2) {
-        alg2_wheels(s, c, odo);
-        return;
-    }
     wheel_step2(&s->wl, &c->wheel, &c->rpm_q4_per_mm_s_q16_l, &s->vl_target_mm_s_q10,
                 &odo->v_l_mm_s_q10);
+}
+
+void controller_alg2_wheel_gains(ControllerConfig* c, const GainFactors* gf) {
+    WheelConfig* w = &c->wheel;
+    static_assert(offsetof(PidGains, ki) == 2 && offsetof(GainFactors, ki_q13) == 2 &&
+                      offsetof(WheelConfig, ki_q3) == offsetof(WheelConfig, kp_q3) + 4,
+                  "kp, ki adjacent");
+    // kp_q3, ki_q3 in [0, 65535] (their kConv clamp) times a factor in [0, 32767]: < 2^31;
+    // >> 13 and saturated to the PI's [0, 65535]. Without factors: the configured gains.
+    for (uint8_t k = 0; k < 2; ++k) {
+        const int32_t g = (&w->kp_q3)[k];
+        const uint32_t v =
+            gf ? (uint32_t)fx_mul32x16u(g, (uint16_t)(&gf->kp_q13)[k]) >> 13 : (uint32_t)g;
+        (&w->g.kp)[k] = v > 65535U ? (uint16_t)65535U : (uint16_t)v;
+    }
 }
 
 }  // namespace fd

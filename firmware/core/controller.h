@@ -12,7 +12,8 @@
 //           omega = omega_r + v_r (k_y e_y + k_theta sin e_theta), since K_d e' carries
 //           v_r sin(e_theta) already (k_y = K_p / (e_max 0.256 m/s), k_theta = K_d / e'_max).
 //   alg2:   the paper's Algorithm 2 (an ablation): no outer loop, omega = omega_r and v = v_r;
-//           the wheel PI gains (K_p, K_i) times FIS(e, e') (the hybrid's scheduling inputs, not
+//           the wheel PI gains (K_p, K_i) times FIS(e, e') of the previous tick
+//           (controller_alg2_wheel_gains, called by the app) (the hybrid's scheduling inputs, not
 //           the paper's composite E >= 0, which would use half the table). It cannot remove a
 //           pose offset: its equilibrium is zero wheel-speed error whatever the pose.
 //   omega = omega_r + K_p e + I + K_d e'   (I <- sat(I + K_i e T, +-I_max); PID in pid.h)
@@ -94,6 +95,12 @@ void controller_clear_integrators(ControllerState* s);
 __attribute__((noinline))  // out of line: -100 B
 void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRef* ref,
                      const OdometryState* odo);
+
+// alg2: the wheel PI's gains (c->wheel.g) = the configured wheel_kp, wheel_ki (kp_q3, ki_q3)
+// times the factors gf (the controller's last, s->gf), or as configured when gf is null. The
+// app calls it before controller_step in alg2 mode, so the wheel gains follow the scheduling
+// one tick (20 ms) late; a configuration (controller_configure) restores them.
+void controller_alg2_wheel_gains(ControllerConfig* c, const GainFactors* gf);
 
 // The gains a mode would use for normalised inputs (e, e'), Q12 (for tests and telemetry).
 PidGains controller_gains(const ControllerConfig* c, uint8_t mode, int32_t e_q15, int32_t de_q15,
