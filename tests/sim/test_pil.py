@@ -19,6 +19,7 @@ import serial
 
 from fuzzydrive.cli import main as fuzzydrive
 from fuzzydrive.tools.logfile import read_log
+from fuzzydrive_sim.camera import PoseFeedback
 from fuzzydrive_sim.compare import compare_logs
 from fuzzydrive_sim.pil import PilRobot, build_pil_robot
 from fuzzydrive_sim.simavr import SimAVR, SimAVRError
@@ -344,3 +345,17 @@ def test_experiment_on_avr_has_the_sil_figures_and_real_execution_times(
         assert sil["exec_time"][c]["exec_us_mean"] is None
         ex = avr["exec_time"][c]
         assert 100 < ex["exec_us_mean"] <= ex["exec_us_worst"] < 20_000
+
+
+def test_the_camera_feeds_the_firmware_elf(elf: Path) -> None:
+    """The overhead camera's POSE_FIX frames reach the AVR build through its UART."""
+    r = build_pil_robot(elf=elf, seed=1, pose_feedback=PoseFeedback())
+    try:
+        r.take_boot()
+        r.receive(CODEC.encode_frame("PARAM_SET", 0, id=CODEC.schema.param("pose_gain").id,
+                                     value=200))  # fmt: skip
+        diags = named(decode(r.run(2.02)), "TELEMETRY_DIAG")
+        assert r.camera is not None and r.camera.sent == 20
+        assert diags[-1]["pose_fixes"] == 20 and diags[-1]["pose_rejects"] == 0
+    finally:
+        r.close()
