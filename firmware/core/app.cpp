@@ -508,8 +508,9 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             const uint16_t g =
                 reset ? (uint16_t)32768U
                       : (uint16_t)(fx_mulu16((uint16_t)P<ParamId::kPoseGain>(a), 8388U) >> 8);
-            // lag = floor(age_ms / 20) = (age_ms 3277) >> 16 for age_ms < 240 (the error of
-            // 3277 / 2^16 - 1 / 20 times 240 stays below the 1/20 - 1/2^16... margin: exact)
+            // lag = floor(age_ms / 20) = (age_ms 3277) >> 16 for age_ms < 240: 3277 / 2^16
+            // exceeds 1/20 by 6.1e-6, so the product lies at most 0.0015 above age_ms / 20,
+            // which is an integer or at least 0.05 below the next one (exact, no division)
             static_assert(offsetof(proto::PoseFix, x_mm) == 0 &&
                               offsetof(proto::PoseFix, y_mm) == 2 &&
                               offsetof(proto::PoseFix, theta_b16) == 4,

@@ -212,7 +212,8 @@ void controller_alg2_wheel_gains(ControllerConfig* c, const GainFactors* gf) {
     static_assert(offsetof(PidGains, ki) == 2 && offsetof(GainFactors, ki_q13) == 2 &&
                       offsetof(WheelConfig, ki_q3) == offsetof(WheelConfig, kp_q3) + 4,
                   "kp, ki adjacent");
-    // kp_q3, ki_q3 in [0, 65535] (their kConv clamp) times a factor in [0, 32767]: < 2^31;
+    // kp_q3, ki_q3 in [0, 65535] (their kConv clamp) times a factor in [0, 32767] (the
+    // table's factors are >= 0): < 2^31;
     // >> 13 and saturated to the PI's [0, 65535]. Without factors: the configured gains.
     for (uint8_t k = 0; k < 2; ++k) {
         const int32_t g = (&w->kp_q3)[k];
