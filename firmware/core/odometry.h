@@ -72,7 +72,14 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
 // when the sensor's latency exceeds its period). The heading correction does not rotate the
 // path travelled since the fix (second order: latency x speed x heading correction, < 1 mm for
 // 0.1 s at 0.5 m/s and 1 deg).
-constexpr uint8_t kPoseRingLen = 12;
+// FD_POSE_RING_LEN (2..12, 12 by default) trades history for RAM: 6 B a tick; POSE_FIX.age_ms
+// must then stay below 20 ms times it (older fixes are NACKed).
+#ifndef FD_POSE_RING_LEN
+#define FD_POSE_RING_LEN 12
+#endif
+constexpr uint8_t kPoseRingLen = FD_POSE_RING_LEN;
+static_assert(kPoseRingLen >= 2 && kPoseRingLen <= 12,
+              "FD_POSE_RING_LEN: 2..12 (POSE_FIX.age_ms <= 239, the lag product's range)");
 // Heading gate: a fix whose heading differs by more than 0.5 rad (in pi/32768 rad) is an outlier.
 constexpr int16_t kPoseGateHeadingB16 = 5215;
 
