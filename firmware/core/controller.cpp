@@ -69,7 +69,7 @@ PidGains controller_gains(const ControllerConfig* c, uint8_t mode, int32_t e_q15
                           GainFactors* gf_out) {
     PidGains k;
     GainFactors gf;
-    if (mode == kCtrlPid) {
+    if (mode == kCtrlPid || mode == kCtrlKanayama) {  // fixed; flc, hybrid, alg2: the FIS
         gf.kp_q13 = 8192;
         gf.ki_q13 = 8192;
         gf.kd_q13 = 8192;
@@ -115,6 +115,24 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
 
         const uint8_t mode = c->mode;
         s->k = controller_gains(c, mode, s->e_q15, s->de_q15, &s->gf);
+        if (mode == kCtrlAlg2) {
+            // no outer loop: the path's own twist; the factors scheduled are the wheels'
+            s->k.kp = 0;
+            s->k.ki = 0;
+            s->k.kd = 0;
+            pid_reset(&s->outer);
+            s->omega_fb_q15 = 0;
+            s->mode_active = mode;
+            v = ref->v_mm_s_q10;
+            w = ref->omega_rad_s_q15;
+            goto limits;
+        }
+        if (mode == kCtrlKanayama) {
+            // K_p times |v_r| / 256 mm/s as a Q13 factor: |v| [mm/s Q10] / 2^5, <= 32767 (4.0)
+            const int32_t f = fx_clampi(fx_asr(fx_abs(ref->v_mm_s_q10), 5), 0, 32767);
+            s->gf.kp_q13 = (int16_t)f;
+            s->k.kp = scale_q13(c->kp_base_q11, (int16_t)f);
+        }
         if (mode != s->mode_active) {
             // Bumpless mode change: keep the outer correction continuous (flc has no integral).
             if (s->mode_active != 0xFF && mode != kCtrlFlc) {
@@ -154,6 +172,7 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         s->err.eth_b32 = 0;
         s->mode_active = c->mode;
     }
+limits:
     v = fx_clampi(v, -c->v_max_mm_s_q10, c->v_max_mm_s_q10);
     v = rate_limit(s->v_cmd_mm_s_q10, v, c->dv_max_mm_s_q10);
     w = fx_clampi(w, -c->omega_max_q15, c->omega_max_q15);
@@ -186,6 +205,22 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
                   "left, right adjacent for wheel_step2");
     wheel_step2(&s->wl, &c->wheel, &c->rpm_q4_per_mm_s_q16_l, &s->vl_target_mm_s_q10,
                 &odo->v_l_mm_s_q10);
+}
+
+void controller_alg2_wheel_gains(ControllerConfig* c, const GainFactors* gf) {
+    WheelConfig* w = &c->wheel;
+    static_assert(offsetof(PidGains, ki) == 2 && offsetof(GainFactors, ki_q13) == 2 &&
+                      offsetof(WheelConfig, ki_q3) == offsetof(WheelConfig, kp_q3) + 4,
+                  "kp, ki adjacent");
+    // kp_q3, ki_q3 in [0, 65535] (their kConv clamp) times a factor in [0, 32767] (the
+    // table's factors are >= 0): < 2^31;
+    // >> 13 and saturated to the PI's [0, 65535]. Without factors: the configured gains.
+    for (uint8_t k = 0; k < 2; ++k) {
+        const int32_t g = (&w->kp_q3)[k];
+        const uint32_t v =
+            gf ? (uint32_t)fx_mul32x16u(g, (uint16_t)(&gf->kp_q13)[k]) >> 13 : (uint32_t)g;
+        (&w->g.kp)[k] = v > 65535U ? (uint16_t)65535U : (uint16_t)v;
+    }
 }
 
 }  // namespace fd
