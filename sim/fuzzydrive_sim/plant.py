@@ -20,6 +20,10 @@ The model (equations in docs/simulator.md):
   ``r_i = (D/2)(1 + eps_i)`` and a random longitudinal slip ``s_i`` (Ornstein-Uhlenbeck).
 * **Kinematics**, exact arc per physics substep (>= 1 kHz) on the true wheelbase
   ``b (1 + eps_b)``, plus a lateral skid ``v_lat = -k_lat v omega + noise`` (outward in a turn).
+* **Traction** (friction circle): the tyre forces the wheels' accelerations and the centripetal
+  acceleration demand, per drive wheel, against ``mu N`` (``N`` its share of the weight); beyond
+  it the wheel slips: the ground transmits only ``mu N`` and the robot's true motion lags the
+  wheels' (the encoders still count the wheels). See :class:`TractionParams`.
 * **Encoders**, quadrature, ``ppr x decoding`` counts per wheel revolution with a random initial
   phase: ``count = floor(phi/(2 pi) cpr + p0) - floor(p0)``.
 
@@ -180,6 +184,45 @@ class SlipParams:
     lateral_noise_mm_s: float = 0.0
 
 
+#: Standard gravity [m/s^2].
+G_M_S2: Final = 9.80665
+
+
+@dataclass(frozen=True)
+class TractionParams:
+    """Tyre-ground friction: how much force the drive wheels can transmit (friction circle).
+
+    Each drive wheel carries ``N = drive_weight_fraction m g / 2`` and transmits at most
+    ``mu N`` in any direction: its longitudinal force (linear and yaw acceleration of the body)
+    and its lateral force (centripetal acceleration ``v omega``) together. Beyond that the
+    wheel slips.
+
+    Attributes
+    ----------
+    enabled : bool
+        Apply the limit (False: perfect grip, the model before traction was added).
+    mu : float
+        Tyre-floor friction coefficient [-] (rubber on a hard indoor floor: 0.5-0.8).
+    mass_kg : float
+        Robot mass [kg].
+    drive_weight_fraction : float
+        Fraction of the weight on the two drive wheels (the rest on the caster) [-].
+    yaw_inertia_kg_m2 : float
+        Moment of inertia about the vertical axis through the wheel axle's centre [kg m^2].
+    """
+
+    enabled: bool = True
+    mu: float = 0.6
+    mass_kg: float = 1.5
+    drive_weight_fraction: float = 0.8
+    yaw_inertia_kg_m2: float = 0.017
+
+    @property
+    def wheel_force_max_n(self) -> float:
+        """Largest force one drive wheel transmits, ``mu N`` [N]."""
+        return self.mu * self.drive_weight_fraction * self.mass_kg * G_M_S2 / 2.0
+
+
 @dataclass(frozen=True)
 class WiringParams:
     """How the motors and encoders are connected: all False is a correctly wired robot.
@@ -243,6 +286,7 @@ class RobotParams:
     wheels: WheelParams = field(default_factory=WheelParams)
     encoder: EncoderParams = field(default_factory=EncoderParams)
     slip: SlipParams = field(default_factory=SlipParams)
+    traction: TractionParams = field(default_factory=TractionParams)
     wiring: WiringParams = field(default_factory=WiringParams)
     sim: SimParams = field(default_factory=SimParams)
 
@@ -432,6 +476,13 @@ class Plant:
         self._ou_a = math.exp(-self.tick_s / sl.correlation_s) if sl.correlation_s > 0 else 0.0
         self._ou_b = math.sqrt(1.0 - self._ou_a**2)
         self.voltage = np.zeros(2)
+        # traction: ground speed of each wheel's contact point [m/s] (lags the wheel's while it
+        # slips), the body's lateral sliding speed [m/s, +left] and how many ticks slipped
+        self.ground_speed = [0.0, 0.0]
+        self.slide_speed = 0.0
+        self.traction_slipping = False
+        self.slip_ticks = 0
+        self._lagging = False  # the contact speeds differ from the wheels' (a slip since)
         self._noise: list[list[float]] = []
         #: Set True to keep each tick's wheel angles at the substep ends (`substep_phi`): the
         #: processor-in-the-loop bridge turns them into encoder edges. Off for the SIL's speed.
@@ -547,6 +598,7 @@ class Plant:
             self._noise = self.rng.standard_normal((_NOISE_BLOCK, 5)).tolist()
             self._noise.reverse()
         n = self._noise.pop()
+        w_start = (float(self.omega[0]), float(self.omega[1]))
         pwm_left, pwm_right = self.wired_duties(pwm_left, pwm_right)
         vl = self.duty_to_voltage(pwm_left) + p.motor.noise_v * n[0]
         vr = self.duty_to_voltage(pwm_right) + p.motor.noise_v * n[1]
@@ -667,6 +719,73 @@ class Plant:
         self.phi[0] += dphi_l
         self.phi[1] += dphi_r
         self.t_s += self.tick_s
+        if p.traction.enabled:
+            self._traction(w_start, q_l, q_r)
+
+    def _traction(self, w_start: tuple[float, float], q_l: float, q_r: float) -> None:
+        """Friction circle over the tick just integrated: move the true pose by what the wheels
+        could not transmit (the wheel angles, and so the encoders, stay as they turned).
+
+        With grip, each contact point moves at its wheel's ground-equivalent speed
+        ``g_i = q_i omega_i`` (``q_i`` travel per radian, random slip included). The tick
+        demands the accelerations ``a_i = (g_i(end) - u_i) / T`` from the contact speeds
+        ``u_i`` at its start, i.e. per wheel the longitudinal force
+        ``F_i = m (a_l + a_r) / 4 -+ I (a_r - a_l) / b^2`` (linear and yaw acceleration) and
+        the lateral force ``m (v omega - v_slide / T) / 2`` (centripetal, and stopping a
+        sideways slide). A wheel whose demand exceeds ``mu N`` transmits ``mu N`` in the same
+        direction (both components scaled); the transmitted forces give the contact speeds at
+        the tick's end, and the difference between the travel they make (trapezoid) and the
+        wheels' is added to the pose (and the sideways slide as lateral travel).
+        """
+        tp = self.p.traction
+        T = self.tick_s
+        m, inertia, b = tp.mass_kg, tp.yaw_inertia_kg_m2, self.b_m
+        g0l, g0r = q_l * w_start[0], q_r * w_start[1]
+        g1l, g1r = q_l * float(self.omega[0]), q_r * float(self.omega[1])
+        ul, ur = self.ground_speed
+        al, ar = (g1l - ul) / T, (g1r - ur) / T
+        f_sum = 0.25 * m * (al + ar)  # half the linear-acceleration force: per wheel
+        f_diff = inertia * (ar - al) / (b * b)
+        fl, fr = f_sum - f_diff, f_sum + f_diff
+        v_mid = 0.25 * (ul + ur + g1l + g1r)
+        w_mid = 0.5 * ((ur - ul) + (g1r - g1l)) / b
+        a_c = v_mid * w_mid
+        vs = self.slide_speed
+        f_lat = 0.5 * m * (a_c - vs / T)
+        cap = tp.wheel_force_max_n
+        kl = min(1.0, cap / max(math.hypot(fl, f_lat), 1e-300))
+        kr = min(1.0, cap / max(math.hypot(fr, f_lat), 1e-300))
+        slipping = kl < 1.0 or kr < 1.0
+        self.traction_slipping = slipping
+        if not slipping and not self._lagging:
+            self.ground_speed = [g1l, g1r]  # grip: the integration above is the motion
+            return
+        if slipping:
+            self.slip_ticks += 1
+        fl, fr = kl * fl, kr * fr
+        a_lin = (fl + fr) / m
+        d_a = (fr - fl) * b * b / (2.0 * inertia)
+        u1l = ul + (a_lin - 0.5 * d_a) * T
+        u1r = ur + (a_lin + 0.5 * d_a) * T
+        vs1 = vs + ((kl + kr) * f_lat / m - a_c) * T
+        # travel the contact points make beyond (or short of) the wheels' [m]
+        dsl = 0.5 * T * ((ul - g0l) + (u1l - g1l))
+        dsr = 0.5 * T * ((ur - g0r) + (u1r - g1r))
+        lat = 0.5 * T * (vs + vs1)
+        dth = (dsr - dsl) / b
+        th = self.theta_rad + 0.5 * dth
+        ds = 0.5 * (dsl + dsr)
+        c, s = math.cos(th), math.sin(th)
+        self.x_m += ds * c - lat * s
+        self.y_m += ds * s + lat * c
+        self.theta_rad += dth
+        if slipping:
+            self.ground_speed = [u1l, u1r]
+            self.slide_speed = vs1
+        else:  # grip again: the contact points move with the wheels from here on
+            self.ground_speed = [g1l, g1r]
+            self.slide_speed = 0.0
+        self._lagging = slipping
 
     def wheel_speed_mm_s(self) -> tuple[float, float]:
         """True wheel rim speeds (left, right) [mm/s] (slip not included)."""

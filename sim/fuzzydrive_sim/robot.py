@@ -19,6 +19,7 @@ from __future__ import annotations
 import inspect
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -265,6 +266,64 @@ class SimRobot(HostSide):
         """Run ticks for ``seconds`` of simulated time [s]; return all bytes sent."""
         n = math.ceil(seconds * 1000.0 / self.period_ms - 1e-9)
         return b"".join(self.tick() for _ in range(n))
+
+
+@dataclass(frozen=True)
+class TractionLimits:
+    """The common smoothness limits the tyres allow (`traction_limits`).
+
+    Attributes
+    ----------
+    accel_max_m_s2 : float
+        Linear acceleration limit [m/s^2] (the firmware's ``accel_max``).
+    alpha_max_rad_s2 : float
+        Angular acceleration limit [rad/s^2] (the firmware's ``omega_rate_max``).
+    """
+
+    accel_max_m_s2: float
+    alpha_max_rad_s2: float
+
+    def params(self) -> dict[str, int]:
+        """The two limits as firmware parameters in wire units (mm/s^2, mrad/s^2)."""
+        return {
+            "accel_max": round(self.accel_max_m_s2 * 1000.0),
+            "omega_rate_max": round(self.alpha_max_rad_s2 * 1000.0),
+        }
+
+
+def traction_limits(robot: str | None) -> TractionLimits:
+    """Acceleration limits under which a robot file's drive wheels do not slip.
+
+    Each drive wheel transmits at most ``F = mu N``, ``N = f m g / 2`` (``f`` the fraction of
+    the weight on the drive wheels). Half of that budget goes to each kind of acceleration, so
+    that both limits used at once still grip on a straight path (a curve's centripetal
+    acceleration takes its share of the rest; beyond the circle the plant slips):
+
+    * linear: ``m a / 2 <= F / 2``, ``a_max = mu f g / 2``;
+    * angular (the wheels push in opposite directions): ``I alpha / b <= F / 2``,
+      ``alpha_max = mu f m g b / (4 I)``.
+
+    The paper's robot (mu 0.6, 1.5 kg, f 0.8, I 0.017 kg m^2, b 0.25 m): 2.35 m/s^2 and
+    26.0 rad/s^2.
+
+    Parameters
+    ----------
+    robot : str or None
+        Robot file (None: the default robot).
+
+    Raises
+    ------
+    RobotFileError
+        Bad robot file.
+    """
+    p = load_robot(robot)
+    t = p.traction
+    force = t.wheel_force_max_n
+    b_m = p.wheels.wheelbase_mm / 1000.0
+    return TractionLimits(
+        accel_max_m_s2=0.5 * force / (0.5 * t.mass_kg),
+        alpha_max_rad_s2=0.5 * force * b_m / t.yaw_inertia_kg_m2,
+    )
 
 
 def robot_params(

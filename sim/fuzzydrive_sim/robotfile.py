@@ -1,7 +1,7 @@
 """Robot files (TOML): load and validate the simulated robot's parameters.
 
 A robot file has the sections of :class:`~fuzzydrive_sim.plant.RobotParams` (``motor``,
-``driver``, ``wheels``, ``encoder``, ``slip``, ``wiring``, ``sim``) and an optional top-level
+``driver``, ``wheels``, ``encoder``, ``slip``, ``traction``, ``wiring``, ``sim``) and an optional top-level
 ``name``;
 every key is optional (missing keys keep the paper robot's defaults). Unknown sections or
 keys, wrong types and out-of-range values are refused with a :class:`RobotFileError` naming
@@ -85,6 +85,13 @@ RULES: Final[dict[str, dict[str, _Rule]]] = {
         "correlation_s": _Rule(F, 0, 100, False, "s"),
         "lateral_gain_s": _Rule(F, 0, 1, False, "s"),
         "lateral_noise_mm_s": _Rule(F, 0, 1000, False, "mm/s"),
+    },
+    "traction": {
+        "enabled": _Rule(B),
+        "mu": _Rule(F, 0, 3, True, ""),
+        "mass_kg": _Rule(F, 0, 500, True, "kg"),
+        "drive_weight_fraction": _Rule(F, 0, 1, True, ""),
+        "yaw_inertia_kg_m2": _Rule(F, 0, 100, True, "kg m^2"),
     },
     "wiring": {
         key: _Rule(B)

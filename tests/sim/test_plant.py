@@ -11,8 +11,13 @@ import pytest
 from fuzzydrive_sim.plant import PRESETS, Plant, RobotParams, apply_disturbance
 
 
-def plant(params: RobotParams | None = None, seed: int = 1, physics_hz: int = 0) -> Plant:
+def plant(
+    params: RobotParams | None = None, seed: int = 1, physics_hz: int = 0, traction: bool = False
+) -> Plant:
+    """A plant; with perfect grip unless ``traction`` (the kinematic tests' exact results
+    assume the wheels never slip)."""
     p = params if params is not None else apply_disturbance(RobotParams(), "nominal")
+    p = replace(p, traction=replace(p.traction, enabled=traction))
     if physics_hz:
         p = replace(p, sim=replace(p.sim, physics_hz=physics_hz))
     return Plant(p, np.random.Generator(np.random.PCG64(seed)))
