@@ -42,12 +42,10 @@ def main() -> int:
         t0 = time.perf_counter()
         agg, _ = run_experiment(plan, jobs=args.jobs, progress=sys.stderr)
         wall = time.perf_counter() - t0
-    sim_s = sum(
-        c["metrics"]["duration_s"]["mean"] * c["metrics"]["duration_s"]["n"] for c in agg["cells"]
-    )
+    sim_s = sum(c.metrics["duration_s"].mean * c.metrics["duration_s"].n for c in agg.cells)
     print(
         f"experiment: {args.seeds} seeds x {len(CONTROLLERS)} controllers x {len(scenarios)} "
-        f"paths x {len(DISTURBANCES)} disturbances = {n} runs ({agg['failed_runs']} failed)"
+        f"paths x {len(DISTURBANCES)} disturbances = {n} runs ({agg.failed_runs} failed)"
     )
     print(
         f"wall time  : {wall:.1f} s on --jobs {args.jobs} ({os.cpu_count()} CPUs visible); "

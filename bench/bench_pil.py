@@ -131,14 +131,14 @@ def experiment(elf: Path, seeds: int, jobs: int) -> dict[str, float]:
         agg, results = run_experiment(plan, jobs=jobs, progress=sys.stderr)
         wall = time.perf_counter() - t0
     sim_s = sum(float(r.metrics.get("duration_s") or 0.0) for r in results)
-    ex = agg["exec_time"]
+    ex = agg.exec_time
     return {
         "runs": n,
-        "failed": int(agg["failed_runs"]),
+        "failed": agg.failed_runs,
         "wall_s": wall,
         "simulated_s": sim_s,
-        "exec_us_mean": {c: v.get("exec_us_mean") for c, v in ex.items()},
-        "exec_us_worst": {c: v.get("exec_us_worst") for c, v in ex.items()},
+        "exec_us_mean": {c: v.exec_us_mean for c, v in ex.items()},
+        "exec_us_worst": {c: v.exec_us_worst for c, v in ex.items()},
     }
 
 

@@ -1,11 +1,10 @@
 """Robot files (TOML): load and validate the simulated robot's parameters.
 
 A robot file has the sections of :class:`~fuzzydrive_sim.plant.RobotParams` (``motor``,
-``driver``, ``wheels``, ``encoder``, ``slip``, ``traction``, ``wiring``, ``sim``) and an optional top-level
-``name``;
-every key is optional (missing keys keep the paper robot's defaults). Unknown sections or
-keys, wrong types and out-of-range values are refused with a :class:`RobotFileError` naming
-the key, e.g. ``motor.tau_s = -1.0: must be in (0, 10] s``.
+``driver``, ``wheels``, ``encoder``, ``slip``, ``traction``, ``wiring``, ``sim``) and an optional
+top-level ``name``; every key is optional (missing keys keep the paper robot's defaults).
+Unknown sections or keys, wrong types and out-of-range values are refused with a
+:class:`RobotFileError` naming the key, e.g. ``motor.tau_s = -1.0: must be in (0, 10] s``.
 """
 
 from __future__ import annotations

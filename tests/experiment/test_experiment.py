@@ -47,23 +47,26 @@ def test_one_run_logs_and_scores(tmp_path: Path) -> None:
 def test_experiment_two_seeds_every_field(tmp_path: Path) -> None:
     plan = Plan(SHORT, ["pid", "flc", "hybrid"], ["nominal", "all"], [1, 2], tmp_path / "logs")
     agg, results = run_experiment(plan, jobs=2, progress=None)
-    assert agg["runs"] == 24 and agg["failed_runs"] == 0
-    assert len(agg["cells"]) == 2 * 2 * 3
-    for cell in agg["cells"]:
+    assert agg.runs == 24 and agg.failed_runs == 0
+    assert len(agg.cells) == 2 * 2 * 3
+    for cell in agg.cells:
         for m in METRIC_NAMES:
             for src in ("odo", "gt"):
-                s = cell["metrics"][f"{src}_{m}"]
-                assert s["n"] + s["n_missing"] == 2
-        assert {"overshoot_cm", "omega_rate_rms", "duration_s"} <= set(cell["metrics"])
-    pairs = {(p["scenario"], p["disturbance"], p["a"], p["b"], p["metric"]) for p in agg["paired"]}
+                s = cell.metrics[f"{src}_{m}"]
+                assert s.n + s.n_missing == 2
+        assert {"overshoot_cm", "omega_rate_rms", "duration_s"} <= set(cell.metrics)
+    pairs = {(p.scenario, p.disturbance, p.a, p.b, p.metric) for p in agg.paired}
     assert ("circle", "all", "pid", "hybrid", "odo_avg_error_cm") in pairs
     assert ("line", "nominal", "pid", "flc", "gt_avg_error_cm") in pairs
-    assert all(v["exec_us_mean"] is None for v in agg["exec_time"].values())
-    assert agg["conclusion"] and "cases" in agg["conclusion"][0]
+    assert ("line", "all", "flc", "hybrid", "gt_iae_transient_cm_s") in pairs
+    assert all(v.exec_us_mean is None for v in agg.exec_time.values())
+    assert agg.conclusion and "composite" in agg.conclusion[0]
+    assert any("cases" in c for c in agg.conclusion)
     # --json prints it as strict JSON (a standard parser, not Python's NaN extension)
-    text = json.dumps(json_clean(agg), allow_nan=False)
+    text = json.dumps(json_clean(agg.to_json()), allow_nan=False)
     back = json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
-    assert back["runs"] == 24 and len(back["cells"]) == len(agg["cells"])
+    assert back["runs"] == 24 and len(back["cells"]) == len(agg.cells)
+    assert {"gains", "scenario", "disturbance", "controller", "metrics"} <= set(back["cells"][0])
     rep = write_report(agg, results, tmp_path / "report")
     text = rep.read_text()
     assert "paper PID" in text and "Conclusion" in text
@@ -218,7 +221,7 @@ def test_a_vanished_port_fails_its_run_clearly_and_keeps_the_finished_ones(
     assert results[0].metrics["odo_avg_error_cm"] is not None
     assert "lost" in (results[1].error or "")
     assert "cannot open" in (results[2].error or "")
-    assert agg["failed_runs"] == 3
+    assert agg.failed_runs == 3
     _, meta = read_log(results[0].spec.log_path)  # the finished run's log stays on disk
     assert meta.end is not None
     _, meta1 = read_log(results[1].spec.log_path)

@@ -227,3 +227,38 @@ def test_an_outage_is_not_counted_as_observed_time() -> None:
     off = np.where(t < 2.0, 0.02, 0.04)
     m = M.pose_metrics(t, t * 0.2, off, z, t * 0.2, z, z)
     assert m["avg_error_cm"] == pytest.approx(3.0, rel=0.01)
+
+
+def _approach() -> tuple[np.ndarray, ...]:
+    """A robot 20 cm left of a line closing in linearly, crossing at t = 2 s to 3 cm right,
+    then 1 cm left from t = 4 s (band 5 cm: settled at t = 1.5 s)."""
+    t = np.arange(0, 10.0 + 1e-9, 0.02)
+    y = np.where(t < 2.0, 0.2 * (1.0 - t / 2.0), np.where(t < 4.0, -0.03, 0.01))
+    rx = 0.1 * t
+    z = np.zeros_like(t)
+    return t, rx, y, z, rx, z, z
+
+
+def test_transient_and_steady_state_split_at_settling() -> None:
+    m = M.pose_metrics(*_approach(), band_m=0.05)
+    assert m["settling_time_s"] == pytest.approx(1.5, abs=0.021)
+    # IAE over [0, 1.5 s] of 0.2 (1 - t/2): 0.1875 m s
+    assert m["iae_transient_cm_s"] == pytest.approx(18.75, rel=0.02)
+    assert m["overshoot_path_cm"] == pytest.approx(3.0, abs=1e-9)
+    # after settling: the cross-track error is 5 -> 0 cm (0.5 s), 3 cm (2 s), 1 cm (6 s)
+    assert m["steady_xte_mean_cm"] == pytest.approx(100 * 0.1325 / 8.5, rel=0.02)
+    rms = 100 * math.sqrt((0.2**2 * 0.5**3 / 12 + 0.03**2 * 2 + 0.01**2 * 6) / 8.5)
+    assert m["steady_xte_rms_cm"] == pytest.approx(rms, rel=0.03)
+    # the composite (paper's) average error covers both phases
+    assert m["avg_error_cm"] > m["steady_xte_mean_cm"]
+
+
+def test_a_run_that_never_settles_has_no_steady_state() -> None:
+    t, x, y, th, rx, ry, rth = _approach()
+    y = y + 0.1  # 10 cm further left: ends 11 cm off, outside the band
+    m = M.pose_metrics(t, x, y, th, rx, ry, rth, band_m=0.05)
+    assert math.isnan(m["settling_time_s"])
+    assert math.isnan(m["steady_xte_mean_cm"]) and math.isnan(m["steady_xte_rms_cm"])
+    # the transient is the whole window: IAE = the average error x the duration
+    assert m["iae_transient_cm_s"] == pytest.approx(m["avg_error_cm"] * 10.02, rel=1e-9)
+    assert m["overshoot_path_cm"] == 0.0  # never crossed

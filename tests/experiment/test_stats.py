@@ -73,23 +73,28 @@ def test_a_failed_run_is_reported_as_failed_not_unsettled() -> None:
 def test_conclusion_intervals_are_simultaneous_over_its_cases() -> None:
     """16 cases at 95 % each call ~1 of them 'better' by chance: the family is corrected."""
     from fuzzydrive.experiment.report import classify
+    from fuzzydrive.experiment.stats import Paired
 
-    p = {"mean_diff": 0.5, "ci_t": (0.05, 0.95), "n": 10}
+    def pair(mean: float, ci: tuple[float, float], n: int) -> Paired:
+        return Paired(mean, ci, ci, 0.01, 0.01, n, 0.95, 0.1)
+
+    p = pair(0.5, (0.05, 0.95), 10)
     assert classify(p) == "worse"  # one case alone: its 95 % interval excludes 0
     assert classify(p, family=16) == "no difference"  # Bonferroni over 16 cases: it does not
-    tight = {"mean_diff": 0.5, "ci_t": (0.45, 0.55), "n": 30}
+    tight = pair(0.5, (0.45, 0.55), 30)
     assert classify(tight, family=16) == "worse"
-    zero_sd = {"mean_diff": 0.2, "ci_t": (0.2, 0.2), "n": 30}
+    zero_sd = pair(0.2, (0.2, 0.2), 30)
     assert classify(zero_sd, family=16) == "worse"
 
 
 def test_one_value_has_no_spread_rather_than_zero_spread() -> None:
     """A sample std of one run is undefined; '± 0.00' would claim a perfectly repeatable run."""
+    from fuzzydrive.experiment.aggregate import Cell, CellKey
     from fuzzydrive.experiment.tables import _ms
 
     s = summarize([2.5, None])
     assert s.n == 1 and math.isnan(s.std)
-    cell = {"failed": 0, "metrics": {"odo_avg_error_cm": s.as_dict()}}
+    cell = Cell(CellKey("default", "line", "nominal", "pid"), 2, 0, [1, 2], {"odo_avg_error_cm": s})
     assert _ms(cell, "odo_avg_error_cm") == "2.50 (n = 1) (1 missing)"
 
 

@@ -330,7 +330,7 @@ def test_experiment_on_avr_has_the_sil_figures_and_real_execution_times(
         aggs[engine] = agg
         runs[engine] = {r.spec.key(): r.metrics for r in results}
     sil, avr = aggs["sil"], aggs["avr"]
-    assert avr["config"]["engine"] == "avr" and "simavr://" in avr["config"]["port"]
+    assert avr.config["engine"] == "avr" and "simavr://" in avr.config["port"]
     # the same tracking figures, run by run (the logs are the same row for row) ...
     assert runs["sil"].keys() == runs["avr"].keys() and len(runs["sil"]) == 2
     for k, ms in runs["sil"].items():
@@ -341,6 +341,7 @@ def test_experiment_on_avr_has_the_sil_figures_and_real_execution_times(
             assert v == w or bool(np.isnan(v) and np.isnan(w)), (k, m, v, w)
     # ... and the execution-time row filled from the AVR's own measurement
     for c in ("pid", "hybrid"):
-        assert sil["exec_time"][c]["exec_us_mean"] is None
-        ex = avr["exec_time"][c]
-        assert 100 < ex["exec_us_mean"] <= ex["exec_us_worst"] < 20_000
+        assert sil.exec_time[c].exec_us_mean is None
+        ex = avr.exec_time[c]
+        assert ex.exec_us_mean is not None and ex.exec_us_worst is not None
+        assert 100 < ex.exec_us_mean <= ex.exec_us_worst < 20_000

@@ -15,10 +15,17 @@ from fuzzydrive.argtypes import ensure_dir, positive_int
 from fuzzydrive.client.params import ParamError, read_param_file
 from fuzzydrive.cliutil import connected, formatter
 from fuzzydrive.errors import CliError
+from fuzzydrive.experiment.aggregate import Aggregate
 from fuzzydrive.experiment.core import Plan, run_experiment
 from fuzzydrive.experiment.report import json_clean, table_rows, text_table, write_report
 from fuzzydrive.experiment.runner import CONTROLLERS, DEFAULT_ELF, DISTURBANCES, ENGINES, RunSpec
-from fuzzydrive.experiment.scenarios import SPEED_RANGE_M_S, make_scenarios
+from fuzzydrive.experiment.scenarios import (
+    SCENARIO_NAMES,
+    SCENARIO_SETS,
+    SPEED_RANGE_M_S,
+    Scenario,
+    make_scenarios,
+)
 from fuzzydrive.experiment.tune import (
     DEFAULT_TUNING_DISTURBANCE,
     DEFAULT_TUNING_SEEDS,
@@ -29,16 +36,22 @@ from fuzzydrive.experiment.tune import (
 
 EXPERIMENT_EPILOG = """\
 examples:
-  fuzzydrive experiment --seeds 10 --jobs 2                      # simulator, all paths/controllers
+  fuzzydrive experiment --seeds 10 --jobs 2                      # simulator, the paper's paths
+  fuzzydrive experiment --scenario all --seeds 30 --params params/ --jobs 2 --out out/report
+                                          # every scenario set: paper, envelope, varied robots
   fuzzydrive experiment --scenario circle --disturbance nominal,all --seeds 30 --json
   fuzzydrive experiment --params params/ --out out/exp            # tuned_<controller>.toml files
   fuzzydrive experiment --params pid=a.toml,hybrid=b.toml --seeds 5
   fuzzydrive experiment --engine avr --seeds 5 --jobs 2           # the firmware ELF in simavr
   fuzzydrive experiment --port /dev/ttyACM0 --seeds 3 --params params/   # a real robot
 
-Each run starts 0.22 m to the left of the path (the path's origin 22 cm to the robot's right),
-as the paper's error does. On a real robot (--port) the runs are one at a time and you are asked
-to put the robot back at its start before each (--yes: don't ask).
+Scenario sets (--scenario): paper (circle and line; circle or line alone), envelope (speeds,
+start offsets and headings; at most 6 seeds, disturbance all), varied (the paper's paths on a
+robot drawn per seed, disturbance all), all (every set). The paper's paths start 0.22 m to the
+left of the path (the path's origin 22 cm to the robot's right), as the paper's error does.
+Every controller runs under the same accel_max / omega_rate_max, derived from the robot file's
+tyre friction (traction_limits). On a real robot (--port) the runs are one at a time and you
+are asked to put the robot back at its start before each (--yes: don't ask).
 """
 
 TUNE_EPILOG = """\
@@ -178,7 +191,13 @@ def add_parser(subparsers: Any) -> None:
         epilog=EXPERIMENT_EPILOG,
         formatter_class=formatter(),
     )
-    p.add_argument("--scenario", default="all", help="circle, line, all or a comma list (all)")
+    p.add_argument(
+        "--scenario",
+        default="paper",
+        help="scenario sets: paper (= circle,line), circle, line, "
+        + ", ".join(k for k in SCENARIO_SETS if k != "paper")
+        + ", all (every set) or a comma list (paper)",
+    )
     p.add_argument("--controllers", default="pid,flc,hybrid", help="comma list (pid,flc,hybrid)")
     p.add_argument(
         "--disturbance",
@@ -277,12 +296,13 @@ def _command() -> str:
     return "fuzzydrive " + " ".join(shlex.quote(a) for a in sys.argv[1:])
 
 
-def print_tables(agg: dict[str, Any], out: Any = None) -> None:
+def print_tables(agg: Aggregate, out: Any = None) -> None:
     """Print every side-by-side table of ``agg`` and the conclusion (stdout)."""
 
     out = out or sys.stdout
-    gains = sorted({c["gains"] for c in agg["cells"]})
-    dists = sorted({c["disturbance"] for c in agg["cells"]})
+    paper = agg.cells_of("paper")
+    gains = sorted({c.key.gains for c in paper})
+    dists = sorted({c.key.disturbance for c in paper})
     for g in gains:
         for d in dists:
             for src, what in (("odo", "vs odometry"), ("gt", "vs ground truth")):
@@ -293,22 +313,59 @@ def print_tables(agg: dict[str, Any], out: Any = None) -> None:
                     f"\n== {g} gains, disturbance {d}, {what} (mean ± std over seeds) ==", file=out
                 )
                 print(text_table(rows), file=out)
-    ex = agg["exec_time"]
-    if all(v.get("exec_us_mean") is None for v in ex.values()):
-        print(f"\nExecution time: {next(iter(ex.values()))['note']}", file=out)
+    ex = agg.exec_time
+    if all(v.exec_us_mean is None for v in ex.values()):
+        if ex:
+            print(f"\nExecution time: {next(iter(ex.values())).note}", file=out)
     else:
         print(
             "\nExecution time of the tick (exec_us while the trajectory runs, mean / worst): "
             + ", ".join(
-                f"{c} {v['exec_us_mean'] / 1000:.3f} / {v['exec_us_worst'] / 1000:.3f} ms"
+                f"{c} {v.exec_us_mean / 1000:.3f} / {(v.exec_us_worst or 0) / 1000:.3f} ms"
                 for c, v in ex.items()
-                if v.get("exec_us_mean") is not None
+                if v.exec_us_mean is not None
             ),
             file=out,
         )
     print("\nConclusion:", file=out)
-    for c in agg["conclusion"]:
+    for c in agg.conclusion:
         print(f"  - {c}", file=out)
+
+
+def scenario_plans(
+    text: str, speed_m_s: float, offset_m: float
+) -> list[tuple[str, list[Scenario]]]:
+    """``--scenario``: (set name, scenarios) per selected set, in `SCENARIO_SETS` order.
+
+    ``circle`` and ``line`` select the paper's set with that path only; ``all`` every set.
+    ``--speed`` and ``--offset`` apply to the paper's paths.
+    """
+    allowed = (*SCENARIO_SETS, *SCENARIO_NAMES)
+    items = _list(text, allowed, "scenario", all_is_every=False) if text.strip() != "all" else []
+    if text.strip() == "all":
+        items = list(SCENARIO_SETS)
+    paths = [n for n in items if n in SCENARIO_NAMES]
+    if "paper" in items:
+        paths = list(SCENARIO_NAMES)
+    out: list[tuple[str, list[Scenario]]] = []
+    for name, sset in SCENARIO_SETS.items():
+        if name == "paper":
+            if paths:
+                out.append((name, make_scenarios(paths, speed_m_s, offset_m)))
+        elif name in items:
+            out.append((name, sset.scenarios()))
+    return out
+
+
+def _constraints(robot: str | None) -> tuple[tuple[str, int], ...]:
+    """The common smoothness limits of every controller: what the robot's tyres allow."""
+    from fuzzydrive_sim.robot import traction_limits  # noqa: PLC0415
+    from fuzzydrive_sim.robotfile import RobotFileError  # noqa: PLC0415
+
+    try:
+        return tuple(traction_limits(robot).params().items())
+    except RobotFileError as exc:
+        raise CliError(f"--robot: {exc}") from None
 
 
 def main_experiment(args: argparse.Namespace) -> int:
@@ -320,9 +377,16 @@ def main_experiment(args: argparse.Namespace) -> int:
     if args.seeds < 1:
         raise CliError("--seeds must be >= 1")
     try:
-        scenarios = make_scenarios(args.scenario, args.speed, args.offset)
+        selected = scenario_plans(args.scenario, args.speed, args.offset)
     except ValueError as exc:
         raise CliError(str(exc)) from None
+    if args.port and any(name != "paper" for name, _ in selected):
+        raise CliError(
+            "--port: only the paper's paths run on a real robot (the other scenario sets need "
+            "the simulator's seeds and robot variations)"
+        )
+    if args.robot is not None and not Path(args.robot).is_file():
+        raise CliError(f"--robot {args.robot}: no such file")
     if args.engine == "avr":
         if args.port:
             raise CliError("--engine avr is a simulator; a real robot (--port) is its own engine")
@@ -341,19 +405,31 @@ def main_experiment(args: argparse.Namespace) -> int:
     for d in (out_dir, log_dir):  # before the first run, not after the last
         if d is not None and (why := ensure_dir(d)):
             raise CliError(why)
-    plan = Plan(
-        scenarios,
-        controllers,
-        dists,
-        list(range(1, args.seeds + 1)),
-        log_dir,
-        gain_sets,
-        port=args.port,
-        robot=args.robot,
-        band_m=args.band,
-        engine=args.engine,
-        elf=args.elf if args.engine == "avr" else None,
-    )
+    constraints = _constraints(args.robot)
+    plans = []
+    for name, scenarios in selected:
+        sset = SCENARIO_SETS[name]
+        seeds = list(range(1, args.seeds + 1))
+        if sset.max_seeds is not None:
+            seeds = seeds[: sset.max_seeds]
+        plans.append(
+            Plan(
+                scenarios,
+                controllers,
+                list(sset.disturbances) if sset.disturbances else dists,
+                seeds,
+                log_dir,
+                gain_sets,
+                port=args.port,
+                robot=args.robot,
+                band_m=args.band,
+                engine=args.engine,
+                elf=args.elf if args.engine == "avr" else None,
+                constraints=constraints,
+                variation=sset.variation,
+                scenario_set=name,
+            )
+        )
     before = None
     if args.port:
         # One HELLO first: a robot that is not there is one error, not a prompt and a failed
@@ -384,24 +460,25 @@ def main_experiment(args: argparse.Namespace) -> int:
                     ) from None
 
     t0 = time.monotonic()
-    n = len(plan.specs())
+    n = sum(len(p.specs()) for p in plans)
     print(f"fuzzydrive: {n} runs, {args.jobs} job(s); logs in {log_dir}", file=err)
     agg, results = run_experiment(
-        plan,
+        plans,
         progress=None if args.quiet else err,
         jobs=1 if args.port else args.jobs,
         before_each=before,
         command=_command(),
     )
-    agg["wall_time_s"] = round(time.monotonic() - t0, 2)
-    print(f"fuzzydrive: {n} runs in {agg['wall_time_s']:.1f} s", file=err)
+    agg.wall_time_s = round(time.monotonic() - t0, 2)
+    print(f"fuzzydrive: {n} runs in {agg.wall_time_s:.1f} s", file=err)
     print_tables(agg)
     if out_dir is not None:
+        t1 = time.monotonic()
         rep = write_report(agg, results, out_dir)
-        print(f"\nfuzzydrive: report {rep}", file=err)
+        print(f"\nfuzzydrive: report {rep} ({time.monotonic() - t1:.1f} s)", file=err)
     if args.json:
-        print(json.dumps(json_clean(agg), allow_nan=False))
-    return 0 if agg["failed_runs"] == 0 else 1
+        print(json.dumps(json_clean(agg.to_json()), allow_nan=False))
+    return 0 if agg.failed_runs == 0 else 1
 
 
 def main_tune(args: argparse.Namespace) -> int:

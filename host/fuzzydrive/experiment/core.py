@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from fuzzydrive.experiment.aggregate import aggregate
+from fuzzydrive.experiment.aggregate import Aggregate, aggregate
 from fuzzydrive.experiment.metrics import DEFAULT_BAND_M
 from fuzzydrive.experiment.runner import (
     ExecutorFactory,
@@ -15,7 +16,7 @@ from fuzzydrive.experiment.runner import (
     print_failures,
     run_many,
 )
-from fuzzydrive.experiment.scenarios import Scenario
+from fuzzydrive.experiment.scenarios import SCENARIO_SETS, Scenario
 
 
 @dataclass
@@ -45,6 +46,13 @@ class Plan:
         Simulator engine: ``sil`` (host-built core) or ``avr`` (the ELF ``elf`` in simavr).
     elf : str or None
         Firmware ELF of the ``avr`` engine.
+    constraints : tuple of (name, wire)
+        Parameters applied to every controller after its own (the common smoothness limits,
+        `fuzzydrive_sim.robot.traction_limits`), so that no gain set can loosen them.
+    variation : callable or None
+        ``seed -> overrides``: the robot of each seed (`scenarios.robot_variation`).
+    scenario_set : str
+        The `scenarios.SCENARIO_SETS` name this plan runs (for the report).
     """
 
     scenarios: list[Scenario]
@@ -60,6 +68,9 @@ class Plan:
     band_m: float = DEFAULT_BAND_M
     engine: str = "sil"
     elf: str | None = None
+    constraints: tuple[tuple[str, int], ...] = ()
+    variation: Callable[[int], tuple[str, ...]] | None = None
+    scenario_set: str = "paper"
 
     def specs(self) -> list[RunSpec]:
         """Every run; on a robot ordered seed by seed so one repetition is a block."""
@@ -67,6 +78,7 @@ class Plan:
         out: list[RunSpec] = []
         for g, per in self.gain_sets.items():
             for seed in self.seeds:
+                ov = self.variation(seed) if self.variation and not self.port else ()
                 for sc in self.scenarios:
                     for d in dists:
                         for c in self.controllers:
@@ -76,23 +88,26 @@ class Plan:
                                     controller=c,
                                     seed=seed,
                                     disturbance=d,
-                                    log_path=self.log_dir / g / sc.name / d / f"{c}_seed{seed}.csv",
-                                    params=per.get(c, ()),
+                                    log_path=self.log_dir / g / sc.key / d / f"{c}_seed{seed}.csv",
+                                    params=_common(per.get(c, ()), self.constraints),
                                     gains=g,
                                     port=self.port,
                                     robot=self.robot,
                                     band_m=self.band_m,
                                     engine=self.engine,
                                     elf=self.elf,
+                                    overrides=ov,
                                 )
                             )
         return out
 
     def config(self, command: str = "") -> dict[str, Any]:
+        many = len(self.scenarios) > 4
         return {
             "command": command,
-            "scenarios": [s.describe() for s in self.scenarios],
-            "start_offset_m": [s.start_offset_m for s in self.scenarios],
+            "scenario_sets": {self.scenario_set: _set_description(self.scenario_set, self)},
+            "scenarios": [] if many else [s.describe() for s in self.scenarios],
+            "start_offset_m": [] if many else [s.start_offset_m for s in self.scenarios],
             "controllers": self.controllers,
             "disturbances": ["real"] if self.port else self.disturbances,
             "seeds": self.seeds,
@@ -108,20 +123,48 @@ class Plan:
             ),
             "engine": "robot" if self.port else self.engine,
             "band_m": self.band_m,
+            "constraints": dict(self.constraints),
         }
 
 
+def _common(
+    own: tuple[tuple[str, int], ...], common: tuple[tuple[str, int], ...]
+) -> tuple[tuple[str, int], ...]:
+    names = {k for k, _ in common}
+    return tuple((k, v) for k, v in own if k not in names) + common
+
+
+def _set_description(name: str, plan: Plan) -> str:
+    known = SCENARIO_SETS.get(name)
+    what = known.description if known else name
+    return f"{what}; {len(plan.scenarios)} scenario(s), seeds {plan.seeds[0]}-{plan.seeds[-1]}"
+
+
+def merged_config(plans: list[Plan], command: str = "") -> dict[str, Any]:
+    """One configuration for several plans (the union of their sets, scenarios and seeds)."""
+    cfg = plans[0].config(command)
+    for p in plans[1:]:
+        c = p.config(command)
+        cfg["scenario_sets"].update(c["scenario_sets"])
+        cfg["scenarios"] += c["scenarios"]
+        cfg["start_offset_m"] += c["start_offset_m"]
+        cfg["disturbances"] = list(dict.fromkeys(cfg["disturbances"] + c["disturbances"]))
+        cfg["seeds"] = sorted(set(cfg["seeds"]) | set(c["seeds"]))
+    return cfg
+
+
 def run_experiment(
-    plan: Plan,
+    plan: Plan | list[Plan],
     *,
     jobs: int = 1,
     executor_factory: ExecutorFactory | None = None,
     progress: TextIO | None = None,
     before_each: Any = None,
     command: str = "",
-) -> tuple[dict[str, Any], list[RunResult]]:
-    """Run the plan and aggregate it (`aggregate.aggregate`)."""
-    specs = plan.specs()
+) -> tuple[Aggregate, list[RunResult]]:
+    """Run the plan(s) in one batch and aggregate them (`aggregate.aggregate`)."""
+    plans = plan if isinstance(plan, list) else [plan]
+    specs = [s for p in plans for s in p.specs()]
     results = run_many(
         specs,
         jobs=jobs,
@@ -131,4 +174,4 @@ def run_experiment(
     )
     if progress is not None:
         print_failures(results, progress)
-    return aggregate(results, plan.config(command)), results
+    return aggregate(results, merged_config(plans, command)), results

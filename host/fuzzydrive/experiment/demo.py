@@ -94,7 +94,7 @@ def run_demo(out_dir: str | Path, jobs: int | None = None) -> int:
     agg, results = run_experiment(
         plan, jobs=jobs, command="fuzzydrive demo (run_demo)", progress=sys.stderr
     )
-    agg["wall_time_s"] = round(time.monotonic() - t0, 2)
+    agg.wall_time_s = round(time.monotonic() - t0, 2)
     print(
         "\nThe paper's comparison (Table 6), short version: "
         + "; ".join(s.describe() for s in scenarios)
@@ -102,5 +102,5 @@ def run_demo(out_dir: str | Path, jobs: int | None = None) -> int:
     )
     print_tables(agg)
     rep = write_report(agg, results, out, title="fuzzydrive demo: the paper's Table 6, short run")
-    print(f"\nreport: {rep} ({agg['wall_time_s']:.0f} s)")
-    return 0 if agg["failed_runs"] == 0 else 1
+    print(f"\nreport: {rep} ({agg.wall_time_s:.0f} s)")
+    return 0 if agg.failed_runs == 0 else 1

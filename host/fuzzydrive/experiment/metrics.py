@@ -12,6 +12,17 @@ With p(t) the robot's position and r(t) the time-indexed reference (``ref_x_mm``
 * distance to path: the geometric distance from p(t) to the reference *path* (the polyline of
   every reference point of the window), mean / max / RMS — insensitive to being early or late.
 
+Transient and steady state are split at the settling time ``t_s``:
+
+* transient: ``iae_transient_cm_s``, the integral of ``e`` over ``[0, t_s]`` (over the whole
+  window when the run never settles); ``overshoot_path_cm``, the largest lateral error on the
+  far side of the reference after the first crossing (lateral: in the reference's frame);
+  the settling time itself;
+* steady state (``t >= t_s``; NaN when the run never settles): ``steady_xte_mean_cm`` and
+  ``steady_xte_rms_cm``, mean and RMS of the cross-track error (the distance to the path).
+
+The paper's composite figure is the average error, which mixes both phases.
+
 Each is computed for p = odometry (``x_mm``, what the controller sees) and, when the log has
 ground truth (simulator), for p = the true pose (``gt_x_um``, what a pen would draw). The
 reference and the odometry share the frame of the robot's boot pose; so does the simulator's
@@ -297,7 +308,9 @@ def pose_metrics(  # noqa: PLR0917  (the arrays are positional by nature)
         ``avg_error_cm``, ``max_error_cm``, ``rms_error_cm``, ``settling_time_s``,
         ``steady_state_error_cm``, ``angular_dev_deg`` (mean |heading error|),
         ``angular_dev_max_deg``, ``angular_dev_rms_deg``, ``path_dist_avg_cm``,
-        ``path_dist_max_cm``, ``path_dist_rms_cm``, ``final_error_cm``.
+        ``path_dist_max_cm``, ``path_dist_rms_cm``, ``final_error_cm``; transient
+        ``iae_transient_cm_s``, ``overshoot_path_cm``; steady state ``steady_xte_mean_cm``,
+        ``steady_xte_rms_cm`` (NaN when never settled).
     """
     # a sample whose position or reference is missing (an empty cell is NaN) is dropped; the
     # heading metrics use the samples whose two headings are there
@@ -313,6 +326,12 @@ def pose_metrics(  # noqa: PLR0917  (the arrays are positional by nature)
     eth, wth = (eth[hok], time_weights(t[hok])) if hok.any() else (np.array([math.nan]), w[:1])
     path = _dedupe(np.column_stack([ref_x, ref_y]))
     dp = distance_to_polyline(x, y, path)
+    ts = settling_time(t, e, band_m)
+    trans = t <= ts if math.isfinite(ts) else np.ones(len(t), dtype=bool)
+    steady = t >= ts if math.isfinite(ts) else np.zeros(len(t), dtype=bool)
+    # lateral error in the reference's frame (+ left of it): its overshoot
+    lat = -(x - ref_x) * np.sin(ref_th) + (y - ref_y) * np.cos(ref_th)
+    ws = time_weights(t[steady]) if steady.any() else w[:0]
     return {
         "avg_error_cm": 100.0 * _mean(e, w),
         "max_error_cm": 100.0 * float(np.max(e)),
@@ -326,6 +345,12 @@ def pose_metrics(  # noqa: PLR0917  (the arrays are positional by nature)
         "path_dist_avg_cm": 100.0 * _mean(dp, w),
         "path_dist_max_cm": 100.0 * float(np.max(dp)),
         "path_dist_rms_cm": 100.0 * math.sqrt(_mean(dp**2, w)),
+        "iae_transient_cm_s": 100.0 * float(np.sum((e * w)[trans])),
+        "overshoot_path_cm": 100.0 * overshoot_m(lat),
+        "steady_xte_mean_cm": 100.0 * _mean(dp[steady], ws) if steady.any() else math.nan,
+        "steady_xte_rms_cm": (
+            100.0 * math.sqrt(_mean(dp[steady] ** 2, ws)) if steady.any() else math.nan
+        ),
     }
 
 
@@ -342,7 +367,23 @@ METRIC_NAMES = (
     "path_dist_avg_cm",
     "path_dist_max_cm",
     "path_dist_rms_cm",
+    "iae_transient_cm_s",
+    "overshoot_path_cm",
+    "steady_xte_mean_cm",
+    "steady_xte_rms_cm",
 )
+#: Which phase each metric describes: ``transient``, ``steady`` (after settling) or ``composite``
+#: (both: the paper's figures over the whole window).
+METRIC_PHASE: dict[str, str] = {
+    "iae_transient_cm_s": "transient",
+    "overshoot_path_cm": "transient",
+    "settling_time_s": "transient",
+    "max_error_cm": "transient",
+    "steady_xte_mean_cm": "steady",
+    "steady_xte_rms_cm": "steady",
+    "steady_state_error_cm": "steady",
+    "final_error_cm": "steady",
+}
 
 
 def overshoot_m(e_y: FloatArray) -> float:

@@ -50,20 +50,25 @@ ENGINES = ("sil", "avr")
 DEFAULT_ELF = "build/firmware/firmware.elf"
 
 
-def sim_url(
+def sim_url(  # noqa: PLR0917  (positional since it was written; overrides added last)
     seed: int,
     disturbance: str,
     robot: str | None = None,
     engine: str = "sil",
     elf: str | None = None,
+    overrides: tuple[str, ...] = (),
 ) -> str:
-    """The in-process simulator's URL for one seed and disturbance preset (``speed=max``)."""
+    """The in-process simulator's URL for one seed and disturbance preset (``speed=max``);
+    ``overrides`` (``section.key=value``) change the robot after the preset."""
     q: dict[str, str] = {"seed": str(seed), "speed": "max", "disturbance": disturbance}
     if robot:
         q["robot"] = robot
+    sets = [("set", o) for o in overrides]
     if engine == "avr":
-        return "simavr://?" + urllib.parse.urlencode({"elf": elf or DEFAULT_ELF, **q})
-    return "sim://?" + urllib.parse.urlencode(q)
+        return "simavr://?" + urllib.parse.urlencode(
+            [*{"elf": elf or DEFAULT_ELF, **q}.items(), *sets]
+        )
+    return "sim://?" + urllib.parse.urlencode([*q.items(), *sets])
 
 
 @dataclass(frozen=True)
@@ -98,6 +103,9 @@ class RunSpec:
         Simulator engine (`ENGINES`): ``sil`` or ``avr`` (the firmware ELF ``elf`` in simavr).
     elf : str or None
         Firmware ELF of the ``avr`` engine (default `DEFAULT_ELF`).
+    overrides : tuple of str
+        Robot variation: simulator overrides ``section.key=value`` applied after the preset
+        (`scenarios.robot_variation`; ignored on a real robot).
     """
 
     scenario: Scenario
@@ -113,16 +121,19 @@ class RunSpec:
     band_m: float = DEFAULT_BAND_M
     engine: str = "sil"
     elf: str | None = None
+    overrides: tuple[str, ...] = ()
 
     @property
     def url(self) -> str:
         if self.port:
             return self.port
-        return sim_url(self.seed, self.disturbance, self.robot, self.engine, self.elf)
+        return sim_url(
+            self.seed, self.disturbance, self.robot, self.engine, self.elf, self.overrides
+        )
 
     def key(self) -> tuple[str, str, str, str]:
-        """(gains, scenario, disturbance, controller): the cell this run belongs to."""
-        return (self.gains, self.scenario.name, self.disturbance, self.controller)
+        """(gains, scenario key, disturbance, controller): the cell this run belongs to."""
+        return (self.gains, self.scenario.key, self.disturbance, self.controller)
 
 
 @dataclass
@@ -187,7 +198,9 @@ def run_one(spec: RunSpec, progress: TextIO | None = None) -> RunResult:
             f"laps={sc.laps} direction=ccw duration_s=None",
             "experiment": f"scenario={sc.name} controller={spec.controller} seed={spec.seed} "
             f"disturbance={spec.disturbance} gains={spec.gains} offset_x_m={sc.offset_x_m} "
-            f"offset_y_m={sc.offset_y_m} offset_heading_rad={sc.offset_heading_rad}",
+            f"offset_y_m={sc.offset_y_m} offset_heading_rad={sc.offset_heading_rad}"
+            + (f" label={sc.label}" if sc.label else "")
+            + (f" robot_variation={','.join(spec.overrides)}" if spec.overrides else ""),
             "params": " ".join(f"{k}={v}" for k, v in spec.params) or "none",
         }
         rec = Recorder(conn, spec.log_path, meta=meta, reconnect=False, progress=progress)
