@@ -262,3 +262,23 @@ def test_a_run_that_never_settles_has_no_steady_state() -> None:
     # the transient is the whole window: IAE = the average error x the duration
     assert m["iae_transient_cm_s"] == pytest.approx(m["avg_error_cm"] * 10.02, rel=1e-9)
     assert m["overshoot_path_cm"] == 0.0  # never crossed
+
+
+def test_truth_phases_split_at_the_odometry_settling_time() -> None:
+    """The truth drifts off with the odometry's error and never settles; its transient and
+    steady-state figures still use the controller's (odometry's) phases."""
+    t, x, y, th, rx, ry, rth = _approach()
+    drift = 0.03 * t  # 3 cm/s sideways: 30 cm off at the end
+    z = np.zeros_like(t)
+    w = M.Window(
+        t=t, ref_x=rx, ref_y=ry, ref_th=rth, x=x, y=y, th=th,
+        gt_x=x, gt_y=y + drift, gt_th=th,
+        exec_us=z, exec_max_us=z, omega_cmd=z, e_y=y,
+    )  # fmt: skip
+    m = M.window_metrics(w, band_m=0.05)
+    assert m["odo_settling_time_s"] == pytest.approx(1.5, abs=0.021)
+    assert m["gt_settling_time_s"] is not None and math.isnan(m["gt_settling_time_s"])
+    gt_only = M.pose_metrics(t, x, y + drift, th, rx, ry, rth, band_m=0.05)
+    assert gt_only["iae_transient_cm_s"] > 100  # own split: the whole drifting window
+    assert m["gt_iae_transient_cm_s"] is not None and m["gt_iae_transient_cm_s"] < 25
+    assert m["gt_steady_xte_mean_cm"] is not None and math.isfinite(m["gt_steady_xte_mean_cm"])

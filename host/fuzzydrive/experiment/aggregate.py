@@ -72,6 +72,15 @@ PAIRED_METRICS = (
     "steady_xte_mean_cm",
     "steady_xte_rms_cm",
 )
+#: The envelope's cells are many: only these metrics are compared there (its figures and
+#: conclusion, and the composite average error).
+ENVELOPE_PAIRED_METRICS = (
+    "avg_error_cm",
+    "settling_time_s",
+    "iae_transient_cm_s",
+    "overshoot_path_cm",
+    "steady_xte_mean_cm",
+)
 #: One control period [µs] (50 Hz): CPU usage = mean tick execution time / period.
 TICK_US = 20_000.0
 NA_EXEC = "n/a in the SIL (the host build does not time itself): run --engine avr"
@@ -313,8 +322,9 @@ def aggregate(results: list[RunResult], config: dict[str, Any]) -> Aggregate:
     controllers = sorted({k.controller for k in by_cell})
     pair_rows = []
     for g, s, d in groups:
+        bases = ENVELOPE_PAIRED_METRICS if scenario_set_of(s) == "envelope" else PAIRED_METRICS
         for a, b in pairs_for(controllers):
-            for base in PAIRED_METRICS:
+            for base in bases:
                 for src in ("odo", "gt"):
                     mk = f"{src}_{base}"
                     sa = series(CellKey(g, s, d, a), mk)

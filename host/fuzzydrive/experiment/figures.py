@@ -53,7 +53,7 @@ VIOLIN_METRICS: dict[str, tuple[str, str]] = {
     "gt_iae_transient_cm_s": ("transient IAE", "cm·s"),
     "gt_overshoot_path_cm": ("overshoot", "cm"),
     "gt_steady_xte_mean_cm": ("cross-track error after settling", "cm"),
-    "gt_avg_error_cm": ("average error (the paper's)", "cm"),
+    "gt_avg_error_cm": ("average error (composite)", "cm"),
 }
 
 
@@ -125,11 +125,11 @@ def trajectory_figures(results: list[RunResult], out_dir: Path) -> list[tuple[st
                     b.plot(w.t, 100 * np.hypot(w.x - w.ref_x, w.y - w.ref_y), **kw)
             for a, what in ((a_odo, "odometry"), (a_gt, "ground truth")):
                 a.set_aspect("equal", adjustable="datalim")
-                a.set(xlabel="x [m]", ylabel="y [m]", title=f"{s}, `{d}`: {what}")
+                a.set(xlabel="x [m]", ylabel="y [m]", title=f"{s}, {d}: {what}")
                 a.grid(alpha=0.3)
             b.axhline(5.0, color="0.4", lw=0.8, ls=(0, (4, 2)), label="5 cm band")
             b.set(xlabel="time [s]", ylabel="position error, ground truth [cm]",
-                  title=f"{s}, `{d}`: error to the reference")  # fmt: skip
+                  title=f"{s}, {d}: error to the reference")  # fmt: skip
             b.grid(alpha=0.3)
         handles, labels = axs[2, 0].get_legend_handles_labels()
         h0, l0 = axs[0, 0].get_legend_handles_labels()
@@ -185,6 +185,18 @@ def _envelope_grid(
     return out
 
 
+def _num(x: float) -> str:
+    """A cell's value, signed, 2-3 significant digits, never in exponent notation."""
+    a = abs(x)
+    if a >= 10:
+        return f"{x:+.0f}"
+    if a >= 1:
+        return f"{x:+.1f}"
+    if a >= 0.01:
+        return f"{x:+.2f}"
+    return "0" if a == 0 else f"{x:+.3f}"
+
+
 def _index(values: tuple[float, ...], v: float) -> int | None:
     for i, x in enumerate(values):
         if abs(x - v) < 1e-6:
@@ -221,7 +233,10 @@ def envelope_figures(agg: Aggregate, out_dir: Path) -> list[tuple[str, Path]]:
         vals = np.concatenate([v.ravel() for v, _ in grid.values()])
         if not np.isfinite(vals).any():
             continue
-        vmax = float(np.nanmax(np.abs(vals))) or 1.0
+        # a robust colour scale: one cell where a controller never settles must not wash out
+        # the rest (cells beyond it saturate; the colour bar's arrows say so)
+        finite = np.abs(vals[np.isfinite(vals)])
+        vmax = float(np.quantile(finite, 0.95)) or float(finite.max()) or 1.0
         norm = TwoSlopeNorm(vcenter=0.0, vmin=-vmax, vmax=vmax)
         fig = _figure(figsize=(12.5, 8.0), layout="constrained")
         axs = fig.subplots(len(SCENARIO_NAMES), len(ENVELOPE_HEADINGS_DEG), squeeze=False)
@@ -261,10 +276,10 @@ def envelope_figures(agg: Aggregate, out_dir: Path) -> list[tuple[str, Path]]:
                             )
                             ax.add_patch(frame)
                         dark = abs(x) > 0.6 * vmax
-                        ax.text(j, i, f"{x:+.2g}", ha="center", va="center", fontsize=7,
+                        ax.text(j, i, _num(x), ha="center", va="center", fontsize=7,
                                 color="white" if dark else "black")  # fmt: skip
         if im is not None:
-            cb = fig.colorbar(im, ax=axs, shrink=0.8, location="right")
+            cb = fig.colorbar(im, ax=axs, shrink=0.8, location="right", extend="both")
             cb.set_label(f"hybrid − PID, {title} [{unit}]\n(blue: hybrid lower, red: PID lower)")
         fig.legend(
             handles=[
@@ -333,6 +348,8 @@ def varied_figures(agg: Aggregate, out_dir: Path) -> list[tuple[str, Path]]:
                 continue
             pos = np.arange(1, len(data) + 1)
             parts = ax.violinplot(data, positions=pos, showmedians=True, widths=0.8)
+            for line in ("cmedians", "cmins", "cmaxes", "cbars"):
+                parts[line].set_color("0.25")
             bodies: list[Any] = list(parts["bodies"])  # type: ignore[call-overload]
             for body, c in zip(bodies, cols, strict=True):
                 body.set_facecolor(c)
@@ -343,10 +360,16 @@ def varied_figures(agg: Aggregate, out_dir: Path) -> list[tuple[str, Path]]:
                 ax.plot(jitter, d, mkr, color=c, ms=3.5, alpha=0.8, ls="none")
             ax.axhline(0.0, color="0.3", lw=0.8, ls=(0, (4, 2)))
             ax.set_xticks(pos, names, fontsize=8)
-            ax.set(ylabel=f"difference, {label} [{unit}]", title=f"{s}: {label}")
+            ax.set(ylabel=f"paired difference [{unit}]")
+            if r == 0:
+                ax.set_title(label, fontsize=10)
+            if k == 0:
+                ax.set_ylabel(f"{s.removeprefix('varied-')}\npaired difference [{unit}]")
             ax.grid(axis="y", alpha=0.3)
-    fig.suptitle(f"Varied robots: paired differences per seed ({g} gains, ground truth, "
-                 "below 0: the first-named controller is lower)")  # fmt: skip
+    fig.suptitle(
+        f"Varied robots ({g} gains, ground truth): per seed, the first-named controller's "
+        "metric minus the second's (below 0: the first is lower)"
+    )
     p = out_dir / "varied_violins.png"
     fig.savefig(p, dpi=100)
     return [

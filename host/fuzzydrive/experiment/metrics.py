@@ -12,7 +12,9 @@ With p(t) the robot's position and r(t) the time-indexed reference (``ref_x_mm``
 * distance to path: the geometric distance from p(t) to the reference *path* (the polyline of
   every reference point of the window), mean / max / RMS — insensitive to being early or late.
 
-Transient and steady state are split at the settling time ``t_s``:
+Transient and steady state are split at the settling time ``t_s`` of the odometry (the
+controller's own view; the truth's metrics use the same split, since the truth drifts away with
+the odometry's error and may never settle although the controller has):
 
 * transient: ``iae_transient_cm_s``, the integral of ``e`` over ``[0, t_s]`` (over the whole
   window when the run never settles); ``overshoot_path_cm``, the largest lateral error on the
@@ -288,6 +290,7 @@ def pose_metrics(  # noqa: PLR0917  (the arrays are positional by nature)
     ref_y: FloatArray,
     ref_th: FloatArray,
     band_m: float = DEFAULT_BAND_M,
+    split_s: float | None = None,
 ) -> dict[str, float]:
     """The metrics of one trajectory (p, theta) against a reference (r, theta_r).
 
@@ -301,6 +304,9 @@ def pose_metrics(  # noqa: PLR0917  (the arrays are positional by nature)
         Time-indexed reference [m], [rad]; its points also define the path.
     band_m : float
         Settling band [m].
+    split_s : float, optional
+        Where the transient ends and the steady state begins [s] (NaN: never); default this
+        trajectory's own settling time. `window_metrics` passes the odometry's to the truth.
 
     Returns
     -------
@@ -326,7 +332,8 @@ def pose_metrics(  # noqa: PLR0917  (the arrays are positional by nature)
     eth, wth = (eth[hok], time_weights(t[hok])) if hok.any() else (np.array([math.nan]), w[:1])
     path = _dedupe(np.column_stack([ref_x, ref_y]))
     dp = distance_to_polyline(x, y, path)
-    ts = settling_time(t, e, band_m)
+    ts_own = settling_time(t, e, band_m)
+    ts = ts_own if split_s is None else split_s
     trans = t <= ts if math.isfinite(ts) else np.ones(len(t), dtype=bool)
     steady = t >= ts if math.isfinite(ts) else np.zeros(len(t), dtype=bool)
     # lateral error in the reference's frame (+ left of it): its overshoot
@@ -336,7 +343,7 @@ def pose_metrics(  # noqa: PLR0917  (the arrays are positional by nature)
         "avg_error_cm": 100.0 * _mean(e, w),
         "max_error_cm": 100.0 * float(np.max(e)),
         "rms_error_cm": 100.0 * math.sqrt(_mean(e**2, w)),
-        "settling_time_s": settling_time(t, e, band_m),
+        "settling_time_s": ts_own,
         "steady_state_error_cm": 100.0 * steady_state(t, e),
         "final_error_cm": 100.0 * float(e[-1]),
         "angular_dev_deg": math.degrees(_mean(eth, wth)),
@@ -422,7 +429,13 @@ def window_metrics(w: Window, band_m: float = DEFAULT_BAND_M) -> dict[str, float
     for k, v in pose_metrics(w.t, w.x, w.y, w.th, w.ref_x, w.ref_y, w.ref_th, band_m).items():
         out["odo_" + k] = v
     if w.gt_x is not None and w.gt_y is not None and w.gt_th is not None:
-        gm = pose_metrics(w.t, w.gt_x, w.gt_y, w.gt_th, w.ref_x, w.ref_y, w.ref_th, band_m)
+        # the phases are the controller's: split at the odometry's settling time (the truth
+        # drifts away from odometry and may never settle, which is not the transient)
+        split = out["odo_settling_time_s"]
+        gm = pose_metrics(
+            w.t, w.gt_x, w.gt_y, w.gt_th, w.ref_x, w.ref_y, w.ref_th, band_m,
+            split_s=math.nan if split is None else float(split),
+        )  # fmt: skip
         for k, v in gm.items():
             out["gt_" + k] = v
     else:

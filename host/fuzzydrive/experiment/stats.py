@@ -140,11 +140,12 @@ def paired(
         ci_t = (mean, mean)
         p_t = 1.0 if mean == 0 else 0.0
     else:
-        half = float(sps.t.ppf(0.5 + level / 2, n - 1)) * sd / math.sqrt(n)
+        se = sd / math.sqrt(n)
+        half = float(sps.t.ppf(0.5 + level / 2, n - 1)) * se
         ci_t = (mean - half, mean + half)
-        with warnings.catch_warnings():  # nearly identical differences: precision warning
-            warnings.simplefilter("ignore", RuntimeWarning)
-            p_t = float(sps.ttest_1samp(d, 0.0).pvalue)
+        # the one-sample t test of mean 0, from its statistic (ttest_1samp's value, without
+        # its input checks: the envelope makes thousands of these)
+        p_t = float(2.0 * sps.t.sf(abs(mean / se), n - 1))
     rng = np.random.default_rng(seed)
     idx = rng.integers(0, n, size=(n_boot, n))
     boots = np.mean(d[idx], axis=1)
