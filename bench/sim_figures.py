@@ -77,11 +77,12 @@ def circles(out: Path, laps: float) -> None:
         e_gt = np.hypot(d["gx"] - d["rx"], d["gy"] - d["ry"])
         n = len(d["t"])
         last = slice(n - n // 4, n)
-        ax.plot(d["rx"], d["ry"], "k:", lw=1.4, label="reference")
-        ax.plot(
-            d["ox"], d["oy"], "C0-", lw=2.4, alpha=0.6, label="odometry (what the controller sees)"
-        )
-        ax.plot(d["gx"], d["gy"], "C3--", lw=1.1, label="ground truth (what a pen would draw)")
+        every = max(1, n // 16)
+        ax.plot(d["rx"], d["ry"], color="0.2", lw=3.0, alpha=0.3, label="reference")
+        ax.plot(d["ox"], d["oy"], color="#0072B2", ls="-", lw=1.2, marker="o", ms=4,
+                markevery=(0, every), label="odometry (what the controller sees)")  # fmt: skip
+        ax.plot(d["gx"], d["gy"], color="#D55E00", ls="--", lw=1.2, marker="^", ms=4,
+                markevery=(every // 2, every), label="ground truth (what a pen would draw)")  # fmt: skip
         ax.set_aspect("equal")
         ax.set(xlabel="x [m]", ylabel="y [m]")
         ax.set_title(

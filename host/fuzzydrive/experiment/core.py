@@ -102,7 +102,7 @@ class Plan:
         return out
 
     def config(self, command: str = "") -> dict[str, Any]:
-        many = len(self.scenarios) > 4
+        many = self.scenario_set != "paper"  # the other sets say what they are by name
         return {
             "command": command,
             "scenario_sets": {self.scenario_set: _set_description(self.scenario_set, self)},
