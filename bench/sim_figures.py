@@ -19,7 +19,7 @@ import numpy as np
 from bench_sim import commands
 from fuzzydrive.protocol import DEFAULT as CODEC
 from fuzzydrive_sim.plant import Plant, RobotParams, apply_disturbance
-from fuzzydrive_sim.robot import build_robot
+from fuzzydrive_sim.robot import SimRobot, build_robot
 
 
 def motor_step(out: Path) -> None:
@@ -51,13 +51,26 @@ def motor_step(out: Path) -> None:
     print(f"motor step: steady state {w_ss:.1f} rev/min ({w_ss / 60 * math.pi * 85:.0f} mm/s)")
 
 
+def run_kept_alive(r: SimRobot, seconds: float) -> bytes:
+    """Run ``seconds`` with a STATUS_REQUEST every 0.2 s, as a host does (the robot's
+    host_timeout disarms one whose host has gone quiet)."""
+    out = []
+    for k in range(math.ceil(seconds / 0.2 - 1e-9)):
+        r.receive(CODEC.encode_frame("STATUS_REQUEST", (10 + k) & 0xFF))
+        out.append(r.run(min(0.2, seconds - 0.2 * k)))
+    return b"".join(out)
+
+
 def circle(disturbance: str, seed: int, laps: float) -> dict[str, np.ndarray]:
     r = build_robot(seed=seed, disturbance=disturbance)
     r.receive(commands())
     seconds = laps * 2 * math.pi * 0.5 / 0.2
-    msgs = CODEC.decode_frames(r.take_boot() + r.run(seconds))
+    msgs = CODEC.decode_frames(r.take_boot() + run_kept_alive(r, seconds))
     tlm = [m for m in msgs if m.name == "TELEMETRY"]
-    gt = [m for m in msgs if m.name == "SIM_GROUND_TRUTH"]
+    # the truth of the telemetry's instants (a telemetry frame the UART budget dropped has none)
+    by_t = {m["t_ms"]: m for m in msgs if m.name == "SIM_GROUND_TRUTH"}
+    tlm = [m for m in tlm if m["t_ms"] in by_t]
+    gt = [by_t[m["t_ms"]] for m in tlm]
     return {
         "t": np.array([m["t_ms"] for m in tlm]) / 1000,
         "ox": np.array([m["x_mm"] for m in tlm]) / 1000,
@@ -79,10 +92,10 @@ def circles(out: Path, laps: float) -> None:
         last = slice(n - n // 4, n)
         every = max(1, n // 16)
         ax.plot(d["rx"], d["ry"], color="0.2", lw=3.0, alpha=0.3, label="reference")
-        ax.plot(d["ox"], d["oy"], color="#0072B2", ls="-", lw=1.2, marker="o", ms=4,
-                markevery=(0, every), label="odometry (what the controller sees)")  # fmt: skip
-        ax.plot(d["gx"], d["gy"], color="#D55E00", ls="--", lw=1.2, marker="^", ms=4,
-                markevery=(every // 2, every), label="ground truth (what a pen would draw)")  # fmt: skip
+        odo = {"color": "#0072B2", "ls": "-", "marker": "o", "markevery": (0, every)}
+        ax.plot(d["ox"], d["oy"], lw=1.2, ms=4, label="odometry (what the controller sees)", **odo)
+        gt = {"color": "#D55E00", "ls": "--", "marker": "^", "markevery": (every // 2, every)}
+        ax.plot(d["gx"], d["gy"], lw=1.2, ms=4, label="ground truth (what a pen would draw)", **gt)
         ax.set_aspect("equal")
         ax.set(xlabel="x [m]", ylabel="y [m]")
         ax.set_title(
@@ -117,9 +130,10 @@ def odobias_drift() -> None:
     r = build_robot(seed=1, disturbance="nominal", overrides=["wheels.diameter_error_right=0.01"])
     r.receive(commands())
     lap_s = 2 * math.pi * 0.5 / 0.2
-    msgs = CODEC.decode_frames(r.run(2 * lap_s))
-    tlm = [m for m in msgs if m.name == "TELEMETRY"]
-    gt = [m for m in msgs if m.name == "SIM_GROUND_TRUTH"]
+    msgs = CODEC.decode_frames(r.take_boot() + run_kept_alive(r, 2 * lap_s))
+    by_t = {m["t_ms"]: m for m in msgs if m.name == "SIM_GROUND_TRUTH"}
+    tlm = [m for m in msgs if m.name == "TELEMETRY" and m["t_ms"] in by_t]
+    gt = [by_t[m["t_ms"]] for m in tlm]
     for lap in (1, 2):
         k = min(round(lap * lap_s * 50), len(gt) - 1)
         dx = gt[k]["x_um"] / 1000 - tlm[k]["x_mm"]
