@@ -23,6 +23,7 @@ from fuzzydrive.experiment.runner import CONTROLLERS
 from fuzzydrive.experiment.scenarios import make_scenarios
 from fuzzydrive.experiment.tune import DEFAULT_TUNING_SEEDS, tune_all
 from fuzzydrive.resources import params_dir
+from fuzzydrive_sim.robot import traction_limits
 
 DEMO_SEEDS = 4
 DEMO_DISTURBANCES = ["nominal", "all"]
@@ -88,6 +89,7 @@ def run_demo(out_dir: str | Path, jobs: int | None = None) -> int:
         list(range(1, DEMO_SEEDS + 1)),
         out / "logs",
         {"default": {}, "tuned": tuned},
+        constraints=tuple(traction_limits(None).params().items()),
     )
     n = len(plan.specs())
     print(f"fuzzydrive: {n} simulator runs on {jobs} worker(s)", file=sys.stderr)
