@@ -200,7 +200,10 @@ class TractionParams:
     Attributes
     ----------
     enabled : bool
-        Apply the limit (False: perfect grip, the model before traction was added).
+        Apply the limit. Off by default (perfect grip): the bring-up tools' simulated
+        measurements drive full-duty steps on a robot that is meant to stand with its wheels
+        lifted; `fuzzydrive experiment` (and a tuner) turn it on for every run
+        (``traction.enabled=true``).
     mu : float
         Tyre-floor friction coefficient [-] (rubber on a hard indoor floor: 0.5-0.8).
     mass_kg : float
@@ -211,7 +214,7 @@ class TractionParams:
         Moment of inertia about the vertical axis through the wheel axle's centre [kg m^2].
     """
 
-    enabled: bool = True
+    enabled: bool = False
     mu: float = 0.6
     mass_kg: float = 1.5
     drive_weight_fraction: float = 0.8

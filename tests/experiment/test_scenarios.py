@@ -101,10 +101,11 @@ def test_envelope_and_varied_report(tmp_path: Path) -> None:
     assert agg.failed_runs == 0 and agg.runs == 2 * 2 * 2 + 3 * 2
     # the robot variation reached the run, the common limits were applied last
     r = next(r for r in results if r.spec.scenario.key == "varied-line")
-    assert r.spec.overrides == robot_variation(r.spec.seed)
+    assert r.spec.overrides == ("traction.enabled=true", *robot_variation(r.spec.seed))
     assert "set=motor.tau_s" in r.spec.url
     assert r.spec.params[-2:] == limits
-    assert "robot_variation=motor.tau_s" in r.spec.log_path.read_text()
+    assert all(s.spec.overrides[0] == "traction.enabled=true" for s in results)
+    assert "robot_overrides=traction.enabled=true,motor.tau_s=" in r.spec.log_path.read_text()
     assert {c.scenario_set for c in agg.cells} == {"envelope", "varied"}
     text = " ".join(agg.conclusion)
     assert "The envelope — resting on the transient" in text

@@ -113,6 +113,7 @@ def test_limits_from_a_robot_file(tmp_path: Path) -> None:
     assert d.accel_max_m_s2 == pytest.approx(0.6 * 0.8 * G_M_S2 / 2)
     assert d.alpha_max_rad_s2 == pytest.approx(0.6 * 0.8 * 1.5 * G_M_S2 * 0.25 / (4 * 0.017))
     assert load_robot().traction == RobotParams().traction
+    assert not RobotParams().traction.enabled  # on where asked (the experiments)
 
 
 def test_both_limits_at_once_stay_inside_the_circle() -> None:

@@ -18,6 +18,10 @@ from fuzzydrive.experiment.runner import (
 )
 from fuzzydrive.experiment.scenarios import SCENARIO_SETS, Scenario
 
+#: Simulator overrides of every experiment run: the tyres' friction limit on (the plant's
+#: traction model is off by default; docs/simulator.md "Traction").
+TRACTION_ON: tuple[str, ...] = ("traction.enabled=true",)
+
 
 @dataclass
 class Plan:
@@ -53,6 +57,9 @@ class Plan:
         ``seed -> overrides``: the robot of each seed (`scenarios.robot_variation`).
     scenario_set : str
         The `scenarios.SCENARIO_SETS` name this plan runs (for the report).
+    sim_overrides : tuple of str
+        Simulator overrides of every run, before the variation's (default `TRACTION_ON`;
+        ignored on a real robot).
     """
 
     scenarios: list[Scenario]
@@ -71,6 +78,7 @@ class Plan:
     constraints: tuple[tuple[str, int], ...] = ()
     variation: Callable[[int], tuple[str, ...]] | None = None
     scenario_set: str = "paper"
+    sim_overrides: tuple[str, ...] = TRACTION_ON
 
     def specs(self) -> list[RunSpec]:
         """Every run; on a robot ordered seed by seed so one repetition is a block."""
@@ -78,7 +86,9 @@ class Plan:
         out: list[RunSpec] = []
         for g, per in self.gain_sets.items():
             for seed in self.seeds:
-                ov = self.variation(seed) if self.variation and not self.port else ()
+                ov = () if self.port else self.sim_overrides
+                if self.variation and not self.port:
+                    ov += self.variation(seed)
                 for sc in self.scenarios:
                     for d in dists:
                         for c in self.controllers:
@@ -124,6 +134,7 @@ class Plan:
             "engine": "robot" if self.port else self.engine,
             "band_m": self.band_m,
             "constraints": dict(self.constraints),
+            "sim_overrides": [] if self.port else list(self.sim_overrides),
         }
 
 

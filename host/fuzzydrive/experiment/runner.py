@@ -200,7 +200,7 @@ def run_one(spec: RunSpec, progress: TextIO | None = None) -> RunResult:
             f"disturbance={spec.disturbance} gains={spec.gains} offset_x_m={sc.offset_x_m} "
             f"offset_y_m={sc.offset_y_m} offset_heading_rad={sc.offset_heading_rad}"
             + (f" label={sc.label}" if sc.label else "")
-            + (f" robot_variation={','.join(spec.overrides)}" if spec.overrides else ""),
+            + (f" robot_overrides={','.join(spec.overrides)}" if spec.overrides else ""),
             "params": " ".join(f"{k}={v}" for k, v in spec.params) or "none",
         }
         rec = Recorder(conn, spec.log_path, meta=meta, reconnect=False, progress=progress)
