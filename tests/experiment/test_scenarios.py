@@ -119,3 +119,16 @@ def test_envelope_and_varied_report(tmp_path: Path) -> None:
     assert "Transient and steady state: varied robots" in md
     back = json.loads((tmp_path / "report" / "results.json").read_text())
     assert back["config"]["constraints"] == dict(limits)
+
+
+def test_cli_varied_set_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """`--scenario varied` from the command line: its own disturbance, the common limits of
+    the default robot, traction on, --json as before."""
+    argv = ["experiment", "--scenario", "varied", "--controllers", "pid,hybrid", "--seeds", "1"]
+    assert main([*argv, "--logs", str(tmp_path), "--json", "-q"]) == 0
+    agg = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert agg["runs"] == 4 and agg["failed_runs"] == 0
+    assert agg["config"]["disturbances"] == ["all"]
+    assert agg["config"]["constraints"] == {"accel_max": 2354, "omega_rate_max": 25959}
+    assert agg["config"]["sim_overrides"] == ["traction.enabled=true"]
+    assert {c["scenario"] for c in agg["cells"]} == {"varied-circle", "varied-line"}
