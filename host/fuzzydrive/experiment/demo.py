@@ -23,6 +23,7 @@ from fuzzydrive.experiment.runner import PAPER_CONTROLLERS as CONTROLLERS
 from fuzzydrive.experiment.scenarios import make_scenarios
 from fuzzydrive.experiment.tune import DEFAULT_TUNING_SEEDS, tune_all
 from fuzzydrive.resources import params_dir
+from fuzzydrive_sim.robot import traction_limits
 
 DEMO_SEEDS = 4
 DEMO_DISTURBANCES = ["nominal", "all"]
@@ -88,13 +89,14 @@ def run_demo(out_dir: str | Path, jobs: int | None = None) -> int:
         list(range(1, DEMO_SEEDS + 1)),
         out / "logs",
         {"default": {}, "tuned": tuned},
+        constraints=tuple(traction_limits(None).params().items()),
     )
     n = len(plan.specs())
     print(f"fuzzydrive: {n} simulator runs on {jobs} worker(s)", file=sys.stderr)
     agg, results = run_experiment(
         plan, jobs=jobs, command="fuzzydrive demo (run_demo)", progress=sys.stderr
     )
-    agg["wall_time_s"] = round(time.monotonic() - t0, 2)
+    agg.wall_time_s = round(time.monotonic() - t0, 2)
     print(
         "\nThe paper's comparison (Table 6), short version: "
         + "; ".join(s.describe() for s in scenarios)
@@ -102,5 +104,5 @@ def run_demo(out_dir: str | Path, jobs: int | None = None) -> int:
     )
     print_tables(agg)
     rep = write_report(agg, results, out, title="fuzzydrive demo: the paper's Table 6, short run")
-    print(f"\nreport: {rep} ({agg['wall_time_s']:.0f} s)")
-    return 0 if agg["failed_runs"] == 0 else 1
+    print(f"\nreport: {rep} ({agg.wall_time_s:.0f} s)")
+    return 0 if agg.failed_runs == 0 else 1

@@ -54,24 +54,29 @@ ENGINES = ("sil", "avr")
 DEFAULT_ELF = "build/firmware/firmware.elf"
 
 
-def sim_url(
+def sim_url(  # noqa: PLR0917  (positional since it was written; overrides added last)
     seed: int,
     disturbance: str,
     robot: str | None = None,
     engine: str = "sil",
     elf: str | None = None,
+    overrides: tuple[str, ...] = (),
     *,
     pose_feedback: tuple[float, float, float] | None = None,
 ) -> str:
-    """The in-process simulator's URL for one seed and disturbance preset (``speed=max``)."""
+    """The in-process simulator's URL for one seed and disturbance preset (``speed=max``);
+    ``overrides`` (``section.key=value``) change the robot after the preset."""
     q: dict[str, str] = {"seed": str(seed), "speed": "max", "disturbance": disturbance}
     if robot:
         q["robot"] = robot
     if pose_feedback is not None:
         q["pose"] = ",".join(f"{v:g}" for v in pose_feedback)
+    sets = [("set", o) for o in overrides]
     if engine == "avr":
-        return "simavr://?" + urllib.parse.urlencode({"elf": elf or DEFAULT_ELF, **q})
-    return "sim://?" + urllib.parse.urlencode(q)
+        return "simavr://?" + urllib.parse.urlencode(
+            [*{"elf": elf or DEFAULT_ELF, **q}.items(), *sets]
+        )
+    return "sim://?" + urllib.parse.urlencode([*q.items(), *sets])
 
 
 @dataclass(frozen=True)
@@ -106,6 +111,9 @@ class RunSpec:
         Simulator engine (`ENGINES`): ``sil`` or ``avr`` (the firmware ELF ``elf`` in simavr).
     elf : str or None
         Firmware ELF of the ``avr`` engine (default `DEFAULT_ELF`).
+    overrides : tuple of str
+        Robot variation: simulator overrides ``section.key=value`` applied after the preset
+        (`scenarios.robot_variation`; ignored on a real robot).
     pose_feedback : (rate_hz, noise_m, latency_s) or None
         Simulator: an overhead camera sending POSE_FIX frames (`fuzzydrive_sim.camera`); the
         robot fuses them with its ``pose_gain`` parameter (give it in ``params``).
@@ -124,6 +132,7 @@ class RunSpec:
     band_m: float = DEFAULT_BAND_M
     engine: str = "sil"
     elf: str | None = None
+    overrides: tuple[str, ...] = ()
     pose_feedback: tuple[float, float, float] | None = None
 
     @property
@@ -136,12 +145,13 @@ class RunSpec:
             self.robot,
             self.engine,
             self.elf,
+            self.overrides,
             pose_feedback=self.pose_feedback,
         )
 
     def key(self) -> tuple[str, str, str, str]:
-        """(gains, scenario, disturbance, controller): the cell this run belongs to."""
-        return (self.gains, self.scenario.name, self.disturbance, self.controller)
+        """(gains, scenario key, disturbance, controller): the cell this run belongs to."""
+        return (self.gains, self.scenario.key, self.disturbance, self.controller)
 
 
 @dataclass
@@ -206,7 +216,9 @@ def run_one(spec: RunSpec, progress: TextIO | None = None) -> RunResult:
             f"laps={sc.laps} direction=ccw duration_s=None",
             "experiment": f"scenario={sc.name} controller={spec.controller} seed={spec.seed} "
             f"disturbance={spec.disturbance} gains={spec.gains} offset_x_m={sc.offset_x_m} "
-            f"offset_y_m={sc.offset_y_m} offset_heading_rad={sc.offset_heading_rad}",
+            f"offset_y_m={sc.offset_y_m} offset_heading_rad={sc.offset_heading_rad}"
+            + (f" label={sc.label}" if sc.label else "")
+            + (f" robot_overrides={','.join(spec.overrides)}" if spec.overrides else ""),
             "params": " ".join(f"{k}={v}" for k, v in spec.params) or "none",
         }
         rec = Recorder(conn, spec.log_path, meta=meta, reconnect=False, progress=progress)
