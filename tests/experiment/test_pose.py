@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import urllib.parse
 from pathlib import Path
 
@@ -95,3 +96,25 @@ def test_pose_feedback_removes_the_odometry_bias(tmp_path: Path) -> None:
             out[c, g] = r.metrics["gt_avg_error_cm"]
     assert out["pid", 0] > 6.0 and out["pid", 200] < 0.4 * out["pid", 0]
     assert out["alg2", 0] > 15.0 and out["alg2", 200] > 15.0
+
+
+@pytest.mark.slow
+def test_experiment_scenario_pose_writes_its_section_and_figure(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from fuzzydrive.cli import main
+
+    argv = ["experiment", "--scenario", "pose", "--seeds", "1", "--controllers", "pid"]
+    rc = main([*argv, "--jobs", "2", "--quiet", "--out", str(tmp_path / "r"), "--json"])
+    assert rc == 0
+    data = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    cells = data["pose"]
+    # 2 paths x 2 disturbances x (off + 3 gains), one controller
+    assert len(cells) == 16 and {c["controller"] for c in cells} == {"pid"}
+    report = (tmp_path / "r" / "report.md").read_text()
+    assert "## Pose feedback" in report and "pose-pareto.png" in report
+    assert (tmp_path / "r" / "figures" / "pose-pareto.png").is_file()
+    # every run had the common traction limits and the tyres' slip model
+    spec = pose_specs([1], tmp_path, controllers=["pid"], constraints=(("accel_max", 7),),
+                      overrides=("traction.enabled=true",))[-1]  # fmt: skip
+    assert ("accel_max", 7) in spec.params and spec.overrides == ("traction.enabled=true",)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import shlex
@@ -16,9 +17,26 @@ from fuzzydrive.client.params import ParamError, read_param_file
 from fuzzydrive.cliutil import connected, formatter
 from fuzzydrive.errors import CliError
 from fuzzydrive.experiment.aggregate import Aggregate
-from fuzzydrive.experiment.core import Plan, run_experiment
+from fuzzydrive.experiment.core import TRACTION_ON, Plan, run_experiment
+from fuzzydrive.experiment.pose import (
+    POSE_SEEDS,
+    POSE_SET,
+    PoseCell,
+    pose_cells,
+    pose_section,
+    pose_specs,
+    pose_table,
+)
 from fuzzydrive.experiment.report import json_clean, table_rows, text_table, write_report
-from fuzzydrive.experiment.runner import CONTROLLERS, DEFAULT_ELF, DISTURBANCES, ENGINES, RunSpec
+from fuzzydrive.experiment.runner import (
+    CONTROLLERS,
+    DEFAULT_ELF,
+    DISTURBANCES,
+    ENGINES,
+    RunSpec,
+    print_failures,
+    run_many,
+)
 from fuzzydrive.experiment.scenarios import (
     SCENARIO_NAMES,
     SCENARIO_SETS,
@@ -340,10 +358,11 @@ def scenario_plans(
     ``circle`` and ``line`` select the paper's set with that path only; ``all`` every set.
     ``--speed`` and ``--offset`` apply to the paper's paths.
     """
-    allowed = (*SCENARIO_SETS, *SCENARIO_NAMES)
+    allowed = (*SCENARIO_SETS, POSE_SET, *SCENARIO_NAMES)
     items = _list(text, allowed, "scenario", all_is_every=False) if text.strip() != "all" else []
     if text.strip() == "all":
         items = list(SCENARIO_SETS)
+    items = [n for n in items if n != POSE_SET]  # not a set of paths: `wants_pose`
     paths = [n for n in items if n in SCENARIO_NAMES]
     if "paper" in items:
         paths = list(SCENARIO_NAMES)
@@ -355,6 +374,12 @@ def scenario_plans(
         elif name in items:
             out.append((name, sset.scenarios()))
     return out
+
+
+def wants_pose(text: str) -> bool:
+    """Whether ``--scenario`` selects the pose-feedback scenario (``pose``, or ``all``)."""
+    names = {x.strip() for x in text.split(",")}
+    return POSE_SET in names or "all" in names
 
 
 def _constraints(robot: str | None) -> tuple[tuple[str, int], ...]:
@@ -380,7 +405,8 @@ def main_experiment(args: argparse.Namespace) -> int:
         selected = scenario_plans(args.scenario, args.speed, args.offset)
     except ValueError as exc:
         raise CliError(str(exc)) from None
-    if args.port and any(name != "paper" for name, _ in selected):
+    pose = wants_pose(args.scenario)
+    if args.port and (pose or any(name != "paper" for name, _ in selected)):
         raise CliError(
             "--port: only the paper's paths run on a real robot (the other scenario sets need "
             "the simulator's seeds and robot variations)"
@@ -460,7 +486,19 @@ def main_experiment(args: argparse.Namespace) -> int:
                     ) from None
 
     t0 = time.monotonic()
-    n = sum(len(p.specs()) for p in plans)
+    pose_runs = (
+        pose_specs(
+            list(range(1, min(args.seeds, POSE_SEEDS) + 1)),
+            log_dir / POSE_SET,
+            controllers=controllers,
+            params=tuned,
+            constraints=constraints,
+            overrides=TRACTION_ON,
+        )
+        if pose
+        else []
+    )
+    n = sum(len(p.specs()) for p in plans) + len(pose_runs)
     print(f"fuzzydrive: {n} runs, {args.jobs} job(s); logs in {log_dir}", file=err)
     agg, results = run_experiment(
         plans,
@@ -469,15 +507,27 @@ def main_experiment(args: argparse.Namespace) -> int:
         before_each=before,
         command=_command(),
     )
+    cells: list[PoseCell] = []
+    if pose_runs:
+        pose_results = run_many(pose_runs, args.jobs, progress=None if args.quiet else err)
+        agg.failed_runs += print_failures(pose_results)
+        agg.runs += len(pose_results)
+        cells = pose_cells(pose_results)
     agg.wall_time_s = round(time.monotonic() - t0, 2)
     print(f"fuzzydrive: {n} runs in {agg.wall_time_s:.1f} s", file=err)
     print_tables(agg)
+    if cells:
+        print("\nPose feedback (ground-truth average error, cm):\n" + pose_table(cells))
     if out_dir is not None:
         t1 = time.monotonic()
-        rep = write_report(agg, results, out_dir)
+        extra = pose_section(cells, out_dir / "figures") if cells else None
+        rep = write_report(agg, results, out_dir, extra=extra)
         print(f"\nfuzzydrive: report {rep} ({time.monotonic() - t1:.1f} s)", file=err)
     if args.json:
-        print(json.dumps(json_clean(agg.to_json()), allow_nan=False))
+        data = agg.to_json()
+        if cells:
+            data["pose"] = [dataclasses.asdict(c) for c in cells]
+        print(json.dumps(json_clean(data), allow_nan=False))
     return 0 if agg.failed_runs == 0 else 1
 
 

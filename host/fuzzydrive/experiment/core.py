@@ -99,7 +99,7 @@ class Plan:
                                     seed=seed,
                                     disturbance=d,
                                     log_path=self.log_dir / g / sc.key / d / f"{c}_seed{seed}.csv",
-                                    params=_common(per.get(c, ()), self.constraints),
+                                    params=with_common(per.get(c, ()), self.constraints),
                                     gains=g,
                                     port=self.port,
                                     robot=self.robot,
@@ -138,9 +138,10 @@ class Plan:
         }
 
 
-def _common(
+def with_common(
     own: tuple[tuple[str, int], ...], common: tuple[tuple[str, int], ...]
 ) -> tuple[tuple[str, int], ...]:
+    """A controller's own parameters with the common ones (constraints) taking precedence."""
     names = {k for k, _ in common}
     return tuple((k, v) for k, v in own if k not in names) + common
 
@@ -153,6 +154,8 @@ def _set_description(name: str, plan: Plan) -> str:
 
 def merged_config(plans: list[Plan], command: str = "") -> dict[str, Any]:
     """One configuration for several plans (the union of their sets, scenarios and seeds)."""
+    if not plans:  # e.g. only the pose scenario, which runs beside the plans
+        return {"command": command, "scenario_sets": {}, "scenarios": [], "seeds": []}
     cfg = plans[0].config(command)
     for p in plans[1:]:
         c = p.config(command)

@@ -30,12 +30,18 @@ import numpy as np
 
 from fuzzydrive.client.params import read_param_file
 from fuzzydrive.experiment.aggregate import CTRL_LABEL
+from fuzzydrive.experiment.core import with_common
+from fuzzydrive.experiment.figures import style
 from fuzzydrive.experiment.runner import CONTROLLERS, RunResult, RunSpec, print_failures, run_many
 from fuzzydrive.experiment.scenarios import Scenario, make_scenarios
 
 #: Fusion gains (the ``pose_gain`` parameter, 1/1000); 0 = no camera at all (feedback off).
 POSE_GAINS = (0, 50, 200, 500)
 POSE_DISTURBANCES = ("odobias", "all")
+#: The scenario's name (``fuzzydrive experiment --scenario pose``; ``all`` includes it).
+POSE_SET = "pose"
+#: Seeds of the pose scenario in `fuzzydrive experiment --scenario pose` (at most).
+POSE_SEEDS = 10
 #: The camera: rate [Hz], noise [m], latency [s] (jitter latency / 3: 50-100 ms).
 DEFAULT_FEEDBACK = (10.0, 0.005, 0.075)
 
@@ -71,8 +77,14 @@ def pose_specs(
     scenarios: Sequence[Scenario] | None = None,
     params: dict[str, tuple[tuple[str, int], ...]] | None = None,
     feedback: tuple[float, float, float] = DEFAULT_FEEDBACK,
+    constraints: tuple[tuple[str, int], ...] = (),
+    overrides: tuple[str, ...] = (),
 ) -> list[RunSpec]:
-    """Every run of the scenario (gain 0: no camera; else the camera and ``pose_gain``)."""
+    """Every run of the scenario (gain 0: no camera; else the camera and ``pose_gain``).
+
+    ``constraints`` (the common limits of every controller) override each controller's own
+    parameters, as in `core.Plan`; ``overrides`` are simulator overrides of every run (e.g.
+    `core.TRACTION_ON`)."""
     scs = list(scenarios) if scenarios is not None else make_scenarios("all")
     per = params or {}
     out: list[RunSpec] = []
@@ -82,7 +94,7 @@ def pose_specs(
             for sc in scs:
                 for d in disturbances:
                     for c in controllers:
-                        base = per.get(c, ())
+                        base = with_common(per.get(c, ()), constraints)
                         out.append(
                             RunSpec(
                                 scenario=sc,
@@ -93,6 +105,7 @@ def pose_specs(
                                 params=base if g == 0 else (*base, ("pose_gain", g)),
                                 gains=label,
                                 pose_feedback=None if g == 0 else feedback,
+                                overrides=overrides,
                             )
                         )
     return out
@@ -201,7 +214,7 @@ def pose_figure(cells: Sequence[PoseCell], path: Path) -> Path:
     for i, d in enumerate(ds):
         for j, sc in enumerate(scs):
             ax = axes[i][j]
-            for k, ctrl in enumerate(ctrls):
+            for ctrl in ctrls:
                 pts = sorted(
                     (
                         c
@@ -214,7 +227,16 @@ def pose_figure(cells: Sequence[PoseCell], path: Path) -> Path:
                     continue
                 xs = [c.effort_rad_s2 for c in pts]
                 ys = [c.gt_avg_error_cm for c in pts]
-                ax.plot(xs, ys, "o-", color=f"C{k}", label=CTRL_LABEL.get(ctrl, ctrl), ms=4)
+                colour, ls, marker = style(ctrl)
+                ax.plot(
+                    xs,
+                    ys,
+                    color=colour,
+                    ls=ls,
+                    marker=marker,
+                    label=CTRL_LABEL.get(ctrl, ctrl),
+                    ms=4,
+                )
                 for c, x, y in zip(pts, xs, ys, strict=True):
                     ax.annotate(
                         "off" if c.gain == 0 else f"{c.gain:g}",
@@ -222,9 +244,9 @@ def pose_figure(cells: Sequence[PoseCell], path: Path) -> Path:
                         textcoords="offset points",
                         xytext=(3, 3),
                         fontsize=7,
-                        color=f"C{k}",
+                        color=colour,
                     )
-            ax.set_yscale("log")
+            ax.set_ylim(bottom=0)
             ax.set_title(f"{sc}, {d}")
             ax.set_xlabel("control effort: RMS d(omega_cmd)/dt [rad/s²]")
             ax.set_ylabel("ground-truth avg error [cm]")
@@ -235,6 +257,27 @@ def pose_figure(cells: Sequence[PoseCell], path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     return path
+
+
+def pose_section(
+    cells: Sequence[PoseCell], fig_dir: Path
+) -> tuple[list[str], list[tuple[str, Path]]]:
+    """The report's pose-feedback section (Markdown lines) and its figure (caption, path)."""
+    fig = pose_figure(cells, fig_dir / "pose-pareto.png")
+    lines = [
+        "## Pose feedback (overhead camera, POSE_FIX fused on board)",
+        "",
+        "The paper's paths under `odobias` and `all` with a simulated overhead camera (10 Hz, "
+        "5 mm noise, 50-100 ms latency) fused at `pose_gain` (off = no camera). Metric: "
+        "average position error against ground truth [cm] (mean ± sd over seeds); effort: RMS "
+        "of the commanded turn rate's change [rad/s²].",
+        "",
+        pose_table(cells),
+        "",
+    ]
+    return lines, [
+        ("pose feedback: ground-truth error against control effort per fusion gain", fig)
+    ]
 
 
 def run_pose(

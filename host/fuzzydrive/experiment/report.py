@@ -48,11 +48,23 @@ __all__ = [
 ]
 
 
-def write_report(agg: Aggregate, results: list[RunResult], out_dir: Path, title: str = "") -> Path:
-    """Write ``out_dir/report.md`` (tables, conclusion, figures) and ``results.json``."""
+def write_report(
+    agg: Aggregate,
+    results: list[RunResult],
+    out_dir: Path,
+    title: str = "",
+    extra: tuple[list[str], list[tuple[str, Path]]] | None = None,
+) -> Path:
+    """Write ``out_dir/report.md`` (tables, conclusion, figures) and ``results.json``.
+
+    ``extra``: a section of another scenario (Markdown lines, figures), e.g.
+    `fuzzydrive.experiment.pose.pose_section`.
+    """
 
     out_dir.mkdir(parents=True, exist_ok=True)
     figs = write_figures(agg, results, out_dir / "figures")
+    extra_lines, extra_figs = extra or ([], [])
+    figs = [*figs, *extra_figs]
     cfg = agg.config
     lines = [f"# {title or 'fuzzydrive experiment: the paper’s Table 6 comparison, re-run'}", ""]
     sets = cfg.get("scenario_sets") or {}
@@ -110,6 +122,9 @@ def write_report(agg: Aggregate, results: list[RunResult], out_dir: Path, title:
             for c, v in agg.exec_time.items()
         ),
         "",
+    ]
+    lines += extra_lines
+    lines += [
         "## Figures",
         "",
     ]
