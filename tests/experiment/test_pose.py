@@ -118,3 +118,17 @@ def test_experiment_scenario_pose_writes_its_section_and_figure(
     spec = pose_specs([1], tmp_path, controllers=["pid"], constraints=(("accel_max", 7),),
                       overrides=("traction.enabled=true",))[-1]  # fmt: skip
     assert ("accel_max", 7) in spec.params and spec.overrides == ("traction.enabled=true",)
+
+
+@pytest.mark.slow
+def test_the_report_has_the_baselines_and_alg2_keeps_the_offset(tmp_path: Path) -> None:
+    from fuzzydrive.cli import main
+
+    argv = ["experiment", "--scenario", "circle", "--seeds", "1", "--disturbance", "nominal"]
+    rc = main([*argv, "--controllers", "pid,alg2", "--quiet", "--out", str(tmp_path)])
+    assert rc == 0
+    report = (tmp_path / "report.md").read_text()
+    assert "| Path | Metric | PID | Alg. 2 | Alg. 2 − PID [95% CI] |" in report
+    row = next(ln for ln in report.splitlines() if ln.startswith("| Circle (1 m) | Steady-state"))
+    alg2_steady = float(row.split("|")[4].split("±")[0])
+    assert alg2_steady > 15.0  # the 22 cm start offset stays: no outer lateral loop

@@ -24,6 +24,7 @@ from fuzzydrive.experiment.figures import write_figures
 from fuzzydrive.experiment.runner import RunResult
 from fuzzydrive.experiment.tables import (
     TABLE_HEADER,
+    baseline_rows,
     markdown_table,
     phase_table,
     table_rows,
@@ -95,6 +96,17 @@ def write_report(
                 if len(rows) <= 2:
                     continue
                 lines += [f"## {g} gains, disturbance `{d}`, {what}", "", markdown_table(rows), ""]
+                header, base = baseline_rows(agg, g, d, src)
+                if base:
+                    lines += [
+                        f"Baselines beside PID ({g} gains, `{d}`, {what}): Kanayama's "
+                        "speed-scheduled lateral gain, and the paper's literal Algorithm 2 "
+                        "(fuzzy-scheduled wheel PIs, no outer lateral loop: it cannot remove "
+                        "a start offset).",
+                        "",
+                        markdown_table(base, header),
+                        "",
+                    ]
     lines += _phase_tables(agg)
     if agg.tuned_vs_default:
         lines += [

@@ -105,6 +105,42 @@ def table_rows(agg: Aggregate, gains: str, dist: str, src: str = "odo") -> list[
     return rows
 
 
+#: Controllers beyond the paper's three, reported beside the tuned PID (`baseline_rows`).
+BASELINES = ("kanayama", "alg2")
+
+
+def baseline_rows(
+    agg: Aggregate, gains: str, dist: str, src: str = "odo"
+) -> tuple[list[str], list[list[str]]]:
+    """The baselines a reviewer asks for beside PID: header and rows (empty: none was run).
+
+    Each row: path, metric, PID, then per baseline its mean ± sd and its paired difference to
+    PID with the 95 % t CI (b − PID: positive = worse than PID for an error)."""
+    present = [b for b in BASELINES if any(c.key.controller == b for c in agg.cells_of("paper"))]
+    header = ["Path", "Metric", "PID"]
+    for b in present:
+        header += [ctrl_label(b), f"{ctrl_label(b)} − PID [95% CI]"]
+    rows: list[list[str]] = []
+    if not present:
+        return header, rows
+    for s, m, label in TABLE_ROWS:
+        mk = f"{src}_{m}"
+        pid = agg.cell(gains, s, dist, "pid")
+        row = ["Circle (1 m)" if s == "circle" else "Line (2 m)", label, _ms(pid, mk)]
+        for b in present:
+            pr = agg.pair(gains, s, dist, "pid", b, mk)
+            p = pr.stats if pr is not None else None
+            row += [
+                _ms(agg.cell(gains, s, dist, b), mk),
+                f"{p.mean_diff:+.2f} [{p.ci_t[0]:+.2f}, {p.ci_t[1]:+.2f}]"
+                if p is not None and math.isfinite(p.mean_diff) and math.isfinite(p.ci_t[0])
+                else "–",
+            ]
+        if any(x != "–" for x in row[2:]):
+            rows.append(row)
+    return header, rows
+
+
 TABLE_HEADER = [
     "Path",
     "Metric",
