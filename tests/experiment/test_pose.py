@@ -128,7 +128,9 @@ def test_the_report_has_the_baselines_and_alg2_keeps_the_offset(tmp_path: Path) 
     rc = main([*argv, "--controllers", "pid,alg2", "--quiet", "--out", str(tmp_path)])
     assert rc == 0
     report = (tmp_path / "report.md").read_text()
-    assert "| Path | Metric | PID | Alg. 2 | Alg. 2 − PID [95% CI] |" in report
-    row = next(ln for ln in report.splitlines() if ln.startswith("| Circle (1 m) | Steady-state"))
+    header = "| Path | Metric | PID | Alg. 2 | Alg. 2 − PID [95% CI] |"
+    assert header in report
+    table = report.split(header, 1)[1].splitlines()
+    row = next(ln for ln in table if ln.startswith("| Circle (1 m) | Steady-state"))
     alg2_steady = float(row.split("|")[4].split("±")[0])
     assert alg2_steady > 15.0  # the 22 cm start offset stays: no outer lateral loop
