@@ -132,5 +132,5 @@ def test_the_report_has_the_baselines_and_alg2_keeps_the_offset(tmp_path: Path) 
     assert header in report
     table = report.split(header, 1)[1].splitlines()
     row = next(ln for ln in table if ln.startswith("| Circle (1 m) | Steady-state"))
-    alg2_steady = float(row.split("|")[4].split("±")[0])
+    alg2_steady = float(row.split("|")[4].split()[0])
     assert alg2_steady > 15.0  # the 22 cm start offset stays: no outer lateral loop
