@@ -24,6 +24,6 @@ changed=$(find pyproject.toml setup.py tools/apt-packages.txt firmware/core firm
 if [ ! -f "$stamp" ] || [ -n "$changed" ]; then
     echo "bootstrap: installing fuzzydrive (editable) and test tools into $VENV"
     "$VENV/bin/python" -m pip install -q --upgrade pip
-    "$VENV/bin/python" -m pip install -q -e '.[test,dev]'
+    "$VENV/bin/python" -m pip install -q -e '.[test,dev,dask]'
     touch "$stamp"
 fi

@@ -7,25 +7,28 @@ trajectory is done (plus a tail), STOP_TRAJECTORY, and DISARM in a ``finally``. 
 scored by `metrics.log_metrics` — the same code that scores any robot log.
 
 Parallel runs go through any `concurrent.futures.Executor`: ``executor_factory(jobs)`` is called
-once per batch (default: a `ProcessPoolExecutor` of ``jobs`` processes; ``jobs = 1`` runs in
-this process). A Dask cluster plugs in as::
+once per batch (default: a `ProcessPoolExecutor` of ``jobs`` processes; ``jobs = 1`` and no
+factory runs in this process). A Dask distributed cluster plugs in through `dask_cluster`
+(``fuzzydrive experiment --dask ADDRESS``)::
 
-    from distributed import Client
-    client = Client("tcp://scheduler:8786")          # or Client() for a local cluster
-    run_many(specs, executor_factory=lambda jobs: client.get_executor())
+    with dask_cluster("tcp://scheduler:8786") as factory:     # or "local:4"
+        run_many(specs, executor_factory=factory)
 
 (`RunSpec` and `run_one` are plain picklable objects; each worker needs this package installed
-and, for ``sim://``, the simulator.)
+and, for ``sim://``, the simulator. A run on a worker that dies is given to another worker by the
+scheduler.)
 """
 
 from __future__ import annotations
 
 import contextlib
+import logging
+import re
 import sys
 import traceback
 import urllib.parse
-from collections.abc import Callable, Iterable
-from concurrent.futures import Executor, ProcessPoolExecutor
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
@@ -252,6 +255,85 @@ def default_executor(jobs: int) -> Executor:
     return ProcessPoolExecutor(max_workers=jobs)
 
 
+class ClusterError(RuntimeError):
+    """A Dask address that is not valid or a scheduler that cannot be reached (one line)."""
+
+
+#: How long `dask_cluster` tries to reach a scheduler [s].
+DASK_CONNECT_TIMEOUT_S = 10.0
+_LOCAL_RE = re.compile(r"local:(\d+)")
+_REMOTE_RE = re.compile(r"(tcp|tls)://[^\s:/]+:\d{1,5}")
+DASK_ADDRESS_HELP = "tcp://HOST:PORT (a running scheduler) or local:N (N local worker processes)"
+
+
+def check_dask_address(address: str) -> str:
+    """``address`` if it is ``tcp://host:port``, ``tls://host:port`` or ``local:N``."""
+    m = _LOCAL_RE.fullmatch(address)
+    if m is not None:
+        if int(m.group(1)) < 1:
+            raise ClusterError(f"--dask {address}: local:N needs N >= 1 worker processes")
+        return address
+    if _REMOTE_RE.fullmatch(address) is None or not 0 < int(address.rsplit(":", 1)[1]) < 65536:
+        raise ClusterError(f"--dask {address}: not a scheduler address; {DASK_ADDRESS_HELP}")
+    return address
+
+
+@contextlib.contextmanager
+def dask_cluster(
+    address: str, timeout_s: float | None = None
+) -> Iterator[Callable[[int], Executor]]:
+    """An executor factory whose executors submit to a Dask distributed scheduler.
+
+    Parameters
+    ----------
+    address : str
+        ``tcp://host:port`` (or ``tls://``) of a running scheduler, or ``local:N``: start a
+        `distributed.LocalCluster` of N single-threaded worker processes here (closed on exit).
+    timeout_s : float, optional
+        How long to try to reach the scheduler (default `DASK_CONNECT_TIMEOUT_S`).
+
+    Raises
+    ------
+    ClusterError
+        A bad address, no ``distributed`` installed, or a scheduler that cannot be reached.
+    """
+    check_dask_address(address)
+    try:
+        # only with --dask: distributed takes ~1 s to import and is an optional extra
+        import distributed  # noqa: PLC0415
+    except ImportError:
+        raise ClusterError(
+            "--dask needs dask and distributed: pip install 'fuzzydrive[dask]'"
+        ) from None
+    timeout = DASK_CONNECT_TIMEOUT_S if timeout_s is None else timeout_s
+    cluster: Any = None
+    try:
+        m = _LOCAL_RE.fullmatch(address)
+        if m is not None:
+            cluster = distributed.LocalCluster(
+                n_workers=int(m.group(1)),
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
+            client = distributed.Client(cluster, timeout=timeout)
+        else:
+            client = distributed.Client(address, timeout=timeout)
+    except (OSError, TimeoutError) as exc:
+        if cluster is not None:
+            cluster.close()
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ClusterError(f"--dask {address}: cannot reach the Dask scheduler ({why})") from None
+    try:
+        # pure=False: two identical specs are two runs (the simulator is deterministic anyway)
+        yield lambda _jobs: client.get_executor(pure=False)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def run_many(
     specs: list[RunSpec],
     jobs: int = 1,
@@ -260,6 +342,7 @@ def run_many(
     progress: TextIO | None = None,
     before_each: Callable[[RunSpec], None] | None = None,
     executor: Executor | None = None,
+    on_result: Callable[[RunResult], None] | None = None,
 ) -> list[RunResult]:
     """Run every spec; results in the order of ``specs``.
 
@@ -268,10 +351,11 @@ def run_many(
     specs : list of RunSpec
         The runs.
     jobs : int
-        Parallel workers; 1 (or ``before_each`` given) runs them here, one at a time.
+        Parallel workers; 1 without an executor (or ``before_each`` given) runs them here, one
+        at a time.
     executor_factory : callable, optional
-        ``factory(jobs) -> concurrent.futures.Executor`` (default `default_executor`); e.g.
-        ``lambda n: dask_client.get_executor()``.
+        ``factory(jobs) -> concurrent.futures.Executor`` (default `default_executor`; given, it
+        is used whatever ``jobs``), e.g. from `dask_cluster`.
     progress : TextIO, optional
         Where to show progress with an ETA (`fuzzydrive.progress`; None: quiet).
     before_each : callable, optional
@@ -279,11 +363,13 @@ def run_many(
         real robot).
     executor : Executor, optional
         An executor to use (and not shut down), e.g. one shared by the tuner's evaluations.
+    on_result : callable, optional
+        Called with each result as it arrives (in the order the runs finish).
     """
-    out: list[RunResult] = []
+    out: list[RunResult | None] = [None] * len(specs)
     bar = progress_bar(len(specs), "runs", progress)
 
-    def report(i: int, r: RunResult) -> None:
+    def report(r: RunResult) -> None:
         s = r.spec
         m = r.metrics.get("odo_avg_error_cm")
         what = f"avg {m:.2f} cm" if isinstance(m, float) else (r.error or r.outcome)
@@ -293,31 +379,38 @@ def run_many(
             refresh=False,
         )
         bar.update(1)
-        if i == len(specs):
-            bar.close()
+        if on_result is not None:
+            on_result(r)
 
-    if executor is None and (jobs <= 1 or before_each is not None or len(specs) <= 1):
-        for i, s in enumerate(specs, 1):
+    pooled = executor is not None or executor_factory is not None
+    if before_each is not None or not (pooled or (jobs > 1 and len(specs) > 1)):
+        for i, s in enumerate(specs):
             if before_each is not None:
                 before_each(s)
-            r = run_one(s)
-            report(i, r)
-            out.append(r)
-        return out
+            out[i] = r = run_one(s)
+            report(r)
+        bar.close()
+        return [r for r in out if r is not None]
     ex = executor if executor is not None else (executor_factory or default_executor)(jobs)
     try:
-        futures = [ex.submit(run_one, s) for s in specs]
-        for i, (s, f) in enumerate(zip(specs, futures, strict=True), 1):
+        futures: dict[Future[RunResult], int] = {
+            ex.submit(run_one, s): i for i, s in enumerate(specs)
+        }
+        for f in as_completed(futures):
+            i = futures[f]
             try:
                 r = f.result()
-            except Exception as exc:  # the worker died (BrokenProcessPool, a lost Dask worker)
-                r = RunResult(s, "not run", error=f"worker failed: {type(exc).__name__}: {exc}")
-            report(i, r)
-            out.append(r)
+            except Exception as exc:  # the worker died (BrokenProcessPool, a run Dask gave up on)
+                r = RunResult(
+                    specs[i], "not run", error=f"worker failed: {type(exc).__name__}: {exc}"
+                )
+            out[i] = r
+            report(r)
     finally:
+        bar.close()
         if executor is None:
             ex.shutdown(wait=True)
-    return out
+    return [r for r in out if r is not None]
 
 
 def print_failures(results: list[RunResult], out: TextIO = sys.stderr) -> int:
