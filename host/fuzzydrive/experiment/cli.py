@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import shlex
 import sys
 import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any
 
@@ -17,11 +20,23 @@ from fuzzydrive.cliutil import connected, formatter
 from fuzzydrive.errors import CliError
 from fuzzydrive.experiment.core import Plan, run_experiment
 from fuzzydrive.experiment.report import json_clean, table_rows, text_table, write_report
-from fuzzydrive.experiment.runner import CONTROLLERS, DEFAULT_ELF, DISTURBANCES, ENGINES, RunSpec
+from fuzzydrive.experiment.runner import (
+    CONTROLLERS,
+    DASK_ADDRESS_HELP,
+    DEFAULT_ELF,
+    DISTURBANCES,
+    ENGINES,
+    ClusterError,
+    RunSpec,
+    check_dask_address,
+    dask_cluster,
+)
 from fuzzydrive.experiment.scenarios import SPEED_RANGE_M_S, make_scenarios
 from fuzzydrive.experiment.tune import (
+    DEFAULT_BUDGET,
     DEFAULT_TUNING_DISTURBANCE,
     DEFAULT_TUNING_SEEDS,
+    TUNING_SCENARIOS,
     parse_seeds,
     tune_all,
     tuning_seeds_of,
@@ -34,6 +49,7 @@ examples:
   fuzzydrive experiment --params params/ --out out/exp            # tuned_<controller>.toml files
   fuzzydrive experiment --params pid=a.toml,hybrid=b.toml --seeds 5
   fuzzydrive experiment --engine avr --seeds 5 --jobs 2           # the firmware ELF in simavr
+  fuzzydrive experiment --seeds 30 --dask tcp://sched:8786        # runs on a Dask cluster
   fuzzydrive experiment --port /dev/ttyACM0 --seeds 3 --params params/   # a real robot
 
 Each run starts 0.22 m to the left of the path (the path's origin 22 cm to the robot's right),
@@ -43,10 +59,15 @@ to put the robot back at its start before each (--yes: don't ask).
 
 TUNE_EPILOG = """\
 examples:
-  fuzzydrive tune -o params/                                      # every controller, budget 80
-  fuzzydrive tune --controllers pid,hybrid --budget 20 --jobs 2 -o params/
+  fuzzydrive tune --jobs 2 -o params/                             # regenerates params/
+  fuzzydrive tune --controllers pid,hybrid --budget 60 --jobs 2 -o /tmp/tuned
+  fuzzydrive tune --dask local:2 -o params/                       # the same on local Dask workers
   fuzzydrive tune --robot myrobot.toml -o params/myrobot/          # a robot from `identify`
-  fuzzydrive tune --tuning-seeds 2000-2007 --scenario circle -o /tmp/tuned
+  fuzzydrive tune --tuning-seeds 2000-2007 --scenario circle --speed 0.3 -o /tmp/tuned
+
+By default the tuning scenarios T1-T4 (both paths at 0.1-0.4 m/s, 0-0.75 m and 0-90° off the
+path: docs/experiments.md), seeds 1000-1001, disturbance all; differential evolution, at most
+--budget cost evaluations per controller.
 
 Writes params/tuned_<controller>.toml (load with `fuzzydrive param apply` or
 `fuzzydrive experiment --params params/`) and tune_summary.{json,md}. The tuning seeds must not
@@ -166,6 +187,39 @@ def _params_for(spec: str | None, controllers: list[str]) -> dict[str, tuple[tup
     return out
 
 
+def _dask_address(v: str) -> str:
+    try:
+        return check_dask_address(v)
+    except ClusterError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix(f"--dask {v}: ")) from None
+
+
+def _add_dask(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--dask",
+        type=_dask_address,
+        default=None,
+        metavar="ADDRESS",
+        help=f"run on a Dask distributed cluster: {DASK_ADDRESS_HELP} (needs the dask extra; "
+        "--jobs is then ignored)",
+    )
+
+
+@contextlib.contextmanager
+def _executor_factory(
+    address: str | None,
+) -> Iterator[Callable[[int], Executor] | None]:
+    """The --dask cluster's executor factory (None without --dask: processes of --jobs)."""
+    if address is None:
+        yield None
+        return
+    try:
+        with dask_cluster(address) as factory:
+            yield factory
+    except ClusterError as exc:
+        raise CliError(str(exc)) from None
+
+
 def add_parser(subparsers: Any) -> None:
     """Register `experiment` and `tune`."""
 
@@ -229,6 +283,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--jobs", "-j", type=positive_int, default=1, metavar="J", help="parallel runs (1)"
     )
+    _add_dask(p)
     p.add_argument("--out", type=Path, default=None, metavar="DIR", help="write report + figures")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     p.add_argument("--logs", type=Path, default=None, metavar="DIR", help="run logs (OUT/logs)")
@@ -237,19 +292,25 @@ def add_parser(subparsers: Any) -> None:
 
     t = subparsers.add_parser(
         "tune",
-        help="tune each controller's base gains fairly (scipy Nelder-Mead, same limits)",
-        description="Tune kp/ki/kd_base and kx_along of each controller on tuning seeds, under "
-        "the same turn-rate smoothness limit, minimising a documented cost "
-        "(docs/experiments.md); write tuned_<controller>.toml parameter files.",
+        help="tune each controller's parameters fairly (differential evolution, same limits)",
+        description="Tune kp/ki/kd_base and kx_along of each controller (and e_max, edot_max of "
+        "the fuzzy ones) on tuning scenarios and seeds, under the same turn-rate smoothness "
+        "limit, minimising a documented cost (docs/experiments.md); write "
+        "tuned_<controller>.toml parameter files.",
         epilog=TUNE_EPILOG,
         formatter_class=formatter(),
     )
     t.add_argument("--controllers", default="pid,flc,hybrid", help="comma list")
-    t.add_argument("--scenario", default="all", help="circle, line or all (all)")
+    t.add_argument(
+        "--scenario",
+        default="tuning",
+        help="tuning (T1-T4, the default), or circle, line, all at --speed and --offset",
+    )
+    seeds = f"{DEFAULT_TUNING_SEEDS[0]}-{DEFAULT_TUNING_SEEDS[-1]}"
     t.add_argument(
         "--tuning-seeds",
-        default=f"{DEFAULT_TUNING_SEEDS[0]}-{DEFAULT_TUNING_SEEDS[-1]}",
-        help="seeds, e.g. 1000-1003 or 1000,1005 (default 1000-1003)",
+        default=seeds,
+        help=f"seeds, e.g. 1000-1003 or 1000,1005 (default {seeds})",
     )
     t.add_argument(
         "--disturbance",
@@ -257,9 +318,19 @@ def add_parser(subparsers: Any) -> None:
         choices=DISTURBANCES,
         help=f"simulator preset while tuning ({DEFAULT_TUNING_DISTURBANCE})",
     )
-    t.add_argument("--speed", type=_speed, default=0.2, metavar="M/S")
-    t.add_argument("--offset", type=_offset, default=0.22, metavar="M")
-    t.add_argument("--budget", type=int, default=80, metavar="N", help="cost evaluations (80)")
+    t.add_argument(
+        "--speed", type=_speed, default=0.2, metavar="M/S", help="with --scenario circle|line|all"
+    )
+    t.add_argument(
+        "--offset", type=_offset, default=0.22, metavar="M", help="with --scenario circle|line|all"
+    )
+    t.add_argument(
+        "--budget",
+        type=int,
+        default=DEFAULT_BUDGET,
+        metavar="N",
+        help=f"cost evaluations per controller ({DEFAULT_BUDGET})",
+    )
     t.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     t.add_argument(
         "--robot",
@@ -268,6 +339,7 @@ def add_parser(subparsers: Any) -> None:
         help="simulator robot file (e.g. from `fuzzydrive identify`; default: the paper's robot)",
     )
     t.add_argument("--jobs", "-j", type=positive_int, default=1, metavar="J")
+    _add_dask(t)
     t.add_argument("-o", "--output", type=Path, required=True, metavar="DIR")
     t.add_argument("--json", action="store_true", help="print the summary as JSON")
     t.set_defaults(func=main_tune)
@@ -383,16 +455,21 @@ def main_experiment(args: argparse.Namespace) -> int:
                         "no answer on stdin (use --yes to run without prompts)"
                     ) from None
 
+    if args.port and args.dask:
+        raise CliError("--dask runs simulator runs; a real robot (--port) runs here, one at a time")
     t0 = time.monotonic()
     n = len(plan.specs())
-    print(f"fuzzydrive: {n} runs, {args.jobs} job(s); logs in {log_dir}", file=err)
-    agg, results = run_experiment(
-        plan,
-        progress=None if args.quiet else err,
-        jobs=1 if args.port else args.jobs,
-        before_each=before,
-        command=_command(),
-    )
+    where = f"Dask {args.dask}" if args.dask else f"{args.jobs} job(s)"
+    with _executor_factory(args.dask) as factory:
+        print(f"fuzzydrive: {n} runs, {where}; logs in {log_dir}", file=err)
+        agg, results = run_experiment(
+            plan,
+            progress=None if args.quiet else err,
+            jobs=1 if args.port else args.jobs,
+            executor_factory=factory,
+            before_each=before,
+            command=_command(),
+        )
     agg["wall_time_s"] = round(time.monotonic() - t0, 2)
     print(f"fuzzydrive: {n} runs in {agg['wall_time_s']:.1f} s", file=err)
     print_tables(agg)
@@ -410,7 +487,11 @@ def main_tune(args: argparse.Namespace) -> int:
     controllers = _list(args.controllers, CONTROLLERS, "controller")
     try:
         seeds = parse_seeds(args.tuning_seeds)
-        scenarios = make_scenarios(args.scenario, args.speed, args.offset)
+        scenarios = (
+            list(TUNING_SCENARIOS)
+            if args.scenario == "tuning"
+            else make_scenarios(args.scenario, args.speed, args.offset)
+        )
     except ValueError as exc:
         raise CliError(str(exc)) from None
     if args.budget < 1:
@@ -420,24 +501,31 @@ def main_tune(args: argparse.Namespace) -> int:
     if why := ensure_dir(args.output):
         raise CliError(why)
     try:
-        res = tune_all(
-            controllers,
-            scenarios,
-            seeds,
-            args.budget,
-            args.output,
-            disturbance=args.disturbance,
-            jobs=args.jobs,
-            command=_command(),
-            robot=args.robot,
-            progress=None if args.quiet else sys.stderr,
-        )
+        with _executor_factory(args.dask) as factory:
+            res = tune_all(
+                controllers,
+                scenarios,
+                seeds,
+                args.budget,
+                args.output,
+                disturbance=args.disturbance,
+                jobs=args.jobs,
+                executor_factory=factory,
+                command=_command(),
+                robot=args.robot,
+                progress=None if args.quiet else sys.stderr,
+            )
     except RuntimeError as exc:
         raise CliError(str(exc)) from None
     for r in res:
         print(
             f"{r.controller:>7}: J {r.cost_before:.3f} -> {r.cost_after:.3f} "
             f"({r.evaluations} evaluations) -> {r.file}"
+            + (
+                f"; near a bound: {', '.join(i['param'] for i in r.near_bound)}"
+                if r.near_bound
+                else ""
+            )
         )
     if args.json:
         print(json.dumps([r.as_dict() for r in res]))

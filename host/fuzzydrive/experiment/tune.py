@@ -1,14 +1,22 @@
-"""Fair baselines: tune each controller's base gains the same way before comparing them.
+"""Fair baselines: tune each controller's parameters the same way, over wide bounds.
 
 The paper's third research gap is a baseline PID that was not optimised. Here every controller
 gets the same treatment:
 
-* **Tuned parameters**: the outer loop's base gains — ``kp_base``, ``ki_base``, ``kd_base`` and
-  the along-track gain ``kx_along`` (``flc`` has no integral, so ``ki_base`` is not tuned).
-* **Same smoothness limit** for all: ``omega_rate_max`` (the firmware's limit on the commanded
-  turn-rate change) is fixed at `SMOOTHNESS_OMEGA_RATE_MAX` and written into every tuned file.
-* **Tuning seeds** (default 1000–1003, disturbance ``all``, both paths) are disjoint from the
-  evaluation seeds (1..N).
+* **Tuned parameters** (`TUNED`, one table): the outer loop's base gains ``kp_base``,
+  ``ki_base``, ``kd_base`` and the along-track gain ``kx_along``; ``flc`` has no integral, so no
+  ``ki_base``; the fuzzy controllers (``flc``, ``hybrid``) also tune their input scalings
+  ``e_max`` and ``edot_max`` (the normalisers of the rule base's inputs ē and ē').
+* **Bounds** (`BOUNDS`, physical units) are wide, so that the optimiser and not its limits
+  decides: kp_base 0.2-30 rad/s, ki_base 0-30 rad/s², kd_base 0-30 rad/s, kx_along 0-20 1/s,
+  e_max 0.05-1.5 m, edot_max 0.02-1 m/s (why these: `BOUNDS`). A tuned value within
+  `NEAR_BOUND_FRACTION` of its range from a bound is a warning (stderr, the tuned file's banner,
+  ``near_bound`` in the summary).
+* **Same constraints** for all: `constraint_params` (the firmware's limit on the commanded
+  turn-rate change, ``omega_rate_max``) is written into every tuned file.
+* **Tuning scenarios** `TUNING_SCENARIOS` (T1-T4: both paths, four speeds, start offsets and
+  headings), seeds 1000-1001, disturbance ``all``: disjoint from the evaluation (the paper's
+  0.22 m start at 0.2 m/s and the envelope's other cells, seeds 1..N).
 * **Cost** (lower is better), the mean over the tuning runs of::
 
       J = RMS position error vs odometry [cm]
@@ -17,9 +25,12 @@ gets the same treatment:
 
   and 1000 for a run that does not finish. Odometry, not ground truth: a robot cannot measure
   the truth either, so tuning on it would be unfair to the robot's own procedure.
-* **Optimiser**: `scipy.optimize.minimize` with ``method="Nelder-Mead"`` on the gains
-  normalised to their bounds (`BOUNDS`, clipped), from the firmware defaults, at most
-  ``budget`` cost evaluations. The simulator is deterministic, so the result is reproducible.
+* **Optimiser**: `scipy.optimize.differential_evolution` (a global method) with a fixed seed,
+  ``vectorized=True`` (a whole generation's runs go to the executor at once), no polish, a
+  population of `DEFAULT_POPULATION` that starts as the firmware defaults plus a seeded Latin
+  hypercube, at most ``budget`` cost evaluations: the same for every controller. The defaults
+  are evaluated first and the best evaluated point is kept, so the cost never gets worse. The
+  simulator is deterministic, so the result is reproducible.
 """
 
 from __future__ import annotations
@@ -27,41 +38,101 @@ from __future__ import annotations
 import json
 import math
 import re
+import sys
 import tempfile
+from collections.abc import Callable
 from concurrent.futures import Executor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, Literal, TextIO
 
 import numpy as np
 import numpy.typing as npt
 
-from fuzzydrive.client.params import lookup, to_physical, to_wire, write_param_file
-from fuzzydrive.experiment.runner import ExecutorFactory, RunSpec, default_executor, run_many
+from fuzzydrive.client.params import host_unit, lookup, to_physical, to_wire, write_param_file
+from fuzzydrive.experiment.runner import (
+    ExecutorFactory,
+    RunResult,
+    RunSpec,
+    default_executor,
+    run_many,
+)
 from fuzzydrive.experiment.scenarios import Scenario
 from fuzzydrive.progress import progress_bar
 
-#: Gains tuned per controller.
+#: Parameters tuned per controller (one table: a new controller is one line).
 TUNED: dict[str, tuple[str, ...]] = {
     "pid": ("kp_base", "ki_base", "kd_base", "kx_along"),
-    "hybrid": ("kp_base", "ki_base", "kd_base", "kx_along"),
-    "flc": ("kp_base", "kd_base", "kx_along"),
+    "flc": ("kp_base", "kd_base", "kx_along", "e_max", "edot_max"),
+    "hybrid": ("kp_base", "ki_base", "kd_base", "kx_along", "e_max", "edot_max"),
 }
-#: Search bounds in physical units: the firmware's own parameter ranges (messages.toml), except
-#: kp_base >= 0.2 rad/s (a zero proportional gain cannot close the 22 cm offset).
+#: Search bounds in the host's physical units (rad/s, rad/s², rad/s, 1/s, m, m/s).
+#:
+#: * Gains: 0-30 (kx_along 0-20), the firmware's widened ranges; kp_base >= 0.2 rad/s (a zero
+#:   proportional gain cannot close a start offset). The tuned values of the old 0-8 search
+#:   sat on its top for every controller; 30 is almost four times that.
+#: * e_max 50-1500 mm: below 5 cm the cross-track input ē saturates for any error beyond the
+#:   odometry's few-centimetre noise and the fuzzy schedule becomes a switch; above 1.5 times
+#:   the largest start offset of the envelope (1 m) ē stays under 0.67 and the rule base's
+#:   outer sets never fire. The paper's 500 mm is inside.
+#: * edot_max 20-1000 mm/s: ė_y = v_r sin e_θ - ω e_x is at most about the path speed (0.1-0.5
+#:   m/s) plus the along-track term, so above twice the top speed ē' never leaves the centre
+#:   sets; below 20 mm/s (a 12° heading error at the slowest 0.1 m/s) it saturates on every
+#:   correction. The paper's 200 mm/s is inside.
 BOUNDS: dict[str, tuple[float, float]] = {
-    "kp_base": (0.2, 8.0),
-    "ki_base": (0.0, 8.0),
-    "kd_base": (0.0, 8.0),
-    "kx_along": (0.0, 10.0),
+    "kp_base": (0.2, 30.0),
+    "ki_base": (0.0, 30.0),
+    "kd_base": (0.0, 30.0),
+    "kx_along": (0.0, 20.0),
+    "e_max": (0.05, 1.5),
+    "edot_max": (0.02, 1.0),
 }
+#: A tuned value closer than this fraction of its range to a bound is reported.
+NEAR_BOUND_FRACTION = 0.02
+#: Lower bounds that are physical, not a choice of the search: a gain cannot be negative, so a
+#: tuned value there means "this term off", not "the search stopped at its limit".
+PHYSICAL_LOWER_BOUNDS = frozenset({"ki_base", "kd_base", "kx_along"})
 #: The common smoothness limit [mrad/s^2 on the wire] = the firmware default, 20 rad/s^2.
 SMOOTHNESS_OMEGA_RATE_MAX = int(lookup("omega_rate_max").default)
-DEFAULT_TUNING_SEEDS = (1000, 1001, 1002, 1003)
+
+
+def constraint_params(robot: str | None = None) -> dict[str, int]:
+    """The constraint parameters every controller is tuned and evaluated under (wire units).
+
+    Today the turn-rate smoothness limit ``omega_rate_max``, the same for every robot.
+    """
+    del robot  # the same limit for every robot file (for now)
+    return {"omega_rate_max": SMOOTHNESS_OMEGA_RATE_MAX}
+
+
+#: The tuning scenarios T1-T4, disjoint from every evaluation cell (the paper's 0.22 m start
+#: at 0.2 m/s and the envelope's other cells). Offsets: +y is left, so -0.5 is 0.5 m right.
+TUNING_SCENARIOS: tuple[Scenario, ...] = (
+    Scenario("circle", speed_m_s=0.3, offset_y_m=-0.5, offset_heading_rad=0.0),
+    Scenario("circle", speed_m_s=0.1, offset_y_m=-0.25, offset_heading_rad=math.radians(45)),
+    Scenario("line", speed_m_s=0.4, offset_y_m=-0.75, offset_heading_rad=0.0),
+    Scenario("line", speed_m_s=0.2, offset_y_m=0.0, offset_heading_rad=math.radians(90)),
+)
+TUNING_SCENARIO_LABELS = ("T1", "T2", "T3", "T4")
+DEFAULT_TUNING_SEEDS = (1000, 1001)
 DEFAULT_TUNING_DISTURBANCE = "all"
+#: Cost evaluations per controller (each is len(scenarios) x len(seeds) runs).
+DEFAULT_BUDGET = 400
+#: Differential evolution's population (the same for every controller, whatever its dimension).
+DEFAULT_POPULATION = 20
+#: The optimiser's seed (its Latin hypercube and its mutations).
+OPTIMIZER_SEED = 12345
 W_OVERSHOOT = 0.5
 W_EFFORT = 0.1
 FAILED_RUN_COST = 1000.0
+
+
+def describe_scenario(sc: Scenario) -> str:
+    """A scenario with its label (T1-T4 for a tuning scenario), speed, offset and heading."""
+    label = ""
+    if sc in TUNING_SCENARIOS:
+        label = TUNING_SCENARIO_LABELS[TUNING_SCENARIOS.index(sc)] + " "
+    return f"{label}{sc.describe()}, heading {math.degrees(sc.offset_heading_rad):+.0f}°"
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -125,8 +196,42 @@ def run_cost(m: dict[str, float | None], ok: bool) -> float:
 
 
 def default_gains(controller: str) -> dict[str, int]:
-    """The firmware defaults of the tuned gains (wire units)."""
+    """The firmware defaults of the tuned parameters (wire units)."""
     return {n: int(lookup(n).default) for n in TUNED[controller]}
+
+
+def near_bounds(gains: dict[str, int]) -> list[dict[str, Any]]:
+    """The tuned values within `NEAR_BOUND_FRACTION` of their range from a bound of `BOUNDS`."""
+    out: list[dict[str, Any]] = []
+    for n, w in gains.items():
+        lo, hi = BOUNDS[n]
+        v = float(to_physical(lookup(n), w))
+        margin = NEAR_BOUND_FRACTION * (hi - lo)
+        for side, b in (("lower", lo), ("upper", hi)):
+            if abs(v - b) <= margin + 1e-12:
+                physical = side == "lower" and n in PHYSICAL_LOWER_BOUNDS and b == 0.0
+                out.append(
+                    {
+                        "param": n,
+                        "value": v,
+                        "unit": host_unit(lookup(n)),
+                        "side": side,
+                        "bound": b,
+                        "note": "a gain cannot be negative: the tuner turned this term off"
+                        if physical
+                        else "the search bound may limit the result: widen BOUNDS",
+                    }
+                )
+    return out
+
+
+def near_bound_text(controller: str, item: dict[str, Any]) -> str:
+    """One line for a near-bound value (stderr warning and the tuned file's banner)."""
+    return (
+        f"tuned {controller} {item['param']} = {item['value']:g} {item['unit']} is within "
+        f"{100 * NEAR_BOUND_FRACTION:g} % of its {item['side']} bound {item['bound']:g} "
+        f"({item['note']})"
+    )
 
 
 @dataclass
@@ -140,6 +245,8 @@ class TuneResult:
     cost_after: float
     evaluations: int
     file: Path | None = None
+    runs: int = 0  #: simulated runs (evaluations x runs per evaluation)
+    near_bound: list[dict[str, Any]] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         def phys(v: dict[str, int]) -> dict[str, Any]:
@@ -152,12 +259,17 @@ class TuneResult:
             "cost_before": self.cost_before,
             "cost_after": self.cost_after,
             "evaluations": self.evaluations,
+            "runs": self.runs,
+            "near_bound": self.near_bound,
             "file": str(self.file) if self.file else None,
         }
 
 
+Key = tuple[tuple[str, int], ...]
+
+
 class CostFunction:
-    """J(gains) over the tuning runs, evaluated through an executor, memoised."""
+    """J(gains) over the tuning runs, evaluated through an executor in batches, memoised."""
 
     def __init__(  # noqa: PLR0917
         self,
@@ -169,6 +281,7 @@ class CostFunction:
         executor: Executor | None,
         log_dir: Path,
         robot: str | None = None,
+        on_result: Callable[[RunResult], None] | None = None,
     ) -> None:
         self.controller = controller
         self.robot = robot  # a simulator robot file (None: the paper's robot)
@@ -178,165 +291,229 @@ class CostFunction:
         self.jobs = jobs
         self.executor = executor
         self.log_dir = log_dir
-        self.cache: dict[tuple[tuple[str, int], ...], float] = {}
+        self.on_result = on_result
+        self.cache: dict[Key, float] = {}
         self.evaluations = 0
+        self.runs = 0
+        self.best: tuple[float, dict[str, int]] | None = None  # the first best evaluated
         self.last_failures: list[str] = []  # what went wrong in the last evaluation's runs
 
-    def params(self, gains: dict[str, int]) -> tuple[tuple[str, int], ...]:
+    @property
+    def runs_per_evaluation(self) -> int:
+        return len(self.scenarios) * len(self.seeds)
+
+    def params(self, gains: dict[str, int]) -> Key:
         p = dict(gains)
-        p["omega_rate_max"] = SMOOTHNESS_OMEGA_RATE_MAX
+        p.update(constraint_params(self.robot))
         return tuple(sorted(p.items()))
 
     def __call__(self, gains: dict[str, int]) -> float:
-        key = self.params(gains)
-        if key in self.cache:
-            return self.cache[key]
-        self.evaluations += 1
+        return self.many([gains])[0]
+
+    def many(self, points: list[dict[str, int]]) -> list[float]:
+        """J of each point; the runs of every new point go to the executor in one batch."""
+        keys = [self.params(g) for g in points]
+        new: list[Key] = list(dict.fromkeys(k for k in keys if k not in self.cache))
         specs = [
             RunSpec(
                 scenario=sc,
                 controller=self.controller,
                 seed=s,
                 disturbance=self.disturbance,
-                log_path=self.log_dir / f"{self.controller}_{sc.name}_{s}.csv",
+                # one log per slot of the batch, overwritten by the next batch
+                log_path=self.log_dir / f"{self.controller}_{slot:03d}_{i}{sc.name}_{s}.csv",
                 params=key,
                 gains="tuning",
                 robot=self.robot,
             )
-            for sc in self.scenarios
+            for slot, key in enumerate(new)
+            for i, sc in enumerate(self.scenarios)
             for s in self.seeds
         ]
-        res = run_many(specs, jobs=self.jobs, executor=self.executor)
+        res = run_many(specs, jobs=self.jobs, executor=self.executor, on_result=self.on_result)
+        self.runs += len(res)
         self.last_failures = [
             f"{r.spec.scenario.name} seed {r.spec.seed}: {r.error or r.outcome}"
             for r in res
             if not r.ok
         ]
-        cost = float(np.mean([run_cost(r.metrics, r.ok) for r in res]))
-        self.cache[key] = cost
-        return cost
+        n = self.runs_per_evaluation
+        for j, key in enumerate(new):
+            cost = float(np.mean([run_cost(r.metrics, r.ok) for r in res[j * n : (j + 1) * n]]))
+            self.cache[key] = cost
+            self.evaluations += 1
+            if self.best is None or cost < self.best[0]:
+                self.best = (cost, dict(points[keys.index(key)]))
+        return [self.cache[k] for k in keys]
 
 
-def _to_gains(names: tuple[str, ...], u: npt.NDArray[np.float64]) -> dict[str, int]:
+def _to_gains(names: tuple[str, ...], x: npt.NDArray[np.float64]) -> dict[str, int]:
+    """Physical values (one per name, clipped to `BOUNDS`) in wire units."""
     out: dict[str, int] = {}
-    for n, ui in zip(names, np.clip(u, 0.0, 1.0), strict=True):
+    for n, xi in zip(names, x, strict=True):
         lo, hi = BOUNDS[n]
-        out[n] = to_wire(lookup(n), lo + float(ui) * (hi - lo))
+        out[n] = to_wire(lookup(n), min(max(float(xi), lo), hi))
     return out
 
 
-def _to_unit(names: tuple[str, ...], gains: dict[str, int]) -> npt.NDArray[np.float64]:
-    u = []
-    for n in names:
-        lo, hi = BOUNDS[n]
-        phys = float(to_physical(lookup(n), gains[n]))
-        u.append((phys - lo) / (hi - lo))
-    return np.clip(np.array(u, dtype=np.float64), 0.0, 1.0)
+def _to_physical(names: tuple[str, ...], gains: dict[str, int]) -> npt.NDArray[np.float64]:
+    return np.array([float(to_physical(lookup(n), gains[n])) for n in names], dtype=np.float64)
+
+
+def search(
+    f: CostFunction,
+    names: tuple[str, ...],
+    start: dict[str, int],
+    budget: int,
+    *,
+    population: int = DEFAULT_POPULATION,
+    seed: int = OPTIMIZER_SEED,
+) -> None:
+    """Differential evolution over `BOUNDS` within ``budget`` evaluations of ``f``.
+
+    The first population is ``start`` and a seeded Latin hypercube; one generation is one batch
+    of ``f`` (``vectorized=True``). A budget smaller than two populations is a seeded random
+    search: the start and ``budget - 1`` hypercube points. The best point is in ``f.best``.
+    """
+    # scipy here only when used (its submodules add ~0.3 s to every command's start-up)
+    from scipy.optimize import differential_evolution  # noqa: PLC0415
+    from scipy.stats import qmc  # noqa: PLC0415
+
+    lo = np.array([BOUNDS[n][0] for n in names])
+    hi = np.array([BOUNDS[n][1] for n in names])
+    size = max(1, min(population, budget))
+    cube = qmc.LatinHypercube(d=len(names), seed=seed).random(size - 1)
+    init = np.vstack([_to_physical(names, start), lo + cube * (hi - lo)])
+    generations = budget // size - 1
+    if size < 5 or generations < 1:  # differential_evolution needs 5 members and 1 generation
+        f.many([_to_gains(names, x) for x in init])
+        return
+
+    def batch(x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        # x: (dimensions, members) with vectorized=True
+        return np.array(f.many([_to_gains(names, col) for col in x.T]))
+
+    differential_evolution(
+        batch,
+        list(zip(lo, hi, strict=True)),
+        init=init,
+        maxiter=generations,
+        polish=False,
+        vectorized=True,
+        updating="deferred",
+        seed=seed,
+    )
 
 
 def tune_controller(
     controller: str,
-    scenarios: list[Scenario],
-    seeds: list[int],
-    budget: int,
+    scenarios: list[Scenario] | tuple[Scenario, ...] = TUNING_SCENARIOS,
+    seeds: list[int] | tuple[int, ...] = DEFAULT_TUNING_SEEDS,
+    budget: int = DEFAULT_BUDGET,
     *,
     disturbance: str = DEFAULT_TUNING_DISTURBANCE,
     jobs: int = 1,
     executor: Executor | None = None,
     progress: TextIO | None = None,
     robot: str | None = None,
+    population: int = DEFAULT_POPULATION,
 ) -> TuneResult:
-    """Tune one controller's base gains (Nelder-Mead, at most ``budget`` cost evaluations).
+    """Tune one controller's parameters (`search`, at most ``budget`` cost evaluations).
 
     Returns
     -------
     TuneResult
-        Before/after gains and costs; ``cost_after <= cost_before`` by construction (the
-        starting point is evaluated first and kept when nothing better is found).
+        Before/after parameters and costs; ``cost_after <= cost_before`` by construction (the
+        defaults are evaluated first and kept when nothing better is found).
     """
-    # scipy here only when used (its submodules add ~0.3 s to every command's start-up)
-    from scipy.optimize import minimize  # noqa: PLC0415
-
     names = TUNED[controller]
     start = default_gains(controller)
     with tempfile.TemporaryDirectory(prefix="fd-tune-") as tmp:
+        n_runs = budget * len(scenarios) * len(seeds)
+        bar = progress_bar(n_runs, f"tune {controller}", progress)
+
+        def on_result(r: RunResult) -> None:
+            bar.update(1)
+            if f.best is not None:
+                bar.set_postfix_str(
+                    f"{f.evaluations} evaluations, best J {f.best[0]:.3f}", refresh=False
+                )
+
         f = CostFunction(
-            controller, scenarios, seeds, disturbance, jobs, executor, Path(tmp), robot
+            controller,
+            list(scenarios),
+            list(seeds),
+            disturbance,
+            jobs,
+            executor,
+            Path(tmp),
+            robot,
+            on_result=on_result,
         )
-        cost0 = f(start)
-        if f.last_failures:  # the firmware defaults must run: else the setup is broken
-            raise RuntimeError(
-                f"tuning {controller}: {len(f.last_failures)} of the defaults' tuning runs failed "
-                f"(first: {f.last_failures[0].splitlines()[0]}); nothing to tune from"
-            )
-        best = [cost0, start]
-        bar = progress_bar(budget, f"tune {controller}", progress, unit="evaluation")
-        bar.update(1)
-        bar.set_postfix_str(f"J {cost0:.3f} (defaults)", refresh=False)
-
-        def obj(u: npt.NDArray[np.float64]) -> float:
-            g = _to_gains(names, u)
-            evaluated = f.evaluations
-            c = f(g)
-            bar.update(f.evaluations - evaluated)  # a cached point costs nothing
-            if c < best[0]:  # type: ignore[operator]
-                best[0], best[1] = c, g
-                txt = ", ".join(f"{k}={to_physical(lookup(k), v)}" for k, v in g.items())
-                bar.set_postfix_str(f"best J {c:.3f} at {txt}", refresh=False)
-            return c
-
-        u0 = _to_unit(names, start)
-        dim = len(names)
-        simplex = np.vstack([u0] + [np.clip(u0 + 0.15 * np.eye(dim)[i], 0, 1) for i in range(dim)])
-        for i in range(1, dim + 1):  # a vertex stuck on a bound would make the simplex flat
-            if np.allclose(simplex[i], u0):
-                simplex[i] = np.clip(u0 - 0.15 * np.eye(dim)[i - 1], 0, 1)
-        if budget > 1:
-            minimize(
-                obj,
-                u0,
-                method="Nelder-Mead",
-                bounds=[(0.0, 1.0)] * dim,
-                options={
-                    "maxfev": budget - 1,
-                    "initial_simplex": simplex,
-                    "xatol": 1e-3,
-                    "fatol": 1e-3,
-                },
-            )
-        evaluations = f.evaluations
-        bar.close()
-    cost_best = float(best[0])  # type: ignore[arg-type]
-    gains_best: dict[str, int] = best[1]  # type: ignore[assignment]
-    return TuneResult(controller, start, gains_best, cost0, cost_best, evaluations)
+        try:
+            cost0 = f(start)
+            if f.last_failures:  # the firmware defaults must run: else the setup is broken
+                raise RuntimeError(
+                    f"tuning {controller}: {len(f.last_failures)} of the defaults' tuning runs "
+                    f"failed (first: {f.last_failures[0].splitlines()[0]}); nothing to tune from"
+                )
+            search(f, names, start, budget, population=population)
+        finally:
+            bar.total = bar.n  # the search may converge before its budget
+            bar.close()
+    assert f.best is not None
+    cost_best, gains_best = f.best
+    return TuneResult(
+        controller,
+        start,
+        gains_best,
+        cost0,
+        cost_best,
+        f.evaluations,
+        runs=f.runs,
+        near_bound=near_bounds(gains_best),
+    )
 
 
 def tune_all(
     controllers: list[str],
-    scenarios: list[Scenario],
-    seeds: list[int],
-    budget: int,
-    out_dir: Path,
+    scenarios: list[Scenario] | tuple[Scenario, ...] = TUNING_SCENARIOS,
+    seeds: list[int] | tuple[int, ...] = DEFAULT_TUNING_SEEDS,
+    budget: int = DEFAULT_BUDGET,
+    out_dir: Path = Path("params"),
     *,
     disturbance: str = DEFAULT_TUNING_DISTURBANCE,
     jobs: int = 1,
     executor_factory: ExecutorFactory | None = None,
     progress: TextIO | None = None,
+    warnings: TextIO | Literal["stderr"] | None = "stderr",
     command: str = "",
     robot: str | None = None,
+    population: int = DEFAULT_POPULATION,
 ) -> list[TuneResult]:
     """Tune each controller and write ``out_dir/tuned_<controller>.toml`` and a summary.
 
     The summary is ``out_dir/tune_summary.json`` and ``tune_summary.md`` (cost before/after,
-    gains, seeds, budget, the cost's definition).
+    parameters, seeds, budget, the cost's definition, the values near a bound). A value near a
+    bound is also a warning on ``warnings`` (default: `sys.stderr` at the call; None: none) and
+    in the file's banner.
+    ``executor_factory`` (or ``jobs > 1``: processes) gives the executor every evaluation uses.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
-    ex = (executor_factory or default_executor)(jobs) if jobs > 1 else None
+    warn = sys.stderr if warnings == "stderr" else warnings
+    seeds = list(seeds)
+    scenarios = list(scenarios)
+    use_pool = executor_factory is not None or jobs > 1
+    ex = (executor_factory or default_executor)(jobs) if use_pool else None
     results: list[TuneResult] = []
     try:
         for c in controllers:
             if progress is not None:
-                print(f"fuzzydrive: tuning {c} ({budget} evaluations max)", file=progress)
+                print(
+                    f"fuzzydrive: tuning {c} ({', '.join(TUNED[c])}; {budget} evaluations of "
+                    f"{len(scenarios) * len(seeds)} runs max)",
+                    file=progress,
+                )
             r = tune_controller(
                 c,
                 scenarios,
@@ -347,20 +524,30 @@ def tune_all(
                 executor=ex,
                 progress=progress,
                 robot=robot,
+                population=population,
             )
             params = dict(r.after)
-            params["omega_rate_max"] = SMOOTHNESS_OMEGA_RATE_MAX
+            params.update(constraint_params(robot))
             path = out_dir / f"tuned_{c}.toml"
+            for item in r.near_bound:
+                if warn is not None:
+                    print(f"fuzzydrive: warning: {near_bound_text(c, item)}", file=warn)
+            near = (
+                "".join(f"\nWARNING: {near_bound_text(c, item)}." for item in r.near_bound)
+                if r.near_bound
+                else f"\nNo tuned value within {100 * NEAR_BOUND_FRACTION:g} % of a bound."
+            )
             header = (
                 f"GENERATED by `fuzzydrive tune` ({command or 'see docs/experiments.md'}).\n"
                 f"Do not edit: re-run the tuner. Controller {c}; tuning seeds "
                 f"{seeds_text(seeds)} ({disturbance}); scenarios "
-                f"{', '.join(s.name for s in scenarios)}; budget {budget}, "
-                f"{r.evaluations} evaluations.\n"
+                f"{'; '.join(describe_scenario(s) for s in scenarios)}; budget {budget}, "
+                f"{r.evaluations} evaluations (differential evolution, seed {OPTIMIZER_SEED}).\n"
                 f"Cost J (mean over runs of RMS odometry error [cm] + {W_OVERSHOOT} x overshoot "
                 f"[cm] + {W_EFFORT} x RMS d(omega)/dt [rad/s^2]): {r.cost_before:.3f} with the "
                 f"defaults -> {r.cost_after:.3f}.\n"
                 f"omega_rate_max is the common smoothness limit (identical for every controller)."
+                + near
             )
             write_param_file(path, params, header=header)
             r.file = path
@@ -371,9 +558,14 @@ def tune_all(
     summary = {
         "seeds": seeds,
         "disturbance": disturbance,
-        "scenarios": [s.describe() for s in scenarios],
+        "scenarios": [describe_scenario(s) for s in scenarios],
         "budget": budget,
-        "omega_rate_max_mrad_s2": SMOOTHNESS_OMEGA_RATE_MAX,
+        "optimizer": f"scipy.optimize.differential_evolution (vectorized, no polish, population "
+        f"{population}: the defaults + a Latin hypercube, seed {OPTIMIZER_SEED})",
+        "bounds": {n: list(b) for n, b in BOUNDS.items()},
+        "near_bound_fraction": NEAR_BOUND_FRACTION,
+        "constraints": constraint_params(robot),
+        "omega_rate_max_mrad_s2": constraint_params(robot)["omega_rate_max"],
         "cost": f"mean over runs of rms_odo_cm + {W_OVERSHOOT}*overshoot_cm + "
         f"{W_EFFORT}*rms_domega_dt; {FAILED_RUN_COST} for a failed run",
         "command": command,
@@ -386,20 +578,30 @@ def tune_all(
         f"Command: `{command}`" if command else "",
         "",
         f"Tuning seeds {seeds_text(seeds)}, disturbance `{disturbance}`, scenarios: "
-        + "; ".join(s.describe() for s in scenarios)
-        + f". Budget {budget} cost evaluations per controller. Common smoothness limit "
-        f"omega_rate_max = {SMOOTHNESS_OMEGA_RATE_MAX / 1000:g} rad/s².",
+        + "; ".join(describe_scenario(s) for s in scenarios)
+        + f". Budget {budget} cost evaluations per controller ({summary['optimizer']}). "
+        f"Common smoothness limit omega_rate_max = "
+        f"{constraint_params(robot)['omega_rate_max'] / 1000:g} rad/s².",
         "",
         f"Cost J = mean over runs of RMS odometry position error [cm] + {W_OVERSHOOT} × "
         f"cross-track overshoot [cm] + {W_EFFORT} × RMS dω/dt [rad/s²].",
         "",
-        "| controller | J defaults | J tuned | evaluations | tuned gains |",
-        "|---|---|---|---|---|",
+        "Bounds: "
+        + ", ".join(f"{n} {lo:g}–{hi:g} {host_unit(lookup(n))}" for n, (lo, hi) in BOUNDS.items())
+        + ".",
+        "",
+        "| controller | J defaults | J tuned | evaluations | tuned parameters | near_bound |",
+        "|---|---|---|---|---|---|",
     ]
     for r in results:
         g = ", ".join(f"{k} {to_physical(lookup(k), v)}" for k, v in r.after.items())
+        nb = "; ".join(
+            f"{i['param']} at its {i['side']} bound {i['bound']:g} ({i['note']})"
+            for i in r.near_bound
+        )
         lines.append(
-            f"| {r.controller} | {r.cost_before:.3f} | {r.cost_after:.3f} | {r.evaluations} | {g} |"
+            f"| {r.controller} | {r.cost_before:.3f} | {r.cost_after:.3f} | {r.evaluations} "
+            f"| {g} | {nb or 'none'} |"
         )
     (out_dir / "tune_summary.md").write_text("\n".join(lines) + "\n")
     return results
