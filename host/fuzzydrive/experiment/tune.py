@@ -117,7 +117,7 @@ TUNING_SCENARIO_LABELS = ("T1", "T2", "T3", "T4")
 DEFAULT_TUNING_SEEDS = (1000, 1001)
 DEFAULT_TUNING_DISTURBANCE = "all"
 #: Cost evaluations per controller (each is len(scenarios) x len(seeds) runs).
-DEFAULT_BUDGET = 400
+DEFAULT_BUDGET = 300
 #: Differential evolution's population (the same for every controller, whatever its dimension).
 DEFAULT_POPULATION = 20
 #: The optimiser's seed (its Latin hypercube and its mutations).
