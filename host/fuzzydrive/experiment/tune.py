@@ -217,7 +217,10 @@ def near_bounds(gains: dict[str, int]) -> list[dict[str, Any]]:
                         "unit": host_unit(lookup(n)),
                         "side": side,
                         "bound": b,
-                        "note": "a gain cannot be negative: the tuner turned this term off"
+                        "note": (
+                            "a gain cannot be negative: the tuner "
+                            + ("turned this term off" if v == 0 else "all but turned this term off")
+                        )
                         if physical
                         else "the search bound may limit the result: widen BOUNDS",
                     }
