@@ -46,6 +46,7 @@ def test_bounds_are_wide_and_every_default_is_inside() -> None:
     assert BOUNDS["kx_along"] == (0.0, 20.0)
     assert set(TUNED["flc"]) >= {"e_max", "edot_max"} and "ki_base" not in TUNED["flc"]
     assert set(TUNED["hybrid"]) >= {"e_max", "edot_max", "ki_base"}
+    assert TUNED["pid"] == TUNED["hybrid"]  # the same parameters: PID's ē, ē' saturate too
     for c, names in TUNED.items():
         for n, w in default_gains(c).items():
             lo, hi = BOUNDS[n]
@@ -122,7 +123,7 @@ def test_differential_evolution_batches_whole_generations_within_the_budget() ->
 
 def test_a_budget_below_two_populations_is_a_seeded_random_search() -> None:
     names = TUNED["pid"]
-    f = Bowl(names, np.full(4, 0.5))
+    f = Bowl(names, np.full(len(names), 0.5))
     search(f, names, default_gains("pid"), 7, population=20)
     assert f.batches == [7] and f.evaluations == 7
     assert f.order[0] == default_gains("pid")

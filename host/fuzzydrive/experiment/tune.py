@@ -4,9 +4,10 @@ The paper's third research gap is a baseline PID that was not optimised. Here ev
 gets the same treatment:
 
 * **Tuned parameters** (`TUNED`, one table): the outer loop's base gains ``kp_base``,
-  ``ki_base``, ``kd_base`` and the along-track gain ``kx_along``; ``flc`` has no integral, so no
-  ``ki_base``; the fuzzy controllers (``flc``, ``hybrid``) also tune their input scalings
-  ``e_max`` and ``edot_max`` (the normalisers of the rule base's inputs ē and ē').
+  ``ki_base``, ``kd_base``, the along-track gain ``kx_along`` and the input scalings ``e_max``
+  and ``edot_max`` (the normalisers of the inputs ē and ē': the fuzzy rule base's input ranges,
+  and for every controller the saturation of its P and D terms); ``flc`` has no integral, so no
+  ``ki_base``.
 * **Bounds** (`BOUNDS`, physical units) are wide, so that the optimiser and not its limits
   decides: kp_base 0.2-30 rad/s, ki_base 0-30 rad/s², kd_base 0-30 rad/s, kx_along 0-20 1/s,
   e_max 0.05-1.5 m, edot_max 0.02-1 m/s (why these: `BOUNDS`). A tuned value within
@@ -60,9 +61,12 @@ from fuzzydrive.experiment.runner import (
 from fuzzydrive.experiment.scenarios import Scenario
 from fuzzydrive.progress import progress_bar
 
-#: Parameters tuned per controller (one table: a new controller is one line).
+#: Parameters tuned per controller (one table: a new controller is one line). PID tunes e_max
+#: and edot_max too: its law is K_p ē + K_i ∫ē + K_d ē' on the same saturated inputs, so they are
+#: its saturation limits; tuned without them (the fuzzy controllers with), PID's paper-circle
+#: error was 1.71 cm against the hybrid's 1.08, with them 1.09: the gap was the extra parameters.
 TUNED: dict[str, tuple[str, ...]] = {
-    "pid": ("kp_base", "ki_base", "kd_base", "kx_along"),
+    "pid": ("kp_base", "ki_base", "kd_base", "kx_along", "e_max", "edot_max"),
     "flc": ("kp_base", "kd_base", "kx_along", "e_max", "edot_max"),
     "hybrid": ("kp_base", "ki_base", "kd_base", "kx_along", "e_max", "edot_max"),
 }
