@@ -137,3 +137,20 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(
     assert err.startswith(f"fuzzydrive: error: --dask {address}: cannot reach the Dask scheduler")
     assert err.count("\n") == 1, err
     assert not list(tmp_path.glob("tuned_*"))
+
+
+@pytest.mark.slow
+def test_tuning_on_local_dask_workers_equals_tuning_here(tmp_path: Path) -> None:
+    """Differential evolution's generations as Dask batches: the same points, the same result."""
+    from fuzzydrive.experiment.runner import dask_cluster
+    from fuzzydrive.experiment.tune import tune_all
+
+    sc = [Scenario("line", speed_m_s=0.5, length_m=0.8, offset_y_m=-0.22, tail_s=0.1)]
+    here = tune_all(["pid"], sc, [1000], 15, tmp_path / "a", population=5, warnings=None)
+    with dask_cluster("local:2") as factory:
+        there = tune_all(
+            ["pid"], sc, [1000], 15, tmp_path / "b", executor_factory=factory, population=5
+        )
+    assert here[0].evaluations > 5  # at least one generation after the first population
+    assert [r.as_dict()["after"] for r in there] == [r.as_dict()["after"] for r in here]
+    assert there[0].cost_after == here[0].cost_after
