@@ -293,9 +293,9 @@ def add_parser(subparsers: Any) -> None:
     t = subparsers.add_parser(
         "tune",
         help="tune each controller's parameters fairly (differential evolution, same limits)",
-        description="Tune kp/ki/kd_base and kx_along of each controller (and e_max, edot_max of "
-        "the fuzzy ones) on tuning scenarios and seeds, under the same turn-rate smoothness "
-        "limit, minimising a documented cost (docs/experiments.md); write "
+        description="Tune kp/ki/kd_base, kx_along, e_max and edot_max of each controller (flc: "
+        "no ki_base) by differential evolution on tuning scenarios and seeds, under the same "
+        "turn-rate smoothness limit, minimising a documented cost (docs/experiments.md); write "
         "tuned_<controller>.toml parameter files.",
         epilog=TUNE_EPILOG,
         formatter_class=formatter(),
