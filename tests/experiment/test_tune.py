@@ -54,7 +54,7 @@ def test_bounds_are_wide_and_every_default_is_inside() -> None:
         for n in names:  # the firmware takes every value of the search range
             for b in BOUNDS[n]:
                 to_wire(lookup(n), b)
-    assert constraint_params(None) == {"omega_rate_max": tune.SMOOTHNESS_OMEGA_RATE_MAX}
+    assert constraint_params(None) == {"accel_max": 2354, "omega_rate_max": 25959}
 
 
 def test_near_bounds_names_the_side_and_explains_a_zero_gain() -> None:

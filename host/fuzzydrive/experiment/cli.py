@@ -55,11 +55,14 @@ from fuzzydrive.experiment.tune import (
     DEFAULT_BUDGET,
     DEFAULT_TUNING_DISTURBANCE,
     DEFAULT_TUNING_SEEDS,
+    TUNED,
     TUNING_SCENARIOS,
+    constraint_params,
     parse_seeds,
     tune_all,
     tuning_seeds_of,
 )
+from fuzzydrive_sim.robotfile import RobotFileError
 
 EXPERIMENT_EPILOG = """\
 examples:
@@ -331,7 +334,12 @@ def add_parser(subparsers: Any) -> None:
         epilog=TUNE_EPILOG,
         formatter_class=formatter(),
     )
-    t.add_argument("--controllers", default="pid,flc,hybrid", help="comma list")
+    t.add_argument(
+        "--controllers",
+        default=",".join(TUNED),
+        help=f"comma list of {', '.join(TUNED)} (default: all of them; alg2 has no outer loop "
+        "and runs on its defaults)",
+    )
     t.add_argument(
         "--scenario",
         default="tuning",
@@ -450,11 +458,8 @@ def wants_pose(text: str) -> bool:
 
 def _constraints(robot: str | None) -> tuple[tuple[str, int], ...]:
     """The common smoothness limits of every controller: what the robot's tyres allow."""
-    from fuzzydrive_sim.robot import traction_limits  # noqa: PLC0415
-    from fuzzydrive_sim.robotfile import RobotFileError  # noqa: PLC0415
-
     try:
-        return tuple(traction_limits(robot).params().items())
+        return tuple(constraint_params(robot).items())
     except RobotFileError as exc:
         raise CliError(f"--robot: {exc}") from None
 
@@ -608,7 +613,7 @@ def main_experiment(args: argparse.Namespace) -> int:
 def main_tune(args: argparse.Namespace) -> int:
     """`fuzzydrive tune`."""
 
-    controllers = _list(args.controllers, CONTROLLERS, "controller")
+    controllers = _list(args.controllers, tuple(TUNED), "controller")
     try:
         seeds = parse_seeds(args.tuning_seeds)
         scenarios = (

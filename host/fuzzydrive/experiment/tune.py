@@ -13,8 +13,10 @@ gets the same treatment:
   e_max 0.05-1.5 m, edot_max 0.02-1 m/s (why these: `BOUNDS`). A tuned value within
   `NEAR_BOUND_FRACTION` of its range from a bound is a warning (stderr, the tuned file's banner,
   ``near_bound`` in the summary).
-* **Same constraints** for all: `constraint_params` (the firmware's limit on the commanded
-  turn-rate change, ``omega_rate_max``) is written into every tuned file.
+* **Same constraints** for all: `constraint_params` (the firmware's limits on the commanded
+  acceleration and turn-rate change, ``accel_max`` and ``omega_rate_max``, from the tyres'
+  friction: `fuzzydrive_sim.robot.traction_limits`) is written into every tuned file, and every
+  tuning run has the plant's slip model on (`core.TRACTION_ON`).
 * **Tuning scenarios** `TUNING_SCENARIOS` (T1-T4: both paths, four speeds, start offsets and
   headings), seeds 1000-1001, disturbance ``all``: disjoint from the evaluation (the paper's
   0.22 m start at 0.2 m/s and the envelope's other cells, seeds 1..N).
@@ -51,6 +53,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fuzzydrive.client.params import host_unit, lookup, to_physical, to_wire, write_param_file
+from fuzzydrive.experiment.core import TRACTION_ON
 from fuzzydrive.experiment.runner import (
     ExecutorFactory,
     RunResult,
@@ -58,8 +61,9 @@ from fuzzydrive.experiment.runner import (
     default_executor,
     run_many,
 )
-from fuzzydrive.experiment.scenarios import Scenario
+from fuzzydrive.experiment.scenarios import TUNING_CELLS, Scenario
 from fuzzydrive.progress import progress_bar
+from fuzzydrive_sim.robot import traction_limits
 
 #: Parameters tuned per controller (one table: a new controller is one line). PID tunes e_max
 #: and edot_max too: its law is K_p ē + K_i ∫ē + K_d ē' on the same saturated inputs, so they are
@@ -69,6 +73,10 @@ TUNED: dict[str, tuple[str, ...]] = {
     "pid": ("kp_base", "ki_base", "kd_base", "kx_along", "e_max", "edot_max"),
     "flc": ("kp_base", "kd_base", "kx_along", "e_max", "edot_max"),
     "hybrid": ("kp_base", "ki_base", "kd_base", "kx_along", "e_max", "edot_max"),
+    # Kanayama's lateral gain is kp_base scaled by |v_r| / 0.256 m/s: the same six as PID
+    "kanayama": ("kp_base", "ki_base", "kd_base", "kx_along", "e_max", "edot_max"),
+    # alg2 (the paper's literal Algorithm 2) has no outer loop, so nothing here to tune: an
+    # ablation, run on its defaults
 }
 #: Search bounds in the host's physical units (rad/s, rad/s², rad/s, 1/s, m, m/s).
 #:
@@ -96,28 +104,26 @@ NEAR_BOUND_FRACTION = 0.02
 #: Lower bounds that are physical, not a choice of the search: a gain cannot be negative, so a
 #: tuned value there means "this term off", not "the search stopped at its limit".
 PHYSICAL_LOWER_BOUNDS = frozenset({"ki_base", "kd_base", "kx_along"})
-#: The common smoothness limit [mrad/s^2 on the wire] = the firmware default, 20 rad/s^2.
-SMOOTHNESS_OMEGA_RATE_MAX = int(lookup("omega_rate_max").default)
 
 
 def constraint_params(robot: str | None = None) -> dict[str, int]:
-    """The constraint parameters every controller is tuned and evaluated under (wire units).
+    """The limits every controller is tuned and evaluated under (wire units): the ``accel_max``
+    and ``omega_rate_max`` that the robot's tyres allow (`fuzzydrive_sim.robot.traction_limits`:
+    friction coefficient and weight on the drive wheels from the robot file).
 
-    Today the turn-rate smoothness limit ``omega_rate_max``, the same for every robot.
+    Raises
+    ------
+    RobotFileError
+        ``robot`` is not a valid robot file.
     """
-    del robot  # the same limit for every robot file (for now)
-    return {"omega_rate_max": SMOOTHNESS_OMEGA_RATE_MAX}
+    return traction_limits(robot).params()
 
 
-#: The tuning scenarios T1-T4, disjoint from every evaluation cell (the paper's 0.22 m start
-#: at 0.2 m/s and the envelope's other cells). Offsets: +y is left, so -0.5 is 0.5 m right.
-TUNING_SCENARIOS: tuple[Scenario, ...] = (
-    Scenario("circle", speed_m_s=0.3, offset_y_m=-0.5, offset_heading_rad=0.0),
-    Scenario("circle", speed_m_s=0.1, offset_y_m=-0.25, offset_heading_rad=math.radians(45)),
-    Scenario("line", speed_m_s=0.4, offset_y_m=-0.75, offset_heading_rad=0.0),
-    Scenario("line", speed_m_s=0.2, offset_y_m=0.0, offset_heading_rad=math.radians(90)),
-)
-TUNING_SCENARIO_LABELS = ("T1", "T2", "T3", "T4")
+#: The tuning scenarios T1-T4 (`scenarios.TUNING_CELLS`: the envelope cells held out of its
+#: evaluation), disjoint from every evaluation cell (the paper's 0.22 m start at 0.2 m/s and
+#: the envelope's other cells). Offsets: the path's origin to the robot's right.
+TUNING_SCENARIO_LABELS = tuple(TUNING_CELLS)
+TUNING_SCENARIOS: tuple[Scenario, ...] = tuple(c.scenario() for c in TUNING_CELLS.values())
 DEFAULT_TUNING_SEEDS = (1000, 1001)
 DEFAULT_TUNING_DISTURBANCE = "all"
 #: Cost evaluations per controller (each is len(scenarios) x len(seeds) runs).
@@ -332,6 +338,7 @@ class CostFunction:
                 params=key,
                 gains="tuning",
                 robot=self.robot,
+                overrides=TRACTION_ON,  # the tyres' slip, as in every evaluation run
             )
             for slot, key in enumerate(new)
             for i, sc in enumerate(self.scenarios)
@@ -553,8 +560,8 @@ def tune_all(
                 f"Cost J (mean over runs of RMS odometry error [cm] + {W_OVERSHOOT} x overshoot "
                 f"[cm] + {W_EFFORT} x RMS d(omega)/dt [rad/s^2]): {r.cost_before:.3f} with the "
                 f"defaults -> {r.cost_after:.3f}.\n"
-                f"omega_rate_max is the common smoothness limit (identical for every controller)."
-                + near
+                f"accel_max and omega_rate_max are the common limits of every controller "
+                f"(the tyres' traction_limits)." + near
             )
             write_param_file(path, params, header=header)
             r.file = path
@@ -572,7 +579,6 @@ def tune_all(
         "bounds": {n: list(b) for n, b in BOUNDS.items()},
         "near_bound_fraction": NEAR_BOUND_FRACTION,
         "constraints": constraint_params(robot),
-        "omega_rate_max_mrad_s2": constraint_params(robot)["omega_rate_max"],
         "cost": f"mean over runs of rms_odo_cm + {W_OVERSHOOT}*overshoot_cm + "
         f"{W_EFFORT}*rms_domega_dt; {FAILED_RUN_COST} for a failed run",
         "command": command,
@@ -587,8 +593,12 @@ def tune_all(
         f"Tuning seeds {seeds_text(seeds)}, disturbance `{disturbance}`, scenarios: "
         + "; ".join(describe_scenario(s) for s in scenarios)
         + f". Budget {budget} cost evaluations per controller ({summary['optimizer']}). "
-        f"Common smoothness limit omega_rate_max = "
-        f"{constraint_params(robot)['omega_rate_max'] / 1000:g} rad/s².",
+        f"Common limits of every controller (the tyres' traction_limits): "
+        + ", ".join(
+            f"{k} = {to_physical(lookup(k), v)} {host_unit(lookup(k))}"
+            for k, v in constraint_params(robot).items()
+        )
+        + ".",
         "",
         f"Cost J = mean over runs of RMS odometry position error [cm] + {W_OVERSHOOT} × "
         f"cross-track overshoot [cm] + {W_EFFORT} × RMS dω/dt [rad/s²].",
