@@ -21,7 +21,7 @@ from fuzzydrive.experiment.core import Plan, run_experiment
 from fuzzydrive.experiment.report import write_report
 from fuzzydrive.experiment.runner import PAPER_CONTROLLERS as CONTROLLERS
 from fuzzydrive.experiment.scenarios import make_scenarios
-from fuzzydrive.experiment.tune import DEFAULT_TUNING_SEEDS, tune_all
+from fuzzydrive.experiment.tune import DEFAULT_TUNING_SEEDS, TUNING_SCENARIOS, tune_all
 from fuzzydrive.resources import params_dir
 from fuzzydrive_sim.robot import traction_limits
 
@@ -66,7 +66,7 @@ def run_demo(out_dir: str | Path, jobs: int | None = None) -> int:
         )
         tune_all(
             list(CONTROLLERS),
-            scenarios,
+            list(TUNING_SCENARIOS),  # held out of the evaluation, as `fuzzydrive tune` does
             list(DEFAULT_TUNING_SEEDS[:2]),
             DEMO_TUNE_BUDGET,
             params_dir,
