@@ -593,7 +593,6 @@ enum ConvKind : uint8_t {
     kCvRaw = 0,      // v
     kCvX1024,        // v * 1024 (mm -> mm Q10)
     kCvMradQ15,      // v * 32768 / 1000, traj_mrad_s_to_q15 (mrad -> rad Q15)
-    kCvMilliQ12,     // v * 4096 / 1000 (milli -> Q12)
     kCvMilliQ11,     // v * 2048 / 1000 (milli -> Q11)
     kCvMilliQ8,      // v * 256 / 1000 (milli -> Q8)
     kCvDuty255,      // v * 32768 / 255 (duty/255 -> Q15 duty)
@@ -607,7 +606,7 @@ struct ConvScale {
 };
 
 constexpr ConvScale kConvScale[] FD_PROGMEM = {
-    {1, 1}, {1024, 1}, {32768, 1000}, {4096, 1000}, {2048, 1000}, {256, 1000}, {32768, 255}, {8388608, 255000},
+    {1, 1}, {1024, 1}, {32768, 1000}, {2048, 1000}, {256, 1000}, {32768, 255}, {8388608, 255000},
     {262144, 255000},
 };
 static_assert(sizeof kConvScale / sizeof kConvScale[0] == kCvMilliDutyQ3 + 1, "one row a kind");
@@ -661,12 +660,12 @@ constexpr uint8_t pidx(ParamId id) { return (uint8_t)params::index_of((uint8_t)i
 static_assert(sizeof(ControllerConfig) < 256, "ParamConv offsets are 8 bits");
 
 constexpr ParamConv kConv[] FD_PROGMEM = {
-    // Base gains up to 8.0 (parameter range): the scheduled product (factor <= 2) is clamped
-    // by the PID to its k_max (16.0).
-    FD_CONV(kKpBase, kCvMilliQ11, kp_base_q11, kRg0To32767),
-    FD_CONV(kKiBase, kCvMilliQ11, ki_base_q11, kRg0To32767),
-    FD_CONV(kKdBase, kCvMilliQ11, kd_base_q11, kRg0To32767),
-    FD_CONV(kKxAlong, kCvMilliQ12, kx_q12, kRg0To65535),
+    // Base gains up to 30.0 (parameter range; Q11 61440 < 2^16): the scheduled gain, base x
+    // factor (< 4), is < 2^15 in Q8 (controller.cpp's scale_q13). k_x up to 20.0 (Q11 40960).
+    FD_CONV(kKpBase, kCvMilliQ11, kp_base_q11, kRg0To65535),
+    FD_CONV(kKiBase, kCvMilliQ11, ki_base_q11, kRg0To65535),
+    FD_CONV(kKdBase, kCvMilliQ11, kd_base_q11, kRg0To65535),
+    FD_CONV(kKxAlong, kCvMilliQ11, kx_q11, kRg0To65535),
     FD_CONV(kEMax, kCvX1024, e_max_mm_q10, kRgMm1To100000),
     FD_CONV(kEdotMax, kCvX1024, de_max_mm_s_q10, kRgMm1To100000),
     FD_CONV(kOmegaMax, kCvMradQ15, omega_max_q15, kRgMrad0To8000),

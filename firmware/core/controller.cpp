@@ -10,9 +10,10 @@ namespace fd {
 
 namespace {
 
-// K_base (Q11, in [0, 32767]: app_apply_params' clamp) times a factor (Q13, [0, 32767]) is Q24:
-// an unsigned 16 x 16 product, rounded to the PID's Q8 by taking the high word (no shift loop).
-// The gain is in [0, 16383] (< 2^14 Q8 = 64 rad/s per unit).
+// K_base (Q11, in [0, 65535]: app_apply_params' clamp) times a factor (Q13, [0, 32767]) is Q24:
+// an unsigned 16 x 16 product (< 2^31 with the rounding term), rounded to the PID's Q8 by taking
+// the high word (no shift loop). The gain is in [0, 32767] (< 2^15 Q8 = 128 rad/s per unit),
+// within the outer PID's k_max (65535).
 inline uint16_t scale_q13(int32_t k_q11, int16_t f_q13) {
     const uint32_t p = fx_mulu16((uint16_t)k_q11, (uint16_t)f_q13) + 32768U;
     return (uint16_t)(p >> 16);
@@ -137,10 +138,10 @@ void controller_step(ControllerState* s, const ControllerConfig* c, const TrajRe
         u <<= 1;
         u <<= 1;
         const int32_t ex_q4 = (int32_t)u >> 8;
-        // |ex_q4| <= 16000 and k_x in [0, 65535] (app_apply_params' clamp): a 16 x 16 product,
-        // exact (< 2^30), so the same as the 32 x 32 one
+        // |ex_q4| <= 16000 and k_x Q11 in [0, 65535] (app_apply_params' clamp): a 16 x 16
+        // product, exact (< 2^30), mm/s Q15 -> Q10 rounded
         v = fx_mul_q15(ref->v_mm_s_q10, eth.c) +
-            fx_asr(fx_mulsu16((int16_t)ex_q4, (uint16_t)c->kx_q12) + 32, 6);
+            fx_asr(fx_mulsu16((int16_t)ex_q4, (uint16_t)c->kx_q11) + 16, 5);
     } else {
         // Velocity reference only (idle or streamed twist): no pose loop, no integral.
         v = ref->v_mm_s_q10;

@@ -27,10 +27,10 @@ namespace fd {
 enum CtrlMode : uint8_t { kCtrlPid = 0, kCtrlFlc = 1, kCtrlHybrid = 2 };
 
 struct ControllerConfig {
-    int32_t kp_base_q11;  // rad/s per unit e, [0, 16384] (8.0)
-    int32_t ki_base_q11;  // rad/s per unit e per s
-    int32_t kd_base_q11;  // rad/s per unit e'
-    int32_t kx_q12;       // 1/s
+    int32_t kp_base_q11;  // rad/s per unit e, [0, 65535] (parameter range 30.0: 61440)
+    int32_t ki_base_q11;  // rad/s per unit e per s, [0, 65535]
+    int32_t kd_base_q11;  // rad/s per unit e', [0, 65535]
+    int32_t kx_q11;       // 1/s, [0, 65535] (parameter range 20.0: 40960)
     int32_t e_max_mm_q10;
     int32_t e_norm_k;
     int32_t de_max_mm_s_q10;
@@ -66,7 +66,7 @@ struct ControllerState {
 };
 
 // The configuration is filled from the parameters by app_apply_params (app.cpp, one PROGMEM
-// conversion table): gains milli -> Q11 clamped to [0, 32767] (k_x Q12 [0, 65535]); e_max, e'_max
+// conversion table): gains and k_x milli -> Q11 clamped to [0, 65535]; e_max, e'_max
 // [mm, mm/s] clamped to [1, 100000] -> Q10 and their 2^30 / max normalisers; omega_max [mrad/s]
 // clamped to [0, 8000] -> Q15; omega_rate [mrad/s^2] clamped to [0, 10^6] -> Q15 per tick
 // (>= 1; a parameter of 0 = no rate limit, 2^30); v_max [mm/s] [0, 4000] and accel [mm/s^2]

@@ -23,7 +23,7 @@ def test_out_of_range_refused_directly() -> None:
     core = Core()
     pid = param_id("kp_base")
     before = core.param_get(pid)
-    assert core.param_set(pid, 8001) == 2
+    assert core.param_set(pid, 30001) == 2
     assert core.param_set(pid, -1) == 2
     assert core.param_get(pid) == before
     assert core.param_set(250, 0) == 1

@@ -153,7 +153,7 @@ def test_a_client_from_the_page_drives_the_simulator(sim_pty: str) -> None:
         assert status[10] == 0  # disarmed
         c.send("PARAM_GET", bytes([1]))  # kp_base
         pid, value, lo, hi, default = struct.unpack("<Biiii", c.wait("PARAM_VALUE"))
-        assert (pid, lo, hi) == (1, 0, 8000) and value == default
+        assert (pid, lo, hi) == (1, 0, 30000) and value == default
         seq = c.send("PARAM_SET", struct.pack("<Bi", 1, 2500))
         c.acked("PARAM_SET", seq)
         assert struct.unpack("<Biiii", c.wait("PARAM_VALUE"))[:2] == (1, 2500)

@@ -24,8 +24,8 @@ def test_conversions() -> None:
     assert to_wire(kp, "2.5") == 2500 and to_physical(kp, 2500) == 2.5
     mode = SCHEMA.param("controller_mode")
     assert to_wire(mode, "pid") == 0 and to_physical(mode, 2) == "hybrid"
-    with pytest.raises(ParamError, match=r"out of range: allowed 0.000..8.000 rad/s"):
-        to_wire(kp, 8.0006)
+    with pytest.raises(ParamError, match=r"out of range: allowed 0.000..30.000 rad/s"):
+        to_wire(kp, 30.0006)
     with pytest.raises(ParamError, match=r"not one of pid\|flc\|hybrid"):
         to_wire(mode, "fuzzy")
     with pytest.raises(ParamError, match="not a number"):
@@ -55,13 +55,13 @@ def test_param_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
         rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
         assert [r["name"] for r in rows] == [p.name for p in SCHEMA.params]
         kp = next(r for r in rows if r["name"] == "kp_base")
-        assert kp["value"] == 2.0 and kp["unit"] == "rad/s" and kp["max"] == 8.0
+        assert kp["value"] == 2.0 and kp["unit"] == "rad/s" and kp["max"] == 30.0
 
         # out of range: refused with the reason, nothing sent
         n_before = len(sent)
-        assert run_cli(["param", "set", "kp_base", "9", *port]) == 2
+        assert run_cli(["param", "set", "kp_base", "31", *port]) == 2
         err = capsys.readouterr().err
-        assert "out of range" in err and "0.000..8.000 rad/s" in err
+        assert "out of range" in err and "0.000..30.000 rad/s" in err
         assert len(sent) == n_before  # the port was not even opened
 
         assert run_cli(["param", "set", "kp_base", "2.5", "controller_mode", "pid", *port]) == 0

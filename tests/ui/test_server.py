@@ -101,7 +101,7 @@ def test_trajectory_entries_in_si_units() -> None:
 def test_parameter_entries_are_sent_as_typed_even_out_of_range() -> None:
     kp = lookup("kp_base")
     assert param_wire(kp, "2.5") == 2500
-    assert param_wire(kp, "9") == 9000  # the robot refuses it, with its reason
+    assert param_wire(kp, "31") == 31000  # the robot refuses it, with its reason
     assert param_wire(lookup("controller_mode"), "pid") == 0
     with pytest.raises(UiError, match="not a number"):
         param_wire(kp, "fast")
