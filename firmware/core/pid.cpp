@@ -96,7 +96,8 @@ int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int16_t 
 
     // K e: 16 x 16 -> 32 products (|K e| <= 65535 * 32767 < 2^31)
     const int32_t p = asr_gain(fx_mulsu16(e, kp) + half, sh);
-    const int32_t d_raw = asr_gain(fx_mulsu16(de, kd) + half, sh);
+    // kd = 0 (the wheel PIs, K_d = 0 set): (0 + half) >> sh is 0, without the product
+    const int32_t d_raw = kd == 0 ? 0 : asr_gain(fx_mulsu16(de, kd) + half, sh);
     if (c->d_alpha_q15 >= 32767) {
         s->d_filt = d_raw;  // unfiltered (N = 0)
     } else {
@@ -110,9 +111,13 @@ int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int16_t 
 
     // Integral increment: (K_i e) per second times T, kept with 8 extra fraction bits.
     const int32_t lim = (INT32_C(1) << 20) - 1;
-    const int32_t rate = fx_clampi(asr_gain(fx_mulsu16(e, ki), sh), -lim, lim);  // per second
-    // dt_q16 is uint16_t (<= 2048): a 32 x 16 product
-    const int32_t inc_q8 = fx_mul32x16u(rate, c->dt_q16) >> 8;  // |.| <= 2^20 * 2^11 / 2^8
+    // ki = 0 (flc mode): no increment, without the two products
+    int32_t inc_q8 = 0;
+    if (ki != 0) {
+        const int32_t rate = fx_clampi(asr_gain(fx_mulsu16(e, ki), sh), -lim, lim);  // per second
+        // dt_q16 is uint16_t (<= 2048): a 32 x 16 product
+        inc_q8 = fx_mul32x16u(rate, c->dt_q16) >> 8;  // |.| <= 2^20 * 2^11 / 2^8
+    }
     // Conditional integration on the final command: hold the integral while the command the
     // caller applies (ff + PID, or the PID output at its own limit) saturates and the increment
     // would push it further in: only the side the increment points to is tested (a zero
