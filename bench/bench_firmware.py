@@ -13,6 +13,9 @@ Run: ``make bench-firmware``, or
 ``python bench/bench_firmware.py --elf build/firmware/firmware.elf`` (``--controller`` and
 ``--inner`` select the modes; ``--disarmed``: never ARM, the tick is then odometry, the idle
 reference and telemetry; ``--profile N``: the N functions that take most of the tick;
+``--profile-window latency``: the profile counts the encoder read -> PWM window instead of the
+tick; ``--profile-by file``: per source file, from the ELF's line table (build one with
+``make firmware-elf FW_BUILD=build/firmware-g FW_DEFS=-g``: the same code, with line info);
 ``--all-modes``: every controller and inner mode, on the path and from -220 mm, and the worst;
 ``--json``: a JSON object of the figures as the last line).
 """
@@ -23,6 +26,7 @@ import argparse
 import itertools
 import json
 import math
+import re
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -83,6 +87,7 @@ class Run:
     ticks: int = 1500
     profile: bool = False
     pin: str = "B5"  # B5: the whole tick; B3: encoder read -> PWM written
+    profile_pin: str = "B5"  # the window the profile counts (the same two pins)
 
 
 @dataclass
@@ -143,7 +148,7 @@ def measure(elf: Path, run: Run) -> Result:
     sim.edges()
     dec.feed(sim.uart_read())
     if run.profile:
-        sim.profile_start("PORTB", 1 << 5)
+        sim.profile_start("PORTB", 1 << int(run.profile_pin[1:]))
     v = [0.0, 0.0]
     alpha = 1 - math.exp(-0.02 / TAU_S)
     msgs: list[Message] = []
@@ -293,6 +298,18 @@ def main(argv: list[str] | None = None) -> int:
         help="also print the N functions that take most of the step's cycles (flat profile)",
     )
     ap.add_argument(
+        "--profile-window",
+        choices=("tick", "latency"),
+        default="tick",
+        help="what --profile counts: the whole tick (D13) or encoder read -> PWM written (D11)",
+    )
+    ap.add_argument(
+        "--profile-by",
+        choices=("function", "file"),
+        default="function",
+        help="--profile per function, or per source file (needs an ELF built with -g)",
+    )
+    ap.add_argument(
         "--all-modes",
         action="store_true",
         help="time every controller / inner mode, on the path and from -220 mm (24 runs)",
@@ -303,6 +320,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     elf = Path(args.elf)
     try:
+        # the line table first: a missing one is reported before the runs, not after
+        files = source_files(elf) if args.profile and args.profile_by == "file" else None
         if args.all_modes:
             return all_modes(elf, args.ticks, args.json)
         run = Run(
@@ -312,6 +331,7 @@ def main(argv: list[str] | None = None) -> int:
             args.disarmed,
             args.ticks,
             args.profile > 0,
+            profile_pin="B3" if args.profile_window == "latency" else "B5",
         )
         f = measure_both(elf, run)
     except BenchError as exc:
@@ -350,7 +370,7 @@ def main(argv: list[str] | None = None) -> int:
     load, load_max = 100 * r.mean / TICK, 100 * r.worst / TICK
     print(f"CPU load of the tick at 50 Hz: {load:.2f} % (worst {load_max:.2f} %)")
     if args.profile:
-        print_profile(elf, r.prof, len(r.widths), args.profile)
+        print_profile(elf, r.prof, len(r.widths), args.profile, files)
     if args.json:
         print(json.dumps(figures_json(elf, [f]), sort_keys=True))
     return 0
@@ -369,12 +389,44 @@ def functions(elf: Path) -> list[tuple[int, int, str]]:
     return sorted(syms)
 
 
-def print_profile(elf: Path, prof: dict[int, int], steps: int, top: int) -> None:
-    """Flat profile: cycles a step per function (self time; inlined code counts to its caller)."""
+LINE_ENTRY = re.compile(r"^(\S+):\d+( \(discriminator \d+\))?$")  # avr-objdump -l: file:line
+
+
+def source_files(elf: Path) -> dict[int, str]:
+    """Instruction address -> the source file its line-table entry names (an ELF built with -g;
+    instructions without one, libgcc's, are left out)."""
+    out = subprocess.run(
+        ["avr-objdump", "-d", "-l", str(elf)], capture_output=True, text=True, check=True
+    ).stdout
+    files: dict[int, str] = {}
+    cur = ""
+    for line in out.splitlines():
+        if line.endswith(">:"):  # a symbol starts: no line entry until the next one
+            cur = ""
+        elif m := LINE_ENTRY.match(line):
+            cur = Path(m.group(1)).name
+        elif cur and line.startswith(" ") and ":" in line:
+            addr = line.split(":")[0].strip()
+            if addr and all(ch in "0123456789abcdef" for ch in addr):
+                files[int(addr, 16)] = cur
+    if not files:
+        raise BenchError(f"{elf} has no line table: build it with FW_DEFS=-g for --profile-by file")
+    return files
+
+
+def print_profile(
+    elf: Path, prof: dict[int, int], steps: int, top: int, files: dict[int, str] | None = None
+) -> None:
+    """Flat profile: cycles a step per function (self time; inlined code counts to its caller),
+    or per source file (inlined code counts to the file it comes from; code without line info,
+    libgcc's multiplications and call prologues, under its function's name) when ``files`` is
+    `source_files`' map."""
     syms = functions(elf)
     per: dict[str, int] = {}
     for pc, cycles in prof.items():
-        name = next((n for a, z, n in syms if a <= pc < a + z), f"?{pc:#06x}")
+        name = (files or {}).get(pc) or next(
+            (n for a, z, n in syms if a <= pc < a + z), f"?{pc:#06x}"
+        )
         per[name] = per.get(name, 0) + cycles
     total = sum(per.values())
     print(f"profile (self cycles a step, {steps} steps): total {total / steps:.0f}")

@@ -203,3 +203,25 @@ def test_core_has_no_assembly() -> None:
             if FORBIDDEN_IN_CORE.search(code):
                 hits.append(f"{path.relative_to(ROOT)}:{n}: {line.strip()}")
     assert not hits, "\n".join(hits)
+
+
+def test_bench_firmware_profile_per_source_file(firmware_elf: Path, tmp_path: Path) -> None:
+    # docs/firmware.md's latency breakdown comes from this command on a line-table build.
+    bench = [sys.executable, str(ROOT / "bench" / "bench_firmware.py"), "--ticks", "60"]
+    opts = ["--profile", "40", "--profile-window", "latency", "--profile-by", "file"]
+    cmd = [*bench, "--elf", str(firmware_elf), *opts]
+    r = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    assert r.returncode == 1 and "has no line table" in r.stderr, r.stderr
+    make("firmware-elf", FW_BUILD=str(tmp_path), FW_DEFS="-g")
+    elf = tmp_path / "firmware.elf"
+    out = subprocess.run(
+        [*bench, "--elf", str(elf), *opts], capture_output=True, text=True, check=True
+    ).stdout
+    rows = dict(
+        (name, int(cycles)) for cycles, name in re.findall(r"^ +(\d+) +[\d.]+ % +(\S+)$", out, re.M)
+    )
+    # the cascade's files and libgcc's products, in the latency window only (no telemetry)
+    assert {"pid.cpp", "controller.cpp", "odometry.cpp", "__umulhisi3"} <= set(rows), out
+    assert "link.cpp" not in rows, out
+    total = int(re.search(r"profile \(self cycles a step, \d+ steps\): total (\d+)", out)[1])
+    assert abs(sum(rows.values()) - total) <= len(rows), out
