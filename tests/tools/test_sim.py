@@ -93,7 +93,7 @@ def test_sim_url_info_param_monitor(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert run_cli(["info", "--port", URL, "--json"]) == 0
     d = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert d["schema_match"] and "simulator" in d["flags"] and d["gain_table_match"] is True
-    assert run_cli(["param", "set", "kp_base", "8.5", "--port", URL]) == 2
+    assert run_cli(["param", "set", "kp_base", "30.5", "--port", URL]) == 2
     assert "out of range" in capsys.readouterr().err
     dump = tmp_path / "sim.toml"
     assert run_cli(["param", "dump", "--port", URL, "-o", str(dump)]) == 0

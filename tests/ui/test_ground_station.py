@@ -178,15 +178,15 @@ def test_parameter_edit_reaches_robot_and_refusal_shows_reason(
     sets = [m for m in robot.received if m.name == "PARAM_SET"]
     assert (sets[-1]["id"], sets[-1]["value"]) == (1, 2500)
     box.clear()
-    box.send_keys("9\n")
+    box.send_keys("31\n")
     reason = wait(
         browser,
         f'document.querySelector("{row} .res.refused")?.textContent',
         "the refusal",
     )
-    assert "out_of_range" in reason and "0.000..8.000" in reason, reason
+    assert "out_of_range" in reason and "0.000..30.000" in reason, reason
     sets = [m for m in robot.received if m.name == "PARAM_SET"]
-    assert (sets[-1]["id"], sets[-1]["value"]) == (1, 9000), "the robot judged it, not the page"
+    assert (sets[-1]["id"], sets[-1]["value"]) == (1, 31000), "the robot judged it, not the page"
     # EEPROM: save 2.5, reset to the default 2.0, load 2.5 back
     click(browser, "param_save")
     wait(
