@@ -7,6 +7,7 @@ from __future__ import annotations
 import pytest
 
 from fuzzydrive.native import Core
+from fuzzydrive.native.core import Pid
 from fuzzydrive.protocol import DEFAULT as CODEC
 from fuzzydrive.protocol.trajectory import TrajectorySpec
 
@@ -85,3 +86,19 @@ def test_along_track_gain_at_20() -> None:
         prev = s["v_cmd_mm_s_q10"]
     assert states[-1]["ex_mm_q10"] > 1000 * 1024  # beyond the e_x clamp
     assert states[-1]["v_cmd_mm_s_q10"] == v_max
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+def test_outer_integral_rate_saturates_at_32_rad_s2(sign: int) -> None:
+    # K_i up to 30 x factor (< 4): K_i e can pass 2^20 rad/s^2 Q15 (32 rad/s^2), where the
+    # increment K_i e T would leave 31 bits; it saturates there (docs/control-law.md)
+    pid = Pid(i_max=10 * 32768, out_max=1 << 22, gain_shift=8, in_max=32767)  # outer's config
+    ki = 32767  # the largest scheduled Q8 gain: 128 rad/s^2 per unit e
+    inc_q8 = (sign * ((1 << 20) - 1) * round(65536 / 50)) >> 8  # the saturated rate x T, Q8
+    for n in range(1, 11):
+        pid.step(0, ki, 0, sign * 32767)
+        assert pid.integral == (n * inc_q8) >> 8
+    # below the saturation the rate is K_i e itself
+    low = Pid(i_max=10 * 32768, out_max=1 << 22, gain_shift=8, in_max=32767)
+    low.step(0, 30 * 256, 0, sign * 16384)  # 30 rad/s^2 x 0.5
+    assert low.integral == (((sign * 30 * 256 * 16384) >> 8) * 1311 >> 8) >> 8
