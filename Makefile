@@ -12,7 +12,7 @@ MOTOR_TABLE := firmware/generated/motor_table.h
 PROTO_HEADER := firmware/generated/protocol.h
 PROTO_DOC    := docs/protocol.md
 
-.PHONY: setup demo test test-fast lint typecheck generated check-generated bench clean
+.PHONY: setup demo test test-fast lint typecheck generated check-generated bench results clean
 
 setup:
 	@PYTHON=$(PYTHON) VENV=$(VENV) tools/bootstrap.sh
@@ -49,6 +49,15 @@ check-generated: setup
 	$(FD) compile $(MOTOR_FIS) $(MOTOR_FLAGS) -o $(MOTOR_TABLE) --check -q
 	$(FD) protocol header -o $(PROTO_HEADER) --check
 	$(FD) protocol docs $(PROTO_DOC) --check
+
+# The results that depend on the code (run when the control law, the plant or the tuner
+# change; ~25 min on 2 cores): the tuned parameters, then the whole report (every scenario set,
+# every controller) into docs/results/ (report.md, results.json, figures; logs in out/).
+RESULTS_CONTROLLERS := pid,flc,hybrid,kanayama,alg2
+results: setup firmware-elf
+	$(FD) tune --budget 200 --jobs 2 -o params/
+	$(FD) experiment --scenario all --seeds 30 --controllers $(RESULTS_CONTROLLERS) \
+	  --params params/ --jobs 2 --out docs/results --logs out/results-logs
 
 bench: setup
 	$(PY) bench/bench_compile.py
