@@ -35,7 +35,7 @@ typecheck: setup
 	$(VENV)/bin/mypy -p fuzzydrive -p fuzzydrive_sim
 
 # The same flags as the regenerate command in each header's banner.
-GAIN_FLAGS  := --grid 17 --format int16
+GAIN_FLAGS  := --grid 17 --format int8
 MOTOR_FLAGS := --grid 33 --format int16
 
 generated: setup

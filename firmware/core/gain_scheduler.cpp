@@ -73,23 +73,50 @@ int32_t gain_scheduler_lookup(uint8_t output, int32_t u0, int32_t u1) {
 
 namespace {
 
-// One output at a shared cell: the same values as interp_bilinear, on int16 values (table
-// values and their blends, see interp_lerp16_near).
-__attribute__((always_inline)) inline int16_t cell_lookup(const gt::value_t* t, uint16_t f0, uint16_t f1) {
-    const int16_t a = (int16_t)interp_read(t);
-    const int16_t b = (int16_t)interp_read(t + gt::kGrid1);
-    const int16_t c = (int16_t)interp_read(t + 1U);
-    const int16_t d = (int16_t)interp_read(t + gt::kGrid1 + 1U);
+// An int8 table (the firmware's: factors in Q5 / Q6, steps of 1/32 and 1/64) is blended at Q12:
+// each node is widened first (times 2^(12 - frac_bits), a byte product), so the factor moves
+// smoothly between the nodes instead of in steps of the stored LSB; the blend is then doubled to
+// Q13. An int16 table (frac_bits >= 13) is blended as stored and rounded to Q13 (to_q13_16).
+constexpr bool kWidened = sizeof(gt::value_t) == 1;
+constexpr int8_t kBlendFracBits = 12;
+constexpr bool frac_bits_fit(uint8_t o) {
+    return o >= gt::kNumOutputs ||
+           (gt::kOutFracBits[o] >= 5 && gt::kOutFracBits[o] <= kBlendFracBits &&
+            frac_bits_fit((uint8_t)(o + 1U)));
+}
+static_assert(!kWidened || frac_bits_fit(0),
+              "an int8 table's outputs need 5..12 fraction bits (widened to Q12 by a byte factor)");
+// The widening factor of output o (1 for an int16 table), <= 128.
+constexpr uint8_t widen(uint8_t o) {
+    return kWidened ? (uint8_t)(1U << (uint8_t)(kBlendFracBits - gt::kOutFracBits[o])) : 1U;
+}
+
+// One output at a shared cell: the same values as interp_bilinear on the widened nodes, on int16
+// values (nodes and their blends, see interp_lerp16_near: int8 x 128 spans less than 2^15).
+__attribute__((always_inline)) inline int16_t cell_lookup(const gt::value_t* t, uint16_t f0,
+                                                          uint16_t f1, uint8_t w) {
+    const int16_t a = (int16_t)((int16_t)interp_read(t) * w);
+    const int16_t b = (int16_t)((int16_t)interp_read(t + gt::kGrid1) * w);
+    const int16_t c = (int16_t)((int16_t)interp_read(t + 1U) * w);
+    const int16_t d = (int16_t)((int16_t)interp_read(t + gt::kGrid1 + 1U) * w);
     const int16_t v0 = interp_lerp16_near(a, b, f0);
     const int16_t v1 = interp_lerp16_near(c, d, f0);
     return interp_lerp16_near(v0, v1, f1);
+}
+
+// A blend -> the Q13 factor, >= 0.
+__attribute__((always_inline)) inline int16_t factor_q13(int16_t v, uint8_t o) {
+    if (!kWidened) {
+        return to_q13_16(v, gt::kOutFracBits[o]);
+    }
+    return v < 0 ? (int16_t)0 : (int16_t)(v * 2);  // Q12 -> Q13 (|v| <= 2^15 / 2^(12-7) x 2^7)
 }
 
 }  // namespace
 
 GainFactors gain_scheduler_eval(int32_t e_q15, int32_t de_q15) {
     // The cell and its weights are computed once for the three outputs (bit-identical to three
-    // gain_scheduler_lookup calls).
+    // gain_scheduler_lookup calls on the widened table).
     const InterpAxis a0 = interp_axis_signed_q15(e_q15, gt::kGrid0);
     const InterpAxis a1 = interp_axis_signed_q15(de_q15, gt::kGrid1);
     const uint16_t base = (uint16_t)(a0.cell * (uint16_t)gt::kGrid1 + a1.cell);
@@ -98,13 +125,13 @@ GainFactors gain_scheduler_eval(int32_t e_q15, int32_t de_q15) {
     int16_t v[gt::kNumOutputs];
     const gt::value_t* t = &gt::kTable[0][base];
     for (uint8_t o = 0; o < gt::kNumOutputs; ++o) {
-        v[o] = cell_lookup(t, a0.f, a1.f);
+        v[o] = cell_lookup(t, a0.f, a1.f, o == 0 ? widen(0) : o == 1 ? widen(1) : widen(2));
         t += gt::kGrid0 * gt::kGrid1;
     }
     GainFactors g;
-    g.kp_q13 = to_q13_16(v[gt::kOut_dKp], gt::kOutFracBits[gt::kOut_dKp]);
-    g.ki_q13 = to_q13_16(v[gt::kOut_dKi], gt::kOutFracBits[gt::kOut_dKi]);
-    g.kd_q13 = to_q13_16(v[gt::kOut_dKd], gt::kOutFracBits[gt::kOut_dKd]);
+    g.kp_q13 = factor_q13(v[gt::kOut_dKp], gt::kOut_dKp);
+    g.ki_q13 = factor_q13(v[gt::kOut_dKi], gt::kOut_dKi);
+    g.kd_q13 = factor_q13(v[gt::kOut_dKd], gt::kOut_dKd);
     return g;
 }
 

@@ -137,12 +137,12 @@ def test_header_banner_and_check(
     regen = re.search(r"//   (fuzzydrive compile .*)", text)
     assert regen is not None
     assert regen.group(1) == (
-        "fuzzydrive compile rules/paper_gains.fis --grid 17 --format int16 "
+        "fuzzydrive compile rules/paper_gains.fis --grid 17 --format int8 "
         "-o firmware/generated/gain_table.h"
     )
     # --check passes on the committed header and fails once it is touched.
     fis = root / "rules" / "paper_gains.fis"
-    assert main(["compile", str(fis), "-o", str(header), "--check", "-q"]) == 0
+    assert main(["compile", str(fis), "--format", "int8", "-o", str(header), "--check", "-q"]) == 0
     # In a scratch project: write, check, tamper, check again.
     (tmp_path / "pyproject.toml").write_text("")
     (tmp_path / "rules").mkdir()
@@ -165,7 +165,7 @@ def test_header_table_values_match_model(root: Path, gains: object) -> None:
     body = text.split("FD_PROGMEM = {", 1)[1].split("};", 1)[0]
     blocks = re.findall(r"\{\s*//[^\n]*\n(.*?)\}", body, re.S)
     values = [list(map(int, re.findall(r"-?\d+", b))) for b in blocks]
-    t = compile_table(gains, 17)  # type: ignore[arg-type]
+    t = compile_table(gains, 17, "int8")  # type: ignore[arg-type]
     assert values == [t.values[k].ravel().tolist() for k in range(3)]
     assert f"kTableHash32 = 0x{t.table_hash32:08x}u" in text
 

@@ -87,7 +87,7 @@ def test_compiled_in_tables_are_the_compilers(lib: ctypes.CDLL) -> None:
     header = (ROOT / "firmware/generated/gain_table.h").read_text()
     if "GENERATED" not in header.splitlines()[0]:
         pytest.skip("gain_table.h is the hand-made stand-in, not compiler output")
-    gains = compile_table(read_fis(ROOT / "rules/paper_gains.fis"), grid=(17, 17))
+    gains = compile_table(read_fis(ROOT / "rules/paper_gains.fis"), grid=(17, 17), fmt="int8")
     assert np.array_equal(_gain_table(lib), gains.values)
     assert lib.fd_sched_table_hash() == gains.table_hash32
     assert [lib.fd_sched_out_frac_bits(k) for k in range(3)] == list(gains.frac_bits)

@@ -298,7 +298,9 @@ def test_lerp16_on_the_avr_is_exact(pid_elf: Path, harness_lib: Path) -> None:
 
 
 def _eval_reference(lib: ctypes.CDLL, e: int, de: int) -> list[int]:
-    """to_q13 of the Python model's bilinear lookup at the mapped positions."""
+    """The Python model's bilinear lookup at the mapped positions, as a Q13 factor: an int16
+    table (>= 13 fraction bits) rounded to Q13; an int8 one (<= 12) blended on its nodes widened
+    to Q12, then doubled."""
     shape = [lib.fd_sched_num_outputs(), lib.fd_sched_grid(0), lib.fd_sched_grid(1)]
     table = np.array(
         [
@@ -307,11 +309,13 @@ def _eval_reference(lib: ctypes.CDLL, e: int, de: int) -> list[int]:
         ],
         dtype=np.int64,
     )
+    frac = [lib.fd_sched_out_frac_bits(k) for k in range(shape[0])]
+    widened = np.array([t << max(0, 12 - fb) for t, fb in zip(table, frac, strict=True)])
     pos = [(max(-32768, min(32768, x)) + 32769) >> 1 for x in (e, de)]
     out = []
-    for k, raw in enumerate(fixedpoint.lookup(table, pos[0], pos[1])):
-        fb = lib.fd_sched_out_frac_bits(k)
-        v = (raw + (1 << (fb - 14))) >> (fb - 13) if fb > 13 else raw << (13 - fb)
+    for k, raw in enumerate(fixedpoint.lookup(widened, pos[0], pos[1])):
+        fb = frac[k]
+        v = 2 * raw if fb <= 12 else (raw + (1 << (fb - 14))) >> (fb - 13) if fb > 13 else raw
         out.append(max(0, min(32767, v)))
     return out
 

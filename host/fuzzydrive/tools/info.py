@@ -46,7 +46,7 @@ def add_parser(sub: Any) -> None:
 
 #: The firmware's gain table: the packaged rule base compiled as the Makefile's `generated`
 #: target does (firmware/generated/gain_table.h, kept current by `make check-generated`).
-GAIN_RULES, GAIN_GRID, GAIN_FORMAT = "paper_gains.fis", 17, "int16"
+GAIN_RULES, GAIN_GRID, GAIN_FORMAT = "paper_gains.fis", 17, "int8"
 
 
 def host_gain_table_hash() -> tuple[int | None, str]:
