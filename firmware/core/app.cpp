@@ -58,10 +58,9 @@ __attribute__((noinline)) uint16_t q13_to_milli(int16_t f) {
 inline int16_t duty_q15_to_255(int16_t d) {
     return (int16_t)fx_asr(fx_mul16(d, 255) + 16384, 15);
 }
-// The link's 32-bit counters into TELEMETRY's u8 and STATUS's u16 fields, saturating (a plain
-// conversion would wrap: 65,536 errors would read 0).
-uint8_t sat8(uint32_t v) { return v > 255U ? 255U : (uint8_t)v; }
-uint16_t sat16u(uint32_t v) { return v > 0xFFFFU ? (uint16_t)0xFFFFU : (uint16_t)v; }
+// Counters into TELEMETRY's u8 fields, saturating (a plain conversion would wrap: 256 errors
+// would read 0).
+uint8_t sat8(uint16_t v) { return v > 255U ? 255U : (uint8_t)v; }
 
 // ms -> ticks, rounded up (the product wraps modulo 2^32): out of line, two callers.
 __attribute__((noinline)) uint32_t ms_to_ticks(uint32_t ms) {
@@ -104,27 +103,18 @@ void send_status(App* a) {
     proto::Status m;
     m.uptime_ms = a->ticks * (1000U / kLoopRateHz);
     m.rx_frames = c.rx_frames;
-    // crc_errors, framing_errors, overruns, dropped_tx -> the four consecutive u16 fields, by
-    // one loop (four inlined 32-bit compares cost ~90 B more); little-endian bytes.
-    static_assert(offsetof(LinkCounters, framing_errors) == offsetof(LinkCounters, crc_errors) + 4 &&
-                      offsetof(LinkCounters, overruns) == offsetof(LinkCounters, crc_errors) + 8 &&
-                      offsetof(LinkCounters, dropped_tx) == offsetof(LinkCounters, crc_errors) + 12,
+    // crc_errors, framing_errors, overruns, dropped_tx: the four consecutive u16 fields, the
+    // counters' own width (both little-endian)
+    static_assert(offsetof(LinkCounters, framing_errors) == offsetof(LinkCounters, crc_errors) + 2 &&
+                      offsetof(LinkCounters, overruns) == offsetof(LinkCounters, crc_errors) + 4 &&
+                      offsetof(LinkCounters, dropped_tx) == offsetof(LinkCounters, crc_errors) + 6,
                   "LinkCounters layout");
     static_assert(offsetof(proto::Status, framing_errors) == offsetof(proto::Status, crc_errors) + 2 &&
                       offsetof(proto::Status, rx_overruns) == offsetof(proto::Status, crc_errors) + 4 &&
                       offsetof(proto::Status, dropped_tx) == offsetof(proto::Status, crc_errors) + 6,
                   "Status layout");
-    const uint8_t* src = reinterpret_cast<const uint8_t*>(&c) + offsetof(LinkCounters, crc_errors);
-    uint8_t* dst = reinterpret_cast<uint8_t*>(&m) + offsetof(proto::Status, crc_errors);
-    for (uint8_t i = 0; i < 4; ++i) {
-        uint32_t n;
-        __builtin_memcpy(&n, src, 4);
-        const uint16_t v = sat16u(n);
-        dst[0] = (uint8_t)v;
-        dst[1] = (uint8_t)(v >> 8);
-        src += 4;
-        dst += 2;
-    }
+    __builtin_memcpy(reinterpret_cast<uint8_t*>(&m) + offsetof(proto::Status, crc_errors),
+                     &c.crc_errors, 4 * sizeof c.crc_errors);
     m.tick_overruns = a->tick_overruns;
     m.tx_free = a->link.tx_free();
     m.tx_capacity = a->link.tx_capacity();
@@ -210,7 +200,7 @@ __attribute__((noinline)) void send_diag(App* a) {
     m.e_x_mm = q10_to_mm16(c.err.ex_mm_q10);
     m.e_theta_mrad = trig_b32_to_mrad(c.err.eth_b32);
     m.e_comp_mm = (uint16_t)fx_clampi(
-        q10_to_mm(tracking_composite_mm_q10(&c.err, a->ctrl_cfg.alpha_mm_per_rad)), 0, 65535);
+        q10_to_mm(tracking_composite_mm_q10(&c.err, P<ParamId::kAlphaE>(a))), 0, 65535);
     m.v_meas_l_mm_s = q10_to_mm16(a->odo.v_l_mm_s_q10);
     m.v_meas_r_mm_s = q10_to_mm16(a->odo.v_r_mm_s_q10);
     m.pwm_l = a->pwm_l;
@@ -618,8 +608,7 @@ namespace {
 //     the same floor for v >= 0; for v < 0 both results are <= 0, which the rows' lo = 0 makes
 //     0 (the duty rows' [0, 32767] also covers the former +-32767 clamp).
 enum ConvKind : uint8_t {
-    kCvRaw = 0,      // v
-    kCvX1024,        // v * 1024 (mm -> mm Q10)
+    kCvX1024 = 0,    // v * 1024 (mm -> mm Q10)
     kCvMradQ15,      // v * 32768 / 1000, traj_mrad_s_to_q15 (mrad -> rad Q15)
     kCvMilliQ11,     // v * 2048 / 1000 (milli -> Q11)
     kCvMilliQ8,      // v * 256 / 1000 (milli -> Q8)
@@ -634,12 +623,12 @@ struct ConvScale {
 };
 
 constexpr ConvScale kConvScale[] FD_PROGMEM = {
-    {1, 1}, {1024, 1}, {32768, 1000}, {2048, 1000}, {256, 1000}, {32768, 255}, {8388608, 255000},
+    {1024, 1}, {32768, 1000}, {2048, 1000}, {256, 1000}, {32768, 255}, {8388608, 255000},
     {262144, 255000},
 };
 static_assert(sizeof kConvScale / sizeof kConvScale[0] == kCvMilliDutyQ3 + 1, "one row a kind");
 
-// The clamp ranges of the results, shared by the rows (10 distinct pairs for 17 rows: 8 B each
+// The clamp ranges of the results, shared by the rows (9 distinct pairs for 16 rows: 8 B each
 // once instead of per row, -39 B of table).
 enum ConvRange : uint8_t {
     kRg0To32767 = 0,
@@ -649,7 +638,6 @@ enum ConvRange : uint8_t {
     kRgMrad0To1000000,  // [0, 1000000] mrad, in rad Q15
     kRgMm0To4000,       // [0, 4000] mm, in mm Q10
     kRgMm0To100000,     // [0, 100000] mm, in mm Q10
-    kRgAll,
     kRg0To65536,
     kRg0To4096,
 };
@@ -667,7 +655,6 @@ const ConvBounds kConvBounds[] FD_PROGMEM = {
     {0, INT32_C(1000000) / 1000 * 32768},
     {0, INT32_C(4000) * 1024},
     {0, INT32_C(100000) * 1024},
-    {INT32_MIN, INT32_MAX},
     {0, INT32_C(1) << 16},
     {0, 4096},
 };
@@ -700,7 +687,6 @@ constexpr ParamConv kConv[] FD_PROGMEM = {
     FD_CONV(kOmegaRateMax, kCvMradQ15, domega_max_q15, kRgMrad0To1000000),  // per tick below
     FD_CONV(kVMax, kCvX1024, v_max_mm_s_q10, kRgMm0To4000),
     FD_CONV(kAccelMax, kCvX1024, dv_max_mm_s_q10, kRgMm0To100000),  // per s; per tick below
-    FD_CONV(kAlphaE, kCvRaw, alpha_mm_per_rad, kRgAll),
     FD_CONV(kPwmLimit, kCvDuty255, wheel.duty_max_q15, kRg0To32767),
     FD_CONV(kFfDeadband, kCvDuty255, wheel.deadband_q15, kRg0To32767),  // <= duty_max below
     FD_CONV(kFfBemfGain, kCvMilliDutyQ8, wheel.kv_q8, kRg0To65536),

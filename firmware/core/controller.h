@@ -55,7 +55,6 @@ struct ControllerConfig {
     int32_t v_max_mm_s_q10;
     int32_t dv_max_mm_s_q10;    // per tick
     int32_t half_base_mm_q4;    // b/2 for the wheel split
-    int32_t alpha_mm_per_rad;   // composite error weight
     uint8_t mode;               // CtrlMode
     WheelConfig wheel;              // shared by both wheels
     int32_t rpm_q4_per_mm_s_q16_l;  // per-wheel diameter (motor FLC input conversion)

@@ -9,6 +9,10 @@ void sat_inc(uint32_t* c) {
   if (*c != 0xFFFFFFFFUL) ++*c;
 }
 
+void sat_inc(uint16_t* c) {
+  if (*c != 0xFFFFU) ++*c;
+}
+
 }  // namespace
 
 // Byte-at-a-time form of the bitwise poly-0x1021 update (the well-known XMODEM identity):

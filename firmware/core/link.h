@@ -25,14 +25,15 @@ struct LinkFrame {
   const uint8_t* payload;  ///< `len` bytes, little-endian fields
 };
 
-/// Link counters; all saturate at their maximum instead of wrapping (STATUS reports them as
-/// u16, saturating again).
+/// Link counters; all saturate at their maximum instead of wrapping. The error counters are
+/// 16 bits, the width STATUS reports them in (2 B of RAM each instead of 4); rx_frames is 32,
+/// as STATUS's field.
 struct LinkCounters {
   uint32_t rx_frames;       ///< frames with a valid CRC
-  uint32_t crc_errors;      ///< CRC mismatch (damage, or a peer built from another definition)
-  uint32_t framing_errors;  ///< COBS violation (truncated block) or frame shorter than 4 bytes
-  uint32_t overruns;        ///< frame longer than the RX buffer (kMaxFrame), or not poll()ed
-  uint32_t dropped_tx;      ///< frames not sent because the TX ring had no room for all of it
+  uint16_t crc_errors;      ///< CRC mismatch (damage, or a peer built from another definition)
+  uint16_t framing_errors;  ///< COBS violation (truncated block) or frame shorter than 4 bytes
+  uint16_t overruns;        ///< frame longer than the RX buffer (kMaxFrame), or not poll()ed
+  uint16_t dropped_tx;      ///< frames not sent because the TX ring had no room for all of it
 };
 
 /// Framing layer: incremental COBS decode with CRC check on RX; COBS encode into a TX ring on TX.

@@ -46,8 +46,8 @@ void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, 
     c->gain_shift = gain_shift > 20 ? 20 : gain_shift;
     c->half = c->gain_shift ? (INT32_C(1) << (uint8_t)(c->gain_shift - 1U)) : 0;
     // 16-bit inputs and gains: |e| <= in_max <= 32767, 0 <= K <= k_max <= 65535
-    c->in_max = fx_clamp(in_max, 1, 32767);
-    c->k_max = fx_clamp(INT32_C(0x7FFFFFFF) / c->in_max, 0, 65535);
+    c->in_max = (int16_t)fx_clamp(in_max, 1, 32767);
+    c->k_max = (uint16_t)fx_clamp(INT32_C(0x7FFFFFFF) / c->in_max, 0, 65535);
     if (rate_hz < 32) {
         rate_hz = 32;  // keeps K_i * e * T inside 31 bits (dt_q16 <= 2048)
     }

@@ -39,8 +39,8 @@ struct PidConfig {
     uint16_t rate_hz;     // 1 / T, for the backward difference
     uint8_t gain_shift;   // fraction bits of the gains (12: 4096 = 1.0)
     int32_t half;         // 2^(gain_shift - 1) (0 for shift 0): rounding of the gain products
-    int32_t in_max;       // input clamp, [1, 32767]
-    int32_t k_max;        // gain clamp, [0, 65535]
+    int16_t in_max;       // input clamp, [1, 32767]
+    uint16_t k_max;       // gain clamp, [0, 65535]
 };
 
 struct PidState {

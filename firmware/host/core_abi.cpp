@@ -83,7 +83,7 @@ uint16_t fd_core_state(void* core, int32_t* out, uint16_t n) {
         a->odo.x_mm_q10, a->odo.y_mm_q10, (int32_t)a->odo.theta_b32, a->ref.x_mm_q10,
         a->ref.y_mm_q10, (int32_t)a->ref.theta_b32, a->ref.v_mm_s_q10, a->ref.omega_rad_s_q15,
         c.err.ex_mm_q10, c.err.ey_mm_q10, c.err.eth_b32,
-        fd::tracking_composite_mm_q10(&c.err, a->ctrl_cfg.alpha_mm_per_rad), c.e_q15, c.de_q15,
+        fd::tracking_composite_mm_q10(&c.err, a->params.values[fd::params::index_of((uint8_t)fd::params::ParamId::kAlphaE)]), c.e_q15, c.de_q15,
         c.k.kp * 16, c.k.ki * 16, c.k.kd * 16, c.gf.kp_q13, c.gf.ki_q13, c.gf.kd_q13, fd::pid_integral(&c.outer),
         c.omega_fb_q15, c.v_cmd_mm_s_q10, c.omega_cmd_rad_s_q15, c.vl_target_mm_s_q10,
         c.vr_target_mm_s_q10, a->odo.v_l_mm_s_q10, a->odo.v_r_mm_s_q10, a->odo.omega_rad_s_q15,

@@ -55,11 +55,11 @@
 #ifndef FD_BAUD
 #define FD_BAUD 115200UL
 #endif
-// UART RX ring [bytes], a power of two in 16..128: 64 B last 5.6 ms at 115200 baud, far longer
-// than one step. There is no UART TX ring: the UDRE interrupt sends straight from the core's
+// UART RX ring [bytes], a power of two in 16..128: 32 B last 2.8 ms at 115200 baud, more than
+// twice the longest step (the main loop empties it between steps). There is no UART TX ring: the UDRE interrupt sends straight from the core's
 // frame ring (FD_APP_TX_CAPACITY, 128 B), so a frame is copied once, by the framing itself.
 #ifndef FD_UART_RX_SIZE
-#define FD_UART_RX_SIZE 64
+#define FD_UART_RX_SIZE 32
 #endif
 
 // ---- Watchdog --------------------------------------------------------------------------------
