@@ -39,9 +39,21 @@ struct TrajState {
     int8_t dir;        // +1 CCW (left), -1 CW
     uint8_t done;      // line reached its length / circle its laps
     uint8_t timed_out; // twist: set on the tick the timeout fired (the controller clears state)
-    int32_t x0_mm_q10, y0_mm_q10;
-    uint32_t theta0_b32;
-    int32_t cos0_q15, sin0_q15;  // exact: [-32768, 32768]  // of theta0, set with the origin
+    // A path's origin, or a twist's command and ramp state: a twist never reads the origin and
+    // a path never the twist's state (each kind starts from traj_reset's zeros), so they share
+    // storage (20 B of RAM).
+    union {
+        struct {
+            int32_t x0_mm_q10, y0_mm_q10;
+            uint32_t theta0_b32;
+            int32_t cos0_q15, sin0_q15;  // of theta0, set with the origin; exact: [-32768, 32768]
+        };
+        struct {
+            int32_t tw_v_target, tw_w_target;  // mm/s Q10, rad/s Q15
+            int32_t tw_v, tw_w;                // ramped values
+            uint16_t tw_age_ticks;             // ticks since the last twist command
+        };
+    };
     int32_t radius_mm_q10;
     int32_t cx_mm_q10, cy_mm_q10;  // circle / eight: the centre of the circle being driven
     int32_t v_mm_s_q10;
@@ -59,10 +71,7 @@ struct TrajState {
     uint8_t turning;        // square: turning in place at the end of `side`
     int32_t turn_rad_s_q15; // square: turn rate at the corners (the sign of dir)
     uint32_t ticks;
-    // twist
-    int32_t tw_v_target, tw_w_target;  // mm/s Q10, rad/s Q15
-    int32_t tw_v, tw_w;                // ramped values
-    uint16_t tw_age_ticks;             // ticks since the last twist command
+    // twist configuration (kept by traj_reset)
     uint16_t tw_timeout_ticks;
     int32_t tw_dv_max;  // ramp limits per tick (mm/s Q10, rad/s Q15)
     int32_t tw_dw_max;

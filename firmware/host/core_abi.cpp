@@ -77,19 +77,22 @@ const char* fd_core_state_names(void) { return kStateNames; }
 uint16_t fd_core_state(void* core, int32_t* out, uint16_t n) {
     const fd::App* a = A(core);
     const fd::ControllerState& c = a->ctrl;
+    const int32_t alpha = a->params.values[fd::params::index_of((uint8_t)fd::params::ParamId::kAlphaE)];
+    // the twist's state shares storage with a path's origin (TrajState): 0 unless a twist runs
+    const bool tw = a->traj.kind == fd::kTrajTwist;
     const int32_t v[] = {
         (int32_t)a->ticks, a->safety.state, a->safety.fault, a->ctrl_cfg.mode,
         a->ctrl_cfg.wheel.inner_mode, a->traj.kind, a->traj_state, a->traj.done,
         a->odo.x_mm_q10, a->odo.y_mm_q10, (int32_t)a->odo.theta_b32, a->ref.x_mm_q10,
         a->ref.y_mm_q10, (int32_t)a->ref.theta_b32, a->ref.v_mm_s_q10, a->ref.omega_rad_s_q15,
         c.err.ex_mm_q10, c.err.ey_mm_q10, c.err.eth_b32,
-        fd::tracking_composite_mm_q10(&c.err, a->params.values[fd::params::index_of((uint8_t)fd::params::ParamId::kAlphaE)]), c.e_q15, c.de_q15,
+        fd::tracking_composite_mm_q10(&c.err, alpha), c.e_q15, c.de_q15,
         c.k.kp * 16, c.k.ki * 16, c.k.kd * 16, c.gf.kp_q13, c.gf.ki_q13, c.gf.kd_q13, fd::pid_integral(&c.outer),
         c.omega_fb_q15, c.v_cmd_mm_s_q10, c.omega_cmd_rad_s_q15, c.vl_target_mm_s_q10,
         c.vr_target_mm_s_q10, a->odo.v_l_mm_s_q10, a->odo.v_r_mm_s_q10, a->odo.omega_rad_s_q15,
         fd::pid_integral(&c.wl.pi), fd::pid_integral(&c.wr.pi), c.wl.flc_acc_q15,
-        c.wr.flc_acc_q15, a->pwm_l, a->pwm_r, a->traj.tw_v, a->traj.tw_w, a->traj.tw_v_target,
-        a->traj.tw_w_target, a->exec_max_us, a->tick_overruns, a->params.source,
+        c.wr.flc_acc_q15, a->pwm_l, a->pwm_r, tw ? a->traj.tw_v : 0, tw ? a->traj.tw_w : 0,
+        tw ? a->traj.tw_v_target : 0, tw ? a->traj.tw_w_target : 0, a->exec_max_us, a->tick_overruns, a->params.source,
         a->hello_flags, a->tlm_flags, a->last_nack,
     };
     const uint16_t count = (uint16_t)(sizeof(v) / sizeof(v[0]));
