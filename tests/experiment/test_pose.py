@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from fuzzydrive.errors import CliError
 from fuzzydrive.experiment.pose import (
     POSE_GAINS,
     PoseCell,
@@ -134,3 +135,15 @@ def test_the_report_has_the_baselines_and_alg2_keeps_the_offset(tmp_path: Path) 
     row = next(ln for ln in table if ln.startswith("| Circle (1 m) | Steady-state"))
     alg2_steady = float(row.split("|")[4].split()[0])
     assert alg2_steady > 15.0  # the 22 cm start offset stays: no outer lateral loop
+
+
+def test_alg2_needs_no_tuned_file(tmp_path: Path) -> None:
+    # alg2 has no outer loop, so `fuzzydrive tune` writes no file for it: a folder of tuned
+    # files without one still runs it (on its defaults), and a tunable controller's missing
+    # file is still an error
+    from fuzzydrive.experiment.cli import _param_files
+
+    (tmp_path / "tuned_pid.toml").write_text("kp_base = 3.0\n")
+    assert _param_files(str(tmp_path), ["pid", "alg2"]) == {"pid": tmp_path / "tuned_pid.toml"}
+    with pytest.raises(CliError, match="no tuned_hybrid.toml"):
+        _param_files(str(tmp_path), ["pid", "hybrid"])

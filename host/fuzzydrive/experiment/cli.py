@@ -180,11 +180,13 @@ def _param_files(spec: str | None, controllers: list[str]) -> dict[str, Path]:
             out[c.strip()] = Path(f.strip())
         return out
     if Path(spec).is_dir():
-        for c in controllers:
+        # a controller with nothing to tune (alg2: no outer loop) runs on its defaults
+        tunable = [c for c in controllers if c in TUNED]
+        for c in tunable:
             tf = Path(spec) / f"tuned_{c}.toml"
             if not tf.is_file():
                 raise CliError(f"--params {spec}: no {tf.name} (run `fuzzydrive tune -o {spec}`)")
-        return {c: Path(spec) / f"tuned_{c}.toml" for c in controllers}
+        return {c: Path(spec) / f"tuned_{c}.toml" for c in tunable}
     return dict.fromkeys(controllers, Path(spec))
 
 
