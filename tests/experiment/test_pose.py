@@ -145,5 +145,5 @@ def test_alg2_needs_no_tuned_file(tmp_path: Path) -> None:
 
     (tmp_path / "tuned_pid.toml").write_text("kp_base = 3.0\n")
     assert _param_files(str(tmp_path), ["pid", "alg2"]) == {"pid": tmp_path / "tuned_pid.toml"}
-    with pytest.raises(CliError, match="no tuned_hybrid.toml"):
+    with pytest.raises(CliError, match=r"no tuned_hybrid\.toml"):
         _param_files(str(tmp_path), ["pid", "hybrid"])
