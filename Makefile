@@ -51,13 +51,18 @@ check-generated: setup
 	$(FD) protocol docs $(PROTO_DOC) --check
 
 # The results that depend on the code (run when the control law, the plant or the tuner
-# change; ~25 min on 2 cores): the tuned parameters, then the whole report (every scenario set,
-# every controller) into docs/results/ (report.md, results.json, figures; logs in out/).
+# change; ~20 min on 2 cores): the tuned parameters, the whole report (every scenario set,
+# every controller) into docs/results/, and the paper's paths under every disturbance with
+# default and tuned gains into docs/results/paper/ (report.md, results.json, figures; the
+# run logs in out/).
 RESULTS_CONTROLLERS := pid,flc,hybrid,kanayama,alg2
 results: setup firmware-elf
 	$(FD) tune --budget 200 --jobs 2 -o params/
 	$(FD) experiment --scenario all --seeds 30 --controllers $(RESULTS_CONTROLLERS) \
 	  --params params/ --jobs 2 --out docs/results --logs out/results-logs
+	$(FD) experiment --scenario paper --seeds 30 --disturbance every --compare-default \
+	  --controllers $(RESULTS_CONTROLLERS) --params params/ --jobs 2 --out docs/results/paper \
+	  --logs out/results-logs/paper
 
 bench: setup
 	$(PY) bench/bench_compile.py
