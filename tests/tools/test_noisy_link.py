@@ -29,9 +29,9 @@ def test_run_starts_and_completes_on_a_noisy_link(tmp_path: Path, fault_seed: in
     received: list[Message] = []
     out = tmp_path / "line.csv"
     with (
-        # at 2x real time: the robot's host_timeout (1 s of its time) stays longer than the
-        # host's repeat period (0.25 s of wall time), as on a real link
-        SimBot(link=tmp_path / "robot", speed=2.0, on_frame=received.append) as bot,
+        # in real time, as a robot: its host_timeout (1 s) is 1 s of the host's time too (at
+        # 2x it was 0.5 s of wall time, which a host stalled by a loaded machine can exceed)
+        SimBot(link=tmp_path / "robot", speed=1.0, on_frame=received.append) as bot,
         faults.FaultyLink(
             str(bot.link), tmp_path / "noisy", drop=0.01, corrupt=0.01, seed=fault_seed
         ) as proxy,
