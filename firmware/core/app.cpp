@@ -890,7 +890,6 @@ void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, in
     a->enc_l = (int32_t)((uint32_t)a->enc_l + (uint32_t)dw_l);
     a->enc_r = (int32_t)((uint32_t)a->enc_r + (uint32_t)dw_r);
     odometry_update(&a->odo, &a->odo_cfg, a->enc_l, a->enc_r);
-    pose_ring_push(&a->pose, &a->odo);
     if (a->odo.fault && a->safety.state != kSafetyFault) {
         safety_fault(&a->safety, kFaultEncoder);
     }
@@ -991,6 +990,9 @@ void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, in
 }
 
 void app_report(App* a) {
+    // the tick's pose into the pose-fix history: after the PWM write (not on the actuation
+    // path), before any command of the next period (a POSE_FIX's age counts from here)
+    pose_ring_push(&a->pose, &a->odo);
     // TELEMETRY_DIAG every diag_divider ticks, and at once when a mode or state it reports
     // changed; before the tick's TELEMETRY, so that a log row has the values of its own tick
     const uint8_t key[5] = {a->ctrl_cfg.mode, a->ctrl_cfg.wheel.inner_mode, a->traj.kind,

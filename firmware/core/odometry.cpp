@@ -172,67 +172,62 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
     s->theta_b32 += dth;
 }
 
-// The pose (x, y, theta) as three 32-bit words at s (x, y mm Q10; theta b32) and a PosePast as
-// three int16 (x, y mm; theta b16): loops over the components (one code path instead of three:
-// flash is the AVR's budget).
-static_assert(offsetof(OdometryState, y_mm_q10) == 4 && offsetof(OdometryState, theta_b32) == 8 &&
-                  offsetof(PosePast, y_mm) == 2 && offsetof(PosePast, th_b16) == 4 &&
-                  sizeof(PosePast) == 6,
-              "poses as (x, y, theta)");
+// The ring holds whole millimetres modulo 2^16 (as the fixes' int16 positions: differences are
+// taken modulo 2^16, exact for poses within 32 m of each other) and the top half of the binary
+// angle.
+static int16_t mm_of_q10(int32_t mm_q10) {
+    return (int16_t)(uint16_t)(((uint32_t)mm_q10 + 512U) >> 10);  // rounded, modulo 2^16
+}
 
-__attribute__((noinline)) void pose_ring_push(PoseFusion* f, const OdometryState* s) {
+void pose_ring_push(PoseFusion* f, const OdometryState* s) {
     uint8_t h = (uint8_t)(f->head + 1U);
     if (h >= kPoseRingLen) h = 0;
     f->head = h;
-    int16_t* e = &f->ring[h].x_mm;
-    const int32_t* p = &s->x_mm_q10;
-    // x, y: mm Q10 -> whole mm (rounded), modulo 2^16 (as the fixes' int16 positions: their
-    // differences are taken modulo 2^16); theta: the high half of the binary angle
-    for (uint8_t k = 0; k < 2; ++k) {
-        // bits 10..25 of v + 512: (hi << 6) + (lo >> 10) modulo 2^16, in 16-bit operations
-        const uint32_t v = (uint32_t)p[k] + 512U;
-        const uint16_t hi = (uint16_t)(v >> 16);
-        const uint16_t lo = (uint16_t)v;
-        e[k] = (int16_t)(uint16_t)((uint16_t)(hi << 6) + (uint16_t)((uint8_t)(lo >> 8) >> 2));
-    }
-    e[2] = (int16_t)(uint16_t)(s->theta_b32 >> 16);
+    PosePast* e = &f->ring[h];
+    e->x_mm = mm_of_q10(s->x_mm_q10);
+    e->y_mm = mm_of_q10(s->y_mm_q10);
+    e->th_b16 = (int16_t)(uint16_t)(s->theta_b32 >> 16);
 }
 
-__attribute__((noinline)) uint8_t pose_fix_fuse(PoseFusion* f, OdometryState* s,
-                                                const uint8_t* fix, uint8_t lag,
-                                                uint16_t gain_q15, uint16_t gate_mm) {
+static int16_t le16(const uint8_t* b) { return (int16_t)(uint16_t)(b[0] | (uint16_t)(b[1] << 8)); }
+
+// fix - past modulo 2^16; true when within the gate (gate 0: no gate)
+static bool pose_diff(int16_t fix, int16_t past, uint16_t gate, int16_t* d) {
+    *d = (int16_t)(uint16_t)((uint16_t)fix - (uint16_t)past);
+    const uint16_t ad = *d < 0 ? (uint16_t)(0U - (uint16_t)*d) : (uint16_t)*d;
+    return gate == 0 || ad <= gate;
+}
+
+uint8_t pose_fix_fuse(PoseFusion* f, OdometryState* s, const uint8_t* fix, uint8_t lag,
+                      uint16_t gain_q15, uint16_t gate_mm) {
     if (gain_q15 == 0) return kPoseIgnored;
     uint8_t i = (uint8_t)(f->head + kPoseRingLen - lag);  // lag < kPoseRingLen (the caller)
     if (i >= kPoseRingLen) i = (uint8_t)(i - kPoseRingLen);
-    const int16_t* past = &f->ring[i].x_mm;
-    // the differences modulo 2^16: exact for positions within 32 m of each other, and the
-    // heading's wrap is the angle's
-    int16_t d[3];
-    for (uint8_t k = 0; k < 3; ++k) {
-        const uint16_t fk = (uint16_t)(fix[2 * k] | (uint16_t)((uint16_t)fix[2 * k + 1] << 8));
-        const int16_t dk = (int16_t)(uint16_t)(fk - (uint16_t)past[k]);
-        d[k] = dk;
-        const uint16_t ad = dk < 0 ? (uint16_t)(0U - (uint16_t)dk) : (uint16_t)dk;
-        if (gate_mm != 0 && ad > (k == 2 ? (uint16_t)kPoseGateHeadingB16 : gate_mm)) {
-            ++f->rejects;
-            return kPoseRejected;
-        }
+    const PosePast* past = &f->ring[i];
+    const uint16_t gate_th = gate_mm == 0 ? 0 : (uint16_t)kPoseGateHeadingB16;
+    int16_t dx, dy, dth;
+    if (!pose_diff(le16(fix), past->x_mm, gate_mm, &dx) ||
+        !pose_diff(le16(fix + 2), past->y_mm, gate_mm, &dy) ||
+        !pose_diff(le16(fix + 4), past->th_b16, gate_th, &dth)) {
+        ++f->rejects;
+        return kPoseRejected;
     }
-    // present pose += g d (|g d| <= 2^30): mm Q15 -> Q10 (>> 5), heading b16 Q15 -> b32 (<< 1);
-    // the ring's entries move by g d rounded to their unit
-    int32_t* p = &s->x_mm_q10;
-    int16_t c[3];
-    for (uint8_t k = 0; k < 3; ++k) {
-        const int32_t dg = fx_mulsu16(d[k], gain_q15);
-        c[k] = (int16_t)fx_asr(dg + 16384, 15);
-        p[k] += k == 2 ? (int32_t)((uint32_t)dg << 1) : dg >> 5;
-    }
-    int16_t* e = &f->ring[0].x_mm;
+    // the correction g d (|g d| <= 2^30): mm Q15 -> the pose's Q10 (>> 5), heading b16 Q15 ->
+    // b32 (<< 1); the ring's entries move by g d rounded to their unit
+    const int32_t gx = fx_mulsu16(dx, gain_q15);
+    const int32_t gy = fx_mulsu16(dy, gain_q15);
+    const int32_t gth = fx_mulsu16(dth, gain_q15);
+    s->x_mm_q10 += gx >> 5;
+    s->y_mm_q10 += gy >> 5;
+    s->theta_b32 += (uint32_t)gth << 1;
+    const int16_t cx = (int16_t)fx_asr(gx + 16384, 15);
+    const int16_t cy = (int16_t)fx_asr(gy + 16384, 15);
+    const int16_t cth = (int16_t)fx_asr(gth + 16384, 15);
     for (uint8_t n = 0; n < kPoseRingLen; ++n) {
-        for (uint8_t k = 0; k < 3; ++k) {
-            *e = (int16_t)(*e + c[k]);
-            ++e;
-        }
+        PosePast* e = &f->ring[n];
+        e->x_mm = (int16_t)(e->x_mm + cx);
+        e->y_mm = (int16_t)(e->y_mm + cy);
+        e->th_b16 = (int16_t)(e->th_b16 + cth);
     }
     ++f->fixes;
     return kPoseFused;

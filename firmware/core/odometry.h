@@ -84,7 +84,7 @@ static_assert(kPoseRingLen >= 2 && kPoseRingLen <= 12,
 constexpr int16_t kPoseGateHeadingB16 = 5215;
 
 struct PosePast {
-    int16_t x_mm;  // +-32.767 m, saturated
+    int16_t x_mm;  // whole mm modulo 2^16 (differences taken modulo 2^16)
     int16_t y_mm;
     int16_t th_b16;  // theta_b32 >> 16
 };
@@ -105,7 +105,7 @@ enum PoseFixResult : uint8_t { kPoseFused = 0, kPoseRejected = 1, kPoseIgnored =
 // first three fields, as they came), measured lag ticks before the
 // newest ring entry (lag < kPoseRingLen): gain_q15 in [0, 32768] (0: ignored), gate_mm 0 = no
 // gate (else a fix with |dx| or |dy| > gate_mm, or |dtheta| > kPoseGateHeadingB16, is rejected
-// and counted). The present pose's theta_b32 is the third 32-bit word after x_mm_q10.
+// and counted).
 uint8_t pose_fix_fuse(PoseFusion* f, OdometryState* s, const uint8_t* fix, uint8_t lag,
                       uint16_t gain_q15, uint16_t gate_mm);
 
