@@ -21,6 +21,8 @@ from fuzzydrive_sim.simavr import REG, SimAVR, SimAVRError
 from .conftest import ROOT, make
 from .fwlink import FwLink
 
+pytestmark = pytest.mark.slow  # avrdude flashing through Optiboot in simavr
+
 BOOT_START = 0x7E00
 EXTRF = 0x02
 DEBIAN_HEX = Path(

@@ -19,6 +19,8 @@ from fuzzydrive.tools.logfile import read_log
 from tests.tools.helpers import run_cli
 from tests.tools.simbot import SimBot
 
+pytestmark = pytest.mark.slow  # whole runs in real time through a fault-injecting proxy
+
 faults = pytest.importorskip("fuzzydrive_sim.faults")
 
 

@@ -17,6 +17,8 @@ from tests.tools.simbot import SimBot
 from tests.ui.conftest import TIMEOUT, Robot, Station, fuzzydrive, start_station
 from tests.waiting import rows_in
 
+pytestmark = pytest.mark.slow  # a real headless Chromium per test
+
 STATE = DEFAULT.enums["SafetyState"]
 
 

@@ -19,6 +19,8 @@ from fuzzydrive.ui.bridge import UiError, param_wire, trajectory_fields
 from fuzzydrive.ui.cli import parse_listen
 from tests.ui.conftest import Station, fuzzydrive
 
+pytestmark = pytest.mark.slow  # a station and WebSocket clients per test, seconds each
+
 
 def test_field_table_names_only_fields_of_the_definition() -> None:
     assert fields.check() == []
