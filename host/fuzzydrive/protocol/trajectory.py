@@ -2,7 +2,7 @@
 
 The one conversion from metres, seconds and radians to the wire fields of START_TRAJECTORY
 (millimetres, milliseconds, milliradians), used by ``fuzzydrive run``, the experiments, the
-native core's binding, the benchmarks and the tests.
+native core's binding, the calibration tools, the ground station, the benchmarks and the tests.
 """
 
 from __future__ import annotations
@@ -12,7 +12,9 @@ from dataclasses import dataclass
 
 from fuzzydrive.protocol.codec import DEFAULT
 
-KINDS = ("line", "circle", "eight")
+KINDS = ("line", "circle", "eight", "square")
+#: Kinds that run around a circle of ``radius_m``; the others run sides of ``length_m``.
+ROUND_KINDS = ("circle", "eight")
 
 #: START_TRAJECTORY field -> (TrajectorySpec attribute, wire units per SI unit, SI unit).
 WIRE_FIELDS: dict[str, tuple[str, float, str]] = {
@@ -51,13 +53,14 @@ class TrajectorySpec:
     Attributes
     ----------
     kind : str
-        ``line``, ``circle`` or ``eight``.
+        ``line``, ``circle``, ``eight`` or ``square`` (sides of ``length_m``, turns in place
+        at the corners: UMBmark).
     speed_m_s : float
         Path speed [m/s], > 0.
     radius_m : float
-        Circle / eight radius [m] (ignored for a line).
+        Circle / eight radius [m] (ignored for a line and a square).
     length_m : float
-        Line length [m]; 0: unlimited.
+        Line length [m], 0: unlimited; a square's side [m].
     direction : int
         +1 counter-clockwise (left), -1 clockwise.
     laps : int
@@ -91,10 +94,9 @@ class TrajectorySpec:
         """Raise `TrajectoryError` unless the robot can run it (the definition's ranges)."""
         if self.kind not in KINDS:
             raise TrajectoryError(f"unknown trajectory {self.kind!r}: one of {', '.join(KINDS)}")
-        line = self.kind == "line"
         if not self.speed_m_s > 0:
             raise TrajectoryError("speed must be > 0 [m/s]", "speed_m_s")
-        if not line and not self.radius_m > 0:
+        if self.kind in ROUND_KINDS and not self.radius_m > 0:
             raise TrajectoryError("radius must be > 0 [m]", "radius_m")
         if not 0 <= self.laps <= 255:
             raise TrajectoryError("laps must be 0..255", "laps")
@@ -114,12 +116,13 @@ class TrajectorySpec:
 
     def _fields(self) -> dict[str, int]:
         line = self.kind == "line"
+        round_kind = self.kind in ROUND_KINDS
         kind = DEFAULT.enums["TrajectoryKind"][self.kind.upper()] if self.kind in KINDS else 0
         return {
             "kind": int(kind),
             "speed_mm_s": round(self.speed_m_s * 1000),
-            "radius_mm": 0 if line else round(self.radius_m * 1000),
-            "length_mm": round(self.length_m * 1000) if line else 0,
+            "radius_mm": round(self.radius_m * 1000) if round_kind else 0,
+            "length_mm": 0 if round_kind else round(self.length_m * 1000),
             "direction": int(self.direction),
             "laps": 0 if line else int(self.laps),
             "duration_ms": round(self.duration_s * 1000) if self.duration_s else 0,
@@ -135,9 +138,13 @@ class TrajectorySpec:
 
     @property
     def nominal_duration_s(self) -> float:
-        """How long the reference takes [s] (``duration_s`` when it is shorter; inf if none)."""
+        """How long the reference takes [s] (``duration_s`` when it is shorter; inf if none).
+
+        A square's is its sides' travel only (its turns in place add to it)."""
         if self.kind == "line":
             t = self.length_m / self.speed_m_s if self.length_m > 0 else math.inf
+        elif self.kind == "square":
+            t = 4.0 * self.length_m * self.laps / self.speed_m_s if self.laps else math.inf
         else:
             lap = 2.0 * math.pi * self.radius_m * (2 if self.kind == "eight" else 1)
             t = lap * self.laps / self.speed_m_s if self.laps else math.inf

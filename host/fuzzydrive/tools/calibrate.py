@@ -27,8 +27,8 @@ import numpy as np
 from fuzzydrive.argtypes import int_at_least, positive
 from fuzzydrive.calibration import Corrections, SquareRun, fit_straight, fit_umbmark
 from fuzzydrive.cliutil import add_json, add_port, connected, formatter, print_json
+from fuzzydrive.session import TrajectorySpec
 from fuzzydrive.tools.bringup import (
-    KIND,
     BringupError,
     Recording,
     Session,
@@ -86,14 +86,13 @@ def add_parser(sub: Any) -> None:
 
 
 def _line(length_m: float, speed: float) -> dict[str, int]:
-    return {"kind": int(KIND["LINE"]), "speed_mm_s": round(speed * 1000), "radius_mm": 0,
-            "length_mm": round(length_m * 1000), "direction": 1, "laps": 0, "duration_ms": 0,
-            "offset_x_mm": 0, "offset_y_mm": 0, "offset_heading_mrad": 0}  # fmt: skip
+    return TrajectorySpec("line", speed, length_m=length_m).wire_fields()
 
 
 def _square(side_m: float, speed: float, ccw: bool) -> dict[str, int]:
-    return {**_line(side_m, speed), "kind": int(KIND["SQUARE"]), "direction": 1 if ccw else -1,
-            "laps": 1}  # fmt: skip
+    return TrajectorySpec(
+        "square", speed, length_m=side_m, direction=1 if ccw else -1
+    ).wire_fields()
 
 
 def _limit_s(length_m: float, speed: float) -> float:

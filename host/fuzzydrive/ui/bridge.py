@@ -32,8 +32,10 @@ from fuzzydrive.client import (
     Received,
 )
 from fuzzydrive.client.params import decimals, range_text, to_physical
-from fuzzydrive.protocol import DEFAULT, SCHEMA, Message, is_boot_hello
+from fuzzydrive.protocol import SCHEMA, Message, is_boot_hello
 from fuzzydrive.protocol.schema import ParamDef
+from fuzzydrive.protocol.trajectory import KINDS
+from fuzzydrive.session import TrajectoryError, TrajectorySpec
 from fuzzydrive.session.recorder import (
     KEEPALIVE_S,
     KeepAlive,
@@ -84,18 +86,16 @@ def _number(args: dict[str, Any], key: str, default: float = 0.0) -> float:
     return x
 
 
-#: START_TRAJECTORY fields from the page's SI entries: field -> (entry, wire per SI unit, unit).
+#: The page's entries: TrajectorySpec attribute -> (entry, entry units per SI unit, entry unit).
 TRAJ_ENTRIES = {
-    "speed_mm_s": ("speed", 1000.0, "m/s"),
-    "radius_mm": ("radius", 1000.0, "m"),
-    "length_mm": ("length", 1000.0, "m"),
-    "duration_ms": ("duration", 1000.0, "s"),
-    "offset_x_mm": ("offset_x", 1000.0, "m"),
-    "offset_y_mm": ("offset_y", 1000.0, "m"),
-    "offset_heading_mrad": ("offset_heading", 1000.0 * math.pi / 180.0, "deg"),
+    "speed_m_s": ("speed", 1.0, "m/s"),
+    "radius_m": ("radius", 1.0, "m"),
+    "length_m": ("length", 1.0, "m"),
+    "duration_s": ("duration", 1.0, "s"),
+    "offset_x_m": ("offset_x", 1.0, "m"),
+    "offset_y_m": ("offset_y", 1.0, "m"),
+    "offset_heading_rad": ("offset_heading", 180.0 / math.pi, "deg"),
 }
-#: Trajectory kinds the page offers (the firmware's; ``square`` turns in place at its corners).
-KINDS = ("line", "circle", "eight", "square")
 
 
 def trajectory_fields(args: dict[str, Any]) -> dict[str, int]:
@@ -109,7 +109,6 @@ def trajectory_fields(args: dict[str, Any]) -> dict[str, int]:
     kind = str(args.get("kind", ""))
     if kind not in KINDS:
         raise UiError(f"trajectory {kind!r}: one of {', '.join(KINDS)}")
-    wire_kind = kind
     speed = _number(args, "speed", 0.2)
     radius = _number(args, "radius", 0.5)
     length = _number(args, "length", 1.0)
@@ -130,30 +129,28 @@ def trajectory_fields(args: dict[str, Any]) -> dict[str, int]:
     direction = str(args.get("direction", "ccw"))
     if direction not in ("ccw", "cw"):
         raise UiError("direction: ccw or cw")
-    f = {
-        "kind": int(DEFAULT.enums["TrajectoryKind"][wire_kind.upper()]),
-        "speed_mm_s": round(speed * 1000),
-        "radius_mm": round(radius * 1000) if wire_kind in ("circle", "eight") else 0,
-        "length_mm": round(length * 1000) if wire_kind in ("line", "square") else 0,
-        "direction": 1 if direction == "ccw" else -1,
-        "laps": int(laps) if wire_kind != "line" else 0,
-        "duration_ms": round(duration * 1000),
-        "offset_x_mm": round(_number(args, "offset_x") * 1000),
-        "offset_y_mm": round(_number(args, "offset_y") * 1000),
-        "offset_heading_mrad": round(math.radians(_number(args, "offset_heading")) * 1000),
-    }
+    spec = TrajectorySpec(
+        kind,
+        speed,
+        radius_m=radius,
+        length_m=length,
+        direction=1 if direction == "ccw" else -1,
+        laps=int(laps),
+        duration_s=duration or None,
+        offset_x_m=_number(args, "offset_x"),
+        offset_y_m=_number(args, "offset_y"),
+        offset_heading_rad=math.radians(_number(args, "offset_heading")),
+    )
     try:
-        DEFAULT.encode_payload("START_TRAJECTORY", **f)
-    except ValueError as exc:
-        mdef = DEFAULT.message_def("START_TRAJECTORY")
-        for fd in mdef.fields:
-            if f"START_TRAJECTORY.{fd.name} =" in str(exc) and fd.name in TRAJ_ENTRIES:
-                entry, per, unit = TRAJ_ENTRIES[fd.name]
-                raise UiError(
-                    f"{entry} is out of range: allowed {fd.lo / per:g}..{fd.hi / per:g} {unit}"
-                ) from None
+        return spec.wire_fields()
+    except TrajectoryError as exc:
+        if exc.attribute in TRAJ_ENTRIES and exc.bounds is not None:
+            entry, per, unit = TRAJ_ENTRIES[exc.attribute]
+            lo, hi = exc.bounds
+            raise UiError(
+                f"{entry} is out of range: allowed {lo * per:g}..{hi * per:g} {unit}"
+            ) from None
         raise UiError(f"trajectory out of range: {exc}") from None
-    return f
 
 
 def param_wire(p: ParamDef, text: object) -> int:
