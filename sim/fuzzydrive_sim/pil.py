@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -46,7 +45,6 @@ from fuzzydrive_sim.plant import Plant, RobotParams, apply_disturbance
 from fuzzydrive_sim.robot import (
     HostSide,
     _ground_truth_encoder,
-    _sat32,
     firmware_geometry,
     make_configured_core,
     robot_params,
@@ -174,7 +172,7 @@ class PilRobot(HostSide):
         self._codec = DEFAULT
         self._hello_id = DEFAULT.message_def("HELLO").id
         self._tlm_id = DEFAULT.message_def("TELEMETRY").id
-        self._gt_encode: Callable[[int, int, int, int, int], bytes] | None = None
+        self._gt_encode = None
         if sp.ground_truth:
             self._gt_encode = _ground_truth_encoder()
         self._gt_seq = 0
@@ -298,20 +296,7 @@ class PilRobot(HostSide):
         t_ms = k * self.period_ms
         self._camera_capture(t_ms / 1000.0, plant.pose())
         if self._gt_encode is not None:
-            x, y, th = plant.pose()
-            self._gt.append(
-                (
-                    t_ms,
-                    self._gt_encode(
-                        self._gt_seq,
-                        t_ms & 0xFFFFFFFF,
-                        _sat32(round(x * 1e6)),
-                        _sat32(round(y * 1e6)),
-                        max(-3141593, min(3141593, round(th * 1e6))),
-                    ),
-                )
-            )
-            self._gt_seq = (self._gt_seq + 1) & 0xFF
+            self._gt.append((t_ms, self._ground_truth_frame(t_ms, plant.pose())))
         phi0 = plant.phi.copy()
         plant.advance(pwm[0], pwm[1])
         start = sim.cycle + 16

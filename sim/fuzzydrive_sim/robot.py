@@ -144,7 +144,8 @@ def hello_request_frame() -> bytes:
 class HostSide:
     """The host's side of a simulated robot, shared by `SimRobot` and the PIL robot: its clock,
     the boot bytes and the bytes in. A subclass sets ``ticks``, ``period_ms``, ``_boot`` (what
-    the firmware sent at boot) and ``_rx`` (host bytes for the next tick)."""
+    the firmware sent at boot), ``_rx`` (host bytes for the next tick) and, with ground truth
+    on, ``_gt_encode`` (`_ground_truth_encoder`) and ``_gt_seq``."""
 
     ticks: int
     period_ms: int
@@ -153,6 +154,23 @@ class HostSide:
     _rx: bytearray
     #: The overhead camera sending POSE_FIX frames (`attach_camera`), or None.
     camera: Camera | None = None
+    _gt_encode: Callable[[int, int, int, int, int], bytes] | None = None
+    _gt_seq: int = 0
+
+    def _ground_truth_frame(self, t_ms: int, pose: tuple[float, float, float]) -> bytes:
+        """SIM_GROUND_TRUTH of the true pose (m, m, rad) at ``t_ms``, with the next sequence
+        number (the simulator-only frames have their own)."""
+        assert self._gt_encode is not None
+        x, y, th = pose
+        frame = self._gt_encode(
+            self._gt_seq,
+            t_ms & 0xFFFFFFFF,
+            _sat32(round(x * 1e6)),
+            _sat32(round(y * 1e6)),
+            max(-3141593, min(3141593, round(th * 1e6))),
+        )
+        self._gt_seq = (self._gt_seq + 1) & 0xFF
+        return frame
 
     def attach_camera(self, feedback: PoseFeedback | None) -> None:
         """Give the robot an overhead camera (`fuzzydrive_sim.camera`; None: none)."""
@@ -235,7 +253,7 @@ class SimRobot(HostSide):
         self.ticks = 0
         self.last_pwm = (0, 0)
         self._gt_seq = 0
-        self._gt_encode: Callable[[int, int, int, int, int], bytes] | None = None
+        self._gt_encode = None
         if sp.ground_truth:
             self._gt_encode = _ground_truth_encoder()
         self._boot = self._take_tx()
@@ -299,15 +317,7 @@ class SimRobot(HostSide):
         self._uart_left = max(0, self.tick_budget - len(sent))
         out += sent
         if self._gt_encode is not None:
-            x, y, th = plant.pose()
-            out += self._gt_encode(
-                self._gt_seq,
-                t_ms & 0xFFFFFFFF,
-                _sat32(round(x * 1e6)),
-                _sat32(round(y * 1e6)),
-                max(-3141593, min(3141593, round(th * 1e6))),
-            )
-            self._gt_seq = (self._gt_seq + 1) & 0xFF
+            out += self._ground_truth_frame(t_ms, plant.pose())
         plant.advance(pwm[0], pwm[1])
         self.last_pwm = pwm
         self.ticks += 1
