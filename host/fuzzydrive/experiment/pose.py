@@ -9,8 +9,10 @@ circle and line (0.2 m/s, 0.22 m start offset) under ``odobias`` and ``all``, ev
 pose feedback off (no camera) and on at a few fusion gains; scored by the ground-truth average
 error and the control effort (RMS of the commanded turn rate's change, rad/s²).
 
-Run it (N seeds, a folder of tuned_<controller>.toml whose controllers use their tuned gains,
-the others their defaults)::
+Run it with the other scenarios (``fuzzydrive experiment --scenario pose``, or ``all``: the
+report's pose section), or alone (N seeds, a folder of tuned_<controller>.toml whose
+controllers use their tuned gains, the others their defaults); both run every controller under
+the common traction limits with the tyres' slip, as every experiment run::
 
     python -m fuzzydrive.experiment.pose --seeds 10 --jobs 2 --params params/ --out out/pose
 """
@@ -30,10 +32,11 @@ import numpy as np
 
 from fuzzydrive.client.params import read_param_file
 from fuzzydrive.experiment.aggregate import CTRL_LABEL
-from fuzzydrive.experiment.core import with_common
+from fuzzydrive.experiment.core import TRACTION_ON, with_common
 from fuzzydrive.experiment.figures import style
 from fuzzydrive.experiment.runner import CONTROLLERS, RunResult, RunSpec, print_failures, run_many
 from fuzzydrive.experiment.scenarios import Scenario, make_scenarios
+from fuzzydrive.experiment.tune import constraint_params
 
 #: Fusion gains (the ``pose_gain`` parameter, 1/1000); 0 = no camera at all (feedback off).
 POSE_GAINS = (0, 50, 200, 500)
@@ -322,6 +325,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         controllers=controllers,
         gains=gains,
         params=tuned_params(args.params, controllers),
+        constraints=tuple(constraint_params(None).items()),
+        overrides=TRACTION_ON,
     )
     failed = print_failures(results)
     print(pose_table(cells))
