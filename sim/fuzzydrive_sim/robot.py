@@ -266,9 +266,9 @@ class SimRobot(HostSide):
         firmware's main loop answers commands while the UART sends: a burst of requests fills
         the 128-B ring only as fast as replies outgrow the line, as on the robot.
         """
+        if not chunk:  # nothing to answer: the ring is empty (the last take left budget over)
+            return b""
         left = self._uart_left
-        if not chunk:
-            return self._take_tx(left) if left else b""
         out = b""
         n = min(RX_SLOTS, len(chunk))
         for i in range(n):
