@@ -179,7 +179,8 @@ def test_parameter_edit_reaches_robot_and_refusal_shows_reason(
     wait(browser, f"document.querySelector(\"{row} .res\").textContent === '✓ 2.5'", "ACK")
     sets = [m for m in robot.received if m.name == "PARAM_SET"]
     assert (sets[-1]["id"], sets[-1]["value"]) == (1, 2500)
-    box.clear()
+    box.clear()  # WebDriver's clear blurs the box; a refresh now must not undo the edit
+    browser.execute_script("renderParams(fd.params);")
     box.send_keys("31\n")
     reason = wait(
         browser,

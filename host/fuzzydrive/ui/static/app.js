@@ -297,10 +297,15 @@ function renderParams(list) {
       tb.appendChild(tr);
     }
   }
+  // A box shows the robot's value when that value changes; a refresh with the value unchanged
+  // leaves what the user typed there (focused or not) alone.
   for (const p of list) {
     const tr = tb.querySelector(`tr[data-name="${p.name}"]`);
     const el = tr.querySelector("input, select");
-    if (document.activeElement !== el && tr.dataset.busy !== "1") el.value = p.value === null ? "" : String(p.value);
+    const v = p.value === null ? "" : String(p.value);
+    if (tr.dataset.shown !== v && document.activeElement !== el && tr.dataset.busy !== "1") {
+      el.value = v; tr.dataset.shown = v;
+    }
   }
   const cm = list.find((p) => p.name === "controller_mode"), im = list.find((p) => p.name === "inner_mode");
   if (cm) fill($("controller"), cm.enum, cm.value);
@@ -319,7 +324,7 @@ function setParam(name, v, tr) {
     tr.dataset.busy = "0";
     if (r.ok) {
       res.textContent = "✓ " + r.result.value; res.className = "res ok";
-      tr.querySelector("input, select").value = String(r.result.value);
+      tr.querySelector("input, select").value = tr.dataset.shown = String(r.result.value);
     } else { res.textContent = r.error; res.className = "res refused"; }
   });
 }
