@@ -29,8 +29,7 @@ int32_t P(const App* a) {
 // at most 2^20 distinct results, on every boundary and at random elsewhere); they avoid 32-bit
 // shifts, compares and products that the result does not need. k * 1000 wraps modulo 2^32, as
 // the plain form does on both targets.
-int32_t q10_to_mm(int32_t v) { return fx_asr(v + 512, 10); }
-// sat16(q10_to_mm(v)): (v + 512) >> 10 fits 16 bits iff (v + 512) >> 16 is in [-512, 512).
+// sat16((v + 512) >> 10): (v + 512) >> 10 fits 16 bits iff (v + 512) >> 16 is in [-512, 512).
 int16_t q10_to_mm16(int32_t v) {
     const int32_t x = (int32_t)((uint32_t)v + 512U);
     const int16_t h = (int16_t)(x >> 16);
@@ -40,11 +39,15 @@ int16_t q10_to_mm16(int32_t v) {
     // [-32768, 32767], so it is assembled in 16-bit operations
     return (int16_t)(uint16_t)((uint16_t)((uint16_t)h << 6) + (uint16_t)((uint16_t)x >> 10));
 }
-// A Q8 gain in [0, 65535] as milli-units: (k * 1000 + 128) >> 8, saturated at 65535 (an
-// unsigned 16 x 16 product, < 2^26, and a byte shift).
-uint16_t q8_to_milli(int32_t k) {
-    const uint32_t m = (fx_mulu16((uint16_t)fx_clampi(k, 0, 65535), 1000U) + 128U) >> 8;
-    return m > 65535U ? (uint16_t)65535U : (uint16_t)m;
+// mm Q4 and mm/s Q3 as whole mm, rounded.
+int16_t q4_to_mm(int16_t v) { return (int16_t)(((int32_t)v + 8) >> 4); }
+int16_t q3_to_mm(int16_t v) { return (int16_t)(((int32_t)v + 4) >> 3); }
+// An outer gain K_p, K_d (Q10) as milli-units: (k * 1000 + 512) >> 10 (<= 64000).
+uint16_t q10_to_milli(uint16_t k) { return (uint16_t)((fx_mulu16(k, 1000U) + 512U) >> 10); }
+// K_i T (Q16 per tick) as K_i in milli-units: k rate 1000 / 2^16, rounded (<= 50000 at 50 Hz).
+uint16_t ki_t_to_milli(uint16_t k) {
+    static_assert(kLoopRateHz * 1000U <= 65535U, "the product's factor fits 16 bits");
+    return (uint16_t)((fx_mulu16(k, (uint16_t)(kLoopRateHz * 1000U)) + 32768U) >> 16);
 }
 // clamp((f * 1000 + 4096) >> 13, 0, 65535) for a Q13 int16: 0 for f <= 0, else
 // (8000 f + 32768) >> 16 (< 2^28, no clamp: 16 x 16 product, the high word). Out of line with
@@ -179,12 +182,12 @@ __attribute__((noinline)) void send_telemetry(App* a) {
     m.ref_x_mm = q10_to_mm16(a->ref.x_mm_q10);
     m.ref_y_mm = q10_to_mm16(a->ref.y_mm_q10);
     m.ref_theta_mrad = trig_b32_to_mrad((int32_t)a->ref.theta_b32);
-    m.e_y_mm = q10_to_mm16(c.err.ey_mm_q10);
-    m.v_cmd_l_mm_s = q10_to_mm16(c.vl_target_mm_s_q10);
-    m.v_cmd_r_mm_s = q10_to_mm16(c.vr_target_mm_s_q10);
-    m.kp_milli = q8_to_milli(c.k.kp);
-    m.ki_milli = q8_to_milli(c.k.ki);
-    m.kd_milli = q8_to_milli(c.k.kd);
+    m.e_y_mm = q4_to_mm(c.err.ey_mm_q4);
+    m.v_cmd_l_mm_s = q3_to_mm(c.vl_target_mm_s_q3);
+    m.v_cmd_r_mm_s = q3_to_mm(c.vr_target_mm_s_q3);
+    m.kp_milli = q10_to_milli(c.k.kp);
+    m.ki_milli = ki_t_to_milli(c.k.ki);
+    m.kd_milli = q10_to_milli(c.k.kd);
     m.dkp_milli = q13_to_milli(c.gf.kp_q13);
     m.dki_milli = q13_to_milli(c.gf.ki_q13);
     m.dkd_milli = q13_to_milli(c.gf.kd_q13);
@@ -199,12 +202,12 @@ __attribute__((noinline)) void send_diag(App* a) {
     m.traj_kind = a->traj.kind;
     m.fault = a->safety.state == kSafetyFault ? a->safety.fault : (uint8_t)kFaultNone;
     m.flags = a->diag_flags;
-    m.e_x_mm = q10_to_mm16(c.err.ex_mm_q10);
-    m.e_theta_mrad = trig_b32_to_mrad(c.err.eth_b32);
+    m.e_x_mm = q4_to_mm(c.err.ex_mm_q4);
+    m.e_theta_mrad = trig_b32_to_mrad((int32_t)c.err.eth_b16 * 65536);
     m.e_comp_mm = (uint16_t)fx_clampi(
-        q10_to_mm(tracking_composite_mm_q10(&c.err, P<ParamId::kAlphaE>(a))), 0, 65535);
-    m.v_meas_l_mm_s = q10_to_mm16(a->odo.v_l_mm_s_q10);
-    m.v_meas_r_mm_s = q10_to_mm16(a->odo.v_r_mm_s_q10);
+        fx_asr(tracking_composite_mm_q4(&c.err, P<ParamId::kAlphaE>(a)) + 8, 4), 0, 65535);
+    m.v_meas_l_mm_s = q3_to_mm(a->odo.v_l_mm_s_q3);
+    m.v_meas_r_mm_s = q3_to_mm(a->odo.v_r_mm_s_q3);
     m.pwm_l = a->pwm_l;
     m.pwm_r = a->pwm_r;
     m.exec_us = a->exec_us;
@@ -600,173 +603,81 @@ namespace fd {
 
 namespace {
 
-// Parameter -> configuration field conversions, one PROGMEM row per field and one loop
-// (instead of per-field code: each lds/convert/clamp/sts sequence cost 60-80 B on the AVR).
-// Every row is clamp(fx_muldiv(v, mul, div), lo, hi): round(v mul / div) half away from zero,
-// a (mul, div) pair per kind, instead of a code path per kind (-72 B on the AVR). Each equals
-// the conversion it replaced for every v whose result fits 31 bits (all parameter values):
-//   clamp(v, a, b) * 1024 and traj_mrad_s_to_q15(clamp(v, a, b)): monotonic, so the clamp
-//     moves to the result, with the bounds converted (a * 1024, b * 1024, ...);
-//   (v * 4096 + 500) / 1000, (v * 256 + 500) / 1000, (v * 32768 + 127) / 255 (then +-32767):
-//     the same floor for v >= 0; for v < 0 both results are <= 0, which the rows' lo = 0 makes
-//     0 (the duty rows' [0, 32767] also covers the former +-32767 clamp).
-enum ConvKind : uint8_t {
-    kCvX1024 = 0,    // v * 1024 (mm -> mm Q10)
-    kCvMradQ15,      // v * 32768 / 1000, traj_mrad_s_to_q15 (mrad -> rad Q15)
-    kCvMilliQ11,     // v * 2048 / 1000 (milli -> Q11)
-    kCvMilliQ8,      // v * 256 / 1000 (milli -> Q8)
-    kCvDuty255,      // v * 32768 / 255 (duty/255 -> Q15 duty)
-    kCvMilliDutyQ8,  // v / 1000 * 32768 / 255 * 256 (milli duty/255 per mm/s -> Q15 duty Q8)
-    kCvMilliDutyQ3,  // v / 1000 * 32768 / 255 * 8 (milli duty/255 per mm/s -> Q15 duty Q3)
-};
-
-struct ConvScale {
-    int32_t mul;
-    int32_t div;
-};
-
-constexpr ConvScale kConvScale[] FD_PROGMEM = {
-    {1024, 1}, {32768, 1000}, {2048, 1000}, {256, 1000}, {32768, 255}, {8388608, 255000},
-    {262144, 255000},
-};
-static_assert(sizeof kConvScale / sizeof kConvScale[0] == kCvMilliDutyQ3 + 1, "one row a kind");
-
-// The clamp ranges of the results, shared by the rows (9 distinct pairs for 16 rows: 8 B each
-// once instead of per row, -39 B of table).
-enum ConvRange : uint8_t {
-    kRg0To32767 = 0,
-    kRg0To65535,
-    kRgMm1To100000,     // [1, 100000] mm, in mm Q10
-    kRgMrad0To8000,     // [0, 8000] mrad, in rad Q15
-    kRgMrad0To1000000,  // [0, 1000000] mrad, in rad Q15
-    kRgMm0To4000,       // [0, 4000] mm, in mm Q10
-    kRgMm0To100000,     // [0, 100000] mm, in mm Q10
-    kRg0To65536,
-    kRg0To4096,
-};
-
-struct ConvBounds {
-    int32_t lo;
-    int32_t hi;
-};
-
-const ConvBounds kConvBounds[] FD_PROGMEM = {
-    {0, 32767},
-    {0, 65535},
-    {1 * 1024, INT32_C(100000) * 1024},
-    {0, INT32_C(8000) * 32768 / 1000},  // exact: 262144
-    {0, INT32_C(1000000) / 1000 * 32768},
-    {0, INT32_C(4000) * 1024},
-    {0, INT32_C(100000) * 1024},
-    {0, INT32_C(1) << 16},
-    {0, 4096},
-};
-static_assert(sizeof kConvBounds / sizeof kConvBounds[0] == kRg0To4096 + 1, "one row a range");
-
-struct ParamConv {
-    uint8_t range;   // ConvRange
-    uint8_t index;   // parameter table index
-    uint8_t kind;    // ConvKind
-    uint8_t offset;  // int32_t field in ControllerConfig
-};
-
-constexpr uint8_t pidx(ParamId id) { return (uint8_t)params::index_of((uint8_t)id); }
-
-#define FD_CONV(id, kind, field, range) \
-    { range, pidx(ParamId::id), kind, (uint8_t)offsetof(ControllerConfig, field) }
-
-static_assert(sizeof(ControllerConfig) < 256, "ParamConv offsets are 8 bits");
-
-constexpr ParamConv kConv[] FD_PROGMEM = {
-    // Base gains up to 30.0 (parameter range; Q11 61440 < 2^16): the scheduled gain, base x
-    // factor (< 4), is < 2^15 in Q8 (controller.cpp's scale_q13). k_x up to 20.0 (Q11 40960).
-    FD_CONV(kKpBase, kCvMilliQ11, kp_base_q11, kRg0To65535),
-    FD_CONV(kKiBase, kCvMilliQ11, ki_base_q11, kRg0To65535),
-    FD_CONV(kKdBase, kCvMilliQ11, kd_base_q11, kRg0To65535),
-    FD_CONV(kKxAlong, kCvMilliQ11, kx_q11, kRg0To65535),
-    FD_CONV(kEMax, kCvX1024, e_max_mm_q10, kRgMm1To100000),
-    FD_CONV(kEdotMax, kCvX1024, de_max_mm_s_q10, kRgMm1To100000),
-    FD_CONV(kOmegaMax, kCvMradQ15, omega_max_q15, kRgMrad0To8000),
-    FD_CONV(kOmegaRateMax, kCvMradQ15, domega_max_q15, kRgMrad0To1000000),  // per tick below
-    FD_CONV(kVMax, kCvX1024, v_max_mm_s_q10, kRgMm0To4000),
-    FD_CONV(kAccelMax, kCvX1024, dv_max_mm_s_q10, kRgMm0To100000),  // per s; per tick below
-    FD_CONV(kPwmLimit, kCvDuty255, wheel.duty_max_q15, kRg0To32767),
-    FD_CONV(kFfDeadband, kCvDuty255, wheel.deadband_q15, kRg0To32767),  // <= duty_max below
-    FD_CONV(kFfBemfGain, kCvMilliDutyQ8, wheel.kv_q8, kRg0To65536),
-    FD_CONV(kWheelKp, kCvMilliDutyQ3, wheel.kp_q3, kRg0To65535),
-    FD_CONV(kWheelKi, kCvMilliDutyQ3, wheel.ki_q3, kRg0To65535),
-    FD_CONV(kMotorFlcGain, kCvMilliQ8, wheel.flc_gain_q8, kRg0To4096),
-};
-
-#undef FD_CONV
-
-// Every parameter value converts without overflow: |max * mul / div| < 2^31 (min >= 0).
-constexpr bool conv_fits(uint8_t i) {
-    return i >= sizeof kConv / sizeof kConv[0] ||
-           (params::kTable[kConv[i].index].min >= 0 &&
-            (int64_t)params::kTable[kConv[i].index].max * kConvScale[kConv[i].kind].mul /
-                    kConvScale[kConv[i].kind].div <= INT32_MAX &&
-            conv_fits(i + 1));
-}
-static_assert(conv_fits(0), "a parameter's range overflows its conversion");
-
-int32_t convert(const ParamConv* row, int32_t v) {
-    const ConvScale* k = &kConvScale[fd_pgm_read_u8(&row->kind)];
-    const ConvBounds* b = &kConvBounds[fd_pgm_read_u8(&row->range)];
-    v = fx_muldiv(v, fd_pgm_read_i32(&k->mul), fd_pgm_read_i32(&k->div));
-    return fx_clamp(v, fd_pgm_read_i32(&b->lo), fd_pgm_read_i32(&b->hi));
+// A parameter's wire value v in its configuration format: round(v mul / div) clamped to
+// [lo, hi] (the parameters are >= 0 and in their ranges: params_set refuses others).
+int32_t scaled(int32_t v, int32_t mul, int32_t div, int32_t lo, int32_t hi) {
+    return fx_clamp(fx_muldiv(v, mul, div), lo, hi);
 }
 
-// Per s -> per tick, at least 1 (the rate limiters need a step): out of line, two callers.
-__attribute__((noinline)) int32_t per_tick(int32_t v) {
-    const int32_t d = v / kLoopRateHz;
-    return d < 1 ? 1 : d;
+template <ParamId id>
+int16_t scaled16(const App* a, int32_t mul, int32_t div, int16_t hi) {
+    return (int16_t)scaled(P<id>(a), mul, div, 0, hi);
 }
 
-// The outer loop and wheel configuration from the parameters (every ControllerConfig field).
+template <ParamId id>
+uint16_t scaled_u16(const App* a, int32_t mul, int32_t div) {
+    return (uint16_t)scaled(P<id>(a), mul, div, 0, 65535);
+}
+
+// A rate limiter's step per tick, at least 1 (the limiters need a step).
+int16_t at_least_1(int16_t step) { return step < 1 ? (int16_t)1 : step; }
+
+constexpr int32_t kRate = kLoopRateHz;
+
+// The outer loop and wheel configuration from the parameters: every ControllerConfig field, in
+// the formats controller.h gives (parameter units in messages.toml: milli-units, mm, mrad/s,
+// duty/255).
 void controller_configure(App* a) {
     ControllerConfig* c = &a->ctrl_cfg;
-    uint8_t* base = (uint8_t*)c;
-    for (uint8_t i = 0; i < sizeof kConv / sizeof kConv[0]; ++i) {
-        const ParamConv* row = &kConv[i];
-        const int32_t v = a->params.values[fd_pgm_read_u8(&row->index)];
-        *(int32_t*)(base + fd_pgm_read_u8(&row->offset)) = convert(row, v);
-    }
-    c->e_norm_k = fx_norm_k(c->e_max_mm_q10);
-    c->de_norm_k = fx_norm_k(c->de_max_mm_s_q10);
-    // 0 = no rate limit
-    c->domega_max_q15 = P<ParamId::kOmegaRateMax>(a) <= 0 ? INT32_C(1) << 30
-                                                          : per_tick(c->domega_max_q15);
-    c->dv_max_mm_s_q10 = per_tick(c->dv_max_mm_s_q10);
-    c->half_base_mm_q4 = fx_clamp(a->odo_cfg.wheelbase_mm_q10 >> 7, 1, 8191);
+    c->kp_base_q10 = scaled_u16<ParamId::kKpBase>(a, 1024, 1000);
+    c->ki_base_t_q16 = scaled_u16<ParamId::kKiBase>(a, 65536, 1000 * kRate);  // K_i T
+    c->kd_base_q10 = scaled_u16<ParamId::kKdBase>(a, 1024, 1000);
+    c->kx_q11 = scaled_u16<ParamId::kKxAlong>(a, 2048, 1000);
+    c->e_max_mm_q4 = scaled(P<ParamId::kEMax>(a), 16, 1, 16, 80000);
+    c->de_max_mm_s_q3 = scaled(P<ParamId::kEdotMax>(a), 8, 1, 8, 40000);
+    c->e_norm_k = fx_norm_k(c->e_max_mm_q4);
+    c->de_norm_k = fx_norm_k(c->de_max_mm_s_q3);
+    c->omega_max_q10 = scaled16<ParamId::kOmegaMax>(a, 1024, 1000, 8192);
+    // rate limits per tick; omega_rate_max 0 = no rate limit
+    c->domega_max_q10 = P<ParamId::kOmegaRateMax>(a) <= 0
+                            ? (int16_t)32767
+                            : at_least_1(scaled16<ParamId::kOmegaRateMax>(a, 1024, 1000 * kRate,
+                                                                          32767));
+    c->v_max_mm_s_q3 = scaled16<ParamId::kVMax>(a, 8, 1, 16000);
+    c->dv_max_mm_s_q3 = at_least_1(scaled16<ParamId::kAccelMax>(a, 8, kRate, 32767));  // per tick
+    c->half_base_mm_q5 = (int16_t)fx_clamp(a->odo_cfg.wheelbase_mm_q10 >> 6, 32, 17600);
     const uint8_t mode = (uint8_t)P<ParamId::kControllerMode>(a);
     c->mode = mode <= (uint8_t)kCtrlAlg2 ? mode : (uint8_t)kCtrlPid;
-    pid_config(&c->outer, traj_mrad_s_to_q15(fx_clampi(P<ParamId::kIMax>(a), 0, 10000)),
-               c->omega_max_q15, (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz, 8, 32767);
+    pid_config(&c->outer, scaled16<ParamId::kIMax>(a, 1024, 1000, 10240), c->omega_max_q10,
+               (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz);
+
     WheelConfig* w = &c->wheel;
-    w->deadband_q15 = fx_clamp(w->deadband_q15, 0, w->duty_max_q15);
-    // wheel PI integral limit: the whole duty range (the output clamp bounds the sum)
-    pid_config(&w->pi, w->duty_max_q15, w->duty_max_q15, 0, kLoopRateHz, 8, kWheelErrMaxQ5);
-    w->g = pid_gains(w->kp_q3, w->ki_q3, 0);
-    // the gains within the PI's k_max (65535 for in_max 32767) without its clamp binding: the
-    // parameters are kept in their ranges (params_set, params_deserialize), >= 0, and the
-    // largest converts (kCvMilliDutyQ3, +1 for the rounding) to at most 65535
-    constexpr ConvScale kGainScale = kConvScale[kCvMilliDutyQ3];  // the kWheelKp/Ki rows' kind
-    static_assert(params::kTable[pidx(ParamId::kWheelKp)].min >= 0 &&
-                      params::kTable[pidx(ParamId::kWheelKi)].min >= 0 &&
-                      (int64_t)params::kTable[pidx(ParamId::kWheelKp)].max * kGainScale.mul /
-                                  kGainScale.div + 1 <= 65535 &&
-                      (int64_t)params::kTable[pidx(ParamId::kWheelKi)].max * kGainScale.mul /
-                                  kGainScale.div + 1 <= 65535,
-                  "wheel gains within the PI's k_max");
+    w->duty_max_q15 = scaled16<ParamId::kPwmLimit>(a, 32768, 255, 32767);
+    w->deadband_q15 = scaled16<ParamId::kFfDeadband>(a, 32768, 255, w->duty_max_q15);
+    // milli duty/255 per mm/s -> duty_q15 per mm/s: * 32768 / 255000
+    w->kv_q7 = scaled_u16<ParamId::kFfBemfGain>(a, 32768 * 128, 255000);
+    w->g.kp = scaled_u16<ParamId::kWheelKp>(a, 32768 * 16, 255000);
+    w->g.ki = scaled_u16<ParamId::kWheelKi>(a, 32768 * 256, 255000 * kRate);  // K_i T, Q8
+    w->g.kd = 0;
+    // the wheel PI's integral limit: the whole duty range (the output clamp bounds the sum)
+    pid_config(&w->pi, w->duty_max_q15, w->duty_max_q15, 0, kLoopRateHz);
     w->inner_mode = P<ParamId::kInnerMode>(a) == kInnerFlc ? kInnerFlc : kInnerPi;
-    int32_t mv = P<ParamId::kSupplyVoltage>(a);
-    if (mv < 1000) {
-        mv = 1000;
-    }
+    w->flc_gain_q8 = (uint16_t)scaled(P<ParamId::kMotorFlcGain>(a), 256, 1000, 0, 4096);
     // duty_q15 per volt Q12, in Q8: 32768 / V_supply / 4096 * 256 = 2048000 / supply_mv
-    w->flc_k_q8 = (int32_t)(INT32_C(2048000) / mv);
+    const int32_t mv = P<ParamId::kSupplyVoltage>(a);
+    w->flc_k_q8 = (uint16_t)(INT32_C(2048000) / (mv < 1000 ? 1000 : mv));
 }
+
+// The parameters' ranges keep every conversion above inside its format (a parameter table
+// change that breaks one fails the build here).
+constexpr int32_t pmax(ParamId id) { return params::kTable[params::index_of((uint8_t)id)].max; }
+static_assert(pmax(ParamId::kKpBase) * 1024 / 1000 <= 65535 &&
+                  pmax(ParamId::kKiBase) * 65536 / (1000 * kRate) <= 65535 &&
+                  pmax(ParamId::kKxAlong) * 2048 / 1000 <= 65535 &&
+                  pmax(ParamId::kFfBemfGain) * 32768 * 128 / 255000 <= 65535 &&
+                  pmax(ParamId::kWheelKp) * 32768 * 16 / 255000 <= 65535 &&
+                  (int64_t)pmax(ParamId::kWheelKi) * 32768 * 256 / (255000 * kRate) <= 65535,
+              "a gain parameter's range overflows its 16-bit format");
 
 // A wheel's rpm factor from the diameter and its correction (ppm off 1e6), out of line: the
 // left and right copies inlined cost 42 B more on the AVR.
@@ -951,31 +862,30 @@ void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, in
         return;
     }
     if (safety_motors_enabled(&a->safety)) {
-        const int32_t w_prev = a->ctrl.omega_cmd_rad_s_q15;
-        if (a->ctrl_cfg.mode == kCtrlAlg2) {
-            // the wheel gains scheduled by the last tick's factors (none without a path)
-            controller_alg2_wheel_gains(&a->ctrl_cfg, a->ref.has_pose ? &a->ctrl.gf : nullptr);
-        }
+        const int16_t w_prev = a->ctrl.omega_cmd_rad_s_q10;
         controller_step(&a->ctrl, &a->ctrl_cfg, &a->ref, &a->odo);
-        dl = (int16_t)a->ctrl.wl.duty_q15;
-        dr = (int16_t)a->ctrl.wr.duty_q15;
+        dl = a->ctrl.wl.duty_q15;
+        dr = a->ctrl.wr.duty_q15;
         const ControllerConfig& c = a->ctrl_cfg;
-        // duty_max in [0, 32767] (the kPwmLimit conversion's clamp): 16-bit compares
-        const int16_t dmax = (int16_t)c.wheel.duty_max_q15;
+        const int16_t dmax = c.wheel.duty_max_q15;
         if (dl >= dmax || dl <= -dmax) {
             flags |= proto::TelemetryFlags::kPwmSatLeft;
         }
         if (dr >= dmax || dr <= -dmax) {
             flags |= proto::TelemetryFlags::kPwmSatRight;
         }
-        if (fx_abs(pid_integral(&a->ctrl.outer)) >= c.outer.i_max && c.outer.i_max > 0) {
+        const int16_t i_outer = pid_integral(&a->ctrl.outer);
+        if (c.outer.i_max > 0 && (i_outer >= c.outer.i_max || i_outer <= -c.outer.i_max)) {
             flags |= proto::TelemetryFlags::kIntegratorClamped;
         }
-        const int32_t w = a->ctrl.omega_cmd_rad_s_q15;
-        if (fx_abs(w) >= c.omega_max_q15 || fx_abs(w - w_prev) >= c.domega_max_q15) {
+        const int16_t w = a->ctrl.omega_cmd_rad_s_q10;
+        const int16_t dw = (int16_t)(w - w_prev);  // both within +-omega_max <= 8192
+        if (w >= c.omega_max_q10 || w <= -c.omega_max_q10 || dw >= c.domega_max_q10 ||
+            dw <= -c.domega_max_q10) {
             flags |= proto::TelemetryFlags::kOmegaLimited;
         }
-        if (fx_abs(a->ctrl.v_cmd_mm_s_q10) >= c.v_max_mm_s_q10) {
+        const int16_t v = a->ctrl.v_cmd_mm_s_q3;
+        if (v >= c.v_max_mm_s_q3 || v <= -c.v_max_mm_s_q3) {
             flags |= proto::TelemetryFlags::kVLimited;
         }
     } else {

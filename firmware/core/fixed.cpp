@@ -12,8 +12,6 @@ void fx_zero(void* p, uint16_t n) {
 
 int32_t fx_abs(int32_t v) { return v < 0 ? -v : v; }
 
-int16_t fx_sat16(int32_t v) { return (int16_t)fx_clampi(v, -32768, 32767); }
-
 int32_t fx_mul_q15(int32_t a, int16_t q) {
     // round(a q / 2^15) = floor((2a q + 2^15) / 2^16). With 2a = h 2^16 + l (h = floor(2a /
     // 2^16) a signed 16-bit value for |a| < 2^30, 0 <= l < 2^16) that is

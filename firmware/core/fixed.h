@@ -91,7 +91,10 @@ __attribute__((always_inline)) static inline int32_t fx_clampi(int32_t v, int32_
     return v < lo ? lo : (v > hi ? hi : v);
 }
 int32_t fx_abs(int32_t v);
-int16_t fx_sat16(int32_t v);
+// v saturated to int16 (inline: the control path narrows most of its 32-bit products this way).
+__attribute__((always_inline)) static inline int16_t fx_sat16(int32_t v) {
+    return v > 32767 ? (int16_t)32767 : (v < -32768 ? (int16_t)-32768 : (int16_t)v);
+}
 
 // Zero n bytes at p (state resets: one loop instead of a store per field).
 void fx_zero(void* p, uint16_t n);

@@ -23,6 +23,13 @@ int16_t clamp_delta(int32_t now, int32_t prev, int16_t lim, uint8_t* fault) {
     return (int16_t)d;
 }
 
+// A wheel's speed [mm/s Q3] from its travel this tick [mm Q20]: mm Q8 a tick (+-128 mm,
+// saturated) times 8 rate (a 16 x 16 product), Q8 -> Q0.
+int16_t wheel_speed_q3(int32_t travel_q20, uint16_t rate_x8) {
+    const int16_t t_q8 = fx_sat16(fx_asr(travel_q20 + 2048, 12));
+    return fx_sat16(fx_asr(fx_mulsu16(t_q8, rate_x8) + 128, 8));
+}
+
 }  // namespace
 
 uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t counts_per_rev,
@@ -68,6 +75,8 @@ uint8_t odometry_config(OdometryConfig* c, int32_t wheel_diam_um, uint16_t count
     __builtin_memcpy(c, k, sizeof k);
     c->wheelbase_mm_q10 = fx_muldiv(b_um, 1024, 1000);
     c->rate_hz = rate_hz;
+    // 2 pi rate 1024 2^12 / 2^20 = 8 pi rate, rounded (<= 6409 for 255 Hz)
+    c->omega_k = (uint16_t)((UINT32_C(25736) * rate_hz + 512U) >> 10);
     odometry_set_speed_limit(c, kOdometryDefaultWheelSpeedMmS);
     return 1;
 }
@@ -119,56 +128,44 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
     s->d_l_counts = dl;
     s->d_r_counts = dr;
 
-    // |dl|, |dr| <= kOdometryCountsPerTickCap and each factor <= 2^31 / that cap
-    // (odometry_config): the travels fit 31 bits
+    // |dl|, |dr| <= max_counts_per_tick and each factor <= 2^31 / that cap (odometry_config):
+    // the travels [mm Q20] fit 31 bits
     const int32_t sl_q20 = c->mm_q20_per_count_l * dl;
     const int32_t sr_q20 = c->mm_q20_per_count_r * dr;
-    // the speeds first (the travels and dth are then not held across the calls below)
-    const int32_t rate = c->rate_hz;
-    s->v_l_mm_s_q10 = fx_asr(sl_q20 + 512, 10) * rate;
-    s->v_r_mm_s_q10 = fx_asr(sr_q20 + 512, 10) * rate;
-    const int32_t s_q10 = fx_asr(sl_q20 + sr_q20 + 1024, 11);  // mean travel
+    s->v_l_mm_s_q3 = wheel_speed_q3(sl_q20, (uint16_t)(c->rate_hz * 8U));
+    s->v_r_mm_s_q3 = wheel_speed_q3(sr_q20, (uint16_t)(c->rate_hz * 8U));
     // the heading change as a binary angle (modulo 2^32: the products may wrap, the angle too)
     const uint32_t dth = (uint32_t)c->b32_per_count_r * (uint32_t)(int32_t)dr -
                          (uint32_t)c->b32_per_count_l * (uint32_t)(int32_t)dl;
-    const int32_t half = (int32_t)dth >> 1;
-    s->omega_rad_s_q15 = (int32_t)((uint32_t)trig_b32_to_rad_q15((int32_t)dth) * (uint32_t)rate);
+    // body rate: the change in 2^-20 turns (saturated at 2^15, ~10 rad/s at 50 Hz) times omega_k
+    const int16_t dth_b20 = fx_sat16(fx_asr((int32_t)dth + 2048, 12));
+    s->omega_rad_s_q10 = fx_sat16(fx_asr(fx_mulsu16(dth_b20, c->omega_k) + 2048, 12));
 
-    const uint32_t mid = s->theta_b32 + (uint32_t)half;
-    const SinCos sc = trig_sincos_q15(mid);
+    // the travel along the mid-point heading (second-order exact for a constant turn rate)
+    const int32_t half = (int32_t)dth >> 1;
+    const SinCos sc = trig_sincos_b16(trig_b32_to_b16(s->theta_b32 + (uint32_t)half));
     int16_t cx = sc.c;
     int16_t cy = sc.s;
-    // h = clamp(trig_b32_to_rad_q15(half), +-32768), rad Q15. |h| <= 181 (|dtheta| < 0.011 rad
-    // a tick, any slow turn): h^2 < 2^15, so h2 = h4 = 0, sinc = 32768 - (2^14 >> 15) +
-    // (2^14 >> 15) = 32768 exactly and (v 2^15 + 2^14) >> 15 = v: cx, cy are cos, sin themselves
-    // (the series below gives the same values). The conversion ((half >> 12) 3217 + 2^13) >> 14
-    // is monotonic in half, >= 182 iff half >> 12 >= 925 and <= -182 iff half >> 12 <= -925:
-    // |h| > 181 iff half >= 925 2^12 or half < -924 2^12, tested on half itself (the common tick
-    // skips the conversion).
+    // For a fast turn the chord is shorter than the arc by sinc(h), h = dtheta / 2: below
+    // |h| = 181 / 2^15 rad (0.3 degrees) sinc rounds to 1 in Q15, and the test is on half itself
+    // (|h| > 181 iff half >= 925 2^12 or half < -924 2^12), so the common tick skips it.
     if (half >= INT32_C(925) * 4096 || half < INT32_C(-924) * 4096) {
-        // sinc(h) = sin(h)/h ~ 1 - h^2/6 + h^4/120 (error < 2e-4 at |h| = 1 rad, < 1e-9 at
-        // 0.05 rad)
-        // |h| = min(|r|, 32768), r's sign that of half (the branch): one compare, no abs
+        // sinc(h) = sin(h)/h ~ 1 - h^2/6 + h^4/120 (error < 2e-4 at |h| = 1 rad)
         const int32_t r = trig_b32_to_rad_q15(half);
-        uint16_t ah;
-        if (half < 0) {
-            ah = r < -32768 ? (uint16_t)32768U : (uint16_t)(0U - (uint16_t)r);
-        } else {
-            ah = r > 32768 ? (uint16_t)32768U : (uint16_t)r;
-        }
-        // 16 x 16 products: |h| <= 2^15, so 0 <= h2, h4 <= 2^15 (h^2 <= 2^30: fit 16 bits
-        // unsigned), and 27307 <= sinc <= 32768 (unsigned 16 bits); the products are exact
-        // (< 2^31), so the same as the 32 x 32 ones.
+        const uint16_t ah = (uint16_t)fx_clampi(fx_abs(r), 0, 32768);
+        // |h| <= 2^15: h2, h4 <= 2^15 and 27307 <= sinc <= 32768, exact 16 x 16 products
         const uint16_t h2 = (uint16_t)fx_lsr(fx_mulu16(ah, ah), 15);
         const uint16_t h4 = (uint16_t)fx_lsr(fx_mulu16(h2, h2), 15);
         const int32_t sinc = 32768 - (int32_t)fx_lsr(fx_mulu16(h2, 5461) + 16384U, 15) +
                              (int32_t)fx_lsr(fx_mulu16(h4, 273) + 16384U, 15);
-        // |cos|, |sin| <= 32767 and sinc <= 32768: the rounded products stay in int16
         cx = (int16_t)fx_asr(fx_mulsu16(sc.c, (uint16_t)sinc) + 16384, 15);
         cy = (int16_t)fx_asr(fx_mulsu16(sc.s, (uint16_t)sinc) + 16384, 15);
     }
-    s->x_mm_q10 += fx_mul_q15(s_q10, cx);
-    s->y_mm_q10 += fx_mul_q15(s_q10, cy);
+    // the mean travel in mm Q9 (+-64 mm a tick, 3.2 m/s at 50 Hz; saturated beyond), times the
+    // Q15 direction: Q24 -> the pose's Q10
+    const int16_t s_q9 = fx_sat16(fx_asr(sl_q20 + sr_q20 + 2048, 12));
+    s->x_mm_q10 += fx_asr(fx_mul16(s_q9, cx) + 8192, 14);
+    s->y_mm_q10 += fx_asr(fx_mul16(s_q9, cy) + 8192, 14);
     s->theta_b32 += dth;
 }
 

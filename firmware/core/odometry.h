@@ -26,6 +26,7 @@ struct OdometryConfig {
     int32_t b32_per_count_r;
     int32_t wheelbase_mm_q10;  // effective wheelbase
     uint16_t rate_hz;
+    uint16_t omega_k;  // body rate [rad/s Q10] per heading change [2^-20 turn per tick], Q12
     int16_t max_counts_per_tick;  // encoder-rate fault limit [counts], 2..32767
 };
 
@@ -36,9 +37,9 @@ struct OdometryState {
     int32_t enc_prev_l;
     int32_t enc_prev_r;
     // last tick (measurements for the controllers)
-    int32_t v_l_mm_s_q10;  // wheel speeds
-    int32_t v_r_mm_s_q10;
-    int32_t omega_rad_s_q15;     // body rate
+    int16_t v_l_mm_s_q3;  // wheel speeds, mm/s Q3 (+-4095 mm/s, saturated)
+    int16_t v_r_mm_s_q3;
+    int16_t omega_rad_s_q10;  // body rate, rad/s Q10 (+-32 rad/s, saturated)
     uint8_t has_prev;
     uint8_t fault;  // a count delta exceeded max_counts_per_tick (sticky until reset)
     int16_t d_l_counts;  // the last tick's count deltas (after the fault clamp)

@@ -1,90 +1,65 @@
-// pid.h: discrete PID with the paper's derivative filter N, anti-windup by clamping and
-// conditional integration, and bumpless gain changes (the integral accumulates K_i * e * T, so a
-// new K_i changes the slope, never the value). Gains are supplied on every step.
+// pid.h: the discrete PID of both loops, 16-bit signals, with the paper's derivative filter N,
+// anti-windup on the command actually applied, and bumpless gain changes.
 //
-//   P = K_p e                       K_* in Q(gain_shift), e and de in the caller's units
-//   I <- sat(I + K_i e T, +-i_max)   (not integrated while the output saturates in e's direction)
-//   D_f <- D_f + a (K_d de - D_f),   a = N T / (1 + N T)   (first-order filter, N in 1/s)
+//   P = K_p e,  D_f <- D_f + a (K_d de - D_f)  (a = N T / (1 + N T), N in 1/s)
+//   I <- sat(I + K_i T e, +-i_max), held while the applied command saturates in e's direction
 //   u = sat(P + I + D_f, +-out_max)
-// de is either supplied (e.g. a kinematic derivative) or the backward difference (e - e_prev) / T.
-// Range contract (enforced by clamping): |e|, |de| <= in_max <= 32767 (int16) and
-// 0 <= K <= k_max = min((2^31 - 1) / in_max, 65535) (uint16), so every K * e is a 16 x 16 -> 32
-// product that fits 31 bits; the integral rate K_i e / 2^shift is clamped to +-2^20.
+//
+// The integral accumulates K_i T e, so a new K_i changes its slope, never its value. Gains are
+// supplied on every step (the outer loop schedules them). One form for both loops; each loop's
+// fixed-point scaling is its PidLoop instance (docs/control-law.md lists the units):
+//   P, D = (e K_p) >> p_shift, (de K_d) >> p_shift          (16 x 16 -> 32 products)
+//   the integral is held as a 32-bit accumulator, output units times 2^16: I = acc >> 16, and
+//   the increment K_i T e is (e K_i) shifted by inc_shift (left if > 0, right if < 0).
 #pragma once
 #include <stdint.h>
 
 namespace fd {
 
-// The low 32 bits of a * b (what the plain 32 x 32 product gives, computed modulo 2^32 so that
-// it is defined for any a, b); the call site says why b fits. tests/firmware/test_pid_avr.py
-// checks the AVR build against the host build.
-__attribute__((always_inline)) static inline int32_t pid_mul_lo(int32_t a, int32_t b) {
-    return (int32_t)((uint32_t)a * (uint32_t)b);
-}
-
-struct PidGains {  // in Q(PidConfig::gain_shift), [0, 65535] (= k_max for every in_max <= 32767)
+struct PidGains {
     uint16_t kp;
-    uint16_t ki;
+    uint16_t ki;  // K_i T: the increment per tick per unit of e
     uint16_t kd;
 };
 
-// Gains from 32-bit values (tests, the host interface), saturated to the PID's range [0, 65535].
-PidGains pid_gains(int32_t kp, int32_t ki, int32_t kd);
-
 struct PidConfig {
-    int32_t i_max;        // integral limit, output units
-    int32_t out_max;      // output limit, output units
-    int16_t d_alpha_q15;  // derivative filter coefficient a (32767 = unfiltered)
-    uint16_t dt_q16;      // step period T in seconds, Q16 (1311 for 50 Hz)
-    uint16_t rate_hz;     // 1 / T, for the backward difference
-    uint8_t gain_shift;   // fraction bits of the gains (12: 4096 = 1.0)
-    int32_t half;         // 2^(gain_shift - 1) (0 for shift 0): rounding of the gain products
-    int16_t in_max;       // input clamp, [1, 32767]
-    uint16_t k_max;       // gain clamp, [0, 65535]
+    int16_t i_max;        // integral limit, output units, >= 0
+    int16_t out_max;      // output limit, output units, >= 0
+    int16_t d_alpha_q15;  // derivative filter coefficient a, [0, 32767] (32767: unfiltered)
 };
 
 struct PidState {
-    int32_t i_q8;    // integral, output units Q8 (8 extra fraction bits against truncation)
-    int32_t d_filt;  // filtered derivative term, output units
-    int32_t e_prev;
-    uint8_t has_prev;
+    int32_t acc;     // integral, output units << 16
+    int16_t d_filt;  // filtered derivative term, output units
 };
 
-
+// n_milli: the derivative filter N in 1/1000 s^-1 (0: unfiltered); rate_hz: the loop rate.
+void pid_config(PidConfig* c, int16_t i_max, int16_t out_max, uint32_t n_milli, uint16_t rate_hz);
 void pid_reset(PidState* s);
-// rate_hz >= 32 (clamped); in_max clamped to [1, 32767]; N = n_milli / 1000 [1/s] (0: no filter).
-void pid_config(PidConfig* c, int32_t i_max, int32_t out_max, uint32_t n_milli, uint16_t rate_hz,
-                uint8_t gain_shift, int32_t in_max);
 
-// One step. de: supplied derivative when has_de != 0, else the backward difference is used.
-// e and de are int16 (callers saturate: the PID clamps them to +-in_max <= 32767 anyway).
-int32_t pid_step(PidState* s, const PidConfig* c, const PidGains* g, int16_t e, int16_t de,
-                 uint8_t has_de);
-// The same for a PID whose output the caller adds to a feed-forward ff and saturates at
-// +-cmd_max: the integral also holds while ff + output is saturated in the increment's direction
-// (anti-windup on the final command, feed-forward included). pid_step is ff = 0, cmd_max =
-// out_max.
-int32_t pid_step_ff(PidState* s, const PidConfig* c, const PidGains* g, int16_t e, int16_t de,
-                    uint8_t has_de, int32_t ff, int32_t cmd_max);
+// One loop's PID: P_SHIFT, the fraction bits of K_p and K_d relative to output / input units;
+// INC_SHIFT: (e K_i) << INC_SHIFT (>> -INC_SHIFT when negative) is the increment in accumulator
+// units (K_i holds K_i T). Two instances, OuterPid and WheelPid (below).
+template <uint8_t P_SHIFT, int8_t INC_SHIFT>
+struct PidLoop {
+    // One step. ff: the feed-forward the caller adds to the output, cmd_max: the limit of the
+    // command it applies (ff + output); both decide when the integral is held (anti-windup).
+    static int16_t step(PidState* s, const PidConfig* c, const PidGains* g, int16_t e, int16_t de,
+                        int16_t ff, int16_t cmd_max);
+    // Bumpless transfer: set the integral so that the output for e (with the current D_f) is
+    // u_target (within i_max).
+    static void preload(PidState* s, const PidConfig* c, const PidGains* g, int16_t e,
+                        int16_t u_target);
+};
 
-// pid_step(s, c, g, e, 0, 1) for the wheel PI's configuration: the same result and state, for
-// c from pid_config with gain_shift 8, n_milli 0 (d_alpha 32767: unfiltered) and in_max <= 32768,
-// g->kd == 0 and |g->kp|, |g->ki| <= c->k_max (known at configuration time, so no per-tick gain
-// clamp: controller_configure's static_assert for the wheels). pid_step there: de = clamp(0) = 0, d_raw = (kd de + 128) >> 8 = 0, d_filt = d_raw = 0
-// (unfiltered), so d = 0 and the rest is P and I with constant shifts.
-// It is pid_step itself (tests/firmware/test_pid_avr.py checks the AVR build against the host
-// build).
-int32_t pid_step_pi8(PidState* s, const PidConfig* c, const PidGains* g, int16_t e);
+// Outer loop: e, de Q15 (normalised), K_p, K_d rad/s per unit in Q10, K_i T rad/s per unit per
+// tick in Q16, output omega rad/s Q10: (Q15 Q10) >> 15 = Q10; (Q15 Q16) >> 5 = Q26 = Q10 << 16.
+using OuterPid = PidLoop<15, -5>;
+// Wheel PI: e mm/s Q4 (+-2047 mm/s), K_p duty_q15 per mm/s in Q4, K_i T duty_q15 per mm/s per
+// tick in Q8, output duty Q15: (Q4 Q4) >> 8 = Q0; (Q4 Q8) << 4 = Q16.
+using WheelPid = PidLoop<8, 4>;
 
-// Bumpless transfer: set the integral so that the next output equals u_target with the new
-// gains and the same error (clamped to +-i_max). Used on controller mode changes.
-
-void pid_preload(PidState* s, const PidConfig* c, const PidGains* g, int16_t e, int32_t u_target);
-
-// Clear the integral (and derivative memory) only, e.g. on a command timeout.
-void pid_clear_integral(PidState* s);
-
-// The integral term in output units.
-static inline int32_t pid_integral(const PidState* s) { return s->i_q8 >> 8; }
+// The integral term, output units.
+static inline int16_t pid_integral(const PidState* s) { return (int16_t)(s->acc >> 16); }
 
 }  // namespace fd

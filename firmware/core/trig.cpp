@@ -92,6 +92,37 @@ SinCos trig_sincos_q15(uint32_t angle_b32) {
     return sc;
 }
 
+namespace {
+
+// sin(x) in Q15 for x = r / 2^14 quarter turns, 0 <= r <= 2^14: [0, 32768]. r / 128 is the
+// table entry, r mod 128 the position in the segment; consecutive entries differ by <= 402, so
+// the product (<= 402 * 127) fits 16 bits.
+uint16_t quarter_sin_b16(uint16_t r) {
+    const uint8_t idx = (uint8_t)(r >> 7);
+    if (idx >= 128U) {
+        return 32768U;
+    }
+    const uint16_t t0 = fd_pgm_read_u16(&fd_sin_q15_tab[idx]);
+    const uint16_t t1 = fd_pgm_read_u16(&fd_sin_q15_tab[idx + 1U]);
+    const uint8_t frac = (uint8_t)(r & 127U);
+    return (uint16_t)(t0 + (uint16_t)(((uint16_t)(t1 - t0) * frac + 64U) >> 7));
+}
+
+}  // namespace
+
+SinCos trig_sincos_b16(uint16_t angle_b16) {
+    // as trig_sincos_q15: the quadrant from the top two bits, the magnitudes those of r and
+    // 2^14 - r
+    const uint8_t q = (uint8_t)(angle_b16 >> 14);
+    const uint16_t r = angle_b16 & 0x3FFFU;
+    const uint16_t m_r = quarter_sin_b16(r);
+    const uint16_t m_mirror = quarter_sin_b16((uint16_t)(0x4000U - r));
+    SinCos sc;
+    sc.s = sat_q15((q & 1U) ? m_mirror : m_r, q >= 2U);
+    sc.c = sat_q15((q & 1U) ? m_r : m_mirror, q == 1U || q == 2U);
+    return sc;
+}
+
 uint32_t trig_atan2_b32(int32_t y, int32_t x) {
     if (x == 0 && y == 0) {
         return 0;

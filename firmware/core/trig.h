@@ -27,6 +27,16 @@ struct SinCos {
 };
 SinCos trig_sincos_q15(uint32_t angle_b32);
 
+// A 16-bit binary angle (2^16 = one turn) from a 32-bit one, rounded to the nearest.
+static inline uint16_t trig_b32_to_b16(uint32_t angle_b32) {
+    return (uint16_t)((angle_b32 + 0x8000UL) >> 16);
+}
+
+// sin and cos of a 16-bit binary angle, Q15 saturated at +-32767: the control path's form (the
+// table's 128 segments a quadrant interpolated with a 7-bit position, in 16-bit arithmetic;
+// within 2 LSB of the b32 form).
+SinCos trig_sincos_b16(uint16_t angle_b16);
+
 // atan2(y, x) as a binary angle; atan2(0, 0) = 0. Any int32 inputs.
 uint32_t trig_atan2_b32(int32_t y, int32_t x);
 

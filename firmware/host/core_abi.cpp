@@ -85,11 +85,13 @@ uint16_t fd_core_state(void* core, int32_t* out, uint16_t n) {
         a->ctrl_cfg.wheel.inner_mode, a->traj.kind, a->traj_state, a->traj.done,
         a->odo.x_mm_q10, a->odo.y_mm_q10, (int32_t)a->odo.theta_b32, a->ref.x_mm_q10,
         a->ref.y_mm_q10, (int32_t)a->ref.theta_b32, a->ref.v_mm_s_q10, a->ref.omega_rad_s_q15,
-        c.err.ex_mm_q10, c.err.ey_mm_q10, c.err.eth_b32,
-        fd::tracking_composite_mm_q10(&c.err, alpha), c.e_q15, c.de_q15,
-        c.k.kp * 16, c.k.ki * 16, c.k.kd * 16, c.gf.kp_q13, c.gf.ki_q13, c.gf.kd_q13, fd::pid_integral(&c.outer),
-        c.omega_fb_q15, c.v_cmd_mm_s_q10, c.omega_cmd_rad_s_q15, c.vl_target_mm_s_q10,
-        c.vr_target_mm_s_q10, a->odo.v_l_mm_s_q10, a->odo.v_r_mm_s_q10, a->odo.omega_rad_s_q15,
+        // the exported units predate the 16-bit core: scaled up from its formats
+        c.err.ex_mm_q4 * 64, c.err.ey_mm_q4 * 64, (int32_t)c.err.eth_b16 * 65536,
+        fd::tracking_composite_mm_q4(&c.err, alpha) * 64, c.e_q15, c.de_q15,
+        c.k.kp * 4, (c.k.ki * 25) >> 3, c.k.kd * 4, c.gf.kp_q13, c.gf.ki_q13, c.gf.kd_q13,
+        fd::pid_integral(&c.outer) * 32, c.omega_fb_q10 * 32, c.v_cmd_mm_s_q3 * 128,
+        c.omega_cmd_rad_s_q10 * 32, c.vl_target_mm_s_q3 * 128, c.vr_target_mm_s_q3 * 128,
+        a->odo.v_l_mm_s_q3 * 128, a->odo.v_r_mm_s_q3 * 128, a->odo.omega_rad_s_q10 * 32,
         fd::pid_integral(&c.wl.pi), fd::pid_integral(&c.wr.pi), c.wl.flc_acc_q15,
         c.wr.flc_acc_q15, a->pwm_l, a->pwm_r, tw ? a->traj.tw_v : 0, tw ? a->traj.tw_w : 0,
         tw ? a->traj.tw_v_target : 0, tw ? a->traj.tw_w_target : 0, a->exec_max_us, a->tick_overruns, a->params.source,
@@ -201,8 +203,8 @@ void fd_bench_steps(void* core, uint32_t n, uint32_t* ns_out) {
         fd::app_step(a, el, er, 0, &pl, &pr);
         clock_gettime(CLOCK_MONOTONIC, &t1);
         ns_out[i] = (uint32_t)((t1.tv_sec - t0.tv_sec) * 1000000000L + (t1.tv_nsec - t0.tv_nsec));
-        left_mm += a->ctrl.vl_target_mm_s_q10 / 1024.0 * 0.02;
-        right_mm += a->ctrl.vr_target_mm_s_q10 / 1024.0 * 0.02;
+        left_mm += a->ctrl.vl_target_mm_s_q3 / 8.0 * 0.02;
+        right_mm += a->ctrl.vr_target_mm_s_q3 / 8.0 * 0.02;
         while (fd::app_take_tx(a, sink, sizeof(sink)) != 0) {
         }
     }
