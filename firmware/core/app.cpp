@@ -655,7 +655,7 @@ void controller_configure(App* a) {
     w->duty_max_q15 = scaled16<ParamId::kPwmLimit>(a, 32768, 255, 32767);
     w->deadband_q15 = scaled16<ParamId::kFfDeadband>(a, 32768, 255, w->duty_max_q15);
     // milli duty/255 per mm/s -> duty_q15 per mm/s: * 32768 / 255000
-    w->kv_q7 = scaled_u16<ParamId::kFfBemfGain>(a, 32768 * 128, 255000);
+    w->kv_q5 = scaled_u16<ParamId::kFfBemfGain>(a, 32768 * 32, 255000);
     w->g.kp = scaled_u16<ParamId::kWheelKp>(a, 32768 * 16, 255000);
     w->g.ki = scaled_u16<ParamId::kWheelKi>(a, 32768 * 256, 255000 * kRate);  // K_i T, Q8
     w->g.kd = 0;
@@ -670,13 +670,13 @@ void controller_configure(App* a) {
 
 // The parameters' ranges keep every conversion above inside its format (a parameter table
 // change that breaks one fails the build here).
-constexpr int32_t pmax(ParamId id) { return params::kTable[params::index_of((uint8_t)id)].max; }
+constexpr int64_t pmax(ParamId id) { return params::kTable[params::index_of((uint8_t)id)].max; }
 static_assert(pmax(ParamId::kKpBase) * 1024 / 1000 <= 65535 &&
                   pmax(ParamId::kKiBase) * 65536 / (1000 * kRate) <= 65535 &&
                   pmax(ParamId::kKxAlong) * 2048 / 1000 <= 65535 &&
-                  pmax(ParamId::kFfBemfGain) * 32768 * 128 / 255000 <= 65535 &&
+                  pmax(ParamId::kFfBemfGain) * 32768 * 32 / 255000 <= 65535 &&
                   pmax(ParamId::kWheelKp) * 32768 * 16 / 255000 <= 65535 &&
-                  (int64_t)pmax(ParamId::kWheelKi) * 32768 * 256 / (255000 * kRate) <= 65535,
+                  pmax(ParamId::kWheelKi) * 32768 * 256 / (255000 * kRate) <= 65535,
               "a gain parameter's range overflows its 16-bit format");
 
 // A wheel's rpm factor from the diameter and its correction (ppm off 1e6), out of line: the

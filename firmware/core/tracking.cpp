@@ -6,6 +6,17 @@
 
 namespace fd {
 
+namespace {
+
+// A rotated error (Q19: mm Q4 times the Q15 direction) in mm Q4, rounded, the halvings undone,
+// saturated at +-32767 (symmetric: its negation is in range).
+int16_t rotated(int32_t e_q19, uint8_t scale) {
+    const int32_t e = fx_asr(e_q19 + 16384, 15) * (INT32_C(1) << (scale > 15 ? 15 : scale));
+    return (int16_t)fx_clampi(e, -32767, 32767);
+}
+
+}  // namespace
+
 TrackErr tracking_errors(int32_t x_mm_q10, int32_t y_mm_q10, uint32_t theta_b32, int32_t xr_mm_q10,
                          int32_t yr_mm_q10, uint32_t thetar_b32) {
     // the position difference in mm Q4 (Q10 >> 6, rounded); halved together until both fit
@@ -23,8 +34,8 @@ TrackErr tracking_errors(int32_t x_mm_q10, int32_t y_mm_q10, uint32_t theta_b32,
     const int32_t ex = fx_mul16((int16_t)dx, sc.c) + fx_mul16((int16_t)dy, sc.s);
     const int32_t ey = fx_mul16((int16_t)dy, sc.c) - fx_mul16((int16_t)dx, sc.s);
     TrackErr e;
-    e.ex_mm_q4 = fx_sat16(fx_asr(ex + 16384, 15) * (INT32_C(1) << (scale > 15 ? 15 : scale)));
-    e.ey_mm_q4 = fx_sat16(fx_asr(ey + 16384, 15) * (INT32_C(1) << (scale > 15 ? 15 : scale)));
+    e.ex_mm_q4 = rotated(ex, scale);
+    e.ey_mm_q4 = rotated(ey, scale);
     e.eth_b16 = (int16_t)trig_b32_to_b16(thetar_b32 - theta_b32);
     return e;
 }

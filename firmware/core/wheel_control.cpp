@@ -31,8 +31,8 @@ int16_t wheel_feedforward_q15(const WheelConfig* c, int16_t v_q3) {
     if (v_q3 == 0) {
         return 0;
     }
-    // kv [duty_q15 per mm/s, Q7] v [mm/s Q3] = Q10: a 16 x 16 product, |.| < 2^30
-    const int32_t back_emf = fx_asr(fx_mulsu16(v_q3, c->kv_q7) + 512, 10);
+    // kv [duty_q15 per mm/s, Q5] v [mm/s Q3] = Q8 -> Q0: a 16 x 16 product and a byte shift
+    const int32_t back_emf = fx_asr(fx_mulsu16(v_q3, c->kv_q5) + 128, 8);
     const int32_t ff = back_emf + (v_q3 > 0 ? c->deadband_q15 : -c->deadband_q15);
     return (int16_t)fx_clampi(ff, -c->duty_max_q15, c->duty_max_q15);
 }

@@ -20,7 +20,7 @@ constexpr int32_t kMotorFlcNeutralVoltsQ12 = 10240;  // 2.5 V
 struct WheelConfig {
     int16_t duty_max_q15;  // [0, 32767]
     int16_t deadband_q15;  // duty that just overcomes static friction, [0, duty_max]
-    uint16_t kv_q7;        // back-EMF feed-forward, duty_q15 per mm/s, Q7
+    uint16_t kv_q5;        // back-EMF feed-forward, duty_q15 per mm/s, Q5, [0, 8224]
     PidConfig pi;          // output duty Q15 (WheelPid's units, pid.h)
     PidGains g;            // the PI's gains as configured (kd = 0)
     uint8_t inner_mode;    // InnerMode

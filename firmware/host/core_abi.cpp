@@ -243,26 +243,43 @@ int32_t fd_motor_pos_q15(int32_t rpm_q4) { return fd::motor_flc_pos_q15(rpm_q4);
 // ---- trig ----
 int32_t fd_trig_sin_q15(uint32_t a) { return fd::trig_sin_q15(a); }
 int32_t fd_trig_cos_q15(uint32_t a) { return fd::trig_cos_q15(a); }
+// out = {sin, cos} of a 16-bit binary angle
+void fd_trig_sincos_b16(uint16_t a, int16_t* out) {
+    const fd::SinCos sc = fd::trig_sincos_b16(a);
+    out[0] = sc.s;
+    out[1] = sc.c;
+}
 uint32_t fd_trig_atan2_b32(int32_t y, int32_t x) { return fd::trig_atan2_b32(y, x); }
 uint16_t fd_trig_sqrt_u32(uint32_t v) { return fd::trig_sqrt_u32(v); }
 uint32_t fd_trig_hypot(int32_t a, int32_t b) { return fd::trig_hypot(a, b); }
 
 // ---- pid (caller-provided state/config buffers) ----
+// loop: 0 = the outer loop's format (OuterPid), 1 = the wheel PI's (WheelPid); see pid.h.
 uint32_t fd_pid_sizeof_state(void) { return (uint32_t)sizeof(fd::PidState); }
 uint32_t fd_pid_sizeof_config(void) { return (uint32_t)sizeof(fd::PidConfig); }
-void fd_pid_config(void* cfg, int32_t i_max, int32_t out_max, uint32_t n_milli, uint16_t rate_hz,
-                   uint8_t gain_shift, int32_t in_max) {
-    fd::pid_config(static_cast<fd::PidConfig*>(cfg), i_max, out_max, n_milli, rate_hz, gain_shift,
-                   in_max);
+void fd_pid_config(void* cfg, int16_t i_max, int16_t out_max, uint32_t n_milli, uint16_t rate_hz) {
+    fd::pid_config(static_cast<fd::PidConfig*>(cfg), i_max, out_max, n_milli, rate_hz);
 }
 void fd_pid_reset(void* st) { fd::pid_reset(static_cast<fd::PidState*>(st)); }
-int32_t fd_pid_step(void* st, const void* cfg, int32_t kp, int32_t ki, int32_t kd, int32_t e,
-                    int32_t de, uint8_t has_de) {
-    const fd::PidGains g = fd::pid_gains(kp, ki, kd);
-    return fd::pid_step(static_cast<fd::PidState*>(st), static_cast<const fd::PidConfig*>(cfg), &g,
-                        fd::fx_sat16(e), fd::fx_sat16(de), has_de);
+int16_t fd_pid_step(void* st, const void* cfg, uint8_t loop, uint16_t kp, uint16_t ki, uint16_t kd,
+                    int16_t e, int16_t de, int16_t ff, int16_t cmd_max) {
+    fd::PidState* s = static_cast<fd::PidState*>(st);
+    const fd::PidConfig* c = static_cast<const fd::PidConfig*>(cfg);
+    const fd::PidGains g = {kp, ki, kd};
+    return loop == 0 ? fd::OuterPid::step(s, c, &g, e, de, ff, cmd_max)
+                     : fd::WheelPid::step(s, c, &g, e, de, ff, cmd_max);
 }
-int32_t fd_pid_integral(const void* st) {
+void fd_pid_preload(void* st, const void* cfg, uint8_t loop, uint16_t kp, int16_t e, int16_t u) {
+    fd::PidState* s = static_cast<fd::PidState*>(st);
+    const fd::PidConfig* c = static_cast<const fd::PidConfig*>(cfg);
+    const fd::PidGains g = {kp, 0, 0};
+    if (loop == 0) {
+        fd::OuterPid::preload(s, c, &g, e, u);
+    } else {
+        fd::WheelPid::preload(s, c, &g, e, u);
+    }
+}
+int16_t fd_pid_integral(const void* st) {
     return fd::pid_integral(static_cast<const fd::PidState*>(st));
 }
 
@@ -279,15 +296,15 @@ void fd_odo_update(void* st, const void* cfg, int32_t enc_l, int32_t enc_r) {
     fd::odometry_update(static_cast<fd::OdometryState*>(st),
                         static_cast<const fd::OdometryConfig*>(cfg), enc_l, enc_r);
 }
-// out = {x_mm_q10, y_mm_q10, theta_b32 (bits), v_l, v_r, omega_q15, fault}
+// out = {x_mm_q10, y_mm_q10, theta_b32 (bits), v_l_mm_s_q3, v_r_mm_s_q3, omega_rad_s_q10, fault}
 void fd_odo_read(const void* st, int32_t* out) {
     const fd::OdometryState* s = static_cast<const fd::OdometryState*>(st);
     out[0] = s->x_mm_q10;
     out[1] = s->y_mm_q10;
     out[2] = (int32_t)s->theta_b32;
-    out[3] = s->v_l_mm_s_q10;
-    out[4] = s->v_r_mm_s_q10;
-    out[5] = s->omega_rad_s_q15;
+    out[3] = s->v_l_mm_s_q3;
+    out[4] = s->v_r_mm_s_q3;
+    out[5] = s->omega_rad_s_q10;
     out[6] = s->fault;
 }
 
@@ -338,15 +355,15 @@ void fd_traj_step(void* t, int32_t* out) {
 }
 
 // ---- tracking ----
-// out = {ex_mm_q10, ey_mm_q10, eth_b32, eth_rad_q15, e_comp_mm_q10}
+// out = {ex_mm_q4, ey_mm_q4, eth_b16, eth_rad_q15, e_comp_mm_q4}
 void fd_tracking_errors(int32_t x, int32_t y, uint32_t th, int32_t xr, int32_t yr, uint32_t thr,
                         int32_t alpha_mm_per_rad, int32_t* out) {
     const fd::TrackErr e = fd::tracking_errors(x, y, th, xr, yr, thr);
-    out[0] = e.ex_mm_q10;
-    out[1] = e.ey_mm_q10;
-    out[2] = e.eth_b32;
-    out[3] = fd::trig_b32_to_rad_q15(e.eth_b32);
-    out[4] = fd::tracking_composite_mm_q10(&e, alpha_mm_per_rad);
+    out[0] = e.ex_mm_q4;
+    out[1] = e.ey_mm_q4;
+    out[2] = e.eth_b16;
+    out[3] = fd::trig_b32_to_rad_q15((int32_t)e.eth_b16 * 65536);
+    out[4] = fd::tracking_composite_mm_q4(&e, alpha_mm_per_rad);
 }
 
 }  // extern "C"

@@ -1,8 +1,9 @@
 // telemetry_conv_selftest.cpp: the telemetry conversions of firmware/core/app.cpp (included here,
 // so the test sees the helpers of its anonymous namespace) against their plain forms, built on the
-// host by test_telemetry_conv.py. Exhaustive over b >> 12 (b32_to_mrad) and int16 (q13_to_milli);
+// host by test_telemetry_conv.py. Exhaustive over b >> 12 (b32_to_mrad) and every 16-bit argument;
 // every boundary, a wide exhaustive range and random values for the int32 arguments.
 // Prints "ok" and exits 0, or the first mismatch and exits 1.
+#include <math.h>
 #include <stdio.h>
 
 #include "app.cpp"
@@ -20,11 +21,10 @@ using namespace fd;
 int32_t q10_to_mm(int32_t v) { return fx_asr((int32_t)((uint32_t)v + 512U), 10); }
 int16_t q10_to_mm16(int32_t v) { return fx_sat16(q10_to_mm(v)); }
 int16_t b32_to_mrad(int32_t b) { return (int16_t)fx_asr(trig_b32_to_rad_q15(b) * 1000 + 16384, 15); }
-uint16_t q8_to_milli(int32_t k) {
-    const int64_t c = k < 0 ? 0 : (k > 65535 ? 65535 : k);  // the gain clamped to uint16
-    const int64_t m = (c * 1000 + 128) >> 8;
-    return (uint16_t)(m > 65535 ? 65535 : m);
-}
+int16_t q4_to_mm(int32_t v) { return (int16_t)floor(v / 16.0 + 0.5); }
+int16_t q3_to_mm(int32_t v) { return (int16_t)floor(v / 8.0 + 0.5); }
+uint16_t q10_to_milli(int32_t k) { return (uint16_t)floor(k * 1000.0 / 1024.0 + 0.5); }
+uint16_t ki_t_to_milli(int32_t k) { return (uint16_t)floor(k * 50.0 * 1000.0 / 65536.0 + 0.5); }
 uint16_t q13_to_milli(int32_t f) { return (uint16_t)fx_clampi(fx_asr(f * 1000 + 4096, 13), 0, 65535); }
 }  // namespace ref
 
@@ -47,7 +47,7 @@ void check(const char* what, int64_t arg, int64_t got, int64_t want) {
 }
 
 void q10(int32_t v) { check("q10_to_mm16", v, fd::q10_to_mm16(v), ref::q10_to_mm16(v)); }
-void q12(int32_t k) { check("q8_to_milli", k, fd::q8_to_milli(k), ref::q8_to_milli(k)); }
+
 
 }  // namespace
 
@@ -67,22 +67,18 @@ int main() {
         q10(INT32_MAX - d);
         q10(INT32_MIN + d);
     }
-    for (int32_t k = -(1 << 22); k <= (1 << 22); ++k) q12(k);
-    // k * 1000 + 2048 (mod 2^32) near 0 and 2^28 and the int32 ends: k around (j 2^32 + e) / 1000.
-    for (int64_t j = -500; j <= 500; ++j) {
-        static const int64_t kEdge[] = {0, INT64_C(1) << 28, INT64_C(1) << 31};
-        for (int64_t e : kEdge) {
-            const int64_t k0 = (j * (INT64_C(1) << 32) + e) / 1000;
-            for (int64_t k = k0 - 8; k <= k0 + 8; ++k) {
-                if (k >= INT32_MIN && k <= INT32_MAX) q12((int32_t)k);
-            }
-        }
+    // the 16-bit ones: every argument
+    static_assert(fd::kLoopRateHz == 50, "ref::ki_t_to_milli is written for 50 Hz");
+    for (int32_t v = -32768; v < 32768; ++v) {
+        check("q4_to_mm", v, fd::q4_to_mm((int16_t)v), ref::q4_to_mm(v));
+        check("q3_to_mm", v, fd::q3_to_mm((int16_t)v), ref::q3_to_mm(v));
+    }
+    for (int32_t k = 0; k < 65536; ++k) {
+        check("q10_to_milli", k, fd::q10_to_milli((uint16_t)k), ref::q10_to_milli(k));
+        check("ki_t_to_milli", k, fd::ki_t_to_milli((uint16_t)k), ref::ki_t_to_milli(k));
     }
     for (int i = 0; i < 20000000; ++i) {
-        const uint32_t r = rnd();
-        q10((int32_t)r);
-        q12((int32_t)r);
-        q12((int32_t)r >> (r & 15));
+        q10((int32_t)rnd());
     }
     if (g_bad != 0) {
         printf("%d mismatches\n", g_bad);

@@ -54,12 +54,16 @@ def test_hybrid_schedules_gains() -> None:
 
 def test_pid_uses_fixed_gains() -> None:
     _, states = _circle_run("pid", seconds=2.0)
-    assert {(s["kp_q12"], s["ki_q12"], s["kd_q12"]) for s in states} == {(8192, 2048, 4096)}
+    # K_p, K_d are held Q10 (exported Q12), K_i as K_i T per tick in Q16: 0.5 rad/s^2 reads
+    # round(0.5 * 65536 / 50) = 655 -> 655 * 50 / 16 in Q12 (0.4995)
+    ki_q12 = (round(0.5 * 65536 / 50) * 25) >> 3
+    assert {(s["kp_q12"], s["ki_q12"], s["kd_q12"]) for s in states} == {(8192, ki_q12, 4096)}
 
 
 def test_omega_rate_limit() -> None:
     _, states = _circle_run("pid", seconds=3.0)
-    step_max = 20000 / 1000 * 32768 / 50  # default omega_rate_max 20 rad/s^2
+    # default omega_rate_max 20 rad/s^2: 0.4 rad/s a tick, rounded to Q10 (exported Q15)
+    step_max = round(20000 * 1024 / 1000 / 50) * 32
     ws = [s["omega_cmd_rad_s_q15"] for s in states]
     assert max(abs(b - a) for a, b in itertools.pairwise(ws)) <= step_max + 1
 

@@ -53,9 +53,14 @@ def test_outer_gains_at_30_do_not_wrap(mode: str) -> None:
     first = states[0]
     assert first["ey_mm_q10"] > 0 and first["omega_fb_q15"] > 0
     for s in states:
-        # the scheduled gain is K_base Q11 (61440) x factor Q13, rounded to Q8 (exported Q12)
-        for k, f in (("kp_q12", "fkp_q13"), ("ki_q12", "fki_q13"), ("kd_q12", "fkd_q13")):
-            expect = 16 * ((61440 * s[f] + 32768) >> 16)
+        # the scheduled gain is K_base x factor Q13, rounded, saturated at 65535: K_p, K_d in
+        # Q10 (30720, exported x 4 as Q12), K_i as K_i T in Q16 (39322, exported x 50 / 16)
+        for k, f, base, export in (
+            ("kp_q12", "fkp_q13", 30720, lambda g: 4 * g),
+            ("ki_q12", "fki_q13", 39322, lambda g: (g * 25) >> 3),
+            ("kd_q12", "fkd_q13", 30720, lambda g: 4 * g),
+        ):
+            expect = export(min(65535, (base * s[f] + 4096) >> 13))
             assert s[k] == (0 if (mode == "flc" and k == "ki_q12") else expect)
         assert abs(s["omega_cmd_rad_s_q15"]) <= omega_max
         assert abs(s["outer_i_q15"]) <= i_max
@@ -89,16 +94,15 @@ def test_along_track_gain_at_20() -> None:
 
 
 @pytest.mark.parametrize("sign", [1, -1])
-def test_outer_integral_rate_saturates_at_32_rad_s2(sign: int) -> None:
-    # K_i up to 30 x factor (< 4): K_i e can pass 2^20 rad/s^2 Q15 (32 rad/s^2), where the
-    # increment K_i e T would leave 31 bits; it saturates there (docs/control-law.md)
-    pid = Pid(i_max=10 * 32768, out_max=1 << 22, gain_shift=8, in_max=32767)  # outer's config
-    ki = 32767  # the largest scheduled Q8 gain: 128 rad/s^2 per unit e
-    inc_q8 = (sign * ((1 << 20) - 1) * round(65536 / 50)) >> 8  # the saturated rate x T, Q8
+def test_outer_integral_at_the_largest_gain_and_error(sign: int) -> None:
+    # K_i up to 30 x factor (< 4): the scheduled K_i T saturates at 65535 (Q16 per tick: 50 rad/s^2
+    # at 50 Hz); at that gain and the largest error the increment (e K_i T) >> 5 fits the
+    # accumulator, and the integral stops at i_max (docs/control-law.md)
+    pid = Pid(i_max=10 * 1024, out_max=32767)  # the outer loop's format, i_max 10 rad/s
+    inc = (sign * 32767 * 65535) >> 5  # Q26
     for n in range(1, 11):
-        pid.step(0, ki, 0, sign * 32767)
-        assert pid.integral == (n * inc_q8) >> 8
-    # below the saturation the rate is K_i e itself
-    low = Pid(i_max=10 * 32768, out_max=1 << 22, gain_shift=8, in_max=32767)
-    low.step(0, 30 * 256, 0, sign * 16384)  # 30 rad/s^2 x 0.5
-    assert low.integral == (((sign * 30 * 256 * 16384) >> 8) * 1311 >> 8) >> 8
+        pid.step(0, 65535, 0, sign * 32767)
+        assert pid.integral == (n * inc) >> 16
+    for _ in range(400):
+        pid.step(0, 65535, 0, sign * 32767)
+    assert pid.integral == sign * 10 * 1024

@@ -79,8 +79,8 @@ def test_speeds_and_wraparound() -> None:
     odo.update(start + 30, start + 30)  # wraps
     r = odo.read()
     assert r["fault"] == 0
-    v = r["v_l"] / 1024
-    assert abs(v - 10 * _mm_per_count() * 50) < 0.1
+    v = r["v_l_q3"] / 8
+    assert abs(v - 10 * _mm_per_count() * 50) < 0.15
     x, _, _ = odo.pose()
     assert abs(x * 1000 - 30 * _mm_per_count()) < 0.01
 
@@ -112,7 +112,7 @@ def test_sinc_fast_path_threshold() -> None:
 
 
 def test_rate_outside_one_to_255_is_refused() -> None:
-    # The tick's speed products are 32 x 8 (odometry_config refuses what they cannot take).
+    # The tick's speed products take the rate as 16 bits times 8 (odometry_config refuses more).
     for bad in (0, 256, 1000):
         with pytest.raises(ValueError, match=f"rate_hz={bad} outside 1..255"):
             Odometry(rate_hz=bad)
@@ -122,4 +122,4 @@ def test_rate_outside_one_to_255_is_refused() -> None:
     r = odo.read()
     # 10 counts of an 85 mm wheel at 360 counts/rev in 1/255 s
     want = 10 * math.pi * 85.0 / 360 * 255
-    assert abs(r["v_l"] / 1024 - want) < 0.01 * want, r
+    assert abs(r["v_l_q3"] / 8 - want) < 0.01 * want, r

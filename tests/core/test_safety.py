@@ -80,7 +80,9 @@ def test_twist_timeout_zeroes_targets_and_integrators() -> None:
     # a real-ish plant would leave wheel-PI integral; force some by stalling the encoders
     for _ in range(5):
         s.core.step(0, 0)
-    assert s.core.state()["wheel_i_l_q15"] != 0
+    # (the right wheel: its target is positive throughout; the left one's changes sign as the
+    # turn and the speed ramp up, so its integral may pass through 0)
+    assert s.core.state()["wheel_i_r_q15"] != 0
     for _ in range(6):  # 11 ticks > 200 ms since the TWIST
         s.core.step(0, 0)
     st = s.core.state()

@@ -1,12 +1,11 @@
 """The telemetry conversions in firmware/core/app.cpp equal their plain forms.
 
-send_telemetry's q-format conversions (q10_to_mm16, b32_to_mrad, q8_to_milli, q13_to_milli) are
-written to avoid 32-bit work the result does not need; telemetry_conv_selftest.cpp includes
-app.cpp and compares them with the plain forms they replace, exhaustively where the argument has
-few enough distinct results and on every boundary otherwise. The code is portable C (the same on
-the AVR but for b32_to_mrad's trig_b32_to_mrad, assembly there, which tests/firmware/
-test_outer_avr.py checks), and the lock-step test checks the AVR build's telemetry against the
-host core's.
+send_telemetry's q-format conversions (q10_to_mm16, b32_to_mrad, q4_to_mm, q3_to_mm,
+q10_to_milli, ki_t_to_milli, q13_to_milli) are written to avoid 32-bit work the result does not
+need; telemetry_conv_selftest.cpp includes app.cpp and compares them with the plain forms they
+replace, exhaustively where the argument has few enough distinct results and on every boundary
+otherwise. The code is portable C, the same on the AVR, and the lock-step test checks the AVR
+build's telemetry against the host core's.
 """
 
 from __future__ import annotations

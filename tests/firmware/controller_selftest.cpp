@@ -1,9 +1,9 @@
-// controller_selftest.cpp: the controller's AVR-only helpers (firmware/core/controller.cpp,
-// included here so the helpers of its anonymous namespace are visible) built for the ATmega328P,
+// controller_selftest.cpp: the controller's helpers (firmware/core/controller.cpp, included here
+// so the helpers of its anonymous namespace are visible) built for the ATmega328P,
 // on inputs placed in RAM by the simavr test (test_controller_avr.py), which compares them with
 // the exact arithmetic. Protocol: the test writes fd_t_n inputs into fd_t_a / fd_t_b, sets
 // fd_t_cmd to the operation and runs until the program has cleared it; results are in fd_t_s.
-//   1 norm_q15(a, {b, fx_norm_k(b)}) -> s
+//   1 normalise(a, b, fx_norm_k(b)) -> s
 #include <stdint.h>
 
 #include "controller.cpp"
@@ -22,8 +22,7 @@ int main(void) {
         if (op != 0) {
             const uint8_t n = fd_t_n;
             for (uint8_t i = 0; i < n; ++i) {
-                const int32_t mk[2] = {fd_t_b[i], fd::fx_norm_k(fd_t_b[i])};
-                fd_t_s[i] = fd::norm_q15(fd_t_a[i], mk);
+                fd_t_s[i] = fd::normalise((int16_t)fd_t_a[i], fd_t_b[i], fd::fx_norm_k(fd_t_b[i]));
             }
             fd_t_cmd = 0;
         }

@@ -1,11 +1,10 @@
-"""The controller's AVR-only helpers (simavr) equal the exact arithmetic.
+"""The controller's normalisation built for the AVR (simavr) equals the exact arithmetic.
 
-norm_q15 (firmware/core/controller.cpp) is a register-only assembly leaf on the AVR; the host
-build keeps the C form. Both must be fx_norm_q15(x, max, k) for k = floor(2^30 / max), the pair
-controller_configure stores: sat(x / max) in Q15, round half up, in [-32768, 32768]. Here the
-AVR form meets that definition for maxima on both sides of 2^15 (the two product forms), the
-parameter range's ends (1 mm .. 100 m in Q10) and random ones, with x at the clamp edges, the
-int32 ends and random values.
+normalise (firmware/core/controller.cpp) is fx_norm_q15(x, max, k) for k = floor(2^30 / max),
+the pair controller_configure stores, saturated to int16: sat(x / max) in Q15, round half up,
+in [-32768, 32767], for a 16-bit x (mm Q4 or mm/s Q3). Here the AVR build meets that definition
+for maxima on both sides of 2^15 (the two product forms), the parameter ranges' ends and random
+ones, with x at the clamp edges, the int16 ends and random values.
 """
 
 from __future__ import annotations
@@ -32,21 +31,21 @@ def controller_elf(tmp_path_factory: pytest.TempPathFactory, harness_lib: Path) 
 def _norm_q15(x: int, mx: int) -> int:
     k = (1 << 30) // mx
     c = min(max(x, -mx), mx)
-    return min(max((c * k + (1 << 14)) >> 15, -32768), 32768)
+    return min(max((c * k + (1 << 14)) >> 15, -32768), 32767)
 
 
 def _cases() -> list[tuple[int, int]]:
     rng = random.Random(23)
-    maxes = [1, 2, 3, 7, 255, 256, 1024, 32767, 32768, 32769, 65535, 65536, 65537, 102400,
-             204800, 512000, 100000 * 1024, (1 << 30) - 1]  # fmt: skip
+    maxes = [1, 2, 3, 7, 8, 16, 255, 256, 1024, 32767, 32768, 32769, 40000, 65535, 65536, 80000,
+             102400, (1 << 30) - 1]  # fmt: skip
     maxes += [rng.randrange(1, 1 << 15) for _ in range(12)]
     maxes += [rng.randrange(1 << 15, 1 << 30) for _ in range(12)]
     cases = []
     for mx in maxes:
-        xs = {0, 1, -1, mx, -mx, mx + 1, -mx - 1, mx - 1, -mx + 1, 2**31 - 1, -(2**31)}
+        xs = {0, 1, -1, mx, -mx, mx + 1, -mx - 1, mx - 1, -mx + 1, 32767, -32768}
         xs |= {rng.randrange(-2 * mx - 2, 2 * mx + 3) for _ in range(60)}
-        xs |= {rng.randrange(1 << 32) - (1 << 31) for _ in range(10)}
-        cases += [(x, mx) for x in sorted(xs) if -(2**31) <= x < 2**31]
+        xs |= {rng.randrange(1 << 16) - (1 << 15) for _ in range(10)}
+        cases += [(x, mx) for x in sorted(xs) if -(2**15) <= x < 2**15]
     return cases
 
 

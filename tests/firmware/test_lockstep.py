@@ -82,7 +82,8 @@ SCENARIO: dict[int, list[tuple[str, dict[str, int]]]] = {
     330: [mode("hybrid", "pi"), pset("wheel_kp", 900)],
     360: [start("line", length_mm=600, speed_mm_s=-250, offset_y_mm=150)],
     400: [pset("diag_divider", 7)],
-    430: [("TWIST", {"v_mm_s": 150, "omega_mrad_s": -900})],
+    # a lower duty limit for the twists: the wheel loop saturates (and the flags say so)
+    430: [pset("pwm_limit", 160), ("TWIST", {"v_mm_s": 150, "omega_mrad_s": -900})],
     440: [("TWIST", {"v_mm_s": -300, "omega_mrad_s": 2500})],
     450: [pset("kp_base", 999_999_999), ("PARAM_GET", {"id": PARAM["kp_base"]})],  # NACK
     500: [("ESTOP", {})],

@@ -1,17 +1,15 @@
-"""The AVR build of pid_step (firmware/core/pid.cpp) equals the host build of the same C
-on the same configurations, states and inputs, output and state, step by step;
-the AVR wheel-PI entry pid_step_pi8 equals the host pid_step for its configurations and
-pid_preload its C form's arithmetic; the AVR table blend interp_lerp16 (firmware/core/interp.h)
-equals the exact two-product formula and pid_mul_lo (firmware/core/pid.h) the low 32 bits of
-the product;
-gain_scheduler_eval on the AVR and on the host equals the Python model of the table lookup
-(fuzzydrive.compiler.fixedpoint) at the positions the signed inputs map to, and so does
-motor_flc_volts_q12 (the motor FLC's surface) at the position of its RPM input.
+"""The AVR build of the PID (firmware/core/pid.cpp) equals the host build of the same C on the
+same configurations, states and inputs, output and state, step by step, in both loops' formats
+(OuterPid, WheelPid), and so does its preload; the AVR table blend interp_lerp16
+(firmware/core/interp.h) equals the exact two-product formula; gain_scheduler_eval on the AVR
+and on the host equals the Python model of the table lookup (fuzzydrive.compiler.fixedpoint)
+at the positions the signed inputs map to, and so does motor_flc_volts_q12 (the motor FLC's
+surface) at the position of its RPM input.
 
-Configurations cover the firmware's two (outer loop: shift 8, in_max 32767, filtered or not;
-wheel PI: shift 8, in_max 32767, kd 0) and random ones (any shift, in_max up to 2^31 - 1, which
-pid_config clamps to the 16-bit range, N filters, rates); states and inputs are random with
-the clamp edges (+-in_max, +-k_max and one beyond, 0) and saturation of the output and integral.
+Configurations cover the firmware's (outer loop: i_max, out_max up to 10 rad/s, filtered or
+not; wheel PI: the whole duty range) and random ones (any limits, N filters, rates, negative
+limits that pid_config clamps); states and inputs are random with the 16-bit edges and
+saturation of the output and integral, the feed-forward at and beyond the command limit.
 """
 
 from __future__ import annotations
@@ -33,7 +31,8 @@ pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` 
 
 BATCH = 16
 I32 = (-(2**31), 2**31 - 1)
-IN_STRIDE, OUT_STRIDE = 24, 20  # fd_t_in[i]: six int32; fd_t_out[i]: five int32
+IN_STRIDE, OUT_STRIDE = 32, 12  # fd_t_in[i]: eight int32; fd_t_out[i]: three int32
+I16 = (-(2**15), 2**15 - 1)
 
 
 @pytest.fixture(scope="module")
@@ -52,66 +51,69 @@ def _out(prog: AvrProgram, j: int, k: int = 0, size: int = 4) -> int:
 
 
 def _configs(rng: random.Random) -> list[tuple[int, ...]]:
-    # (i_max, out_max, n_milli, rate_hz, gain_shift, in_max)
+    # (i_max, out_max, n_milli, rate_hz)
     cfgs: list[tuple[int, ...]] = [
-        (3000, 30000, 0, 50, 12, 32768),  # outer loop, unfiltered
-        (3000, 30000, 20000, 50, 12, 32768),  # outer loop, N = 20 1/s
-        (26214, 26214, 0, 50, 8, 1024),  # wheel PI
-        (32767, 32767, 0, 50, 8, 1024),
-        (0, 0, 0, 50, 0, 1),
-        (0x3FFFFF, 2**31 - 1, 65535, 32, 20, 2**31 - 1),
-        (-5, -5, 1, 1000, 25, 0),  # clamped by pid_config
-        (100000, 100000, 0, 50, 12, 65535),
-        (100000, 100000, 5000, 50, 12, 65536),
+        (1024, 3072, 0, 50),  # outer loop, unfiltered (Q10: 1 rad/s, 3 rad/s)
+        (1024, 3072, 20000, 50),  # outer loop, N = 20 1/s
+        (10240, 8192, 65000, 50),
+        (32767, 32767, 0, 50),  # wheel PI: the whole duty range
+        (0, 0, 0, 50),
+        (-5, -5, 1, 1000),  # clamped by pid_config
     ]
     for _ in range(30):
         cfgs.append(
             (
-                rng.choice([0, 1, 100, 30000, 0x3FFFFF, rng.randint(0, 0x3FFFFF)]),
-                rng.choice([0, 1, 8000, 32767, 2**31 - 1, rng.randint(0, 2**31 - 1)]),
+                rng.choice([0, 1, 100, 1024, 32767, rng.randint(0, 32767)]),
+                rng.choice([0, 1, 3072, 8192, 32767, rng.randint(0, 32767)]),
                 rng.choice([0, 0, 1, 1000, 20000, 65535, 100000, rng.randint(0, 2**32 - 1)]),
-                rng.choice([32, 50, 50, 100, 1000, 65535, rng.randint(0, 65535)]),
-                rng.choice([0, 1, 7, 8, 8, 12, 12, 15, 16, 20, 24]),
-                rng.choice([1, 1024, 32768, 32768, 65535, 65536, 100000, 2**31 - 1])
-                if rng.random() < 0.8
-                else rng.randint(1, 2**31 - 1),
+                rng.choice([1, 32, 50, 50, 100, 1000, 65535, rng.randint(0, 65535)]),
             )
         )
     return cfgs
 
 
-def _value(rng: random.Random, lim: int) -> int:
+def _value(rng: random.Random, lim: int, top: tuple[int, int] = I16) -> int:
     r = rng.random()
     if r < 0.15:
-        return rng.choice([0, lim, -lim, lim + 1, -lim - 1, 1, -1])
-    if r < 0.75:
-        return rng.randint(-lim - lim // 4 - 1, lim + lim // 4 + 1)
-    return rng.randint(*I32)
+        v = rng.choice([0, lim, -lim, lim + 1, -lim - 1, 1, -1])
+    elif r < 0.75:
+        v = rng.randint(-lim - lim // 4 - 1, lim + lim // 4 + 1)
+    else:
+        v = rng.randint(*top)
+    return max(top[0], min(top[1], v))
+
+
+def _gain(rng: random.Random) -> int:
+    return rng.choice([0, 65535, rng.randint(0, 255), rng.randint(0, 4095), rng.randint(0, 65535)])
 
 
 def _steps(rng: random.Random, cfg: tuple[int, ...], n: int) -> list[tuple[int, ...]]:
-    in_max = max(cfg[5], 1)
-    k_max = (2**31 - 1) // in_max
-    kd_zero = rng.random() < 0.3
+    loop = rng.choice([0, 1])
+    out_max = max(cfg[1], 1)
+    kd_zero = loop == 1 or rng.random() < 0.3
     steps = []
     for _ in range(n):
-        kd = 0 if kd_zero or rng.random() < 0.1 else _value(rng, k_max)
-        has_de = rng.choice([0, 1])
-        kp, ki = _value(rng, k_max), _value(rng, k_max)
-        steps.append((kp, ki, kd, _value(rng, in_max), _value(rng, in_max), has_de))
-    return [tuple(max(I32[0], min(I32[1], v)) for v in s) for s in steps]
+        kd = 0 if kd_zero or rng.random() < 0.1 else _gain(rng)
+        e = _value(rng, rng.choice([32767, 4096, 256]))
+        de = _value(rng, 32767)
+        ff = _value(rng, out_max)
+        cmd_max = rng.choice([out_max, 32767, rng.randint(0, 32767)])
+        steps.append((loop, _gain(rng), _gain(rng), kd, e, de, ff, cmd_max))
+    return steps
+
+
+class _State(ctypes.Structure):
+    _fields_ = [("acc", ctypes.c_int32), ("d_filt", ctypes.c_int16)]
 
 
 class _HostPid:
-    """The host build's pid_step on the configuration and state the AVR program holds."""
+    """The host build's PID on the configuration and state the AVR program holds."""
 
     def __init__(self, prog: AvrProgram) -> None:
         self.prog = prog
         self.lib = load()
         self.cfg_buf = (ctypes.c_uint64 * 8)()
-        self.st_buf = (ctypes.c_uint64 * 4)()
-        self.st32 = ctypes.cast(self.st_buf, ctypes.POINTER(ctypes.c_int32))
-        self.st8 = ctypes.cast(self.st_buf, ctypes.POINTER(ctypes.c_uint8))
+        self.st = _State()
         self.bad: list[tuple[object, ...]] = []
         self.steps_run = 0
 
@@ -121,30 +123,34 @@ class _HostPid:
         self.prog.command(1)
         self.lib.fd_pid_config(self.cfg_buf, *cfg)
 
-    def random_state(self, rng: random.Random, cfg: tuple[int, ...], in_max: int) -> None:
-        i_lim = max(0, min(cfg[0], 0x3FFFFF)) * 256
-        st = (
-            rng.choice([0, i_lim, -i_lim, rng.randint(-i_lim, i_lim)]),
-            rng.choice([0, rng.randint(-(2**20), 2**20), rng.randint(*I32)]),
-            _value(rng, in_max),
-            rng.choice([0, 1]),
-        )
+    def set_state(self, st: tuple[int, int]) -> None:
         for j, v in enumerate(st):
             self.prog.put("fd_t_st", v, offset=4 * j)
         self.prog.command(2)
-        for j in range(3):
-            self.st32[j] = st[j]
-        self.st8[12] = st[3]
+        self.st.acc, self.st.d_filt = st
 
-    def compare(self, op: int, cfg: tuple[int, ...], steps: list[tuple[int, ...]]) -> None:
-        """Run `steps` with the AVR's `op` and the host's pid_step: output and state."""
+    def random_state(self, rng: random.Random, cfg: tuple[int, ...]) -> None:
+        lim = max(0, cfg[0]) * 65536
+        self.set_state(
+            (
+                rng.choice(
+                    [0, lim, -lim, rng.randint(-lim, lim), rng.randint(-(2**31), 2**31 - 1)]
+                ),
+                _value(rng, max(cfg[1], 1)),
+            )
+        )
+
+    def compare(self, cfg: tuple[int, ...], steps: list[tuple[int, ...]]) -> None:
+        """Run `steps` on the AVR and the host: output and state."""
         prog = self.prog
-        got = prog.map(op, steps, BATCH, lambda j, c: _put_case(prog, j, c),
-                       lambda j, c: [_out(prog, j, k) for k in range(5)])  # fmt: skip
+
+        def read(j: int, c: tuple[int, ...]) -> list[int]:
+            return [_out(prog, j, 0, 2), _out(prog, j, 1), _out(prog, j, 2, 2)]
+
+        got = prog.map(3, steps, BATCH, lambda j, c: _put_case(prog, j, c), read)
         for s, g in zip(steps, got, strict=True):
-            want = [self.lib.fd_pid_step(self.st_buf, self.cfg_buf, *s)]
-            want += [self.st32[0], self.st32[1], self.st32[2], self.st8[12]]
-            g[4] &= 0xFF
+            want = [self.lib.fd_pid_step(ctypes.byref(self.st), self.cfg_buf, *s)]
+            want += [self.st.acc, self.st.d_filt]
             self.steps_run += 1
             if g != want:
                 self.bad.append((cfg, s, g, want))
@@ -158,118 +164,34 @@ def test_pid_step_on_the_avr_equals_the_host_build(pid_elf: Path, harness_lib: P
             host.configure(cfg)
             for rep in range(6):
                 if rep % 2 == 0:  # a fresh random state (else: carry on from the last step)
-                    host.random_state(rng, cfg, max(cfg[5], 1))
-                host.compare(3, cfg, _steps(rng, cfg, BATCH))
+                    host.random_state(rng, cfg)
+                host.compare(cfg, _steps(rng, cfg, BATCH))
     assert not host.bad, host.bad[:5]
     assert host.steps_run >= 3000
 
 
-def _pi8_configs(rng: random.Random) -> list[tuple[int, ...]]:
-    # pid_step_pi8's: gain_shift 8, n_milli 0, in_max <= 32768 (any limits and rate)
-    cfgs: list[tuple[int, ...]] = [
-        (26214, 26214, 0, 50, 8, 1024),
-        (32767, 32767, 0, 50, 8, 1024),
-        (0, 0, 0, 50, 8, 1),
-        (0x3FFFFF, 2**31 - 1, 0, 32, 8, 32768),
-    ]
-    for _ in range(20):
-        cfgs.append(
-            (
-                rng.choice([0, 1, 100, 32767, 0x3FFFFF, rng.randint(0, 0x3FFFFF)]),
-                rng.choice([0, 1, 8000, 32767, 2**31 - 1, rng.randint(0, 2**31 - 1)]),
-                0,
-                rng.choice([32, 50, 50, 100, 1000, 65535, rng.randint(32, 65535)]),
-                8,
-                rng.choice([1, 1024, 1024, 32767, 32768, rng.randint(1, 32768)]),
-            )
-        )
-    return cfgs
-
-
-def test_pid_step_pi8_on_the_avr_equals_pid_step(pid_elf: Path, harness_lib: Path) -> None:
-    """The AVR build of pid_step_pi8 against the host build's pid_step(e, de 0,
-    has_de 1, kd 0), gains within +-k_max (its precondition), output and state."""
-    rng = random.Random(15)
-    with AvrProgram(pid_elf, harness_lib) as prog:
-        host = _HostPid(prog)
-        for cfg in _pi8_configs(rng):
-            host.configure(cfg)
-            in_max = cfg[5]
-            k_max = (2**31 - 1) // in_max
-            for rep in range(6):
-                if rep % 2 == 0:
-                    host.random_state(rng, cfg, in_max)
-                steps = []
-                # gains of every size (the wheel's defaults are ~16000 and ~66000): most products
-                # then stay inside the output limit, so the rounding shows in the output
-                lim = rng.choice([k_max, 1 << 20, 1 << 17, 1 << 14, 1 << 10])
-                for _ in range(BATCH):
-                    kp, ki = (max(-k_max, min(k_max, _value(rng, lim))) for _ in range(2))
-                    e = max(I32[0], min(I32[1], _value(rng, in_max)))
-                    if rep == 5 and in_max >= 256:
-                        # the rounding edge: kp e = 127 or 128 mod 256 (kp odd, small ki)
-                        kp, ki = rng.randrange(-4095, 4096, 2), rng.randint(-64, 64)
-                        e = (
-                            rng.choice([127, 128, -128, -127]) * pow(kp, -1, 256) + 128
-                        ) % 256 - 128
-                    steps.append((kp, ki, 0, e, 0, 1))
-                host.compare(8, cfg, steps)
-    assert not host.bad, host.bad[:5]
-    assert host.steps_run >= 2000
-
-
-def _wrap32(v: int) -> int:
-    return (v + 2**31) % 2**32 - 2**31
-
-
-def _preload_model(cfg: tuple[int, ...], st: tuple[int, ...], case: tuple[int, ...]) -> list[int]:
-    """pid_preload's C form (pid.cpp) on pid_config's clamped fields: the state after it."""
-    sh = min(cfg[4], 20)
-    half = 1 << (sh - 1) if sh else 0
-    in_max = max(1, min(cfg[5], 32767))  # 16-bit inputs and gains
-    k_max = min((2**31 - 1) // in_max, 65535)
-    i_max = max(0, min(cfg[0], 0x3FFFFF))
-    kp, _, _, e, u = case
-    e = max(-in_max, min(in_max, e))
-    kp = max(0, min(k_max, kp))
-    p = _wrap32(_wrap32(kp * e) + half) >> sh
-    i = max(-i_max, min(i_max, _wrap32(u - p - st[1])))
-    return [i * 256, st[1], st[2], st[3]]
-
-
-def test_pid_preload_on_the_avr_equals_the_c_form(pid_elf: Path, harness_lib: Path) -> None:
+def test_pid_preload_on_the_avr_equals_the_host_build(pid_elf: Path, harness_lib: Path) -> None:
     rng = random.Random(16)
     bad = []
     runs = 0
     with AvrProgram(pid_elf, harness_lib) as prog:
+        host = _HostPid(prog)
         for cfg in _configs(rng):
-            for j, v in enumerate(cfg):
-                prog.put("fd_t_cfg", v, offset=4 * j)
-            prog.command(1)
-            in_max = max(cfg[5], 1)
-            k_max = (2**31 - 1) // in_max
-            out_lim = max(0, min(cfg[1], 2**31 - 1))
+            host.configure(cfg)
             for _ in range(4):
-                st = (
-                    rng.randint(*I32),
-                    rng.choice([0, rng.randint(-(2**20), 2**20), rng.randint(*I32)]),
-                    max(I32[0], min(I32[1], _value(rng, in_max))),
-                    rng.choice([0, 1]),
-                )
-                for j, v in enumerate(st):
-                    prog.put("fd_t_st", v, offset=4 * j)
-                lim = rng.choice([k_max, 1 << 16, 1 << 8])
+                host.random_state(rng, cfg)
+                st = (host.st.acc, host.st.d_filt)
                 cases = [
-                    (_value(rng, lim), 0, 0, _value(rng, in_max), _value(rng, max(out_lim, 1)))
+                    (rng.choice([0, 1]), _gain(rng), _value(rng, 32767), _value(rng, 32767))
                     for _ in range(BATCH)
                 ]
-                cases = [tuple(max(I32[0], min(I32[1], v)) for v in c) for c in cases]
                 got = prog.map(9, cases, BATCH, lambda j, c: _put_case(prog, j, c),
-                               lambda j, c: [_out(prog, j, k) for k in range(1, 5)])  # fmt: skip
+                               lambda j, c: [_out(prog, j, 1), _out(prog, j, 2, 2)])  # fmt: skip
                 for c, g in zip(cases, got, strict=True):
-                    g[3] &= 0xFF
+                    host.st.acc, host.st.d_filt = st
+                    host.lib.fd_pid_preload(ctypes.byref(host.st), host.cfg_buf, *c)
                     runs += 1
-                    want = _preload_model(cfg, st, c)
+                    want = [host.st.acc, host.st.d_filt]
                     if g != want:
                         bad.append((cfg, st, c, g, want))
     assert not bad, bad[:5]
@@ -345,25 +267,6 @@ def test_gain_scheduler_eval_on_the_avr_and_host_equals_the_model(
         want = _eval_reference(lib, e, de)
         if g != want or list(host) != want:
             bad.append((e, de, g, list(host), want))
-    assert not bad, bad[:10]
-
-
-def _mul_cases() -> list[tuple[int, int]]:
-    rng = random.Random(14)
-    edges_a = [0, 1, -1, 255, -256, 65535, 65536, -65536, 2**31 - 1, -(2**31), 0x12345678]
-    edges_b = [-65536, -65535, -4096, -256, -1, 0, 1, 255, 256, 4096, 32767, 32768, 65535]
-    cases = [(a, b) for a in edges_a for b in edges_b]
-    for _ in range(2000):
-        cases.append((rng.randint(*I32), rng.randint(-65536, 65535)))
-    return cases
-
-
-def test_mul_lo_on_the_avr_is_exact(pid_elf: Path, harness_lib: Path) -> None:
-    cases = _mul_cases()
-    with AvrProgram(pid_elf, harness_lib) as prog:
-        got = prog.map(6, cases, BATCH, lambda j, c: _put_case(prog, j, c),
-                       lambda j, c: _out(prog, j) & 0xFFFFFFFF)  # fmt: skip
-    bad = [(c, g) for c, g in zip(cases, got, strict=True) if g != (c[0] * c[1]) & 0xFFFFFFFF]
     assert not bad, bad[:10]
 
 

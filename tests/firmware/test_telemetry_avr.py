@@ -1,8 +1,9 @@
 """send_telemetry's and app_step's AVR-only conversions (simavr) equal their plain forms.
 
-q8_to_milli (firmware/core/app.cpp, plain C on both targets; tests/core/test_telemetry_conv.py
-checks the host build) must be min((clamp(k, 0, 65535) * 1000 + 128) >> 8, 65535) for a Q8 gain:
-every byte boundary of k, the ends of the clamps and random values. duty_q15_to_255 (the motor
+q10_to_milli and ki_t_to_milli (firmware/core/app.cpp, plain C on both targets;
+tests/core/test_telemetry_conv.py checks the host build) must be (k 1000 + 512) >> 10 for a Q10
+gain and (k 50000 + 32768) >> 16 for K_i T in Q16 at 50 Hz: every byte boundary of k, both ends
+and random values. duty_q15_to_255 (the motor
 command in duty/255) must be (d * 255 + 16384) >> 15 for every int16 d. q10_to_mm16 must be
 sat16((v + 512) >> 10), v + 512 modulo 2^32: both ends of the saturation, every byte boundary and
 random values.
@@ -11,6 +12,7 @@ random values.
 from __future__ import annotations
 
 import random
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -33,28 +35,23 @@ def _wrap32(v: int) -> int:
     return v - (1 << 32) if v & 0x80000000 else v
 
 
-def _q8_to_milli(k: int) -> int:
-    # q8_to_milli: the Q8 gain clamped to [0, 65535], (k 1000 + 128) >> 8, saturated at 65535
-    return min((max(0, min(k, 65535)) * 1000 + 128) >> 8, 65535)
-
-
-def _q12_cases() -> list[int]:
+def _gain_cases() -> list[int]:
     rng = random.Random(21)
-    ks = {
-        b * m + d for b in (1, 1 << 8, 1 << 16, 1 << 24) for m in range(-3, 4) for d in (-1, 0, 1)
-    }
-    ks |= {0x7FFFFFFF, -0x80000000, 32767, 65534, 131068, -131072}
-    for j in range(-600, 601, 3):  # x = k 1000 + 2048 near j 2^32 + {0, 2^28, 2^31}
-        for e in (0, 1 << 28, 1 << 31):
-            k0 = (j * (1 << 32) + e - 2048) // 1000
-            ks |= {k for k in range(k0 - 3, k0 + 4) if -(2**31) <= k < 2**31}
-    ks |= {rng.randrange(1 << 32) - (1 << 31) for _ in range(3000)}
-    ks |= {rng.randrange(1 << 20) - (1 << 19) for _ in range(2000)}  # the gains' own range
-    return sorted(ks)
+    ks = {b * m + d for b in (1, 1 << 8) for m in range(0, 256, 17) for d in (-1, 0, 1)}
+    ks |= {0, 1, 1023, 1024, 32767, 32768, 65534, 65535}
+    ks |= {rng.randrange(1 << 16) for _ in range(3000)}
+    return sorted(k for k in ks if 0 <= k < 65536)
 
 
-def test_q8_to_milli_on_the_avr_is_the_plain_form(telemetry_elf: Path, harness_lib: Path) -> None:
-    cases = _q12_cases()
+@pytest.mark.parametrize(
+    ("op", "plain"),
+    [(1, lambda k: (k * 1000 + 512) >> 10), (4, lambda k: (k * 50000 + 32768) >> 16)],
+    ids=["q10_to_milli", "ki_t_to_milli"],
+)
+def test_gain_conversions_on_the_avr_are_the_plain_forms(
+    telemetry_elf: Path, harness_lib: Path, op: int, plain: Callable[[int], int]
+) -> None:
+    cases = _gain_cases()
 
     def write(j: int, k: int) -> None:
         prog.put("fd_t_a", k, offset=4 * j)
@@ -63,8 +60,8 @@ def test_q8_to_milli_on_the_avr_is_the_plain_form(telemetry_elf: Path, harness_l
         return prog.get("fd_t_s", offset=4 * j, signed=False)
 
     with AvrProgram(telemetry_elf, harness_lib) as prog:
-        got = prog.map(1, cases, BATCH, write, read)
-    bad = [(k, g, _q8_to_milli(k)) for k, g in zip(cases, got, strict=True) if g != _q8_to_milli(k)]
+        got = prog.map(op, cases, BATCH, write, read)
+    bad = [(k, g, plain(k)) for k, g in zip(cases, got, strict=True) if g != plain(k)]
     assert not bad, bad[:10]
 
 

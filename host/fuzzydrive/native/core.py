@@ -232,31 +232,41 @@ class Core:
 
 
 class Pid:
-    """fd::PidState + fd::PidConfig."""
+    """fd::PidState + fd::PidConfig, stepped in one loop's format (firmware/core/pid.h):
+    ``loop="outer"`` (OuterPid: e, de Q15, K_p, K_d Q10, K_i T Q16, output Q10) or
+    ``loop="wheel"`` (WheelPid: e Q4, K_p Q4, K_i T Q8, output Q0)."""
+
+    LOOPS: Final = {"outer": 0, "wheel": 1}
 
     def __init__(
-        self,
-        *,
-        i_max: int,
-        out_max: int,
-        n_milli: int = 0,
-        rate_hz: int = 50,
-        gain_shift: int = 12,
-        in_max: int = 32768,
+        self, *, i_max: int, out_max: int, n_milli: int = 0, rate_hz: int = 50, loop: str = "outer"
     ) -> None:
+        if loop not in self.LOOPS:
+            raise ValueError(f"loop must be one of {sorted(self.LOOPS)}, not {loop!r}")
         self._lib = load()
+        self._loop = self.LOOPS[loop]
         self._st = _buf(self._lib.fd_pid_sizeof_state())
         self._cfg = _buf(self._lib.fd_pid_sizeof_config())
-        self._lib.fd_pid_config(self._cfg, i_max, out_max, n_milli, rate_hz, gain_shift, in_max)
+        self._lib.fd_pid_config(self._cfg, i_max, out_max, n_milli, rate_hz)
         self._lib.fd_pid_reset(self._st)
 
-    def step(self, kp: int, ki: int, kd: int, e: int, de: int | None = None) -> int:
-        has_de = de is not None
+    def step(
+        self,
+        kp: int,
+        ki: int,
+        kd: int,
+        e: int,
+        de: int = 0,
+        *,
+        ff: int = 0,
+        cmd_max: int = 32767,
+    ) -> int:
         return int(
-            self._lib.fd_pid_step(
-                self._st, self._cfg, kp, ki, kd, e, de if de is not None else 0, int(has_de)
-            )
+            self._lib.fd_pid_step(self._st, self._cfg, self._loop, kp, ki, kd, e, de, ff, cmd_max)
         )
+
+    def preload(self, kp: int, e: int, u_target: int) -> None:
+        self._lib.fd_pid_preload(self._st, self._cfg, self._loop, kp, e, u_target)
 
     @property
     def integral(self) -> int:
@@ -303,7 +313,7 @@ class Odometry:
 
     def read(self) -> dict[str, int]:
         self._lib.fd_odo_read(self._st, self._out)
-        keys = ("x_mm_q10", "y_mm_q10", "theta_b32", "v_l", "v_r", "omega_q15", "fault")
+        keys = ("x_mm_q10", "y_mm_q10", "theta_b32", "v_l_q3", "v_r_q3", "omega_q10", "fault")
         return dict(zip(keys, self._out, strict=True))
 
     def pose(self) -> tuple[float, float, float]:
@@ -376,5 +386,5 @@ def tracking_errors(
         alpha_mm_per_rad,
         out,
     )
-    keys = ("ex_mm_q10", "ey_mm_q10", "eth_b32", "eth_rad_q15", "e_comp_mm_q10")
+    keys = ("ex_mm_q4", "ey_mm_q4", "eth_b16", "eth_rad_q15", "e_comp_mm_q4")
     return dict(zip(keys, out, strict=True))
