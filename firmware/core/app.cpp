@@ -609,14 +609,12 @@ int32_t scaled(int32_t v, int32_t mul, int32_t div, int32_t lo, int32_t hi) {
     return fx_clamp(fx_muldiv(v, mul, div), lo, hi);
 }
 
-template <ParamId id>
-int16_t scaled16(const App* a, int32_t mul, int32_t div, int16_t hi) {
-    return (int16_t)scaled(P<id>(a), mul, div, 0, hi);
+int16_t scaled16(int32_t v, int32_t mul, int32_t div, int16_t hi) {
+    return (int16_t)scaled(v, mul, div, 0, hi);
 }
 
-template <ParamId id>
-uint16_t scaled_u16(const App* a, int32_t mul, int32_t div) {
-    return (uint16_t)scaled(P<id>(a), mul, div, 0, 65535);
+uint16_t scaled_u16(int32_t v, int32_t mul, int32_t div) {
+    return (uint16_t)scaled(v, mul, div, 0, 65535);
 }
 
 // A rate limiter's step per tick, at least 1 (the limiters need a step).
@@ -629,35 +627,35 @@ constexpr int32_t kRate = kLoopRateHz;
 // duty/255).
 void controller_configure(App* a) {
     ControllerConfig* c = &a->ctrl_cfg;
-    c->kp_base_q10 = scaled_u16<ParamId::kKpBase>(a, 1024, 1000);
-    c->ki_base_t_q16 = scaled_u16<ParamId::kKiBase>(a, 65536, 1000 * kRate);  // K_i T
-    c->kd_base_q10 = scaled_u16<ParamId::kKdBase>(a, 1024, 1000);
-    c->kx_q11 = scaled_u16<ParamId::kKxAlong>(a, 2048, 1000);
+    c->kp_base_q10 = scaled_u16(P<ParamId::kKpBase>(a), 1024, 1000);
+    c->ki_base_t_q16 = scaled_u16(P<ParamId::kKiBase>(a), 65536, 1000 * kRate);  // K_i T
+    c->kd_base_q10 = scaled_u16(P<ParamId::kKdBase>(a), 1024, 1000);
+    c->kx_q11 = scaled_u16(P<ParamId::kKxAlong>(a), 2048, 1000);
     c->e_max_mm_q4 = scaled(P<ParamId::kEMax>(a), 16, 1, 16, 80000);
     c->de_max_mm_s_q3 = scaled(P<ParamId::kEdotMax>(a), 8, 1, 8, 40000);
     c->e_norm_k = fx_norm_k(c->e_max_mm_q4);
     c->de_norm_k = fx_norm_k(c->de_max_mm_s_q3);
-    c->omega_max_q10 = scaled16<ParamId::kOmegaMax>(a, 1024, 1000, 8192);
+    c->omega_max_q10 = scaled16(P<ParamId::kOmegaMax>(a), 1024, 1000, 8192);
     // rate limits per tick; omega_rate_max 0 = no rate limit
     c->domega_max_q10 = P<ParamId::kOmegaRateMax>(a) <= 0
                             ? (int16_t)32767
-                            : at_least_1(scaled16<ParamId::kOmegaRateMax>(a, 1024, 1000 * kRate,
+                            : at_least_1(scaled16(P<ParamId::kOmegaRateMax>(a), 1024, 1000 * kRate,
                                                                           32767));
-    c->v_max_mm_s_q3 = scaled16<ParamId::kVMax>(a, 8, 1, 16000);
-    c->dv_max_mm_s_q3 = at_least_1(scaled16<ParamId::kAccelMax>(a, 8, kRate, 32767));  // per tick
+    c->v_max_mm_s_q3 = scaled16(P<ParamId::kVMax>(a), 8, 1, 16000);
+    c->dv_max_mm_s_q3 = at_least_1(scaled16(P<ParamId::kAccelMax>(a), 8, kRate, 32767));  // per tick
     c->half_base_mm_q5 = (int16_t)fx_clamp(a->odo_cfg.wheelbase_mm_q10 >> 6, 32, 17600);
     const uint8_t mode = (uint8_t)P<ParamId::kControllerMode>(a);
     c->mode = mode <= (uint8_t)kCtrlAlg2 ? mode : (uint8_t)kCtrlPid;
-    pid_config(&c->outer, scaled16<ParamId::kIMax>(a, 1024, 1000, 10240), c->omega_max_q10,
+    pid_config(&c->outer, scaled16(P<ParamId::kIMax>(a), 1024, 1000, 10240), c->omega_max_q10,
                (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz);
 
     WheelConfig* w = &c->wheel;
-    w->duty_max_q15 = scaled16<ParamId::kPwmLimit>(a, 32768, 255, 32767);
-    w->deadband_q15 = scaled16<ParamId::kFfDeadband>(a, 32768, 255, w->duty_max_q15);
+    w->duty_max_q15 = scaled16(P<ParamId::kPwmLimit>(a), 32768, 255, 32767);
+    w->deadband_q15 = scaled16(P<ParamId::kFfDeadband>(a), 32768, 255, w->duty_max_q15);
     // milli duty/255 per mm/s -> duty_q15 per mm/s: * 32768 / 255000
-    w->kv_q5 = scaled_u16<ParamId::kFfBemfGain>(a, 32768 * 32, 255000);
-    w->g.kp = scaled_u16<ParamId::kWheelKp>(a, 32768 * 16, 255000);
-    w->g.ki = scaled_u16<ParamId::kWheelKi>(a, 32768 * 256, 255000 * kRate);  // K_i T, Q8
+    w->kv_q5 = scaled_u16(P<ParamId::kFfBemfGain>(a), 32768 * 32, 255000);
+    w->g.kp = scaled_u16(P<ParamId::kWheelKp>(a), 32768 * 16, 255000);
+    w->g.ki = scaled_u16(P<ParamId::kWheelKi>(a), 32768 * 256, 255000 * kRate);  // K_i T, Q8
     w->g.kd = 0;
     // the wheel PI's integral limit: the whole duty range (the output clamp bounds the sum)
     pid_config(&w->pi, w->duty_max_q15, w->duty_max_q15, 0, kLoopRateHz);

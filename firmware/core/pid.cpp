@@ -54,7 +54,7 @@ int16_t PidLoop<P_SHIFT, INC_SHIFT>::step(PidState* s, const PidConfig* c, const
     } else {
         // D_f += a (D - D_f), the step saturated to int16: one 16 x 16 product
         const int16_t step = fx_sat16((int32_t)d_raw - s->d_filt);
-        s->d_filt = fx_sat16(s->d_filt + ((fx_mul16(step, c->d_alpha_q15) + 16384) >> 15));
+        s->d_filt = fx_sat16(s->d_filt + fx_asr(fx_mul16(step, c->d_alpha_q15) + 16384, 15));
     }
     const int32_t pd = (int32_t)p + s->d_filt;
 
