@@ -100,6 +100,15 @@ void odometry_set_speed_limit(OdometryConfig* c, uint16_t wheel_speed_max_mm_s) 
     }
     uint32_t cap = (uint32_t)(INT32_C(0x7FFFFFFF) / k_max);
     if (cap > 32767U) cap = 32767U;
+    // and where a wheel's travel would pass kOdometryMaxTravelMm a tick (the 16-bit travel and
+    // speed formats of odometry_update; 3.15 m/s at 50 Hz), with the larger wheel's travel per
+    // count, at least 2
+    const int32_t mm_q20_max = c->mm_q20_per_count_l > c->mm_q20_per_count_r
+                                   ? c->mm_q20_per_count_l
+                                   : c->mm_q20_per_count_r;
+    uint32_t travel_cap = (uint32_t)((kOdometryMaxTravelMm << 20) / mm_q20_max);
+    if (travel_cap < 2U) travel_cap = 2U;
+    if (cap > travel_cap) cap = travel_cap;
     c->max_counts_per_tick = (int16_t)((ovf || n + 2U > cap) ? cap : n + 2U);
 }
 
@@ -161,8 +170,8 @@ void odometry_update(OdometryState* s, const OdometryConfig* c, int32_t enc_l, i
         cx = (int16_t)fx_asr(fx_mulsu16(sc.c, (uint16_t)sinc) + 16384, 15);
         cy = (int16_t)fx_asr(fx_mulsu16(sc.s, (uint16_t)sinc) + 16384, 15);
     }
-    // the mean travel in mm Q9 (+-64 mm a tick, 3.2 m/s at 50 Hz; saturated beyond), times the
-    // Q15 direction: Q24 -> the pose's Q10
+    // the mean travel in mm Q9 (|.| <= kOdometryMaxTravelMm < 64 mm: max_counts_per_tick),
+    // times the Q15 direction: Q24 -> the pose's Q10
     const int16_t s_q9 = fx_sat16(fx_asr(sl_q20 + sr_q20 + 2048, 12));
     s->x_mm_q10 += fx_asr(fx_mul16(s_q9, cx) + 8192, 14);
     s->y_mm_q10 += fx_asr(fx_mul16(s_q9, cy) + 8192, 14);

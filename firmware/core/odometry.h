@@ -15,9 +15,13 @@ namespace fd {
 // is derived from the wheel's speed limit (odometry_set_speed_limit): twice the counts a wheel at
 // that speed gives in one tick, plus 2 for quantisation; odometry_config sets it for
 // kOdometryDefaultWheelSpeedMmS. It saturates where the per-tick products (count delta times a
-// per-count factor) would leave 31 bits, which is never below kOdometryMinCountsPerTickCap.
+// per-count factor) would leave 31 bits, which is never below kOdometryMinCountsPerTickCap, and
+// where a wheel would travel more than kOdometryMaxTravelMm in a tick.
 constexpr uint16_t kOdometryDefaultWheelSpeedMmS = 2000;
 constexpr int32_t kOdometryMinCountsPerTickCap = 128;
+// The most a wheel may travel in a tick, mm (3.15 m/s at 50 Hz): max_counts_per_tick never
+// allows more, so the tick's travels (mm Q9) and speeds (mm/s Q3) fit 16 bits.
+constexpr int32_t kOdometryMaxTravelMm = 63;
 
 struct OdometryConfig {
     int32_t mm_q20_per_count_l;  // wheel travel per count, mm Q20

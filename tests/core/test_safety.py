@@ -236,9 +236,11 @@ def test_encoder_rate_limit_follows_counts_per_rev_and_v_max() -> None:
 
 
 def test_encoder_rate_limit_saturates_for_a_fine_encoder() -> None:
-    # odometry_config's default limit (a 2 m/s wheel, x2): 1 count = 0.74 mm at 360 counts/rev,
-    # so 2 x 2000 / 50 / 0.742 + 2 = 110 counts; a 65535-count encoder on a 300 mm wheel would
-    # ask for 2 x 2000 / 50 / 0.0144 ~ 5,560: within int16, taken as computed.
+    # odometry_config's default limit (a 2 m/s wheel, x2), capped where a wheel would travel
+    # more than 63 mm in a tick (3.15 m/s: the 16-bit travel and speed formats): 1 count = 0.74 mm
+    # at 360 counts/rev, so 2 x 2000 / 50 / 0.742 + 2 = 110 counts, capped at 63 / 0.742 = 84; a
+    # 65535-count encoder on a 300 mm wheel asks for 2 x 2000 / 50 / 0.0144 ~ 5,560, capped at
+    # 63 / 0.0144 = 4,380: within int16.
     from fuzzydrive.native.core import Odometry
 
     def faults_at(n: int, **geo: int) -> bool:
@@ -247,10 +249,34 @@ def test_encoder_rate_limit_saturates_for_a_fine_encoder() -> None:
         odo.update(n, 0)
         return bool(odo.read()["fault"])
 
-    mm = 3.141592653589793 * 85 / 360
-    lim = int(2 * 2000 / 50 / mm + 0.5) + 2
-    assert not faults_at(lim) and faults_at(lim + 1)
-    fine = {"counts_per_rev": 65535, "wheel_diam_um": 300000}
-    mm_fine = 3.141592653589793 * 300 / 65535
-    lim_fine = int(2 * 2000 / 50 / mm_fine + 0.5) + 2
-    assert not faults_at(lim_fine, **fine) and faults_at(lim_fine + 2, **fine)
+    for geo in ({}, {"counts_per_rev": 65535, "wheel_diam_um": 300000}):
+        mm = (
+            3.141592653589793
+            * geo.get("wheel_diam_um", 85000)
+            / 1000
+            / geo.get("counts_per_rev", 360)
+        )
+        lim = min(int(2 * 2000 / 50 / mm + 0.5) + 2, int(63 / mm))
+        assert not faults_at(lim, **geo) and faults_at(lim + 2, **geo), geo
+
+
+def test_speeds_at_the_encoder_rate_limit_fit_their_formats() -> None:
+    # the fastest a wheel may count without a fault: its speed and the pose's travel are exact
+    # (not saturated), for a coarse encoder on a large wheel too
+    from fuzzydrive.native.core import Odometry
+
+    for geo in ({}, {"counts_per_rev": 200, "wheel_diam_um": 300000, "wheelbase_um": 500000}):
+        odo = Odometry(**geo)
+        mm = (
+            3.141592653589793
+            * geo.get("wheel_diam_um", 85000)
+            / 1000
+            / geo.get("counts_per_rev", 360)
+        )
+        n = int(63 / mm)
+        odo.update(0, 0)
+        odo.update(n, n)
+        r = odo.read()
+        assert r["fault"] == 0
+        assert abs(r["v_l_q3"] / 8 - n * mm * 50) < 0.2, (geo, r)
+        assert abs(odo.pose()[0] * 1000 - n * mm) < 0.01
