@@ -8,11 +8,13 @@ namespace fd {
 
 namespace {
 
-// A base gain times a Q13 factor (>= 0), saturated to the 16-bit gain range: 16 x 16 product.
+// A base gain times a Q13 factor (>= 0), rounded, saturated to the 16-bit gain range: a 16 x 16
+// product; (p >> 13) fits 16 bits iff p < 2^29, i.e. its high half is below 2^13.
 uint16_t scale_q13(uint16_t k, int16_t f_q13) {
     if (f_q13 <= 0) return 0;
-    const uint32_t p = fx_lsr(fx_mulu16(k, (uint16_t)f_q13) + 4096U, 13);
-    return p > 65535U ? (uint16_t)65535U : (uint16_t)p;
+    const uint32_t p = fx_mulu16(k, (uint16_t)f_q13) + 4096U;
+    if ((uint16_t)(p >> 16) >= 8192U) return 65535U;
+    return (uint16_t)fx_asr_to16((int32_t)p, 13);
 }
 
 // sat(x / max) in Q15 with k = floor(2^30 / max) (controller_configure); |result| <= 32767.
@@ -27,9 +29,11 @@ int16_t rate_limit(int16_t prev, int16_t next, int16_t step) {
     return next;
 }
 
-// A reference speed mm/s Q10 -> Q3 and rate rad/s Q15 -> Q10, rounded and saturated.
-int16_t ref_speed_q3(int32_t v_q10) { return fx_sat16(fx_asr(v_q10 + 64, 7)); }
-int16_t ref_rate_q10(int32_t w_q15) { return fx_sat16(fx_asr(w_q15 + 16, 5)); }
+// A reference speed mm/s Q10 -> Q3 and rate rad/s Q15 -> Q10, rounded and saturated:
+// floor((v + 2^6) / 2^7) = floor((2 v + 2^7) / 2^8), a doubling and a byte shift (|v| <= 2000
+// mm/s, |w| <= 20 rad/s: the trajectory generator's ranges, far inside 2^30).
+int16_t ref_speed_q3(int32_t v_q10) { return fx_sat16(fx_asr(v_q10 * 2 + 128, 8)); }
+int16_t ref_rate_q10(int32_t w_q15) { return fx_sat16(fx_asr(w_q15 * 8 + 128, 8)); }
 
 const GainFactors kUnitFactors = {8192, 8192, 8192};
 

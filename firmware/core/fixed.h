@@ -38,6 +38,14 @@ __attribute__((always_inline)) static inline int32_t fx_asr(int32_t x, uint8_t n
     return (int32_t)((uint32_t)(int32_t)hi << (16 - n)) + (int32_t)(uint16_t)(lo >> n);
 }
 
+// floor(x / 2^n) for 8 <= n < 16 when the result is known to fit int16 (the caller says why): the
+// same halves, assembled in 16-bit operations (no 32-bit shift at all).
+__attribute__((always_inline)) static inline int16_t fx_asr_to16(int32_t x, uint8_t n) {
+    const uint16_t hi = (uint16_t)((uint32_t)x >> 16);
+    const uint16_t lo = (uint16_t)x;
+    return (int16_t)(uint16_t)((uint16_t)(hi << (16 - n)) | (uint16_t)(lo >> n));
+}
+
 // The same for an unsigned x (floor(x / 2^n), logical).
 __attribute__((always_inline)) static inline uint32_t fx_lsr(uint32_t x, uint8_t n) {
     if (n < 8) {

@@ -23,10 +23,11 @@ int16_t clamp_delta(int32_t now, int32_t prev, int16_t lim, uint8_t* fault) {
     return (int16_t)d;
 }
 
-// A wheel's speed [mm/s Q3] from its travel this tick [mm Q20]: mm Q8 a tick (+-128 mm,
-// saturated) times 8 rate (a 16 x 16 product), Q8 -> Q0.
+// A wheel's speed [mm/s Q3] from its travel this tick [mm Q20]: mm Q8 a tick (|.| <= 63 mm,
+// kOdometryMaxTravelMm: int16) times 8 rate (a 16 x 16 product), Q8 -> Q0, saturated (only the
+// rate can take it beyond: 3150 mm/s at 50 Hz).
 int16_t wheel_speed_q3(int32_t travel_q20, uint16_t rate_x8) {
-    const int16_t t_q8 = fx_sat16(fx_asr(travel_q20 + 2048, 12));
+    const int16_t t_q8 = fx_asr_to16(travel_q20 + 2048, 12);
     return fx_sat16(fx_asr(fx_mulsu16(t_q8, rate_x8) + 128, 8));
 }
 

@@ -19,16 +19,20 @@ int16_t rotated(int32_t e_q19, uint8_t scale) {
 
 TrackErr tracking_errors(int32_t x_mm_q10, int32_t y_mm_q10, uint32_t theta_b32, int32_t xr_mm_q10,
                          int32_t yr_mm_q10, uint32_t thetar_b32) {
-    // the position difference in mm Q4 (Q10 >> 6, rounded); halved together until both fit
-    // 16 bits, the halvings counted in `scale`
-    int32_t dx = fx_asr((int32_t)((uint32_t)xr_mm_q10 - (uint32_t)x_mm_q10) + 32, 6);
-    int32_t dy = fx_asr((int32_t)((uint32_t)yr_mm_q10 - (uint32_t)y_mm_q10) + 32, 6);
+    // the position difference [mm Q10], halved together until both are within +-2^21 (2 m),
+    // the halvings counted in `scale`; then in mm Q4: floor((d + 2^5) / 2^6) =
+    // floor((4 d + 2^7) / 2^8), two doublings and a byte shift, within int16
+    int32_t dx = (int32_t)((uint32_t)xr_mm_q10 - (uint32_t)x_mm_q10);
+    int32_t dy = (int32_t)((uint32_t)yr_mm_q10 - (uint32_t)y_mm_q10);
+    const int32_t lim = (INT32_C(1) << 21) - 33;  // (lim + 32) >> 6 = 32767
     uint8_t scale = 0;
-    while (dx > 32767 || dx < -32767 || dy > 32767 || dy < -32767) {
+    while (dx > lim || dx < -lim || dy > lim || dy < -lim) {
         dx >>= 1;
         dy >>= 1;
         ++scale;
     }
+    dx = fx_asr(dx * 4 + 128, 8);
+    dy = fx_asr(dy * 4 + 128, 8);
     const SinCos sc = trig_sincos_b16(trig_b32_to_b16(theta_b32));
     // |dx c + dy s| <= |(dx, dy)| |(c, s)| < 2^15.5 2^15: the sum of the two products fits 31 bits
     const int32_t ex = fx_mul16((int16_t)dx, sc.c) + fx_mul16((int16_t)dy, sc.s);
