@@ -1,5 +1,11 @@
 // trajectory.cpp: see trajectory.h. Starting a trajectory uses 64-bit divisions (rare); the
 // per-tick path is 32-bit.
+//
+// noclone on the functions that read and write many TrajState fields: the firmware has one
+// TrajState, at a link-time address, and without it gcc specialises each such function for that
+// address (a ".constprop" clone) and reaches every field by its absolute address (lds/sts, 4 B
+// a byte) instead of through the pointer (ldd/std, 2 B). -680 B of flash on the AVR; the host
+// build is unaffected.
 #include "trajectory.h"
 
 #include <stddef.h>
@@ -13,7 +19,7 @@ namespace {
 
 constexpr uint32_t kB32PerRad = 683565276UL;  // 2^32 / (2 pi)
 
-__attribute__((noinline)) void set_origin(TrajState* t, int32_t x0, int32_t y0, uint32_t th0) {
+__attribute__((noinline, noclone)) void set_origin(TrajState* t, int32_t x0, int32_t y0, uint32_t th0) {
     t->x0_mm_q10 = x0;
     t->y0_mm_q10 = y0;
     t->theta0_b32 = th0;
@@ -30,7 +36,7 @@ __attribute__((always_inline)) inline int32_t mul_q15_one(int32_t a, int32_t q) 
 
 // The centre of the circle the reference drives: origin + dir R (-sin theta0, cos theta0)
 // (at the start, and when an eight changes direction; never per tick).
-__attribute__((noinline)) void set_centre(TrajState* t) {
+__attribute__((noinline, noclone)) void set_centre(TrajState* t) {
     const int32_t rs = mul_q15_one(t->radius_mm_q10, t->sin0_q15);
     const int32_t rc = mul_q15_one(t->radius_mm_q10, t->cos0_q15);
     t->cx_mm_q10 = t->dir > 0 ? t->x0_mm_q10 - rs : t->x0_mm_q10 + rs;
@@ -105,7 +111,7 @@ void traj_config_twist(TrajState* t, uint16_t timeout_ms, int32_t accel_mm_s2,
     t->tw_dw_max = dw < 1 ? 1 : dw;
 }
 
-void traj_start_line(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
+__attribute__((noclone)) void traj_start_line(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
                      int32_t speed_mm_s, int32_t length_mm, uint16_t rate_hz) {
     traj_reset(t);
     if (rate_hz == 0) {
@@ -175,7 +181,7 @@ namespace {
 // only while turning.
 constexpr uint32_t kQuarterB32 = 0x40000000UL;
 
-__attribute__((noinline)) void square_corner(TrajState* t, TrajRef* r) {
+__attribute__((noinline, noclone)) void square_corner(TrajState* t, TrajRef* r) {
     const uint32_t turned = t->phase_b32 + t->dphase_b32;
     if (turned < kQuarterB32) {
         r->omega_rad_s_q15 = t->turn_rad_s_q15;
@@ -222,7 +228,7 @@ TrajRef traj_step(TrajState* t) {
     return r;
 }
 
-__attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
+__attribute__((noinline, noclone)) void traj_step_to(TrajState* t, TrajRef* out) {
     TrajRef& r = *out;
     r.v_mm_s_q10 = 0;  // x, y, theta: set with the pose, 0 without one (below)
     r.omega_rad_s_q15 = 0;
