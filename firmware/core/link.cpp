@@ -155,60 +155,48 @@ bool Link::rx_end(LinkFrame* out) {
 }
 
 
-// One byte into the COBS-encoded ring (frame < 254 bytes: no 0xFF blocks): a zero closes the
-// block, writing its code byte; the position wraps by a compare (no division). Positions are
-// 8-bit: the ring holds at most kMaxTxCapacity = 255 bytes.
-__attribute__((always_inline)) static inline void cobs_put(uint8_t* buf, uint8_t cap,
-                                                           uint8_t* pos, uint8_t* code_pos,
-                                                           uint8_t* code, uint8_t b) {
-  if (b == 0) {
-    buf[*code_pos] = *code;
-    *code_pos = *pos;
-    *code = 1;
-  } else {
-    buf[*pos] = b;
-    ++*code;
-  }
-  if (++*pos == cap) *pos = 0;
-}
-
-// Out of line: the payload loop takes Y (no frame pointer here).
-__attribute__((noinline)) bool Link::send(uint8_t msg_id, const uint8_t* payload, uint8_t len) {
+bool Link::send(uint8_t msg_id, const uint8_t* payload, uint8_t len) {
   const uint8_t seq = tx_seq_++;
-  if (len > proto::kMaxPayload) {
-    sat_inc(&counters_.dropped_tx);
-    return false;
-  }
   const uint16_t need = wire_size(len);
-  if (need > tx_free()) {
+  if (len > proto::kMaxPayload || need > tx_free()) {
     sat_inc(&counters_.dropped_tx);
     return false;
   }
-  uint16_t crc = proto::crc_seed(msg_id, fingerprint_);
-  crc = crc16_step(crc, msg_id);
-  crc = crc16_step(crc, seq);
-  // COBS encode (frame < 254 bytes: no 0xFF blocks) into the ring; the code byte of each block
-  // is written when the block ends. tx_head_ moves only once the frame is complete. The ring
-  // position wraps by a compare (no division); the payload loop also folds the CRC in.
+  // The frame before COBS: [msg_id][seq][payload][crc16 LE], the CRC over the bytes before it.
+  uint8_t frame[proto::kMaxFrame];
+  frame[0] = msg_id;
+  frame[1] = seq;
+  for (uint8_t i = 0; i < len; ++i) frame[2 + i] = payload[i];
+  const uint8_t body = static_cast<uint8_t>(len + 2u);
+  const uint16_t crc = crc16(frame, body, proto::crc_seed(msg_id, fingerprint_));
+  frame[body] = static_cast<uint8_t>(crc & 0xFFu);
+  frame[body + 1u] = static_cast<uint8_t>(crc >> 8);
+  // COBS encode (frame < 254 bytes: no 0xFF blocks) into the ring: a zero byte closes the block,
+  // writing the block's code byte where the block began. The ring position wraps by a compare
+  // (no division; at most kMaxTxCapacity = 255 bytes, so 8-bit positions). tx_head_ moves only
+  // once the frame is complete.
   uint8_t* const buf = tx_buf_;
-  const uint8_t cap = static_cast<uint8_t>(tx_cap_);  // <= kMaxTxCapacity = 255
+  const uint8_t cap = static_cast<uint8_t>(tx_cap_);
   uint8_t code_pos = tx_head_;
   uint8_t pos = tx_head_;
   uint8_t code = 1;
   if (++pos == cap) pos = 0;
-  cobs_put(buf, cap, &pos, &code_pos, &code, msg_id);
-  cobs_put(buf, cap, &pos, &code_pos, &code, seq);
-  for (uint8_t i = 0; i < len; ++i) {
-    const uint8_t b = payload[i];
-    crc = crc16_step(crc, b);
-    cobs_put(buf, cap, &pos, &code_pos, &code, b);
+  for (uint8_t i = 0; i < body + 2u; ++i) {
+    const uint8_t b = frame[i];
+    if (b == 0) {
+      buf[code_pos] = code;
+      code_pos = pos;
+      code = 1;
+    } else {
+      buf[pos] = b;
+      ++code;
+    }
+    if (++pos == cap) pos = 0;
   }
-  cobs_put(buf, cap, &pos, &code_pos, &code, static_cast<uint8_t>(crc & 0xFFu));
-  cobs_put(buf, cap, &pos, &code_pos, &code, static_cast<uint8_t>(crc >> 8));
   buf[code_pos] = code;
-  buf[pos] = 0;
+  buf[pos] = 0;  // the delimiter
   if (++pos == cap) pos = 0;
-  tx_head_ = static_cast<uint8_t>(pos);
+  tx_head_ = pos;
   // Publish the frame: every byte of it is in the ring before the count moves (a consumer in
   // another context reads only below tx_wr_).
   __atomic_signal_fence(__ATOMIC_SEQ_CST);
