@@ -61,9 +61,9 @@ uint8_t start_round(TrajState* t, uint8_t kind, int32_t x0, int32_t y0, uint32_t
     t->kind = kind;
     t->dir = dir >= 0 ? 1 : -1;
     set_origin(t, x0, y0, th0);
-    t->radius_mm_q10 = radius_mm * 1024;
+    t->radius_mm_q10 = traj_mm_to_q10(radius_mm);
     set_centre(t);
-    t->v_mm_s_q10 = speed_mm_s * 1024;
+    t->v_mm_s_q10 = traj_mm_to_q10(speed_mm_s);
     t->omega_rad_s_q15 = fx_muldiv(speed_mm_s, 32768, radius_mm);
     // speed, radius > 0 (checked above); the quotient modulo 2^32 (a binary angle per tick)
     t->dphase_b32 = fx_umuldiv((uint32_t)speed_mm_s, kB32PerRad, (uint32_t)radius_mm, rate_hz, nullptr);
@@ -72,6 +72,9 @@ uint8_t start_round(TrajState* t, uint8_t kind, int32_t x0, int32_t y0, uint32_t
 }
 
 }  // namespace
+
+// Out of line (as traj_mrad_s_to_q15): a 32-bit * 1024 is a 10-step shift loop on the AVR.
+int32_t traj_mm_to_q10(int32_t mm) { return (int32_t)((uint32_t)mm << 10); }
 
 __attribute__((noinline)) int32_t traj_mrad_s_to_q15(int32_t mrad_s) {
     // rad/s Q15 = mrad/s * 32768 / 1000, rounded half away from zero (symmetric): the value of
@@ -111,29 +114,29 @@ void traj_config_twist(TrajState* t, uint16_t timeout_ms, int32_t accel_mm_s2,
     t->tw_dw_max = dw < 1 ? 1 : dw;
 }
 
-__attribute__((noclone)) void traj_start_line(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
-                     int32_t speed_mm_s, int32_t length_mm, uint16_t rate_hz) {
+__attribute__((noclone)) void traj_start_line(TrajState* t, int32_t x0_mm_q10,
+                                              int32_t y0_mm_q10, uint32_t theta0_b32,
+                                              int32_t speed_mm_s, int32_t length_mm,
+                                              uint16_t rate_hz) {
     traj_reset(t);
     if (rate_hz == 0) {
         rate_hz = 1;
     }
     t->kind = kTrajLine;
     set_origin(t, x0_mm_q10, y0_mm_q10, theta0_b32);
-    // fx_clampi, not fx_clamp: inlined into the caller, whose speed is 16 bits, the clamp folds
-    speed_mm_s = fx_clampi(speed_mm_s, -100000, 100000);
-    t->v_mm_s_q10 = speed_mm_s * 1024;
-    // per tick: v * 1024 / rate = whole + frac / 65536 (frac of the Q10 unit); the quotient and
-    // remainder of one division (libgcc returns both)
-    const int32_t q = t->v_mm_s_q10 / (int32_t)rate_hz;
-    const int32_t rem = t->v_mm_s_q10 % (int32_t)rate_hz;  // sign of v
+    t->v_mm_s_q10 = traj_mm_to_q10(fx_clamp(speed_mm_s, -100000, 100000));
+    // per tick: v * 1024 / rate = whole + frac / 65536 (frac of the Q10 unit), the whole part
+    // rounded down: the quotient and remainder of one division (libgcc returns both), the
+    // remainder (the sign of v) made non-negative
+    int32_t q = t->v_mm_s_q10 / (int32_t)rate_hz;
+    int32_t rem = t->v_mm_s_q10 % (int32_t)rate_hz;
     if (rem < 0) {
-        t->ds_mm_q10 = q - 1;
-        t->ds_frac_q16 = (uint16_t)(((uint32_t)(rem + (int32_t)rate_hz) << 16) / rate_hz);
-    } else {
-        t->ds_mm_q10 = q;
-        t->ds_frac_q16 = (uint16_t)(((uint32_t)rem << 16) / rate_hz);
+        q -= 1;
+        rem += (int32_t)rate_hz;
     }
-    t->length_mm_q10 = length_mm > 0 ? fx_clampi(length_mm, 0, 2000000) * 1024 : 0;
+    t->ds_mm_q10 = q;
+    t->ds_frac_q16 = (uint16_t)(((uint32_t)rem << 16) / rate_hz);
+    t->length_mm_q10 = length_mm > 0 ? traj_mm_to_q10(fx_clamp(length_mm, 0, 2000000)) : 0;
 }
 
 uint8_t traj_start_circle(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
@@ -165,11 +168,11 @@ uint8_t traj_start_square(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, ui
     t->kind = kTrajSquare;
     t->dir = dir >= 0 ? 1 : -1;
     t->laps = laps;
-    const int32_t w_q15 = traj_mrad_s_to_q15(fx_clampi(turn_mrad_s, 1, 60000));
+    const int32_t turn = fx_clamp(turn_mrad_s, 1, 60000);
+    const int32_t w_q15 = traj_mrad_s_to_q15(turn);
     t->turn_rad_s_q15 = t->dir > 0 ? w_q15 : -w_q15;
     // the turn's binary angle per tick: w [rad/s] * 2^32 / (2 pi) / rate
-    t->dphase_b32 = fx_umuldiv((uint32_t)fx_clampi(turn_mrad_s, 1, 60000), kB32PerRad / 1000U,
-                               1U, rate_hz, nullptr);
+    t->dphase_b32 = fx_umuldiv((uint32_t)turn, kB32PerRad / 1000U, 1U, rate_hz, nullptr);
     return 1;
 }
 
@@ -215,7 +218,7 @@ void traj_twist_command(TrajState* t, int32_t v_mm_s, int32_t omega_mrad_s) {
     if (t->kind != kTrajTwist) {
         traj_start_twist(t);
     }
-    t->tw_v_target = fx_clamp(v_mm_s, -100000, 100000) * 1024;
+    t->tw_v_target = traj_mm_to_q10(fx_clamp(v_mm_s, -100000, 100000));
     t->tw_w_target = traj_mrad_s_to_q15(fx_clamp(omega_mrad_s, -60000, 60000));
     t->tw_age_ticks = 0;
 }

@@ -108,8 +108,8 @@ TrajRef traj_step(TrajState* t);
 // 21 bytes by a loop, ~150 cycles). r must not point into *t.
 void traj_step_to(TrajState* t, TrajRef* r);
 
-// mm/s <-> Q10, mrad/s -> rad/s Q15 helpers.
-static inline int32_t traj_mm_to_q10(int32_t mm) { return mm * 1024; }
+// mm (mm/s) -> Q10 (mm * 1024, modulo 2^32), mrad/s -> rad/s Q15 helpers.
+int32_t traj_mm_to_q10(int32_t mm);
 int32_t traj_mrad_s_to_q15(int32_t mrad_s);
 
 }  // namespace fd
