@@ -29,8 +29,9 @@ __attribute__((noinline, noclone)) void set_origin(TrajState* t, int32_t x0, int
     t->sin0_q15 = trig_sin_q15(th0);
 }
 
-// a q / 2^15 rounded for q in [-32768, 32768] (an exact cosine or sine): 1.0 is a itself
-__attribute__((always_inline)) inline int32_t mul_q15_one(int32_t a, int32_t q) {
+// a q / 2^15 rounded for q in [-32768, 32768] (an exact cosine or sine): 1.0 is a itself. Out of
+// line: four callers, two of them per tick on a line (+10 cycles there, -66 B).
+__attribute__((noinline)) int32_t mul_q15_one(int32_t a, int32_t q) {
     return q > 32767 ? a : fx_mul_q15(a, (int16_t)q);
 }
 
