@@ -29,7 +29,9 @@ int32_t P(const App* a) {
 // at most 2^20 distinct results, on every boundary and at random elsewhere); they avoid 32-bit
 // shifts, compares and products that the result does not need. k * 1000 wraps modulo 2^32, as
 // the plain form does on both targets.
-int32_t q10_to_mm(int32_t v) { return fx_asr(v + 512, 10); }
+// (TELEMETRY_DIAG's composite error only, twice a second: the plain shift loop, not fx_asr's
+// ~100 B of inlined 16-bit steps.)
+int32_t q10_to_mm(int32_t v) { return (v + 512) >> 10; }
 // sat16(q10_to_mm(v)): (v + 512) >> 10 fits 16 bits iff (v + 512) >> 16 is in [-512, 512).
 int16_t q10_to_mm16(int32_t v) {
     const int32_t x = (int32_t)((uint32_t)v + 512U);
@@ -201,7 +203,7 @@ __attribute__((noinline)) void send_diag(App* a) {
     m.flags = a->diag_flags;
     m.e_x_mm = q10_to_mm16(c.err.ex_mm_q10);
     m.e_theta_mrad = trig_b32_to_mrad(c.err.eth_b32);
-    m.e_comp_mm = (uint16_t)fx_clampi(
+    m.e_comp_mm = (uint16_t)fx_clamp(
         q10_to_mm(tracking_composite_mm_q10(&c.err, P<ParamId::kAlphaE>(a))), 0, 65535);
     m.v_meas_l_mm_s = q10_to_mm16(a->odo.v_l_mm_s_q10);
     m.v_meas_r_mm_s = q10_to_mm16(a->odo.v_r_mm_s_q10);
