@@ -379,6 +379,12 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
         send_nack(a, f, NackCode::kBusy);
         return;
     }
+    // START_TRAJECTORY, TWIST and MOTOR_TEST move the robot: refused unless armed.
+    if ((id == MsgId::kStartTrajectory || id == MsgId::kTwist || id == MsgId::kMotorTest) &&
+        !safety_motors_enabled(&a->safety)) {
+        send_nack(a, f, NackCode::kNotArmed);
+        return;
+    }
     CommandPayload p;
     proto::detail::copy(reinterpret_cast<uint8_t*>(&p), f->payload, f->len);
     // ARM, DISARM and CLEAR_FAULT refused by the safety state machine share one NACK site.
@@ -424,10 +430,6 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
         }
         case MsgId::kStartTrajectory: {
             const proto::StartTrajectory& m = p.start;
-            if (!safety_motors_enabled(&a->safety)) {
-                send_nack(a, f, NackCode::kNotArmed);
-                return;
-            }
             if (a->traj_state == (uint8_t)proto::TrajectoryState::kRunning &&
                 f->seq == a->start_seq && a->ticks - a->start_tick < kStartRepeatTicks) {
                 break;  // a repeat (its ACK was lost): ACK again, keep the path it started
@@ -450,10 +452,6 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             break;
         case MsgId::kTwist: {
             const proto::Twist& m = p.twist;
-            if (!safety_motors_enabled(&a->safety)) {
-                send_nack(a, f, NackCode::kNotArmed);
-                return;
-            }
             if (m.v_mm_s < -2000 || m.v_mm_s > 2000 || m.omega_mrad_s < -20000 ||
                 m.omega_mrad_s > 20000) {
                 send_nack(a, f, NackCode::kOutOfRange);
@@ -470,10 +468,6 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
         }
         case MsgId::kMotorTest: {
             const proto::MotorTest& m = p.motor_test;
-            if (!safety_motors_enabled(&a->safety)) {
-                send_nack(a, f, NackCode::kNotArmed);
-                return;
-            }
             const int16_t lim = (int16_t)P<ParamId::kPwmLimit>(a);
             if (m.left_duty < -lim || m.left_duty > lim || m.right_duty < -lim ||
                 m.right_duty > lim || m.duration_ms < 20 || m.duration_ms > 10000) {
@@ -540,7 +534,7 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             }
             if (!app_apply_params(a)) {
                 // in range but unusable together with the others (geometry): refuse, restore
-                params_set(&a->params, m.id, old);
+                a->params.values[idx] = old;
                 a->params.source = old_source;
                 app_apply_params(a);
                 send_nack(a, f, NackCode::kOutOfRange);
