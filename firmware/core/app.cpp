@@ -223,7 +223,8 @@ __attribute__((noinline)) void send_diag(App* a) {
 // The stall / encoder-loss fault: a wheel that was driven at stall_duty or more during the last
 // period (prev_pwm, the command applied since the previous tick) and moved at most one count
 // adds a tick; any other tick starts the count again. stall_limit_ticks of them in a row fault.
-uint8_t stall_step(uint16_t* ticks, int16_t prev_pwm, int16_t d_counts, uint8_t duty,
+// Out of line: one copy for the two wheels (-84 B, ~20 cycles a tick while armed).
+__attribute__((noinline)) uint8_t stall_step(uint16_t* ticks, int16_t prev_pwm, int16_t d_counts, uint8_t duty,
                    uint16_t limit) {
     const int16_t p = prev_pwm < 0 ? (int16_t)-prev_pwm : prev_pwm;
     const int16_t d = d_counts < 0 ? (int16_t)-d_counts : d_counts;
