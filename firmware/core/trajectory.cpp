@@ -44,11 +44,10 @@ __attribute__((noinline, noclone)) void set_centre(TrajState* t) {
     t->cy_mm_q10 = t->dir > 0 ? t->y0_mm_q10 + rc : t->y0_mm_q10 - rc;
 }
 
+// v moved toward target by at most step (> 0: traj_config_twist makes the ramp limits >= 1).
+// The values are within +-2^27 (twist commands are clamped): target - v does not overflow.
 int32_t toward(int32_t v, int32_t target, int32_t step) {
-    if (v < target) {
-        return (target - v > step) ? v + step : target;
-    }
-    return (v - target > step) ? v - step : target;
+    return v + fx_clamp(target - v, -step, step);
 }
 
 uint8_t start_round(TrajState* t, uint8_t kind, int32_t x0, int32_t y0, uint32_t th0,
