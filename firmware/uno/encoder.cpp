@@ -1,10 +1,11 @@
 // encoder.cpp: x4 quadrature decoding. A channels on INT0/INT1 (any edge), B channels on the
-// port-D pin-change interrupt. Each ISR reads PIND once and steps a 16-entry transition table
-// (old AB, new AB) -> -1, 0, +1; a double change (both channels, a missed edge) counts an error
-// and leaves the count alone. Forward = A leads B (A rises while B is low).
-// Cost (simavr, entry to reti): about 178 cycles (11 us) per edge on average (INT0/INT1 ~150,
-// PCINT2 ~210: it decodes both wheels); at 0.5 m/s a 360-PPR wheel gives 2,700 edges/s: about
-// 6 % of the CPU for both wheels.
+// port-D pin-change interrupt; the three vectors share one handler, which reads PIND once and
+// steps each wheel through a 16-entry transition table (old AB, new AB) -> -1, 0, +1 (a wheel
+// whose inputs did not change is left alone); a double change (both channels, a missed edge)
+// counts an error and leaves the count alone. Forward = A leads B (A rises while B is low).
+// Cost (simavr, entry to reti): about 210 cycles (13 us) per edge; at 0.5 m/s a 360-PPR wheel
+// gives 2,700 edges/s: about 7 % of the CPU for both wheels. (Three handlers, each decoding
+// only its own wheel where it could, took ~178 cycles an edge and 194 B more flash.)
 #include "encoder.h"
 
 #include <avr/interrupt.h>
@@ -97,10 +98,11 @@ uint16_t encoder_errors(void) {
     return e;
 }
 
-ISR(FD_ENC_L_A_VECT) { decode(g_left, left_state(FD_ENC_PIN), kSignL); }
-ISR(FD_ENC_R_A_VECT) { decode(g_right, right_state(FD_ENC_PIN), kSignR); }
+// Every encoder edge: INT0 (left A), INT1 (right A) and PCINT2 (either B) are one handler.
 ISR(FD_ENC_B_VECT) {
     const uint8_t pins = FD_ENC_PIN;
     decode(g_left, left_state(pins), kSignL);
     decode(g_right, right_state(pins), kSignR);
 }
+ISR(FD_ENC_L_A_VECT, ISR_ALIASOF(FD_ENC_B_VECT));
+ISR(FD_ENC_R_A_VECT, ISR_ALIASOF(FD_ENC_B_VECT));
