@@ -218,8 +218,10 @@ void traj_twist_command(TrajState* t, int32_t v_mm_s, int32_t omega_mrad_s) {
     if (t->kind != kTrajTwist) {
         traj_start_twist(t);
     }
-    t->tw_v_target = traj_mm_to_q10(fx_clamp(v_mm_s, -100000, 100000));
-    t->tw_w_target = traj_mrad_s_to_q15(fx_clamp(omega_mrad_s, -60000, 60000));
+    // fx_clampi: inlined into the app's TWIST, whose 16-bit values always lie within the bounds,
+    // the clamps fold away
+    t->tw_v_target = traj_mm_to_q10(fx_clampi(v_mm_s, -100000, 100000));
+    t->tw_w_target = traj_mrad_s_to_q15(fx_clampi(omega_mrad_s, -60000, 60000));
     t->tw_age_ticks = 0;
 }
 
