@@ -35,6 +35,13 @@ __attribute__((noinline)) int32_t mul_q15_one(int32_t a, int32_t q) {
     return q > 32767 ? a : fx_mul_q15(a, (int16_t)q);
 }
 
+// One more lap (circle, eight, square) driven: done after `laps` of them (0 = endless).
+void lap_done(TrajState* t) {
+    if (t->laps != 0 && ++t->laps_done >= t->laps) {
+        t->done = 1;
+    }
+}
+
 // The centre of the circle the reference drives: origin + dir R (-sin theta0, cos theta0)
 // (at the start, and when an eight changes direction; never per tick).
 __attribute__((noinline, noclone)) void set_centre(TrajState* t) {
@@ -201,9 +208,7 @@ __attribute__((noinline, noclone)) void square_corner(TrajState* t, TrajRef* r) 
     t->s_frac_q16 = 0;
     if (++t->side == 4) {
         t->side = 0;
-        if (t->laps != 0 && ++t->laps_done >= t->laps) {
-            t->done = 1;
-        }
+        lap_done(t);
     }
 }
 
@@ -285,11 +290,11 @@ __attribute__((noinline, noclone)) void traj_step_to(TrajState* t, TrajRef* out)
                     if (t->kind == kTrajEight) {
                         t->dir = (int8_t)-t->dir;
                         set_centre(t);  // the other circle, tangent at the origin
-                        if (t->dir > 0 && t->laps != 0 && ++t->laps_done >= t->laps) {
-                            t->done = 1;
+                        if (t->dir > 0) {  // back on the first circle: a whole eight
+                            lap_done(t);
                         }
-                    } else if (t->laps != 0 && ++t->laps_done >= t->laps) {
-                        t->done = 1;
+                    } else {
+                        lap_done(t);
                     }
                     if (t->done) {
                         t->phase_b32 = 0;
