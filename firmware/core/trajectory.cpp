@@ -45,10 +45,14 @@ void lap_done(TrajState* t) {
 // The centre of the circle the reference drives: origin + dir R (-sin theta0, cos theta0)
 // (at the start, and when an eight changes direction; never per tick).
 __attribute__((noinline, noclone)) void set_centre(TrajState* t) {
-    const int32_t rs = mul_q15_one(t->radius_mm_q10, t->sin0_q15);
-    const int32_t rc = mul_q15_one(t->radius_mm_q10, t->cos0_q15);
-    t->cx_mm_q10 = t->dir > 0 ? t->x0_mm_q10 - rs : t->x0_mm_q10 + rs;
-    t->cy_mm_q10 = t->dir > 0 ? t->y0_mm_q10 + rc : t->y0_mm_q10 - rc;
+    int32_t rs = mul_q15_one(t->radius_mm_q10, t->sin0_q15);
+    int32_t rc = mul_q15_one(t->radius_mm_q10, t->cos0_q15);
+    if (t->dir < 0) {
+        rs = -rs;
+        rc = -rc;
+    }
+    t->cx_mm_q10 = t->x0_mm_q10 - rs;
+    t->cy_mm_q10 = t->y0_mm_q10 + rc;
 }
 
 // v moved toward target by at most step (> 0: traj_config_twist makes the ramp limits >= 1).
@@ -277,10 +281,14 @@ __attribute__((noinline, noclone)) void traj_step_to(TrajState* t, TrajRef* out)
             // the point on the circle at the reference heading: centre + dir R (sin, -cos)
             r.theta_b32 = t->dir > 0 ? t->theta0_b32 + t->phase_b32 : t->theta0_b32 - t->phase_b32;
             const SinCos sc = trig_sincos_q15(r.theta_b32);
-            const int32_t rs = fx_mul_q15(t->radius_mm_q10, sc.s);  // |R| < 2^30
-            const int32_t rc = fx_mul_q15(t->radius_mm_q10, sc.c);
-            r.x_mm_q10 = t->dir > 0 ? t->cx_mm_q10 + rs : t->cx_mm_q10 - rs;
-            r.y_mm_q10 = t->dir > 0 ? t->cy_mm_q10 - rc : t->cy_mm_q10 + rc;
+            int32_t rs = fx_mul_q15(t->radius_mm_q10, sc.s);  // |R| < 2^30
+            int32_t rc = fx_mul_q15(t->radius_mm_q10, sc.c);
+            if (t->dir < 0) {
+                rs = -rs;
+                rc = -rc;
+            }
+            r.x_mm_q10 = t->cx_mm_q10 + rs;
+            r.y_mm_q10 = t->cy_mm_q10 - rc;
             r.has_pose = 1;
             if (!t->done) {
                 r.v_mm_s_q10 = t->v_mm_s_q10;
