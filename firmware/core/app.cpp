@@ -251,20 +251,21 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
     const SinCos sc = trig_sincos_q15(th);  // saturated at +-32767: an offset of <= 32 m
     const int32_t ox = (int32_t)m.offset_x_mm * 1024;  // mm Q10, |ox| < 2^25
     const int32_t oy = (int32_t)m.offset_y_mm * 1024;
-    const int32_t x0 = a->odo.x_mm_q10 + fx_mul_q15(ox, sc.c) - fx_mul_q15(oy, sc.s);
-    const int32_t y0 = a->odo.y_mm_q10 + fx_mul_q15(ox, sc.s) + fx_mul_q15(oy, sc.c);
+    TrajPose o;
+    o.x_mm_q10 = a->odo.x_mm_q10 + fx_mul_q15(ox, sc.c) - fx_mul_q15(oy, sc.s);
+    o.y_mm_q10 = a->odo.y_mm_q10 + fx_mul_q15(ox, sc.s) + fx_mul_q15(oy, sc.c);
     // mrad -> binary angle: 2^32 / (2000 pi) = 683565.3 per mrad; the product wraps mod 2^32.
-    const uint32_t th0 = th + (uint32_t)(int32_t)m.offset_heading_mrad * 683565u;
+    o.theta_b32 = th + (uint32_t)(int32_t)m.offset_heading_mrad * 683565u;
     switch (m.kind) {
         case kTrajLine:
-            traj_start_line(&a->traj, x0, y0, th0, m.speed_mm_s, m.length_mm, kLoopRateHz);
+            traj_start_line(&a->traj, &o, m.speed_mm_s, m.length_mm, kLoopRateHz);
             break;
         case kTrajCircle:
         case kTrajEight: {
             // traj_start_eight is a CCW circle set-up with kind = eight: one call site here
             // (each inlined start_round costs ~140 B on the AVR).
             const uint8_t eight = m.kind == kTrajEight;
-            if (!traj_start_circle(&a->traj, x0, y0, th0, m.radius_mm, m.speed_mm_s,
+            if (!traj_start_circle(&a->traj, &o, m.radius_mm, m.speed_mm_s,
                                    (int8_t)(!eight && m.direction < 0 ? -1 : 1), m.laps,
                                    kLoopRateHz)) {
                 return kOutOfRange;
@@ -282,7 +283,7 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
             if (turn > P<ParamId::kOmegaMax>(a)) {
                 turn = P<ParamId::kOmegaMax>(a);
             }
-            if (!traj_start_square(&a->traj, x0, y0, th0, m.length_mm, m.speed_mm_s,
+            if (!traj_start_square(&a->traj, &o, m.length_mm, m.speed_mm_s,
                                    (int8_t)(m.direction < 0 ? -1 : 1), m.laps, turn,
                                    kLoopRateHz)) {
                 return kOutOfRange;

@@ -19,14 +19,14 @@ namespace {
 
 constexpr uint32_t kB32PerRad = 683565276UL;  // 2^32 / (2 pi)
 
-__attribute__((noinline, noclone)) void set_origin(TrajState* t, int32_t x0, int32_t y0, uint32_t th0) {
-    t->x0_mm_q10 = x0;
-    t->y0_mm_q10 = y0;
-    t->theta0_b32 = th0;
+__attribute__((noinline, noclone)) void set_origin(TrajState* t, const TrajPose* o) {
+    t->x0_mm_q10 = o->x_mm_q10;
+    t->y0_mm_q10 = o->y_mm_q10;
+    t->theta0_b32 = o->theta_b32;
     // once per start, not per tick; exact (1.0 = 32768), so that a line along an axis ends
     // where it should
-    t->cos0_q15 = trig_cos_q15(th0);
-    t->sin0_q15 = trig_sin_q15(th0);
+    t->cos0_q15 = trig_cos_q15(o->theta_b32);
+    t->sin0_q15 = trig_sin_q15(o->theta_b32);
 }
 
 // a q / 2^15 rounded for q in [-32768, 32768] (an exact cosine or sine): 1.0 is a itself. Out of
@@ -61,9 +61,8 @@ int32_t toward(int32_t v, int32_t target, int32_t step) {
     return v + fx_clamp(target - v, -step, step);
 }
 
-uint8_t start_round(TrajState* t, uint8_t kind, int32_t x0, int32_t y0, uint32_t th0,
-                    int32_t radius_mm, int32_t speed_mm_s, int8_t dir, uint16_t laps,
-                    uint16_t rate_hz) {
+uint8_t start_round(TrajState* t, uint8_t kind, const TrajPose* origin, int32_t radius_mm,
+                    int32_t speed_mm_s, int8_t dir, uint16_t laps, uint16_t rate_hz) {
     if (radius_mm <= 0 || radius_mm > 1000000 || speed_mm_s <= 0 || speed_mm_s > 100000 ||
         rate_hz == 0) {
         return 0;
@@ -71,7 +70,7 @@ uint8_t start_round(TrajState* t, uint8_t kind, int32_t x0, int32_t y0, uint32_t
     traj_reset(t);
     t->kind = kind;
     t->dir = dir >= 0 ? 1 : -1;
-    set_origin(t, x0, y0, th0);
+    set_origin(t, origin);
     t->radius_mm_q10 = traj_mm_to_q10(radius_mm);
     set_centre(t);
     t->v_mm_s_q10 = traj_mm_to_q10(speed_mm_s);
@@ -125,8 +124,7 @@ void traj_config_twist(TrajState* t, uint16_t timeout_ms, int32_t accel_mm_s2,
     t->tw_dw_max = dw < 1 ? 1 : dw;
 }
 
-__attribute__((noclone)) void traj_start_line(TrajState* t, int32_t x0_mm_q10,
-                                              int32_t y0_mm_q10, uint32_t theta0_b32,
+__attribute__((noclone)) void traj_start_line(TrajState* t, const TrajPose* origin,
                                               int32_t speed_mm_s, int32_t length_mm,
                                               uint16_t rate_hz) {
     traj_reset(t);
@@ -134,7 +132,7 @@ __attribute__((noclone)) void traj_start_line(TrajState* t, int32_t x0_mm_q10,
         rate_hz = 1;
     }
     t->kind = kTrajLine;
-    set_origin(t, x0_mm_q10, y0_mm_q10, theta0_b32);
+    set_origin(t, origin);
     t->v_mm_s_q10 = traj_mm_to_q10(fx_clamp(speed_mm_s, -100000, 100000));
     // per tick: v * 1024 / rate = whole + frac / 65536 (frac of the Q10 unit), the whole part
     // rounded down: the quotient and remainder of one division (libgcc returns both), the
@@ -150,32 +148,29 @@ __attribute__((noclone)) void traj_start_line(TrajState* t, int32_t x0_mm_q10,
     t->length_mm_q10 = length_mm > 0 ? traj_mm_to_q10(fx_clamp(length_mm, 0, 2000000)) : 0;
 }
 
-uint8_t traj_start_circle(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
-                          int32_t radius_mm, int32_t speed_mm_s, int8_t dir, uint16_t laps,
-                          uint16_t rate_hz) {
-    return start_round(t, kTrajCircle, x0_mm_q10, y0_mm_q10, theta0_b32, radius_mm, speed_mm_s,
-                       dir, laps, rate_hz);
+uint8_t traj_start_circle(TrajState* t, const TrajPose* origin, int32_t radius_mm,
+                          int32_t speed_mm_s, int8_t dir, uint16_t laps, uint16_t rate_hz) {
+    return start_round(t, kTrajCircle, origin, radius_mm, speed_mm_s, dir, laps, rate_hz);
 }
 
-uint8_t traj_start_eight(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
-                         int32_t radius_mm, int32_t speed_mm_s, uint16_t laps, uint16_t rate_hz) {
+uint8_t traj_start_eight(TrajState* t, const TrajPose* origin, int32_t radius_mm,
+                         int32_t speed_mm_s, uint16_t laps, uint16_t rate_hz) {
     // the same set-up as a CCW circle (one copy of the code in flash), then the kind
-    if (!traj_start_circle(t, x0_mm_q10, y0_mm_q10, theta0_b32, radius_mm, speed_mm_s, 1, laps,
-                           rate_hz)) {
+    if (!traj_start_circle(t, origin, radius_mm, speed_mm_s, 1, laps, rate_hz)) {
         return 0;
     }
     t->kind = kTrajEight;
     return 1;
 }
 
-uint8_t traj_start_square(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
-                          int32_t side_mm, int32_t speed_mm_s, int8_t dir, uint16_t laps,
-                          int32_t turn_mrad_s, uint16_t rate_hz) {
+uint8_t traj_start_square(TrajState* t, const TrajPose* origin, int32_t side_mm,
+                          int32_t speed_mm_s, int8_t dir, uint16_t laps, int32_t turn_mrad_s,
+                          uint16_t rate_hz) {
     if (side_mm <= 0 || speed_mm_s <= 0 || turn_mrad_s <= 0 || rate_hz == 0) {
         return 0;
     }
     // The first side is a line from the origin; traj_start_line resets the state.
-    traj_start_line(t, x0_mm_q10, y0_mm_q10, theta0_b32, speed_mm_s, side_mm, rate_hz);
+    traj_start_line(t, origin, speed_mm_s, side_mm, rate_hz);
     t->kind = kTrajSquare;
     t->dir = dir >= 0 ? 1 : -1;
     t->laps = laps;
@@ -205,7 +200,8 @@ __attribute__((noinline, noclone)) void square_corner(TrajState* t, TrajRef* r) 
     }
     const uint32_t th = t->dir > 0 ? t->theta0_b32 + kQuarterB32 : t->theta0_b32 - kQuarterB32;
     r->theta_b32 = th;
-    set_origin(t, r->x_mm_q10, r->y_mm_q10, th);
+    const TrajPose corner = {r->x_mm_q10, r->y_mm_q10, th};
+    set_origin(t, &corner);
     t->turning = 0;
     t->phase_b32 = 0;
     t->s_mm_q10 = 0;

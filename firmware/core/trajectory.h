@@ -82,21 +82,27 @@ void traj_reset(TrajState* t);  // kind = none
 void traj_config_twist(TrajState* t, uint16_t timeout_ms, int32_t accel_mm_s2,
                        int32_t ang_accel_mrad_s2, uint16_t rate_hz);
 
-void traj_start_line(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
-                     int32_t speed_mm_s, int32_t length_mm, uint16_t rate_hz);
+// A path's origin: the pose, in the odometry frame, where the reference starts.
+struct TrajPose {
+    int32_t x_mm_q10;
+    int32_t y_mm_q10;
+    uint32_t theta_b32;
+};
+
+void traj_start_line(TrajState* t, const TrajPose* origin, int32_t speed_mm_s, int32_t length_mm,
+                     uint16_t rate_hz);
 // dir: +1 CCW, -1 CW. Returns 0 on invalid arguments (radius <= 0 or speed <= 0).
-uint8_t traj_start_circle(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
-                          int32_t radius_mm, int32_t speed_mm_s, int8_t dir, uint16_t laps,
-                          uint16_t rate_hz);
-uint8_t traj_start_eight(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
-                         int32_t radius_mm, int32_t speed_mm_s, uint16_t laps, uint16_t rate_hz);
+uint8_t traj_start_circle(TrajState* t, const TrajPose* origin, int32_t radius_mm,
+                          int32_t speed_mm_s, int8_t dir, uint16_t laps, uint16_t rate_hz);
+uint8_t traj_start_eight(TrajState* t, const TrajPose* origin, int32_t radius_mm,
+                         int32_t speed_mm_s, uint16_t laps, uint16_t rate_hz);
 // A square of side_mm (> 0) at speed_mm_s (> 0); the corners turn 90 degrees in place at
 // turn_mrad_s (> 0), dir +1 CCW (left turns), -1 CW; laps squares (0 = endless). Returns 0 on
 // invalid arguments. Each side is the line trajectory from the corner where the last ended, so
 // the reference stays exact over any number of sides.
-uint8_t traj_start_square(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
-                          int32_t side_mm, int32_t speed_mm_s, int8_t dir, uint16_t laps,
-                          int32_t turn_mrad_s, uint16_t rate_hz);
+uint8_t traj_start_square(TrajState* t, const TrajPose* origin, int32_t side_mm,
+                          int32_t speed_mm_s, int8_t dir, uint16_t laps, int32_t turn_mrad_s,
+                          uint16_t rate_hz);
 void traj_start_twist(TrajState* t);
 // A streamed twist command: v [mm/s], omega [mrad/s]; restarts the timeout.
 void traj_twist_command(TrajState* t, int32_t v_mm_s, int32_t omega_mrad_s);

@@ -113,19 +113,18 @@ uint8_t fd_core_start_traj(void* core, uint8_t kind, int32_t x0_mm_q10, int32_t 
                            uint32_t theta0_b32, int32_t speed_mm_s, int32_t radius_mm,
                            int32_t length_mm, int8_t dir, uint16_t laps) {
     fd::App* a = A(core);
+    const fd::TrajPose o = {x0_mm_q10, y0_mm_q10, theta0_b32};
     uint8_t ok = 1;
     switch (kind) {
         case fd::kTrajLine:
-            fd::traj_start_line(&a->traj, x0_mm_q10, y0_mm_q10, theta0_b32, speed_mm_s, length_mm,
-                                fd::kLoopRateHz);
+            fd::traj_start_line(&a->traj, &o, speed_mm_s, length_mm, fd::kLoopRateHz);
             break;
         case fd::kTrajCircle:
-            ok = fd::traj_start_circle(&a->traj, x0_mm_q10, y0_mm_q10, theta0_b32, radius_mm,
-                                       speed_mm_s, dir, laps, fd::kLoopRateHz);
+            ok = fd::traj_start_circle(&a->traj, &o, radius_mm, speed_mm_s, dir, laps,
+                                       fd::kLoopRateHz);
             break;
         case fd::kTrajEight:
-            ok = fd::traj_start_eight(&a->traj, x0_mm_q10, y0_mm_q10, theta0_b32, radius_mm,
-                                      speed_mm_s, laps, fd::kLoopRateHz);
+            ok = fd::traj_start_eight(&a->traj, &o, radius_mm, speed_mm_s, laps, fd::kLoopRateHz);
             break;
         case fd::kTrajTwist:
             fd::traj_start_twist(&a->traj);
@@ -301,16 +300,15 @@ uint8_t fd_traj_start(void* t, uint8_t kind, int32_t x0, int32_t y0, uint32_t th
                       int32_t speed_mm_s, int32_t radius_mm, int32_t length_mm, int8_t dir,
                       uint16_t laps) {
     fd::TrajState* s = static_cast<fd::TrajState*>(t);
+    const fd::TrajPose o = {x0, y0, th0};
     switch (kind) {
         case fd::kTrajLine:
-            fd::traj_start_line(s, x0, y0, th0, speed_mm_s, length_mm, fd::kLoopRateHz);
+            fd::traj_start_line(s, &o, speed_mm_s, length_mm, fd::kLoopRateHz);
             return 1;
         case fd::kTrajCircle:
-            return fd::traj_start_circle(s, x0, y0, th0, radius_mm, speed_mm_s, dir, laps,
-                                         fd::kLoopRateHz);
+            return fd::traj_start_circle(s, &o, radius_mm, speed_mm_s, dir, laps, fd::kLoopRateHz);
         case fd::kTrajEight:
-            return fd::traj_start_eight(s, x0, y0, th0, radius_mm, speed_mm_s, laps,
-                                        fd::kLoopRateHz);
+            return fd::traj_start_eight(s, &o, radius_mm, speed_mm_s, laps, fd::kLoopRateHz);
         case fd::kTrajTwist:
             fd::traj_start_twist(s);
             return 1;
