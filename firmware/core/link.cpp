@@ -181,8 +181,9 @@ bool Link::send(uint8_t msg_id, const uint8_t* payload, uint8_t len) {
   uint8_t pos = tx_head_;
   uint8_t code = 1;
   if (++pos == cap) pos = 0;
-  for (uint8_t i = 0; i < body + 2u; ++i) {
-    const uint8_t b = frame[i];
+  const uint8_t* const end = frame + body + 2u;
+  for (const uint8_t* p = frame; p != end; ++p) {
+    const uint8_t b = *p;
     if (b == 0) {
       buf[code_pos] = code;
       code_pos = pos;
