@@ -56,11 +56,7 @@ void Link::reset() {
   tx_tail_ = 0;
   tx_rd_ = 0;
   tx_seq_ = 0;
-  counters_.rx_frames = 0;
-  counters_.crc_errors = 0;
-  counters_.framing_errors = 0;
-  counters_.overruns = 0;
-  counters_.dropped_tx = 0;
+  counters_ = LinkCounters();
 }
 
 void Link::rx_restart() {
