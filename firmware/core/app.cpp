@@ -204,8 +204,9 @@ __attribute__((noinline)) void send_diag(App* a) {
     m.flags = a->diag_flags;
     m.e_x_mm = q4_to_mm(c.err.ex_mm_q4);
     m.e_theta_mrad = trig_b32_to_mrad((int32_t)c.err.eth_b16 * 65536);
-    m.e_comp_mm = (uint16_t)fx_clampi(
-        fx_asr(tracking_composite_mm_q4(&c.err, P<ParamId::kAlphaE>(a)) + 8, 4), 0, 65535);
+    // (twice a second: the plain shift and the out-of-line clamp)
+    m.e_comp_mm = (uint16_t)fx_clamp(
+        (tracking_composite_mm_q4(&c.err, P<ParamId::kAlphaE>(a)) + 8) >> 4, 0, 65535);
     m.v_meas_l_mm_s = q3_to_mm(a->odo.v_l_mm_s_q3);
     m.v_meas_r_mm_s = q3_to_mm(a->odo.v_r_mm_s_q3);
     m.pwm_l = a->pwm_l;
@@ -224,7 +225,8 @@ __attribute__((noinline)) void send_diag(App* a) {
 // The stall / encoder-loss fault: a wheel that was driven at stall_duty or more during the last
 // period (prev_pwm, the command applied since the previous tick) and moved at most one count
 // adds a tick; any other tick starts the count again. stall_limit_ticks of them in a row fault.
-uint8_t stall_step(uint16_t* ticks, int16_t prev_pwm, int16_t d_counts, uint8_t duty,
+// Out of line: one copy for the two wheels (-84 B, ~20 cycles a tick while armed).
+__attribute__((noinline)) uint8_t stall_step(uint16_t* ticks, int16_t prev_pwm, int16_t d_counts, uint8_t duty,
                    uint16_t limit) {
     const int16_t p = prev_pwm < 0 ? (int16_t)-prev_pwm : prev_pwm;
     const int16_t d = d_counts < 0 ? (int16_t)-d_counts : d_counts;
@@ -251,20 +253,21 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
     const SinCos sc = trig_sincos_q15(th);  // saturated at +-32767: an offset of <= 32 m
     const int32_t ox = (int32_t)m.offset_x_mm * 1024;  // mm Q10, |ox| < 2^25
     const int32_t oy = (int32_t)m.offset_y_mm * 1024;
-    const int32_t x0 = a->odo.x_mm_q10 + fx_mul_q15(ox, sc.c) - fx_mul_q15(oy, sc.s);
-    const int32_t y0 = a->odo.y_mm_q10 + fx_mul_q15(ox, sc.s) + fx_mul_q15(oy, sc.c);
+    TrajPose o;
+    o.x_mm_q10 = a->odo.x_mm_q10 + fx_mul_q15(ox, sc.c) - fx_mul_q15(oy, sc.s);
+    o.y_mm_q10 = a->odo.y_mm_q10 + fx_mul_q15(ox, sc.s) + fx_mul_q15(oy, sc.c);
     // mrad -> binary angle: 2^32 / (2000 pi) = 683565.3 per mrad; the product wraps mod 2^32.
-    const uint32_t th0 = th + (uint32_t)(int32_t)m.offset_heading_mrad * 683565u;
+    o.theta_b32 = th + (uint32_t)(int32_t)m.offset_heading_mrad * 683565u;
     switch (m.kind) {
         case kTrajLine:
-            traj_start_line(&a->traj, x0, y0, th0, m.speed_mm_s, m.length_mm, kLoopRateHz);
+            traj_start_line(&a->traj, &o, m.speed_mm_s, m.length_mm, kLoopRateHz);
             break;
         case kTrajCircle:
         case kTrajEight: {
             // traj_start_eight is a CCW circle set-up with kind = eight: one call site here
             // (each inlined start_round costs ~140 B on the AVR).
             const uint8_t eight = m.kind == kTrajEight;
-            if (!traj_start_circle(&a->traj, x0, y0, th0, m.radius_mm, m.speed_mm_s,
+            if (!traj_start_circle(&a->traj, &o, m.radius_mm, m.speed_mm_s,
                                    (int8_t)(!eight && m.direction < 0 ? -1 : 1), m.laps,
                                    kLoopRateHz)) {
                 return kOutOfRange;
@@ -282,7 +285,7 @@ __attribute__((noinline)) uint8_t start_trajectory(App* a, const proto::StartTra
             if (turn > P<ParamId::kOmegaMax>(a)) {
                 turn = P<ParamId::kOmegaMax>(a);
             }
-            if (!traj_start_square(&a->traj, x0, y0, th0, m.length_mm, m.speed_mm_s,
+            if (!traj_start_square(&a->traj, &o, m.length_mm, m.speed_mm_s,
                                    (int8_t)(m.direction < 0 ? -1 : 1), m.laps, turn,
                                    kLoopRateHz)) {
                 return kOutOfRange;
@@ -380,6 +383,12 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
         send_nack(a, f, NackCode::kBusy);
         return;
     }
+    // START_TRAJECTORY, TWIST and MOTOR_TEST move the robot: refused unless armed.
+    if ((id == MsgId::kStartTrajectory || id == MsgId::kTwist || id == MsgId::kMotorTest) &&
+        !safety_motors_enabled(&a->safety)) {
+        send_nack(a, f, NackCode::kNotArmed);
+        return;
+    }
     CommandPayload p;
     proto::detail::copy(reinterpret_cast<uint8_t*>(&p), f->payload, f->len);
     // ARM, DISARM and CLEAR_FAULT refused by the safety state machine share one NACK site.
@@ -425,10 +434,6 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
         }
         case MsgId::kStartTrajectory: {
             const proto::StartTrajectory& m = p.start;
-            if (!safety_motors_enabled(&a->safety)) {
-                send_nack(a, f, NackCode::kNotArmed);
-                return;
-            }
             if (a->traj_state == (uint8_t)proto::TrajectoryState::kRunning &&
                 f->seq == a->start_seq && a->ticks - a->start_tick < kStartRepeatTicks) {
                 break;  // a repeat (its ACK was lost): ACK again, keep the path it started
@@ -451,10 +456,6 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             break;
         case MsgId::kTwist: {
             const proto::Twist& m = p.twist;
-            if (!safety_motors_enabled(&a->safety)) {
-                send_nack(a, f, NackCode::kNotArmed);
-                return;
-            }
             if (m.v_mm_s < -2000 || m.v_mm_s > 2000 || m.omega_mrad_s < -20000 ||
                 m.omega_mrad_s > 20000) {
                 send_nack(a, f, NackCode::kOutOfRange);
@@ -471,10 +472,6 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
         }
         case MsgId::kMotorTest: {
             const proto::MotorTest& m = p.motor_test;
-            if (!safety_motors_enabled(&a->safety)) {
-                send_nack(a, f, NackCode::kNotArmed);
-                return;
-            }
             const int16_t lim = (int16_t)P<ParamId::kPwmLimit>(a);
             if (m.left_duty < -lim || m.left_duty > lim || m.right_duty < -lim ||
                 m.right_duty > lim || m.duration_ms < 20 || m.duration_ms > 10000) {
@@ -541,7 +538,7 @@ __attribute__((noinline)) void dispatch(App* a, const LinkFrame* f) {
             }
             if (!app_apply_params(a)) {
                 // in range but unusable together with the others (geometry): refuse, restore
-                params_set(&a->params, m.id, old);
+                a->params.values[idx] = old;
                 a->params.source = old_source;
                 app_apply_params(a);
                 send_nack(a, f, NackCode::kOutOfRange);

@@ -1,5 +1,11 @@
 // trajectory.cpp: see trajectory.h. Starting a trajectory uses 64-bit divisions (rare); the
 // per-tick path is 32-bit.
+//
+// noclone on the functions that read and write many TrajState fields: the firmware has one
+// TrajState, at a link-time address, and without it gcc specialises each such function for that
+// address (a ".constprop" clone) and reaches every field by its absolute address (lds/sts, 4 B
+// a byte) instead of through the pointer (ldd/std, 2 B). -680 B of flash on the AVR; the host
+// build is unaffected.
 #include "trajectory.h"
 
 #include <stddef.h>
@@ -13,40 +19,50 @@ namespace {
 
 constexpr uint32_t kB32PerRad = 683565276UL;  // 2^32 / (2 pi)
 
-__attribute__((noinline)) void set_origin(TrajState* t, int32_t x0, int32_t y0, uint32_t th0) {
-    t->x0_mm_q10 = x0;
-    t->y0_mm_q10 = y0;
-    t->theta0_b32 = th0;
+__attribute__((noinline, noclone)) void set_origin(TrajState* t, const TrajPose* o) {
+    t->x0_mm_q10 = o->x_mm_q10;
+    t->y0_mm_q10 = o->y_mm_q10;
+    t->theta0_b32 = o->theta_b32;
     // once per start, not per tick; exact (1.0 = 32768), so that a line along an axis ends
     // where it should
-    t->cos0_q15 = trig_cos_q15(th0);
-    t->sin0_q15 = trig_sin_q15(th0);
+    t->cos0_q15 = trig_cos_q15(o->theta_b32);
+    t->sin0_q15 = trig_sin_q15(o->theta_b32);
 }
 
-// a q / 2^15 rounded for q in [-32768, 32768] (an exact cosine or sine): 1.0 is a itself
-__attribute__((always_inline)) inline int32_t mul_q15_one(int32_t a, int32_t q) {
+// a q / 2^15 rounded for q in [-32768, 32768] (an exact cosine or sine): 1.0 is a itself. Out of
+// line: four callers, two of them per tick on a line (+10 cycles there, -66 B).
+__attribute__((noinline)) int32_t mul_q15_one(int32_t a, int32_t q) {
     return q > 32767 ? a : fx_mul_q15(a, (int16_t)q);
+}
+
+// One more lap (circle, eight, square) driven: done after `laps` of them (0 = endless).
+void lap_done(TrajState* t) {
+    if (t->laps != 0 && ++t->laps_done >= t->laps) {
+        t->done = 1;
+    }
 }
 
 // The centre of the circle the reference drives: origin + dir R (-sin theta0, cos theta0)
 // (at the start, and when an eight changes direction; never per tick).
-__attribute__((noinline)) void set_centre(TrajState* t) {
-    const int32_t rs = mul_q15_one(t->radius_mm_q10, t->sin0_q15);
-    const int32_t rc = mul_q15_one(t->radius_mm_q10, t->cos0_q15);
-    t->cx_mm_q10 = t->dir > 0 ? t->x0_mm_q10 - rs : t->x0_mm_q10 + rs;
-    t->cy_mm_q10 = t->dir > 0 ? t->y0_mm_q10 + rc : t->y0_mm_q10 - rc;
-}
-
-int32_t toward(int32_t v, int32_t target, int32_t step) {
-    if (v < target) {
-        return (target - v > step) ? v + step : target;
+__attribute__((noinline, noclone)) void set_centre(TrajState* t) {
+    int32_t rs = mul_q15_one(t->radius_mm_q10, t->sin0_q15);
+    int32_t rc = mul_q15_one(t->radius_mm_q10, t->cos0_q15);
+    if (t->dir < 0) {
+        rs = -rs;
+        rc = -rc;
     }
-    return (v - target > step) ? v - step : target;
+    t->cx_mm_q10 = t->x0_mm_q10 - rs;
+    t->cy_mm_q10 = t->y0_mm_q10 + rc;
 }
 
-uint8_t start_round(TrajState* t, uint8_t kind, int32_t x0, int32_t y0, uint32_t th0,
-                    int32_t radius_mm, int32_t speed_mm_s, int8_t dir, uint16_t laps,
-                    uint16_t rate_hz) {
+// v moved toward target by at most step (> 0: traj_config_twist makes the ramp limits >= 1).
+// The values are within +-2^27 (twist commands are clamped): target - v does not overflow.
+int32_t toward(int32_t v, int32_t target, int32_t step) {
+    return v + fx_clamp(target - v, -step, step);
+}
+
+uint8_t start_round(TrajState* t, uint8_t kind, const TrajPose* origin, int32_t radius_mm,
+                    int32_t speed_mm_s, int8_t dir, uint16_t laps, uint16_t rate_hz) {
     if (radius_mm <= 0 || radius_mm > 1000000 || speed_mm_s <= 0 || speed_mm_s > 100000 ||
         rate_hz == 0) {
         return 0;
@@ -54,10 +70,10 @@ uint8_t start_round(TrajState* t, uint8_t kind, int32_t x0, int32_t y0, uint32_t
     traj_reset(t);
     t->kind = kind;
     t->dir = dir >= 0 ? 1 : -1;
-    set_origin(t, x0, y0, th0);
-    t->radius_mm_q10 = radius_mm * 1024;
+    set_origin(t, origin);
+    t->radius_mm_q10 = traj_mm_to_q10(radius_mm);
     set_centre(t);
-    t->v_mm_s_q10 = speed_mm_s * 1024;
+    t->v_mm_s_q10 = traj_mm_to_q10(speed_mm_s);
     t->omega_rad_s_q15 = fx_muldiv(speed_mm_s, 32768, radius_mm);
     // speed, radius > 0 (checked above); the quotient modulo 2^32 (a binary angle per tick)
     t->dphase_b32 = fx_umuldiv((uint32_t)speed_mm_s, kB32PerRad, (uint32_t)radius_mm, rate_hz, nullptr);
@@ -66,6 +82,9 @@ uint8_t start_round(TrajState* t, uint8_t kind, int32_t x0, int32_t y0, uint32_t
 }
 
 }  // namespace
+
+// Out of line (as traj_mrad_s_to_q15): a 32-bit * 1024 is a 10-step shift loop on the AVR.
+int32_t traj_mm_to_q10(int32_t mm) { return (int32_t)((uint32_t)mm << 10); }
 
 __attribute__((noinline)) int32_t traj_mrad_s_to_q15(int32_t mrad_s) {
     // rad/s Q15 = mrad/s * 32768 / 1000, rounded half away from zero (symmetric): the value of
@@ -105,65 +124,61 @@ void traj_config_twist(TrajState* t, uint16_t timeout_ms, int32_t accel_mm_s2,
     t->tw_dw_max = dw < 1 ? 1 : dw;
 }
 
-void traj_start_line(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
-                     int32_t speed_mm_s, int32_t length_mm, uint16_t rate_hz) {
+__attribute__((noclone)) void traj_start_line(TrajState* t, const TrajPose* origin,
+                                              int32_t speed_mm_s, int32_t length_mm,
+                                              uint16_t rate_hz) {
     traj_reset(t);
     if (rate_hz == 0) {
         rate_hz = 1;
     }
     t->kind = kTrajLine;
-    set_origin(t, x0_mm_q10, y0_mm_q10, theta0_b32);
-    // fx_clampi, not fx_clamp: inlined into the caller, whose speed is 16 bits, the clamp folds
-    speed_mm_s = fx_clampi(speed_mm_s, -100000, 100000);
-    t->v_mm_s_q10 = speed_mm_s * 1024;
-    // per tick: v * 1024 / rate = whole + frac / 65536 (frac of the Q10 unit); the quotient and
-    // remainder of one division (libgcc returns both)
-    const int32_t q = t->v_mm_s_q10 / (int32_t)rate_hz;
-    const int32_t rem = t->v_mm_s_q10 % (int32_t)rate_hz;  // sign of v
+    set_origin(t, origin);
+    t->v_mm_s_q10 = traj_mm_to_q10(fx_clamp(speed_mm_s, -100000, 100000));
+    // per tick: v * 1024 / rate = whole + frac / 65536 (frac of the Q10 unit), the whole part
+    // rounded down: the quotient and remainder of one division (libgcc returns both), the
+    // remainder (the sign of v) made non-negative
+    int32_t q = t->v_mm_s_q10 / (int32_t)rate_hz;
+    int32_t rem = t->v_mm_s_q10 % (int32_t)rate_hz;
     if (rem < 0) {
-        t->ds_mm_q10 = q - 1;
-        t->ds_frac_q16 = (uint16_t)(((uint32_t)(rem + (int32_t)rate_hz) << 16) / rate_hz);
-    } else {
-        t->ds_mm_q10 = q;
-        t->ds_frac_q16 = (uint16_t)(((uint32_t)rem << 16) / rate_hz);
+        q -= 1;
+        rem += (int32_t)rate_hz;
     }
-    t->length_mm_q10 = length_mm > 0 ? fx_clampi(length_mm, 0, 2000000) * 1024 : 0;
+    t->ds_mm_q10 = q;
+    t->ds_frac_q16 = (uint16_t)(((uint32_t)rem << 16) / rate_hz);
+    t->length_mm_q10 = length_mm > 0 ? traj_mm_to_q10(fx_clamp(length_mm, 0, 2000000)) : 0;
 }
 
-uint8_t traj_start_circle(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
-                          int32_t radius_mm, int32_t speed_mm_s, int8_t dir, uint16_t laps,
-                          uint16_t rate_hz) {
-    return start_round(t, kTrajCircle, x0_mm_q10, y0_mm_q10, theta0_b32, radius_mm, speed_mm_s,
-                       dir, laps, rate_hz);
+uint8_t traj_start_circle(TrajState* t, const TrajPose* origin, int32_t radius_mm,
+                          int32_t speed_mm_s, int8_t dir, uint16_t laps, uint16_t rate_hz) {
+    return start_round(t, kTrajCircle, origin, radius_mm, speed_mm_s, dir, laps, rate_hz);
 }
 
-uint8_t traj_start_eight(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
-                         int32_t radius_mm, int32_t speed_mm_s, uint16_t laps, uint16_t rate_hz) {
+uint8_t traj_start_eight(TrajState* t, const TrajPose* origin, int32_t radius_mm,
+                         int32_t speed_mm_s, uint16_t laps, uint16_t rate_hz) {
     // the same set-up as a CCW circle (one copy of the code in flash), then the kind
-    if (!traj_start_circle(t, x0_mm_q10, y0_mm_q10, theta0_b32, radius_mm, speed_mm_s, 1, laps,
-                           rate_hz)) {
+    if (!traj_start_circle(t, origin, radius_mm, speed_mm_s, 1, laps, rate_hz)) {
         return 0;
     }
     t->kind = kTrajEight;
     return 1;
 }
 
-uint8_t traj_start_square(TrajState* t, int32_t x0_mm_q10, int32_t y0_mm_q10, uint32_t theta0_b32,
-                          int32_t side_mm, int32_t speed_mm_s, int8_t dir, uint16_t laps,
-                          int32_t turn_mrad_s, uint16_t rate_hz) {
+uint8_t traj_start_square(TrajState* t, const TrajPose* origin, int32_t side_mm,
+                          int32_t speed_mm_s, int8_t dir, uint16_t laps, int32_t turn_mrad_s,
+                          uint16_t rate_hz) {
     if (side_mm <= 0 || speed_mm_s <= 0 || turn_mrad_s <= 0 || rate_hz == 0) {
         return 0;
     }
     // The first side is a line from the origin; traj_start_line resets the state.
-    traj_start_line(t, x0_mm_q10, y0_mm_q10, theta0_b32, speed_mm_s, side_mm, rate_hz);
+    traj_start_line(t, origin, speed_mm_s, side_mm, rate_hz);
     t->kind = kTrajSquare;
     t->dir = dir >= 0 ? 1 : -1;
     t->laps = laps;
-    const int32_t w_q15 = traj_mrad_s_to_q15(fx_clampi(turn_mrad_s, 1, 60000));
+    const int32_t turn = fx_clamp(turn_mrad_s, 1, 60000);
+    const int32_t w_q15 = traj_mrad_s_to_q15(turn);
     t->turn_rad_s_q15 = t->dir > 0 ? w_q15 : -w_q15;
     // the turn's binary angle per tick: w [rad/s] * 2^32 / (2 pi) / rate
-    t->dphase_b32 = fx_umuldiv((uint32_t)fx_clampi(turn_mrad_s, 1, 60000), kB32PerRad / 1000U,
-                               1U, rate_hz, nullptr);
+    t->dphase_b32 = fx_umuldiv((uint32_t)turn, kB32PerRad / 1000U, 1U, rate_hz, nullptr);
     return 1;
 }
 
@@ -175,7 +190,7 @@ namespace {
 // only while turning.
 constexpr uint32_t kQuarterB32 = 0x40000000UL;
 
-__attribute__((noinline)) void square_corner(TrajState* t, TrajRef* r) {
+__attribute__((noinline, noclone)) void square_corner(TrajState* t, TrajRef* r) {
     const uint32_t turned = t->phase_b32 + t->dphase_b32;
     if (turned < kQuarterB32) {
         r->omega_rad_s_q15 = t->turn_rad_s_q15;
@@ -185,16 +200,15 @@ __attribute__((noinline)) void square_corner(TrajState* t, TrajRef* r) {
     }
     const uint32_t th = t->dir > 0 ? t->theta0_b32 + kQuarterB32 : t->theta0_b32 - kQuarterB32;
     r->theta_b32 = th;
-    set_origin(t, r->x_mm_q10, r->y_mm_q10, th);
+    const TrajPose corner = {r->x_mm_q10, r->y_mm_q10, th};
+    set_origin(t, &corner);
     t->turning = 0;
     t->phase_b32 = 0;
     t->s_mm_q10 = 0;
     t->s_frac_q16 = 0;
     if (++t->side == 4) {
         t->side = 0;
-        if (t->laps != 0 && ++t->laps_done >= t->laps) {
-            t->done = 1;
-        }
+        lap_done(t);
     }
 }
 
@@ -209,8 +223,10 @@ void traj_twist_command(TrajState* t, int32_t v_mm_s, int32_t omega_mrad_s) {
     if (t->kind != kTrajTwist) {
         traj_start_twist(t);
     }
-    t->tw_v_target = fx_clamp(v_mm_s, -100000, 100000) * 1024;
-    t->tw_w_target = traj_mrad_s_to_q15(fx_clamp(omega_mrad_s, -60000, 60000));
+    // fx_clampi: inlined into the app's TWIST, whose 16-bit values always lie within the bounds,
+    // the clamps fold away
+    t->tw_v_target = traj_mm_to_q10(fx_clampi(v_mm_s, -100000, 100000));
+    t->tw_w_target = traj_mrad_s_to_q15(fx_clampi(omega_mrad_s, -60000, 60000));
     t->tw_age_ticks = 0;
 }
 
@@ -222,7 +238,7 @@ TrajRef traj_step(TrajState* t) {
     return r;
 }
 
-__attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
+__attribute__((noinline, noclone)) void traj_step_to(TrajState* t, TrajRef* out) {
     TrajRef& r = *out;
     r.v_mm_s_q10 = 0;  // x, y, theta: set with the pose, 0 without one (below)
     r.omega_rad_s_q15 = 0;
@@ -261,10 +277,14 @@ __attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
             // the point on the circle at the reference heading: centre + dir R (sin, -cos)
             r.theta_b32 = t->dir > 0 ? t->theta0_b32 + t->phase_b32 : t->theta0_b32 - t->phase_b32;
             const SinCos sc = trig_sincos_q15(r.theta_b32);
-            const int32_t rs = fx_mul_q15(t->radius_mm_q10, sc.s);  // |R| < 2^30
-            const int32_t rc = fx_mul_q15(t->radius_mm_q10, sc.c);
-            r.x_mm_q10 = t->dir > 0 ? t->cx_mm_q10 + rs : t->cx_mm_q10 - rs;
-            r.y_mm_q10 = t->dir > 0 ? t->cy_mm_q10 - rc : t->cy_mm_q10 + rc;
+            int32_t rs = fx_mul_q15(t->radius_mm_q10, sc.s);  // |R| < 2^30
+            int32_t rc = fx_mul_q15(t->radius_mm_q10, sc.c);
+            if (t->dir < 0) {
+                rs = -rs;
+                rc = -rc;
+            }
+            r.x_mm_q10 = t->cx_mm_q10 + rs;
+            r.y_mm_q10 = t->cy_mm_q10 - rc;
             r.has_pose = 1;
             if (!t->done) {
                 r.v_mm_s_q10 = t->v_mm_s_q10;
@@ -274,11 +294,11 @@ __attribute__((noinline)) void traj_step_to(TrajState* t, TrajRef* out) {
                     if (t->kind == kTrajEight) {
                         t->dir = (int8_t)-t->dir;
                         set_centre(t);  // the other circle, tangent at the origin
-                        if (t->dir > 0 && t->laps != 0 && ++t->laps_done >= t->laps) {
-                            t->done = 1;
+                        if (t->dir > 0) {  // back on the first circle: a whole eight
+                            lap_done(t);
                         }
-                    } else if (t->laps != 0 && ++t->laps_done >= t->laps) {
-                        t->done = 1;
+                    } else {
+                        lap_done(t);
                     }
                     if (t->done) {
                         t->phase_b32 = 0;
