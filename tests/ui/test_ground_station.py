@@ -250,6 +250,8 @@ def test_second_page_is_read_only_until_the_first_releases(
 ) -> None:
     open_page(browser, station.url)
     first = browser.current_window_handle
+    # more than a second of frames in the station's history before the second page opens
+    wait(browser, "fd.store.TELEMETRY.t[0] < Date.now() / 1000 - 1.0", "a second of frames")
     browser.switch_to.new_window("tab")
     open_page(browser, station.url)
     second = browser.current_window_handle
