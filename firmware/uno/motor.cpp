@@ -113,7 +113,6 @@ void motor_set(int16_t left, int16_t right) {
                                       FD_DIR_L1, FD_DIR_L2, &tccr, &dir) |
                          channel_plan(right, FD_PWM_R_OCR, FD_PWM_R_COM1, FD_PWM_R_COM0,
                                       FD_DIR_R1, FD_DIR_R2, &tccr, &dir);
-    FD_PWM_PORT &= (uint8_t)~(_BV(FD_PWM_L) | _BV(FD_PWM_R));  // the level when disconnected
     // A direct reversal. OCR0x is double-buffered in fast PWM (the new duty takes effect at
     // BOTTOM) but COM and the direction pins act at once: switched together, the bridge would
     // drive the new direction at the old duty for up to one PWM period (1 ms at 977 Hz), and
@@ -125,6 +124,10 @@ void motor_set(int16_t left, int16_t right) {
     g_pending_com = (uint8_t)(tccr & rev_com);
     g_pending_dir = (uint8_t)(dir & rev_dir);
     TCCR0A = (uint8_t)(tccr & ~rev_com);
+    // the level of a disconnected PWM pin, written after the disconnect and before the
+    // direction pins change (on the chip the PORT bit drives the pin as soon as COM is cleared;
+    // simavr updates the pin only when the port is written)
+    FD_PWM_PORT &= (uint8_t)~(_BV(FD_PWM_L) | _BV(FD_PWM_R));
     FD_DIR_PORT = (uint8_t)(dir & ~rev_dir);
     if (rev != 0) {
         TIFR0 = _BV(TOV0);  // an overflow before the new OCR was written does not count
