@@ -643,9 +643,8 @@ void controller_configure(App* a) {
     c->half_base_mm_q5 = (int16_t)fx_clamp(a->odo_cfg.wheelbase_mm_q10 >> 6, 32, 17600);
     const uint8_t mode = (uint8_t)P<ParamId::kControllerMode>(a);
     c->mode = mode <= (uint8_t)kCtrlAlg2 ? mode : (uint8_t)kCtrlPid;
-    // the D term's slew limit: its filter's input at most 2 rad/s a tick (docs/control-law.md)
     pid_config(&c->outer, scaled16(P<ParamId::kIMax>(a), 1024, 1000, 10240), c->omega_max_q10,
-               (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz, kOuterDStepMaxQ10);
+               (uint32_t)P<ParamId::kDFilterN>(a), kLoopRateHz);
 
     WheelConfig* w = &c->wheel;
     w->duty_max_q15 = scaled16(P<ParamId::kPwmLimit>(a), 32768, 255, 32767);

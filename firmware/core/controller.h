@@ -40,10 +40,6 @@ enum CtrlMode : uint8_t {
     kCtrlAlg2 = 4,
 };
 
-// The outer PID's derivative slew limit: its filter's input K_d e' - D_f at most 2 rad/s (Q10)
-// in a tick, so D_f moves by at most a * 2 rad/s a tick.
-constexpr int16_t kOuterDStepMaxQ10 = 2048;
-
 // The configuration, filled from the parameters by controller_configure (app.cpp). Formats and
 // ranges (docs/control-law.md has the table of every signal):
 struct ControllerConfig {

@@ -5,9 +5,7 @@
 
 namespace fd {
 
-void pid_config(PidConfig* c, int16_t i_max, int16_t out_max, uint32_t n_milli, uint16_t rate_hz,
-                int16_t d_step_max) {
-    c->d_step_max = d_step_max < 0 ? (int16_t)0 : d_step_max;
+void pid_config(PidConfig* c, int16_t i_max, int16_t out_max, uint32_t n_milli, uint16_t rate_hz) {
     c->i_max = i_max < 0 ? (int16_t)0 : i_max;
     c->out_max = out_max < 0 ? (int16_t)0 : out_max;
     // a = N T / (1 + N T) = N / (N + rate), N in 1/1000 s^-1; N = 0 means no filter (a = 1)
@@ -54,9 +52,8 @@ int16_t PidLoop<P_SHIFT, INC_SHIFT>::step(PidState* s, const PidConfig* c, const
     if (c->d_alpha_q15 >= 32767) {
         s->d_filt = d_raw;  // unfiltered (N = 0)
     } else {
-        // D_f += a (D - D_f), the step limited to +-d_step_max (<= 32767): a 16 x 16 product
-        const int16_t step =
-            (int16_t)fx_clampi((int32_t)d_raw - s->d_filt, -c->d_step_max, c->d_step_max);
+        // D_f += a (D - D_f), the step saturated to int16: one 16 x 16 product
+        const int16_t step = fx_sat16((int32_t)d_raw - s->d_filt);
         s->d_filt = fx_sat16(s->d_filt + fx_asr(fx_mul16(step, c->d_alpha_q15) + 16384, 15));
     }
     const int32_t pd = (int32_t)p + s->d_filt;

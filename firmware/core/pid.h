@@ -1,7 +1,7 @@
 // pid.h: the discrete PID of both loops, 16-bit signals, with the paper's derivative filter N,
 // anti-windup on the command actually applied, and bumpless gain changes.
 //
-//   P = K_p e,  D_f <- D_f + a sat(K_d de - D_f, +-d_step_max)  (a = N T / (1 + N T), N in 1/s)
+//   P = K_p e,  D_f <- D_f + a (K_d de - D_f)  (a = N T / (1 + N T), N in 1/s)
 //   I <- sat(I + K_i T e, +-i_max), held while the applied command saturates in e's direction
 //   u = sat(P + I + D_f, +-out_max)
 //
@@ -26,7 +26,6 @@ struct PidConfig {
     int16_t i_max;        // integral limit, output units, >= 0
     int16_t out_max;      // output limit, output units, >= 0
     int16_t d_alpha_q15;  // derivative filter coefficient a, [0, 32767] (32767: unfiltered)
-    int16_t d_step_max;   // slew limit of the filter's input K_d de - D_f a tick, output units
 };
 
 struct PidState {
@@ -34,11 +33,8 @@ struct PidState {
     int16_t d_filt;  // filtered derivative term, output units
 };
 
-// n_milli: the derivative filter N in 1/1000 s^-1 (0: unfiltered); rate_hz: the loop rate;
-// d_step_max: the most the filter's input K_d de - D_f may be in a tick (32767: no limit), so
-// that D_f moves by at most a d_step_max a tick (a slew limit on the D term).
-void pid_config(PidConfig* c, int16_t i_max, int16_t out_max, uint32_t n_milli, uint16_t rate_hz,
-                int16_t d_step_max = 32767);
+// n_milli: the derivative filter N in 1/1000 s^-1 (0: unfiltered); rate_hz: the loop rate.
+void pid_config(PidConfig* c, int16_t i_max, int16_t out_max, uint32_t n_milli, uint16_t rate_hz);
 void pid_reset(PidState* s);
 
 // One loop's PID: P_SHIFT, the fraction bits of K_p and K_d relative to output / input units;
