@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import itertools
 import json
 from pathlib import Path
 
@@ -80,21 +81,24 @@ def test_plot_bad_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
 
 @pytest.mark.slow
 def test_monitor_once_and_lines(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    with SimBot(link=tmp_path / "robot") as bot:
+    # in real time: the robot times the lines show are then host seconds
+    with SimBot(link=tmp_path / "robot", speed=1.0) as bot:
         assert run_cli(["monitor", "--port", str(bot.link), "--once", "--json"]) == 0
         out = capsys.readouterr().out.strip().splitlines()
         assert out[0].startswith("t=") and "state=disarmed" in out[0]
         assert json.loads(out[-1])["telemetry"]["state"] == 0
-        assert (
-            run_cli(["monitor", "--port", str(bot.link), "--duration", "1.1", "--rate", "4"]) == 0
-        )
-        lines = capsys.readouterr().out.strip().splitlines()
-        assert 3 <= len(lines) <= 6
-        # an explicit --rate 5 is taken as given off a terminal too (5 was the tty default)
-        assert (
-            run_cli(["monitor", "--port", str(bot.link), "--duration", "1.1", "--rate", "5"]) == 0
-        )
-        assert 4 <= len(capsys.readouterr().out.strip().splitlines()) <= 7
+        # the lines come at the rate asked for once telemetry flows (the first needs a
+        # TELEMETRY_DIAG, sent at 2 Hz, so how long after the start depends on the phase): the
+        # spacing of their robot times, not their count, is the rate; an explicit --rate is
+        # taken as given off a terminal too (the default there is 1 Hz)
+        for rate in (4, 5):
+            argv = ["monitor", "--port", str(bot.link), "--duration", "1.8", "--rate", str(rate)]
+            assert run_cli(argv) == 0
+            lines = capsys.readouterr().out.strip().splitlines()
+            assert 3 <= len(lines) <= 1.8 * rate + 1, lines
+            t = [float(ln.split()[0].removeprefix("t=").removesuffix("s")) for ln in lines]
+            gaps = sorted(b - a for a, b in itertools.pairwise(t))
+            assert 0.6 / rate <= gaps[len(gaps) // 2] <= 1.6 / rate, (rate, t)
 
 
 def test_monitor_tty_view(tmp_path: Path) -> None:
