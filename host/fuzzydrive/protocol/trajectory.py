@@ -28,6 +28,20 @@ WIRE_FIELDS: dict[str, tuple[str, float, str]] = {
 }
 
 
+#: TrajectorySpec attribute -> (the units a person gives it in, per SI unit; that unit): SI but
+#: for the heading offset, in degrees (the CLI's options and the ground station's entries).
+USER_UNITS: dict[str, tuple[float, str]] = {
+    "speed_m_s": (1.0, "m/s"),
+    "radius_m": (1.0, "m"),
+    "length_m": (1.0, "m"),
+    "laps": (1.0, ""),
+    "duration_s": (1.0, "s"),
+    "offset_x_m": (1.0, "m"),
+    "offset_y_m": (1.0, "m"),
+    "offset_heading_rad": (180.0 / math.pi, "deg"),
+}
+
+
 class TrajectoryError(ValueError):
     """A trajectory the robot cannot run.
 
@@ -44,6 +58,14 @@ class TrajectoryError(ValueError):
         super().__init__(message)
         self.attribute = attribute
         self.bounds = bounds
+
+    def allowed(self) -> str | None:
+        """The allowed range in `USER_UNITS` (``"-2..2 m/s"``), or None if not a range error."""
+        if self.bounds is None or self.attribute not in USER_UNITS:
+            return None
+        per, unit = USER_UNITS[self.attribute]
+        lo, hi = self.bounds
+        return f"{lo * per:g}..{hi * per:g} {unit}"
 
 
 @dataclass(frozen=True)

@@ -201,16 +201,16 @@ def trajectory_fields(args: argparse.Namespace) -> dict[str, int]:
     return trajectory_spec(args).wire_fields()
 
 
-#: TrajectorySpec attribute -> (option, option units per SI unit, option unit).
+#: TrajectorySpec attribute -> its option (in the units of `USER_UNITS`).
 _OPTIONS = {
-    "speed_m_s": ("--speed", 1.0, "m/s"),
-    "radius_m": ("--radius", 1.0, "m"),
-    "length_m": ("--length", 1.0, "m"),
-    "laps": ("--laps", 1.0, ""),
-    "duration_s": ("--duration", 1.0, "s"),
-    "offset_x_m": ("--offset-x", 1.0, "m"),
-    "offset_y_m": ("--offset-y", 1.0, "m"),
-    "offset_heading_rad": ("--offset-heading", 180.0 / math.pi, "deg"),
+    "speed_m_s": "--speed",
+    "radius_m": "--radius",
+    "length_m": "--length",
+    "laps": "--laps",
+    "duration_s": "--duration",
+    "offset_x_m": "--offset-x",
+    "offset_y_m": "--offset-y",
+    "offset_heading_rad": "--offset-heading",
 }
 
 
@@ -218,11 +218,11 @@ def _option_error(exc: TrajectoryError) -> str:
     """The error in the options' words: ``--speed allows -2..2 m/s`` for a range error."""
     if exc.attribute not in _OPTIONS:
         return str(exc)
-    opt, per, unit = _OPTIONS[exc.attribute]
-    if exc.bounds is None:  # "speed must be > 0 [m/s]" -> "--speed must be > 0 [m/s]"
+    opt = _OPTIONS[exc.attribute]
+    allowed = exc.allowed()
+    if allowed is None:  # "speed must be > 0 [m/s]" -> "--speed must be > 0 [m/s]"
         return f"{opt} {str(exc).split(' ', 1)[1]}" if " " in str(exc) else str(exc)
-    lo, hi = exc.bounds
-    return f"trajectory out of range: {opt} allows {lo * per:g}..{hi * per:g} {unit}"
+    return f"trajectory out of range: {opt} allows {allowed}"
 
 
 def check_limits(conn: Connection, args: argparse.Namespace) -> None:

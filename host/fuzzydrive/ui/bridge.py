@@ -86,15 +86,15 @@ def _number(args: dict[str, Any], key: str, default: float = 0.0) -> float:
     return x
 
 
-#: The page's entries: TrajectorySpec attribute -> (entry, entry units per SI unit, entry unit).
+#: The page's entries: TrajectorySpec attribute -> entry (in the units of `USER_UNITS`).
 TRAJ_ENTRIES = {
-    "speed_m_s": ("speed", 1.0, "m/s"),
-    "radius_m": ("radius", 1.0, "m"),
-    "length_m": ("length", 1.0, "m"),
-    "duration_s": ("duration", 1.0, "s"),
-    "offset_x_m": ("offset_x", 1.0, "m"),
-    "offset_y_m": ("offset_y", 1.0, "m"),
-    "offset_heading_rad": ("offset_heading", 180.0 / math.pi, "deg"),
+    "speed_m_s": "speed",
+    "radius_m": "radius",
+    "length_m": "length",
+    "duration_s": "duration",
+    "offset_x_m": "offset_x",
+    "offset_y_m": "offset_y",
+    "offset_heading_rad": "offset_heading",
 }
 
 
@@ -144,11 +144,10 @@ def trajectory_fields(args: dict[str, Any]) -> dict[str, int]:
     try:
         return spec.wire_fields()
     except TrajectoryError as exc:
-        if exc.attribute in TRAJ_ENTRIES and exc.bounds is not None:
-            entry, per, unit = TRAJ_ENTRIES[exc.attribute]
-            lo, hi = exc.bounds
+        allowed = exc.allowed()
+        if exc.attribute in TRAJ_ENTRIES and allowed is not None:
             raise UiError(
-                f"{entry} is out of range: allowed {lo * per:g}..{hi * per:g} {unit}"
+                f"{TRAJ_ENTRIES[exc.attribute]} is out of range: allowed {allowed}"
             ) from None
         raise UiError(f"trajectory out of range: {exc}") from None
 
