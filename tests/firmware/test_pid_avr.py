@@ -133,9 +133,7 @@ class _HostPid:
         lim = max(0, cfg[0]) * 65536
         self.set_state(
             (
-                rng.choice(
-                    [0, lim, -lim, rng.randint(-lim, lim), rng.randint(-(2**31), 2**31 - 1)]
-                ),
+                rng.choice([0, lim, -lim, rng.randint(-lim, lim), rng.randint(*I32)]),
                 _value(rng, max(cfg[1], 1)),
             )
         )
