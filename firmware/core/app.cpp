@@ -770,6 +770,26 @@ __attribute__((noinline)) void wire_outputs(const App* a, int16_t* out_l, int16_
 
 }  // namespace
 
+void app_prepare(App* a) {
+    // The reference does not depend on the measurement: it is computed before the encoders are
+    // read, so its trigonometry is not on the actuation path. A stop later in the tick (a
+    // fault, the host lost) replaces it by the idle reference (app_control). When a timed path
+    // ends on the very tick a fault stops the robot, the path reads "done", not "aborted".
+    if (a->traj_end_tick != 0 && a->ticks >= a->traj_end_tick) {
+        traj_stop(&a->traj);
+        a->traj_end_tick = 0;
+        a->traj_state = (uint8_t)proto::TrajectoryState::kDone;
+    }
+    traj_step_to(&a->traj, &a->ref);
+    if (a->traj.timed_out) {
+        controller_clear_integrators(&a->ctrl);
+        a->traj_state = (uint8_t)proto::TrajectoryState::kTimeout;
+    }
+    if (a->traj.done && a->traj_state == (uint8_t)proto::TrajectoryState::kRunning) {
+        a->traj_state = (uint8_t)proto::TrajectoryState::kDone;
+    }
+}
+
 void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
                  int16_t* pwm_r) {
     a->exec_us = prev_exec_us;
@@ -796,6 +816,9 @@ void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, in
     a->enc_l = (int32_t)((uint32_t)a->enc_l + (uint32_t)dw_l);
     a->enc_r = (int32_t)((uint32_t)a->enc_r + (uint32_t)dw_r);
     odometry_update(&a->odo, &a->odo_cfg, a->enc_l, a->enc_r);
+    // A fault (encoders, stall), the host lost or an overrun disarm below: each one stops the
+    // path too, so that a robot armed again later does not chase where it would have been.
+    const uint8_t was_armed = safety_motors_enabled(&a->safety);
     if (a->odo.fault && a->safety.state != kSafetyFault) {
         safety_fault(&a->safety, kFaultEncoder);
     }
@@ -811,28 +834,15 @@ void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, in
         a->stall_ticks_l = 0;
         a->stall_ticks_r = 0;
     }
-    const uint8_t was_armed = safety_motors_enabled(&a->safety);
     safety_step(&a->safety, a->host_timeout_ticks, overrun);
     if (was_armed && !safety_motors_enabled(&a->safety)) {
         stop_motion(a, (uint8_t)proto::TrajectoryState::kAborted);
+        // the reference app_prepare computed is void: the idle one instead
+        traj_step_to(&a->traj, &a->ref);
     }
-
-    if (a->traj_end_tick != 0 && a->ticks >= a->traj_end_tick) {
-        traj_stop(&a->traj);
-        a->traj_end_tick = 0;
-        a->traj_state = (uint8_t)proto::TrajectoryState::kDone;
-    }
-    traj_step_to(&a->traj, &a->ref);
     uint8_t flags = 0;
-    if (a->traj.timed_out) {
-        controller_clear_integrators(&a->ctrl);
-        a->traj_state = (uint8_t)proto::TrajectoryState::kTimeout;
-    }
     if (a->traj.kind == kTrajTwist && a->traj_state == (uint8_t)proto::TrajectoryState::kTimeout) {
         flags |= proto::TelemetryFlags::kTwistTimeout;
-    }
-    if (a->traj.done && a->traj_state == (uint8_t)proto::TrajectoryState::kRunning) {
-        a->traj_state = (uint8_t)proto::TrajectoryState::kDone;
     }
 
     int16_t dl = 0;
@@ -923,6 +933,7 @@ void app_report(App* a) {
 
 void app_step(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
               int16_t* pwm_r) {
+    app_prepare(a);
     app_control(a, enc_l, enc_r, prev_exec_us, pwm_l, pwm_r);
     app_report(a);
 }
@@ -937,6 +948,7 @@ void fd_app_control(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t
                     int16_t* pwm_r) {
     app_control(g_app(), enc_l, enc_r, prev_exec_us, pwm_l, pwm_r);
 }
+void fd_app_prepare() { app_prepare(g_app()); }
 void fd_app_report() { app_report(g_app()); }
 App* fd_app_instance() { return g_app(); }
 

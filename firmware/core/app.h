@@ -101,12 +101,15 @@ struct App {
 
 void app_init(App* a, const AppInit* init);
 void app_feed(App* a, const uint8_t* data, uint16_t len);
-// One control tick, in two halves so that nothing delays actuation:
-//   app_control: odometry, safety, reference, controller -> the motor commands in duty/255
-//     (+-255). enc_*: cumulative encoder counts; prev_exec_us: measured duration of the previous
-//     tick (0 when unknown). The HAL writes the PWM as soon as this returns.
+// One control tick, in three parts so that nothing delays actuation:
+//   app_prepare: the path's reference for this tick (it needs no measurement), before the HAL
+//     reads the encoders.
+//   app_control: odometry, safety, controller -> the motor commands in duty/255 (+-255).
+//     enc_*: cumulative encoder counts; prev_exec_us: measured duration of the previous tick
+//     (0 when unknown). The HAL writes the PWM as soon as this returns.
 //   app_report: then the telemetry of the tick (encoding and framing into the TX ring).
-// app_step runs both (the host builds, which have no PWM register to write in between).
+// app_step runs the three (the host builds, which have no PWM register to write in between).
+void app_prepare(App* a);
 void app_control(App* a, int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
                  int16_t* pwm_r);
 void app_report(App* a);
@@ -121,6 +124,7 @@ uint8_t app_apply_params(App* a);
 // The same entry points on one static instance, for the HALs.
 void fd_app_init(const AppInit* init);
 void fd_app_feed(const uint8_t* data, uint16_t len);
+void fd_app_prepare();
 void fd_app_control(int32_t enc_l, int32_t enc_r, uint16_t prev_exec_us, int16_t* pwm_l,
                     int16_t* pwm_r);
 void fd_app_report();

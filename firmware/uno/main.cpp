@@ -5,8 +5,9 @@
 //   loop: feed received bytes to the core; on a tick, run the step; start the UART's UDRE
 //         interrupt when the core queued frames (it sends them straight from the core's frame
 //         ring); sleep (idle) until the next interrupt.
-//   step: encoders -> fd::fd_app_control -> motor outputs (PWM written) -> fd::fd_app_report
-//         (telemetry framing) -> kick the watchdog (only a completed step does).
+//   step: fd::fd_app_prepare (the reference) -> encoders -> fd::fd_app_control -> motor outputs
+//         (PWM written) -> fd::fd_app_report (telemetry framing) -> kick the watchdog (only a
+//         completed step does).
 //
 // The step is timed with Timer1 counts (0.5 us) and D13 is high while it runs, D11 from the
 // encoder read until both PWM registers are written, so a logic analyser or the simavr harness
@@ -43,6 +44,7 @@ void feed_rx(void) {
 void step(uint8_t missed) {
     const uint32_t t0 = tick_now_counts();
     FD_TIMING_PORT |= _BV(FD_TIMING_BIT);
+    fd::fd_app_prepare();  // the reference: no measurement needed, so before the encoder read
     FD_LATENCY_PORT |= _BV(FD_LATENCY_BIT);
     int32_t enc_l;
     int32_t enc_r;

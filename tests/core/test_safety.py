@@ -280,3 +280,26 @@ def test_speeds_at_the_encoder_rate_limit_fit_their_formats() -> None:
         assert r["fault"] == 0
         assert abs(r["v_l_q3"] / 8 - n * mm * 50) < 0.2, (geo, r)
         assert abs(odo.pose()[0] * 1000 - n * mm) < 0.01
+
+
+def test_a_fault_aborts_the_running_path_and_rearming_does_not_resume_it() -> None:
+    # An encoder fault while an endless circle runs: the path is aborted on the fault's tick
+    # (its reference stops), so that after CLEAR_FAULT and ARM the robot stands still instead
+    # of chasing the point the circle would have reached meanwhile.
+    s = Session()
+    s.reply("PARAM_SET", id=param_id("host_timeout"), value=0)
+    s.core.step(0, 0)
+    s.reply("ARM")
+    s.reply("START_TRAJECTORY", kind=2, speed_mm_s=200, radius_mm=500, length_mm=0, direction=1,
+            laps=0, duration_ms=0, offset_x_mm=0, offset_y_mm=0, offset_heading_mrad=0)  # fmt: skip
+    _step_n(s.core, 5)
+    traj = DEFAULT.enums["TrajectoryState"]
+    assert s.core.state()["traj_state"] == traj["RUNNING"]
+    s.core.step(1000, 0)  # an impossible jump of the left encoder: a fault
+    st = s.core.state()
+    assert st["state"] == 3 and st["traj_kind"] == 0 and st["traj_state"] == traj["ABORTED"]
+    _step_n(s.core, 50, (1000, 0))
+    assert s.reply("CLEAR_FAULT").name == "ACK"
+    assert s.reply("ARM").name == "ACK"
+    assert _step_n(s.core, 20, (1000, 0)) == [(0, 0)] * 20
+    assert s.core.state()["traj_kind"] == 0
