@@ -108,6 +108,30 @@ def test_quadrature_generator_rate(sim: SimAVR) -> None:
     assert abs(sim.quad_edges(0)) <= 2
 
 
+def test_quadrature_generator_follows_a_rate_change_at_once(sim: SimAVR) -> None:
+    # A wheel that crawls (1 edge/s: its next edge a second away) and then speeds up: the new
+    # rate applies from the part of the step still to go, not after the crawl's edge.
+    sim.quad_config(0, "D2", "D4")
+    sim.quad_rate(0, 1.0)
+    sim.run(16_000_000 // 100)
+    sim.quad_rate(0, 3000.0)
+    sim.run(16_000_000 // 10)
+    assert abs(sim.quad_edges(0) - 300) <= 1
+    # ticks of rates in one direction keep the position within a step: 100 x 1 ms at 500 edges/s
+    # is 50 edges whatever the rate is set to in between
+    before = sim.quad_edges(0)
+    for _ in range(100):
+        sim.quad_rate(0, 500.0)
+        sim.run(16_000_000 // 1000)
+    assert abs(sim.quad_edges(0) - before - 50) <= 1
+    # a reversal mid-step crosses the last edge again first: 0.5 ms back at 1000 edges/s
+    sim.quad_rate(0, 0.0)
+    at = sim.quad_edges(0)
+    sim.quad_rate(0, -1000.0)
+    sim.run(16_000_000 // 2000)
+    assert at - sim.quad_edges(0) in (0, 1)
+
+
 def test_pty_bridge_serves_the_firmware(firmware_elf: Path, harness_lib: Path) -> None:
     sim = SimAVR(firmware_elf, lib=harness_lib)
     bridge = PtyBridge(sim)

@@ -1,6 +1,7 @@
 /* fd_simavr.c: see fd_simavr.h. */
 #include "fd_simavr.h"
 
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -31,6 +32,9 @@ typedef struct {
     double carry;         /* fractional cycles carried to the next edge */
     int64_t edges;        /* net edges emitted (+ forward) */
     int armed;            /* a cycle timer is registered */
+    avr_cycle_count_t next; /* the cycle of the pending edge (when armed) */
+    double done;          /* of the step in progress, the part travelled [0, 1], ... */
+    int done_dir;         /* ... in this direction (+1, -1; 0 before any motion) */
     struct fd_sim *sim;
     /* scheduled edges (fd_sim_quad_schedule): FIFO data[tail..head) */
     uint64_t *sched_cycle;
@@ -235,14 +239,11 @@ static avr_cycle_count_t quad_timer(struct avr_t *avr, avr_cycle_count_t when, v
         return 0;
     }
     int dir = q->rate > 0 ? 1 : -1;
-    q->phase = (uint8_t)((q->phase + (dir > 0 ? 1 : 3)) & 3);
-    q->edges += dir;
-    if (dir > 0 ? (q->phase & 1) == 1 : (q->phase & 1) == 0) {
-        drive_pin(q->sim, q->a, q->port_a, q->bit_a, kQuadA[q->phase]); /* 00->10, 11->01 */
-    } else {
-        drive_pin(q->sim, q->b, q->port_b, q->bit_b, kQuadB[q->phase]);
-    }
-    return quad_next(q, when);
+    quad_step(q, dir);
+    q->done = 0.0;
+    q->done_dir = dir;
+    q->next = quad_next(q, when);
+    return q->next;
 }
 
 /* ---- life cycle ---------------------------------------------------------------------------- */
@@ -549,16 +550,35 @@ int fd_sim_quad_config(fd_sim_t *s, int idx, char port_a, uint8_t bit_a, char po
     return 0;
 }
 
+/* A new rate continues from where the wheel is within its current step: the pending edge was
+   timed for the old rate (near a standstill, or a reversal, seconds away), so it is re-timed
+   from the part of the step still to go. A reversal travels back over the step's start: the
+   edge it crosses first is the last one emitted, stepped back. */
 int fd_sim_quad_rate(fd_sim_t *s, int idx, double edges_per_s) {
     if (idx < 0 || idx >= FD_SIM_MAX_QUAD || !s->quad[idx].configured) return -1;
     fd_quad_t *q = &s->quad[idx];
-    q->rate = edges_per_s;
-    if (edges_per_s != 0.0 && !q->armed) {
-        q->carry = 0.0;
-        q->armed = 1;
-        avr_cycle_count_t first = quad_next(q, 0);
-        avr_cycle_timer_register(s->avr, first, quad_timer, q);
+    avr_t *avr = s->avr;
+    if (q->armed) {
+        const double period = (double)avr->frequency / fabs(q->rate);
+        const double left = q->next > avr->cycle ? (double)(q->next - avr->cycle) / period : 0.0;
+        q->done = left >= 1.0 ? 0.0 : 1.0 - left;
+        q->done_dir = q->rate > 0 ? 1 : -1;
+        avr_cycle_timer_cancel(avr, quad_timer, q);
+        q->armed = 0;
     }
+    q->rate = edges_per_s;
+    if (edges_per_s == 0.0) return 0;
+    const int dir = edges_per_s > 0 ? 1 : -1;
+    const double to_go = (q->done_dir == 0 || dir == q->done_dir) ? 1.0 - q->done : q->done;
+    q->done = 1.0 - to_go;
+    q->done_dir = dir;
+    const double cycles = to_go * (double)avr->frequency / fabs(edges_per_s);
+    avr_cycle_count_t whole = (avr_cycle_count_t)cycles;
+    if (whole < 1) whole = 1;
+    q->carry = cycles - (double)whole;
+    q->next = avr->cycle + whole;
+    q->armed = 1;
+    avr_cycle_timer_register(avr, whole, quad_timer, q);
     return 0;
 }
 
