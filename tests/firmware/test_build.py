@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from fuzzydrive.experiment.runner import CONTROLLERS
+
 from .conftest import ROOT, make
 
 pytestmark = pytest.mark.slow  # simavr / many simulated runs: `make test-fast` skips them
@@ -174,7 +176,7 @@ def test_bench_firmware_all_modes_table(firmware_elf: Path) -> None:
     )
     assert {(r[0], r[1], r[2]) for r in rows} == {
         (c, i, s)
-        for c in ("pid", "flc", "hybrid")
+        for c in CONTROLLERS
         for i in ("pi", "motor_flc")
         for s in ("on the path", "-220 mm")
     }
@@ -187,7 +189,7 @@ def test_bench_firmware_all_modes_table(firmware_elf: Path) -> None:
     assert figures["tick_worst_us"] == round(worst / 16, 1)
     assert figures["latency_worst_us"] == round(max(int(r[6]) for r in rows) / 16, 1)
     assert figures["latency_worst_us"] < figures["tick_worst_us"]  # PWM before telemetry
-    assert figures["modes"] == 12
+    assert figures["modes"] == 4 * len(CONTROLLERS)
 
 
 # What the portable core must not contain: inline assembly, naked functions, and the tricks that
