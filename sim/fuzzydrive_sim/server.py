@@ -129,9 +129,11 @@ class PtyServer:
 
     def _on_disconnect(self) -> None:
         self._connected = False
-        self.stats.disconnects += 1
         self._out.clear()
         self._flush_slave()
+        # counted last: whoever waits for the departure finds what the client left unread
+        # gone (else a client that comes back at once reads the old session's tail first)
+        self.stats.disconnects += 1
 
     def _tick(self) -> None:
         data = self.robot.tick()

@@ -148,6 +148,26 @@ def test_pty_reconnect_sends_hello_again_and_time_goes_on() -> None:
     In-process, so that the test can wait until the server has seen each departure (a client
     that returns before the server's next loop is, to the server, one that never left).
     """
+    _reconnect_three_times()
+
+
+def test_a_client_back_as_soon_as_its_departure_is_counted_reads_nothing_old(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The departure was counted before the old session's unread bytes were flushed: a client
+    # back in between read their tail first (SIM_GROUND_TRUTH before HELLO, once in ~300
+    # runs). A slow flush makes that window wide; the count must still come after it.
+    flush = PtyServer._flush_slave
+
+    def slow_flush(self: PtyServer) -> None:
+        time.sleep(0.3)
+        flush(self)
+
+    monkeypatch.setattr(PtyServer, "_flush_slave", slow_flush)
+    _reconnect_three_times()
+
+
+def _reconnect_three_times() -> None:
     server = PtyServer(build_robot(seed=1), speed=math.inf)
     th = threading.Thread(target=server.serve, daemon=True)
     th.start()
