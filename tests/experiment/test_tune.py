@@ -1,4 +1,5 @@
-"""The tuner: wide bounds, differential evolution in batches, near-bound warnings, progress."""
+"""The tuner: wide bounds, differential evolution in batches then a local refinement, near-bound
+warnings, progress."""
 
 from __future__ import annotations
 
@@ -101,24 +102,45 @@ class Bowl(CostFunction):
         return out
 
 
-def test_differential_evolution_batches_whole_generations_within_the_budget() -> None:
+def _bowl_search(budget: int, **kw: object) -> Bowl:
     names = TUNED["hybrid"]
-    centre = np.array([0.6, 0.1, 0.4, 0.3, 0.5, 0.7])
-    start = default_gains("hybrid")
+    f = Bowl(names, BOWL_CENTRE)
+    search(f, names, default_gains("hybrid"), budget, population=20, **kw)  # type: ignore[arg-type]
+    return f
 
-    def once() -> Bowl:
-        f = Bowl(names, centre)
-        search(f, names, start, 200, population=20)
-        return f
 
-    f = once()
-    assert f.order[0] == start  # the defaults are in the first population
-    assert f.batches == [20] * len(f.batches) and len(f.batches) <= 10  # one call per generation
+BOWL_CENTRE = np.array([0.6, 0.1, 0.4, 0.3, 0.5, 0.7])
+
+
+def test_differential_evolution_batches_whole_generations_then_a_local_refinement() -> None:
+    f = _bowl_search(200)
+    assert f.order[0] == default_gains("hybrid")  # the defaults are in the first population
+    de_batches = round(tune.DE_SHARE * 200) // 20  # the first population and its generations
+    assert f.batches[:de_batches] == [20] * de_batches  # one call per generation
+    # then the local phase: its first simplex (the best point and one step per axis) at once
+    assert f.batches[de_batches] == len(TUNED["hybrid"]) + 1
+    assert all(b == 1 for b in f.batches[de_batches + 1 :])  # Nelder-Mead: one point a call
     assert f.evaluations <= 200
-    assert f.best is not None and f.best[0] < 0.02  # close to the bowl's centre: a global search
-    assert f.best[0] <= f.cache[f.params(start)]
-    g = once()  # seeded: the same points in the same order
+    assert f.best is not None and f.best[0] <= f.cache[f.params(default_gains("hybrid"))]
+    g = _bowl_search(200)  # seeded: the same points in the same order
     assert g.order == f.order and g.best == f.best
+
+
+def test_the_local_refinement_beats_differential_evolution_alone_on_the_same_budget() -> None:
+    de = _bowl_search(200, de_share=None)
+    assert de.batches == [20] * 10  # DE alone: the whole budget in generations
+    both = _bowl_search(200)
+    assert de.best is not None and both.best is not None
+    assert both.best[0] < 1e-3 < de.best[0]  # at the bowl's centre, to the wire's resolution
+    # the refinement starts from DE's best of its share of the budget: never worse than that
+    half = _bowl_search(round(tune.DE_SHARE * 200), de_share=None)
+    assert half.best is not None and both.best[0] <= half.best[0]
+
+
+def test_the_local_refinement_stops_at_the_budget() -> None:
+    for budget in (47, 61, 83):  # budgets the refinement cannot converge within
+        f = _bowl_search(budget)
+        assert f.evaluations == budget, budget
 
 
 def test_a_budget_below_two_populations_is_a_seeded_random_search() -> None:

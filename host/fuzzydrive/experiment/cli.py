@@ -87,15 +87,16 @@ are asked to put the robot back at its start before each (--yes: don't ask).
 
 TUNE_EPILOG = """\
 examples:
-  fuzzydrive tune --jobs 2 -o params/                             # regenerates params/
+  fuzzydrive tune --budget 200 --jobs 2 -o params/                # regenerates params/
   fuzzydrive tune --controllers pid,hybrid --budget 60 --jobs 2 -o /tmp/tuned
   fuzzydrive tune --dask local:2 -o params/                       # the same on local Dask workers
   fuzzydrive tune --robot myrobot.toml -o params/myrobot/          # a robot from `identify`
   fuzzydrive tune --tuning-seeds 2000-2007 --scenario circle --speed 0.3 -o /tmp/tuned
 
 By default the tuning scenarios T1-T4 (both paths at 0.1-0.4 m/s, 0-0.75 m and 0-90° off the
-path: docs/experiments.md), seeds 1000-1001, disturbance all; differential evolution, at most
---budget cost evaluations per controller.
+path: docs/experiments.md), seeds 1000-1001, disturbance all; at most --budget cost
+evaluations per controller, the same for every controller: differential evolution (seeded) for
+half of them, then Nelder-Mead within the bounds from the best point for the rest.
 
 Writes params/tuned_<controller>.toml (load with `fuzzydrive param apply` or
 `fuzzydrive experiment --params params/`) and tune_summary.{json,md}. The tuning seeds must not
@@ -328,9 +329,11 @@ def add_parser(subparsers: Any) -> None:
 
     t = subparsers.add_parser(
         "tune",
-        help="tune each controller's parameters fairly (differential evolution, same limits)",
+        help="tune each controller's parameters fairly (differential evolution then Nelder-Mead, "
+        "same budget and limits)",
         description="Tune kp/ki/kd_base, kx_along, e_max and edot_max of each controller (flc: "
-        "no ki_base) by differential evolution on tuning scenarios and seeds, under the same "
+        "no ki_base) by differential evolution and then a bounded Nelder-Mead refinement from its "
+        "best point, on tuning scenarios and seeds, under the same "
         "turn-rate smoothness limit, minimising a documented cost (docs/experiments.md); write "
         "tuned_<controller>.toml parameter files.",
         epilog=TUNE_EPILOG,

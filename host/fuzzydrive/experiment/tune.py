@@ -28,12 +28,18 @@ gets the same treatment:
 
   and 1000 for a run that does not finish. Odometry, not ground truth: a robot cannot measure
   the truth either, so tuning on it would be unfair to the robot's own procedure.
-* **Optimiser**: `scipy.optimize.differential_evolution` (a global method) with a fixed seed,
-  ``vectorized=True`` (a whole generation's runs go to the executor at once), no polish, a
-  population of `DEFAULT_POPULATION` that starts as the firmware defaults plus a seeded Latin
-  hypercube, at most ``budget`` cost evaluations: the same for every controller. The defaults
-  are evaluated first and the best evaluated point is kept, so the cost never gets worse. The
-  simulator is deterministic, so the result is reproducible.
+* **Optimiser**, two phases within at most ``budget`` cost evaluations, the same for every
+  controller: `scipy.optimize.differential_evolution` (a global method) with a fixed seed for
+  `DE_SHARE` of the budget, ``vectorized=True`` (a whole generation's runs go to the executor at
+  once), no polish, a population of `DEFAULT_POPULATION` that starts as the firmware defaults
+  plus a seeded Latin hypercube; then `scipy.optimize.minimize` (Nelder-Mead with the bounds)
+  from the best point so far, in coordinates scaled to the unit cube, with the rest of the
+  budget (its first simplex, steps of `LOCAL_STEP` of each range, is one batch; restarted with
+  half the step when it converges early). Ten generations of a population of 20 in six
+  dimensions barely move from the best point of the first population; the refinement is what
+  lowers the cost. The defaults are evaluated first and the best
+  evaluated point is kept, so the cost never gets worse. The simulator is deterministic, so the
+  result is reproducible.
 """
 
 from __future__ import annotations
@@ -132,6 +138,12 @@ DEFAULT_BUDGET = 300
 DEFAULT_POPULATION = 20
 #: The optimiser's seed (its Latin hypercube and its mutations).
 OPTIMIZER_SEED = 12345
+#: The share of the budget for differential evolution; the Nelder-Mead refinement has the rest.
+DE_SHARE = 0.5
+#: The refinement's first simplex: a step of this fraction of each parameter's range; halved at
+#: each restart, which stops below `LOCAL_MIN_STEP`.
+LOCAL_STEP = 0.1
+LOCAL_MIN_STEP = 1e-3
 W_OVERSHOOT = 0.5
 W_EFFORT = 0.1
 FAILED_RUN_COST = 1000.0
@@ -374,6 +386,10 @@ def _to_physical(names: tuple[str, ...], gains: dict[str, int]) -> npt.NDArray[n
     return np.array([float(to_physical(lookup(n), gains[n])) for n in names], dtype=np.float64)
 
 
+class _BudgetSpent(Exception):
+    """The local refinement asked for a new point with the budget spent."""
+
+
 def search(
     f: CostFunction,
     names: tuple[str, ...],
@@ -382,15 +398,26 @@ def search(
     *,
     population: int = DEFAULT_POPULATION,
     seed: int = OPTIMIZER_SEED,
+    de_share: float | None = DE_SHARE,
 ) -> None:
-    """Differential evolution over `BOUNDS` within ``budget`` evaluations of ``f``.
+    """Differential evolution, then a bounded Nelder-Mead refinement, in ``budget`` evaluations.
 
-    The first population is ``start`` and a seeded Latin hypercube; one generation is one batch
-    of ``f`` (``vectorized=True``). A budget smaller than two populations is a seeded random
-    search: the start and ``budget - 1`` hypercube points. The best point is in ``f.best``.
+    Phase 1: differential evolution over `BOUNDS` with ``de_share`` of the budget (at least two
+    populations; None: all of it, and no phase 2). The first population is ``start`` and a seeded
+    Latin hypercube; one generation is one batch of ``f`` (``vectorized=True``). A budget smaller
+    than two populations is a seeded random search: the start and ``budget - 1`` hypercube
+    points, then phase 2 if any budget is left.
+
+    Phase 2: `scipy.optimize.minimize` with ``method="Nelder-Mead"`` and the bounds, from the best
+    point so far, in coordinates scaled to the unit cube, until ``f`` has made ``budget``
+    evaluations. Its first simplex is that point and one step of `LOCAL_STEP` of the range along
+    each axis (inwards at a bound), evaluated as one batch; when it converges before the budget
+    is spent it restarts from the best point with half the step (down to `LOCAL_MIN_STEP`).
+
+    The best point is in ``f.best``.
     """
     # scipy here only when used (its submodules add ~0.3 s to every command's start-up)
-    from scipy.optimize import differential_evolution  # noqa: PLC0415
+    from scipy.optimize import differential_evolution, minimize  # noqa: PLC0415
     from scipy.stats import qmc  # noqa: PLC0415
 
     lo = np.array([BOUNDS[n][0] for n in names])
@@ -398,25 +425,67 @@ def search(
     size = max(1, min(population, budget))
     cube = qmc.LatinHypercube(d=len(names), seed=seed).random(size - 1)
     init = np.vstack([_to_physical(names, start), lo + cube * (hi - lo)])
-    generations = budget // size - 1
+    de_budget = budget if de_share is None else min(budget, max(2 * size, round(de_share * budget)))
+    generations = de_budget // size - 1
     if size < 5 or generations < 1:  # differential_evolution needs 5 members and 1 generation
         f.many([_to_gains(names, x) for x in init])
+    else:
+
+        def batch(x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+            # x: (dimensions, members) with vectorized=True
+            return np.array(f.many([_to_gains(names, col) for col in x.T]))
+
+        differential_evolution(
+            batch,
+            list(zip(lo, hi, strict=True)),
+            init=init,
+            maxiter=generations,
+            polish=False,
+            vectorized=True,
+            updating="deferred",
+            seed=seed,
+        )
+    if de_share is None:
         return
 
-    def batch(x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        # x: (dimensions, members) with vectorized=True
-        return np.array(f.many([_to_gains(names, col) for col in x.T]))
+    def gains_at(u: npt.NDArray[np.float64]) -> dict[str, int]:
+        return _to_gains(names, lo + np.clip(u, 0.0, 1.0) * (hi - lo))
 
-    differential_evolution(
-        batch,
-        list(zip(lo, hi, strict=True)),
-        init=init,
-        maxiter=generations,
-        polish=False,
-        vectorized=True,
-        updating="deferred",
-        seed=seed,
-    )
+    def cost(u: npt.NDArray[np.float64]) -> float:
+        g = gains_at(u)
+        if f.params(g) not in f.cache and f.evaluations >= budget:
+            raise _BudgetSpent
+        return f(g)
+
+    step = LOCAL_STEP
+    axes = np.eye(len(names))
+    while f.evaluations < budget and step >= LOCAL_MIN_STEP:
+        assert f.best is not None
+        best_before = f.best[0]
+        u0 = (_to_physical(names, f.best[1]) - lo) / (hi - lo)
+        simplex = np.vstack(
+            [u0]
+            + [u0 + (step if ui + step <= 1 else -step) * e for ui, e in zip(u0, axes, strict=True)]
+        )
+        room = budget - f.evaluations  # u0 is evaluated already
+        f.many([gains_at(u) for u in simplex[: room + 1]])  # one batch; cached for minimize
+        try:
+            minimize(
+                cost,
+                u0,
+                method="Nelder-Mead",
+                bounds=[(0.0, 1.0)] * len(names),
+                options={
+                    "initial_simplex": simplex,
+                    "maxfev": 50 * budget,  # calls, cached ones too: the budget stops it first
+                    "xatol": 1e-4,  # below the wire values' resolution: converged = stuck
+                    "fatol": 1e-4,
+                },
+            )
+        except _BudgetSpent:
+            return
+        if f.best[0] >= best_before:
+            step /= 2  # converged without a gain: a smaller simplex around the best
 
 
 def tune_controller(
@@ -556,7 +625,8 @@ def tune_all(
                 f"Do not edit: re-run the tuner. Controller {c}; tuning seeds "
                 f"{seeds_text(seeds)} ({disturbance}); scenarios "
                 f"{'; '.join(describe_scenario(s) for s in scenarios)}; budget {budget}, "
-                f"{r.evaluations} evaluations (differential evolution, seed {OPTIMIZER_SEED}).\n"
+                f"{r.evaluations} evaluations (differential evolution, seed {OPTIMIZER_SEED}, "
+                f"then Nelder-Mead).\n"
                 f"Cost J (mean over runs of RMS odometry error [cm] + {W_OVERSHOOT} x overshoot "
                 f"[cm] + {W_EFFORT} x RMS d(omega)/dt [rad/s^2]): {r.cost_before:.3f} with the "
                 f"defaults -> {r.cost_after:.3f}.\n"
@@ -574,8 +644,11 @@ def tune_all(
         "disturbance": disturbance,
         "scenarios": [describe_scenario(s) for s in scenarios],
         "budget": budget,
-        "optimizer": f"scipy.optimize.differential_evolution (vectorized, no polish, population "
-        f"{population}: the defaults + a Latin hypercube, seed {OPTIMIZER_SEED})",
+        "optimizer": f"scipy.optimize.differential_evolution for {100 * DE_SHARE:g} % of the "
+        f"budget (vectorized, no polish, population {population}: the defaults + a Latin "
+        f"hypercube, seed {OPTIMIZER_SEED}), then scipy.optimize.minimize Nelder-Mead with the "
+        f"bounds from the best point (unit-cube coordinates, first simplex steps "
+        f"{LOCAL_STEP:g} of each range, halved at each restart) for the rest",
         "bounds": {n: list(b) for n, b in BOUNDS.items()},
         "near_bound_fraction": NEAR_BOUND_FRACTION,
         "constraints": constraint_params(robot),
