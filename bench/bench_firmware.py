@@ -247,9 +247,7 @@ def all_modes(elf: Path, ticks: int, as_json: bool) -> int:
     )
     worst: tuple[int, str] = (0, "")
     figs = []
-    for controller, inner, offset in itertools.product(
-        CONTROLLERS, ("pi", "motor_flc"), (0, -220)
-    ):
+    for controller, inner, offset in itertools.product(CONTROLLERS, ("pi", "motor_flc"), (0, -220)):
         f = measure_both(elf, Run(controller, inner, offset, ticks=ticks))
         figs.append(f)
         start = "on the path" if offset == 0 else f"{offset} mm"
