@@ -33,8 +33,8 @@ typedef struct {
     int64_t edges;        /* net edges emitted (+ forward) */
     int armed;            /* a cycle timer is registered */
     avr_cycle_count_t next; /* the cycle of the pending edge (when armed) */
-    double done;          /* of the step in progress, the part travelled [0, 1], ... */
-    int done_dir;         /* ... in this direction (+1, -1; 0 before any motion) */
+    double stop_done;     /* stopped (rate 0): the part of its step travelled [0, 1], ... */
+    int stop_dir;         /* ... in this direction (+1, -1; 0 before any motion) */
     struct fd_sim *sim;
     /* scheduled edges (fd_sim_quad_schedule): FIFO data[tail..head) */
     uint64_t *sched_cycle;
@@ -240,8 +240,6 @@ static avr_cycle_count_t quad_timer(struct avr_t *avr, avr_cycle_count_t when, v
     }
     int dir = q->rate > 0 ? 1 : -1;
     quad_step(q, dir);
-    q->done = 0.0;
-    q->done_dir = dir;
     q->next = quad_next(q, when);
     return q->next;
 }
@@ -558,20 +556,24 @@ int fd_sim_quad_rate(fd_sim_t *s, int idx, double edges_per_s) {
     if (idx < 0 || idx >= FD_SIM_MAX_QUAD || !s->quad[idx].configured) return -1;
     fd_quad_t *q = &s->quad[idx];
     avr_t *avr = s->avr;
+    double done = q->stop_done; /* the part of the step travelled, in done_dir */
+    int done_dir = q->stop_dir;
     if (q->armed) {
         const double period = (double)avr->frequency / fabs(q->rate);
         const double left = q->next > avr->cycle ? (double)(q->next - avr->cycle) / period : 0.0;
-        q->done = left >= 1.0 ? 0.0 : 1.0 - left;
-        q->done_dir = q->rate > 0 ? 1 : -1;
+        done = left >= 1.0 ? 0.0 : 1.0 - left;
+        done_dir = q->rate > 0 ? 1 : -1;
         avr_cycle_timer_cancel(avr, quad_timer, q);
         q->armed = 0;
     }
     q->rate = edges_per_s;
-    if (edges_per_s == 0.0) return 0;
+    if (edges_per_s == 0.0) {
+        q->stop_done = done;
+        q->stop_dir = done_dir;
+        return 0;
+    }
     const int dir = edges_per_s > 0 ? 1 : -1;
-    const double to_go = (q->done_dir == 0 || dir == q->done_dir) ? 1.0 - q->done : q->done;
-    q->done = 1.0 - to_go;
-    q->done_dir = dir;
+    const double to_go = (done_dir == 0 || dir == done_dir) ? 1.0 - done : done;
     const double cycles = to_go * (double)avr->frequency / fabs(edges_per_s);
     avr_cycle_count_t whole = (avr_cycle_count_t)cycles;
     if (whole < 1) whole = 1;
