@@ -226,8 +226,8 @@ __attribute__((noinline)) void send_diag(App* a) {
 // period (prev_pwm, the command applied since the previous tick) and moved at most one count
 // adds a tick; any other tick starts the count again. stall_limit_ticks of them in a row fault.
 // Out of line: one copy for the two wheels (-84 B, ~20 cycles a tick while armed).
-__attribute__((noinline)) uint8_t stall_step(uint16_t* ticks, int16_t prev_pwm, int16_t d_counts, uint8_t duty,
-                   uint16_t limit) {
+__attribute__((noinline)) uint8_t stall_step(uint16_t* ticks, int16_t prev_pwm, int16_t d_counts,
+                                             uint8_t duty, uint16_t limit) {
     const int16_t p = prev_pwm < 0 ? (int16_t)-prev_pwm : prev_pwm;
     const int16_t d = d_counts < 0 ? (int16_t)-d_counts : d_counts;
     if (duty == 0 || limit == 0 || p < duty || d > 1) {
@@ -634,12 +634,12 @@ void controller_configure(App* a) {
     c->de_norm_k = fx_norm_k(c->de_max_mm_s_q3);
     c->omega_max_q10 = scaled16(P<ParamId::kOmegaMax>(a), 1024, 1000, 8192);
     // rate limits per tick; omega_rate_max 0 = no rate limit
-    c->domega_max_q10 = P<ParamId::kOmegaRateMax>(a) <= 0
+    const int32_t omega_rate = P<ParamId::kOmegaRateMax>(a);
+    c->domega_max_q10 = omega_rate <= 0
                             ? (int16_t)32767
-                            : at_least_1(scaled16(P<ParamId::kOmegaRateMax>(a), 1024, 1000 * kRate,
-                                                                          32767));
+                            : at_least_1(scaled16(omega_rate, 1024, 1000 * kRate, 32767));
     c->v_max_mm_s_q3 = scaled16(P<ParamId::kVMax>(a), 8, 1, 16000);
-    c->dv_max_mm_s_q3 = at_least_1(scaled16(P<ParamId::kAccelMax>(a), 8, kRate, 32767));  // per tick
+    c->dv_max_mm_s_q3 = at_least_1(scaled16(P<ParamId::kAccelMax>(a), 8, kRate, 32767));
     c->half_base_mm_q5 = (int16_t)fx_clamp(a->odo_cfg.wheelbase_mm_q10 >> 6, 32, 17600);
     const uint8_t mode = (uint8_t)P<ParamId::kControllerMode>(a);
     c->mode = mode <= (uint8_t)kCtrlAlg2 ? mode : (uint8_t)kCtrlPid;
